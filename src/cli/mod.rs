@@ -1,0 +1,42 @@
+//! Command-line interface: argument parsing and dispatch.
+
+mod mls_cmd;
+mod validate_cmd;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// codim — codimensional surface-tension flow with MLS particles.
+#[derive(Parser)]
+#[command(name = "codim", version, about, long_about = None)]
+struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one of the paper's numerical validations.
+    Validate(validate_cmd::ValidateArgs),
+    /// Differential geometry of a PLY point cloud: normals, mean-curvature vectors, and the
+    /// Laplace–Beltrami of every scalar property.
+    Mls(mls_cmd::MlsArgs),
+}
+
+/// Parse arguments and run.
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    if let Some(t) = cli.threads {
+        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()?;
+    }
+    match cli.command {
+        Command::Validate(a) => validate_cmd::run(a),
+        Command::Mls(a) => mls_cmd::run(a),
+    }
+}

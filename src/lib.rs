@@ -1,0 +1,19 @@
+//! # codim
+//!
+//! Codimensional surface-tension flow with moving-least-squares particles: volumes, sheets,
+//! filaments and droplets in one simulation (Wang et al. 2020, ACM TOG 39(4) 42).
+//!
+//! The crate is built from small, swappable parts; see `docs/architecture.md` for the map from
+//! the SPEC's sections to modules. Policy on errors (after sprs's guidelines): a violated
+//! programming contract (mismatched slice lengths inside the crate) panics; anything that can
+//! come from user input or a numerical failure returns a typed error.
+
+pub mod mls;
+pub mod neighbors;
+pub mod particles;
+
+pub use particles::{Codim, Particles};
+pub mod integrate;
+pub mod linalg;
+pub mod sampling;
+pub mod validate;

@@ -1,0 +1,245 @@
+//! The per-particle MLS fit (SPEC §3, paper eq. 5, 30–34, App. B) with its fallbacks.
+//!
+//! Local coordinates `ξ_q = Rᵀ (x_q − x_p)`; the fit is on the `D = 3 − C` tangent coordinates,
+//! scaled by `1/h` so that `BᵀWB` is well conditioned for every degree. The normal equations
+//! `(BᵀWB) β = BᵀW s` give `β = H s` with `H = (BᵀWB)⁻¹ BᵀW`. Only the rows of `H` that
+//! evaluate the value, the first and the second derivatives at `ξ = 0` are formed
+//! ([`DerivativeRows`]): one set per particle, reused for every field on that neighbourhood.
+//!
+//! # Fallbacks (the paper claims `BᵀWB` is never singular; it is, for < 6 or collinear
+//! neighbours)
+//! The normal matrix is factored by Cholesky; it is rank deficient when a pivot falls below
+//! [`FitParams::rank_tol`] times the largest diagonal entry, or when there are fewer
+//! neighbours than basis terms. Then, in order:
+//! 1. the next lower degree is tried, down to 2 (the lowest that has a Laplacian), then 1;
+//! 2. a codim-1 particle whose neighbours lie on a line is fitted as a curve (1-D fit along
+//!    `b1`), with status [`FitStatus::Curve`];
+//! 3. a particle with no usable neighbour ([`FitStatus::Isolated`]) gets all-zero derivative
+//!    rows: its gradient and Laplacian are 0, its value row is the identity on itself.
+//!
+//! Nothing here can produce a NaN from finite input: non-finite positions are rejected by
+//! the caller ([`super::MlsError::NonFinitePosition`]).
+
+use super::basis::{eval_monomials, second_derivative_index, term_count, MAX_TERMS};
+use nalgebra::{DMatrix, DVector};
+
+/// Status of one particle's fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum FitStatus {
+    /// Fitted at the requested degree.
+    Full {
+        /// Degree used.
+        degree: usize,
+    },
+    /// Fitted at a lower degree than requested (too few or degenerate neighbours).
+    Reduced {
+        /// Degree used.
+        degree: usize,
+    },
+    /// A codim-1 particle fitted as a curve along `b1` (collinear neighbourhood).
+    Curve {
+        /// Degree used.
+        degree: usize,
+    },
+    /// No usable neighbourhood: zero gradient and Laplacian.
+    Isolated,
+}
+
+impl FitStatus {
+    /// Degree of the fit (0 for isolated).
+    pub fn degree(&self) -> usize {
+        match *self {
+            FitStatus::Full { degree }
+            | FitStatus::Reduced { degree }
+            | FitStatus::Curve { degree } => degree,
+            FitStatus::Isolated => 0,
+        }
+    }
+    /// True unless the fit is at the requested degree on the requested dimension.
+    pub fn is_fallback(&self) -> bool {
+        !matches!(self, FitStatus::Full { .. })
+    }
+}
+
+/// Tunables of the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitParams {
+    /// Relative pivot tolerance of the Cholesky factor of the scaled `BᵀWB` (dimensionless).
+    /// A pivot `L_ii² < rank_tol · max_i A_ii` marks the system rank deficient.
+    pub rank_tol: f64,
+}
+
+impl Default for FitParams {
+    fn default() -> Self {
+        Self { rank_tol: 1e-10 }
+    }
+}
+
+/// Evaluation rows of `H` at the stencil centre, in physical units:
+/// `value[q]`, `d1[k][q] = ∂_k` (1/m) and `d2[(k,l)][q] = ∂_k∂_l` (1/m²) for `k ≤ l`.
+#[derive(Debug, Clone, Default)]
+pub struct DerivativeRows {
+    /// Tangent dimension actually fitted (1 or 2; 0 if isolated).
+    pub dim: usize,
+    /// Row for the fitted value.
+    pub value: Vec<f64>,
+    /// Rows for `∂_1`, `∂_2` (only `dim` of them used).
+    pub d1: [Vec<f64>; 2],
+    /// Rows for `∂_11`, `∂_12`, `∂_22` (1-D: only `∂_11`).
+    pub d2: [Vec<f64>; 3],
+}
+
+impl DerivativeRows {
+    fn reset(&mut self, n: usize) {
+        for v in std::iter::once(&mut self.value)
+            .chain(self.d1.iter_mut())
+            .chain(self.d2.iter_mut())
+        {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+
+    /// Index into `d2` of `∂_k∂_l`.
+    pub fn d2_index(dim: usize, k: usize, l: usize) -> usize {
+        if dim == 1 {
+            0
+        } else {
+            match (k.min(l), k.max(l)) {
+                (0, 0) => 0,
+                (0, 1) => 1,
+                _ => 2,
+            }
+        }
+    }
+
+    /// Apply a row to neighbour values `s` (aligned with the neighbour list).
+    pub fn apply(row: &[f64], s: impl Iterator<Item = f64>) -> f64 {
+        row.iter().zip(s).map(|(w, v)| w * v).sum()
+    }
+}
+
+/// Reusable scratch space for [`fit_rows`] (no allocation per particle in steady state).
+#[derive(Debug, Clone, Default)]
+pub struct FitWorkspace {
+    basis: Vec<f64>,
+}
+
+/// Fit the derivative rows on tangent coordinates `coords[q][..dim]` (m) with weights `w[q]`,
+/// support `h` (m), requested `degree`, writing into `out`. Returns the degree used, or
+/// `None` if not even a linear fit is possible on `dim` coordinates.
+pub fn fit_rows(
+    dim: usize,
+    coords: &[[f64; 3]],
+    w: &[f64],
+    h: f64,
+    degree: usize,
+    params: &FitParams,
+    ws: &mut FitWorkspace,
+    out: &mut DerivativeRows,
+) -> Option<usize> {
+    let n = coords.len();
+    let inv_h = 1.0 / h;
+    let usable = w.iter().filter(|&&v| v > 0.0).count();
+    for deg in (1..=degree).rev() {
+        let m = term_count(dim, deg);
+        if usable < m {
+            continue;
+        }
+        // Normal matrix A = Σ w_q P(u_q) P(u_q)ᵀ on scaled coordinates u = ξ/h.
+        ws.basis.clear();
+        ws.basis.resize(n * m, 0.0);
+        let mut a = DMatrix::<f64>::zeros(m, m);
+        let mut p = [0.0; MAX_TERMS];
+        for q in 0..n {
+            let u = [coords[q][0] * inv_h, coords[q][1] * inv_h];
+            eval_monomials(dim, deg, &u[..dim], &mut p[..m]);
+            ws.basis[q * m..(q + 1) * m].copy_from_slice(&p[..m]);
+            let wq = w[q];
+            if wq == 0.0 {
+                continue;
+            }
+            for i in 0..m {
+                let wi = wq * p[i];
+                for j in 0..=i {
+                    a[(i, j)] += wi * p[j];
+                }
+            }
+        }
+        for i in 0..m {
+            for j in 0..i {
+                a[(j, i)] = a[(i, j)];
+            }
+        }
+        let max_diag = (0..m).map(|i| a[(i, i)]).fold(0.0, f64::max);
+        if !(max_diag > 0.0) || !max_diag.is_finite() {
+            continue;
+        }
+        let Some(chol) = a.clone().cholesky() else {
+            continue;
+        };
+        let l = chol.l_dirty();
+        let min_pivot = (0..m)
+            .map(|i| l[(i, i)] * l[(i, i)])
+            .fold(f64::INFINITY, f64::min);
+        if !(min_pivot > params.rank_tol * max_diag) {
+            continue;
+        }
+        // Needed rows of A⁻¹ (A symmetric): c_r = A⁻¹ e_r for r in {0, 1..=dim, d2 indices}.
+        let mut targets: Vec<(usize, f64, Slot)> = vec![(0, 1.0, Slot::Value)];
+        for k in 0..dim {
+            targets.push((1 + k, inv_h, Slot::D1(k)));
+        }
+        if deg >= 2 {
+            for k in 0..dim {
+                for l2 in k..dim {
+                    let (idx, f) = second_derivative_index(dim, k, l2);
+                    targets.push((
+                        idx,
+                        f * inv_h * inv_h,
+                        Slot::D2(DerivativeRows::d2_index(dim, k, l2)),
+                    ));
+                }
+            }
+        }
+        out.reset(n);
+        out.dim = dim;
+        for (r, scale, slot) in targets {
+            let mut e = DVector::<f64>::zeros(m);
+            e[r] = 1.0;
+            let c = chol.solve(&e);
+            let row = match slot {
+                Slot::Value => &mut out.value,
+                Slot::D1(k) => &mut out.d1[k],
+                Slot::D2(k) => &mut out.d2[k],
+            };
+            for q in 0..n {
+                let pq = &ws.basis[q * m..(q + 1) * m];
+                let dot: f64 = c.iter().zip(pq).map(|(a, b)| a * b).sum();
+                row[q] = scale * w[q] * dot;
+            }
+        }
+        if out
+            .value
+            .iter()
+            .chain(out.d1.iter().flatten())
+            .chain(out.d2.iter().flatten())
+            .all(|v| v.is_finite())
+        {
+            return Some(deg);
+        }
+    }
+    None
+}
+
+#[derive(Clone, Copy)]
+enum Slot {
+    Value,
+    D1(usize),
+    D2(usize),
+}
+
+/// Sum a row against per-neighbour values (helper for tests and operators).
+pub fn row_dot(row: &[f64], values: &[f64]) -> f64 {
+    row.iter().zip(values).map(|(a, b)| a * b).sum()
+}

@@ -1,0 +1,3 @@
+//! The paper's numerical validations (SPEC §11), runnable as `codim validate NAME`.
+
+pub mod sphere_diffusion;
