@@ -8,12 +8,17 @@
 //! programming contract (mismatched slice lengths inside the crate) panics; anything that can
 //! come from user input or a numerical failure returns a typed error.
 
+// Numerical kernels index several arrays with one loop variable; `!(a > b)` is used on purpose
+// so that a NaN takes the failure branch.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod mls;
 pub mod neighbors;
 pub mod particles;
 
 pub use particles::{Codim, Particles};
 pub mod integrate;
+pub mod io;
 pub mod linalg;
 pub mod sampling;
 pub mod validate;

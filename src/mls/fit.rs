@@ -24,7 +24,7 @@ use super::basis::{eval_monomials, second_derivative_index, term_count, MAX_TERM
 use nalgebra::{DMatrix, DVector};
 
 /// Status of one particle's fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
 pub enum FitStatus {
     /// Fitted at the requested degree.
     Full {
@@ -42,6 +42,7 @@ pub enum FitStatus {
         degree: usize,
     },
     /// No usable neighbourhood: zero gradient and Laplacian.
+    #[default]
     Isolated,
 }
 
@@ -125,19 +126,36 @@ pub struct FitWorkspace {
     basis: Vec<f64>,
 }
 
-/// Fit the derivative rows on tangent coordinates `coords[q][..dim]` (m) with weights `w[q]`,
-/// support `h` (m), requested `degree`, writing into `out`. Returns the degree used, or
+/// One least-squares problem: local coordinates and weights of a neighbourhood.
+#[derive(Debug, Clone, Copy)]
+pub struct FitInput<'a> {
+    /// Tangent dimension to fit on (1 or 2).
+    pub dim: usize,
+    /// Local coordinates `ξ_q` (m); the first `dim` are the fit's variables.
+    pub coords: &'a [[f64; 3]],
+    /// MLS weights `Ψ_q`, aligned with `coords`.
+    pub w: &'a [f64],
+    /// Support radius `h` (m), the coordinate scale.
+    pub h: f64,
+    /// Requested degree (the fit may lower it).
+    pub degree: usize,
+}
+
+/// Fit the derivative rows of `input`, writing into `out`. Returns the degree used, or
 /// `None` if not even a linear fit is possible on `dim` coordinates.
 pub fn fit_rows(
-    dim: usize,
-    coords: &[[f64; 3]],
-    w: &[f64],
-    h: f64,
-    degree: usize,
+    input: &FitInput<'_>,
     params: &FitParams,
     ws: &mut FitWorkspace,
     out: &mut DerivativeRows,
 ) -> Option<usize> {
+    let FitInput {
+        dim,
+        coords,
+        w,
+        h,
+        degree,
+    } = *input;
     let n = coords.len();
     let inv_h = 1.0 / h;
     let usable = w.iter().filter(|&&v| v > 0.0).count();

@@ -11,7 +11,9 @@
 use super::basis::{PolyBasis, Quadratic};
 use super::fit::{FitParams, FitStatus};
 use super::frame::{orient_frames, pca_frame, Frame, OrientAxis};
-use super::stencil::{compute_stencil, MetricTerms, Stencil, StencilParams, StencilWorkspace};
+use super::stencil::{
+    compute_stencil, MetricTerms, Neighborhood, Stencil, StencilParams, StencilWorkspace,
+};
 use super::weight::{PaperWeight, Weight};
 use super::MlsError;
 use crate::neighbors::{build_search, NeighborLists, SearchKind};
@@ -390,7 +392,18 @@ fn row_stencil<O: LocalOperator + ?Sized>(
         refine: cfg.refine,
         fit: cfg.fit,
     };
-    compute_stencil(&params, cloud.x, p, nb, w, frame, ws, out);
+    compute_stencil(
+        &params,
+        &Neighborhood {
+            x: cloud.x,
+            center: p,
+            neighbors: nb,
+            w,
+            frame,
+        },
+        ws,
+        out,
+    );
 }
 
 /// Orient the frames of `rows` (rule in [`super::frame`]): codim-1 rows by normal, with skins

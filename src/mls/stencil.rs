@@ -14,7 +14,7 @@
 //! 2g^22β6`, eq. 7); [`MetricTerms::Full`] keeps it, which makes the operator exact for
 //! quadratic surfaces and fields at the centre even when the PCA normal is tilted.
 
-use super::fit::{fit_rows, DerivativeRows, FitParams, FitStatus, FitWorkspace};
+use super::fit::{fit_rows, DerivativeRows, FitInput, FitParams, FitStatus, FitWorkspace};
 use super::frame::Frame;
 use nalgebra::{Matrix2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -48,12 +48,6 @@ pub struct Stencil {
     pub direction: Vector3<f64>,
     /// Status of the fit.
     pub status: FitStatus,
-}
-
-impl Default for FitStatus {
-    fn default() -> Self {
-        FitStatus::Isolated
-    }
 }
 
 impl Stencil {
@@ -126,19 +120,35 @@ pub struct StencilWorkspace {
     fit: FitWorkspace,
 }
 
-/// Compute the stencil of the particle at `x[center]` with neighbours `neighbors` (global
-/// indices, the centre included), MLS weights `w` (aligned with `neighbors`) and initial
-/// (PCA, oriented) frame `frame`.
+/// One particle's neighbourhood, as [`compute_stencil`] needs it.
+#[derive(Debug, Clone, Copy)]
+pub struct Neighborhood<'a> {
+    /// All positions (m), global indexing.
+    pub x: &'a [Vector3<f64>],
+    /// The centre particle.
+    pub center: usize,
+    /// Neighbours (global indices, the centre included).
+    pub neighbors: &'a [usize],
+    /// MLS weights `Ψ_q`, aligned with `neighbors`.
+    pub w: &'a [f64],
+    /// Initial (PCA, oriented) frame.
+    pub frame: Frame,
+}
+
+/// Compute the stencil of `nb.center` into `out`.
 pub fn compute_stencil(
     params: &StencilParams,
-    x: &[Vector3<f64>],
-    center: usize,
-    neighbors: &[usize],
-    w: &[f64],
-    frame: Frame,
+    nb: &Neighborhood<'_>,
     ws: &mut StencilWorkspace,
     out: &mut Stencil,
 ) {
+    let Neighborhood {
+        x,
+        center,
+        neighbors,
+        w,
+        frame,
+    } = *nb;
     let xp = x[center];
     let dim0 = 3 - params.codim;
     let mut frame = frame;
@@ -152,11 +162,13 @@ pub fn compute_stencil(
         }));
         let mut dim = dim0;
         let mut got = fit_rows(
-            dim,
-            &ws.coords,
-            w,
-            params.h,
-            params.degree,
+            &FitInput {
+                dim,
+                coords: &ws.coords,
+                w,
+                h: params.h,
+                degree: params.degree,
+            },
             &params.fit,
             &mut ws.fit,
             &mut ws.rows,
@@ -169,11 +181,13 @@ pub fn compute_stencil(
         if got.is_none() && dim == 2 {
             dim = 1;
             got = fit_rows(
-                1,
-                &ws.coords,
-                w,
-                params.h,
-                params.degree,
+                &FitInput {
+                    dim: 1,
+                    coords: &ws.coords,
+                    w,
+                    h: params.h,
+                    degree: params.degree,
+                },
                 &params.fit,
                 &mut ws.fit,
                 &mut ws.rows,

@@ -1,0 +1,13 @@
+//! All integration tests in one binary (faster to link), one module per concept.
+
+mod unit {
+    mod cli;
+    mod frames;
+    mod hard_cases;
+    mod joint;
+    mod neighbors;
+    mod operators;
+    mod ply;
+    mod sphere;
+    mod threads;
+}

@@ -1,0 +1,164 @@
+//! The `codim` binary end to end: exit codes and outputs.
+
+use codim::io::ply::{self, PointCloud};
+use codim::sampling::fibonacci_sphere;
+use nalgebra::Vector3;
+use std::process::Command;
+
+fn codim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_codim"))
+}
+
+#[test]
+fn mls_on_a_sphere_writes_normals_curvature_and_laplacians() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = 2.0;
+    let x = fibonacci_sphere(4000, r, Vector3::zeros());
+    let cloud = PointCloud {
+        positions: x.iter().map(|v| [v.x, v.y, v.z]).collect(),
+        scalars: vec![("s".into(), x.iter().map(|v| v.z).collect())],
+    };
+    let input = dir.path().join("in.ply");
+    let mut f = std::fs::File::create(&input).unwrap();
+    ply::write_ascii(&mut f, &cloud).unwrap();
+    let output = dir.path().join("out.ply");
+    let st = codim()
+        .args([
+            "mls",
+            "--input",
+            input.to_str().unwrap(),
+            "--codim",
+            "1",
+            "--h",
+            "0.4",
+        ])
+        .args(["--output", output.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = ply::read(&output).unwrap();
+    let col = |n: &str| &out.scalars.iter().find(|(m, _)| m == n).unwrap().1;
+    for i in (0..4000).step_by(97) {
+        let n = Vector3::new(col("nx")[i], col("ny")[i], col("nz")[i]);
+        let k = Vector3::new(col("kx")[i], col("ky")[i], col("kz")[i]);
+        let out_n = x[i].normalize();
+        assert!(n.dot(&out_n) > 0.999);
+        assert!((k + 2.0 / r * out_n).norm() < 0.02 * (2.0 / r));
+        // ∇² z on a sphere of radius R is −2 z / R².
+        assert!((col("lap_s")[i] + 2.0 * x[i].z / (r * r)).abs() < 0.02);
+    }
+}
+
+#[test]
+fn mls_on_a_helix_as_a_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    // Helix (a cos t, a sin t, b t): curvature a/(a²+b²), towards the axis.
+    let (a, b) = (1.0, 0.3);
+    let pts: Vec<[f64; 3]> = (0..2000)
+        .map(|k| {
+            let t = k as f64 * 0.005;
+            [a * t.cos(), a * t.sin(), b * t]
+        })
+        .collect();
+    let cloud = PointCloud {
+        positions: pts.clone(),
+        scalars: vec![],
+    };
+    let input = dir.path().join("helix.ply");
+    ply::write(&input, &cloud).unwrap();
+    let output = dir.path().join("out.ply");
+    let st = codim()
+        .args([
+            "mls",
+            "--input",
+            input.to_str().unwrap(),
+            "--codim",
+            "2",
+            "--h",
+            "0.05",
+        ])
+        .args(["--output", output.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = ply::read(&output).unwrap();
+    let col = |n: &str| &out.scalars.iter().find(|(m, _)| m == n).unwrap().1;
+    let kappa = a / (a * a + b * b);
+    for i in (100..1900).step_by(50) {
+        let k = Vector3::new(col("kx")[i], col("ky")[i], col("kz")[i]);
+        let towards_axis = -Vector3::new(pts[i][0], pts[i][1], 0.0).normalize();
+        assert!((k - kappa * towards_axis).norm() < 1e-2 * kappa, "{k:?}");
+    }
+}
+
+#[test]
+fn mls_rejects_missing_empty_and_malformed_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.ply");
+    std::fs::write(&empty, b"").unwrap();
+    let junk = dir.path().join("junk.ply");
+    std::fs::write(
+        &junk,
+        b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n2\n3\n",
+    )
+    .unwrap();
+    let out = dir.path().join("o.ply");
+    for input in [dir.path().join("nope.ply"), empty, junk] {
+        let o = codim()
+            .args([
+                "mls",
+                "--input",
+                input.to_str().unwrap(),
+                "--h",
+                "0.1",
+                "--output",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            msg.contains("error:") && msg.contains(input.file_name().unwrap().to_str().unwrap()),
+            "{msg}"
+        );
+        assert!(!out.exists(), "nothing half-written");
+    }
+}
+
+#[test]
+fn validate_prints_json_with_the_error_split() {
+    let o = codim()
+        .args([
+            "validate",
+            "sphere-diffusion",
+            "--particles",
+            "3000",
+            "--h",
+            "0.3",
+            "--t-end",
+            "0.05",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["total", "spatial", "temporal"] {
+        assert!(v[k]["max"].as_f64().unwrap().is_finite());
+    }
+    assert!(v["build_seconds"].as_f64().unwrap() >= 0.0);
+    let o = codim()
+        .args([
+            "validate",
+            "sphere-diffusion",
+            "--basis",
+            "quartic",
+            "--metric",
+            "full",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unstable"));
+}

@@ -1,0 +1,141 @@
+//! Convergence on the sphere and the paper's sphere-diffusion validation (SPEC §11).
+
+use codim::integrate::{IntegrateError, Integrator};
+use codim::mls::{build_dyn, BasisKind, Cloud, MetricTerms, OperatorConfig, WeightKind};
+use codim::neighbors::SearchKind;
+use codim::particles::{Codim, Particles};
+use codim::sampling::{fibonacci_sphere, sphere_h_for_neighbours};
+use codim::validate::sphere_diffusion::{self, Error, Params};
+use nalgebra::Vector3;
+
+/// Max over particles of |∇²x + (2/R) n_out| / (2/R).
+fn curvature_error(n: usize, r: f64, basis: BasisKind) -> f64 {
+    let x = fibonacci_sphere(n, r, Vector3::zeros());
+    let p = Particles::from_positions(&x, Codim::Sheet);
+    let h = sphere_h_for_neighbours(n, r, 40.0);
+    let cloud = Cloud::new(&p, h, SearchKind::CellGrid).unwrap();
+    let set = build_dyn(
+        &cloud,
+        1,
+        basis,
+        WeightKind::Paper,
+        OperatorConfig::default(),
+    )
+    .unwrap();
+    let k = set.mean_curvature_vectors(&x);
+    k.iter()
+        .zip(&x)
+        .map(|(k, x)| (k + 2.0 / r * x.normalize()).norm() / (2.0 / r))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn laplacian_of_coordinates_converges_to_minus_two_over_r_normal() {
+    for basis in [BasisKind::Quadratic, BasisKind::Quartic] {
+        let e: Vec<f64> = [2_000, 8_000, 32_000]
+            .iter()
+            .map(|&n| curvature_error(n, 0.7, basis))
+            .collect();
+        println!("{basis:?}: relative max error of ∇²x vs −2/R n: {e:?}");
+        assert!(
+            e[1] < e[0] && e[2] < e[1],
+            "{basis:?} does not converge: {e:?}"
+        );
+        // Fixed neighbour count: h ∝ N^{-1/2}, so a second-order error falls 4× per step.
+        assert!(
+            e[2] < e[0] / 8.0,
+            "{basis:?} converges slower than O(h^1.5): {e:?}"
+        );
+        assert!(e[2] < 5e-3, "{basis:?}: {e:?}");
+    }
+}
+
+#[test]
+fn paper_setting_quadratic_is_reported_honestly() {
+    let r = sphere_diffusion::run(&Params::default()).unwrap();
+    println!("{}", serde_json::to_string(&r).unwrap());
+    // The paper reports ~1e-4; a plain quadratic MLS measures ~7e-4 spatially, and forward
+    // Euler at dt = 1e-3 alone errs by ~3.7e-4.
+    assert!(
+        r.spatial.max > 1e-4 && r.spatial.max < 1.5e-3,
+        "{:?}",
+        r.spatial
+    );
+    let fe = (1.0f64 - 2e-3).powi(500) - (-1.0f64).exp();
+    assert!((r.temporal.max - fe.abs()).abs() < 1e-12);
+    assert!((r.temporal.max - 3.68e-4).abs() < 1e-5);
+}
+
+#[test]
+fn best_basis_meets_1e_4_spatially_and_rk4_in_total() {
+    let p = Params {
+        basis: BasisKind::Quartic,
+        metric: MetricTerms::Full,
+        integrator: Integrator::Rk4,
+        ..Params::default()
+    };
+    let r = sphere_diffusion::run(&p).unwrap();
+    assert!(r.spatial.max <= 1e-4, "{:?}", r.spatial);
+    assert!(r.total.max <= 1e-4, "{:?}", r.total);
+}
+
+#[test]
+fn crank_nicolson_with_quartic_wendland_meets_1e_4_at_five_times_the_step() {
+    let p = Params {
+        particles: 30_000,
+        basis: BasisKind::Quartic,
+        weight: WeightKind::Wendland,
+        metric: MetricTerms::Full,
+        integrator: Integrator::CrankNicolson,
+        dt: 5e-3,
+        ..Params::default()
+    };
+    let r = sphere_diffusion::run(&p).unwrap();
+    assert!(r.total.max <= 1e-4, "{:?}", r.total);
+    assert!(r.solver_iterations > 0);
+}
+
+#[test]
+fn quartic_with_forward_euler_is_detected_as_unstable() {
+    let p = Params {
+        basis: BasisKind::Quartic,
+        metric: MetricTerms::Full,
+        ..Params::default()
+    };
+    match sphere_diffusion::run(&p) {
+        Err(Error::Integrate(IntegrateError::Unstable { growth, .. })) => assert!(growth > 1.0),
+        other => panic!("expected an instability error, got {other:?}"),
+    }
+    // Without the a-priori check the blow-up is caught while stepping, never printed.
+    let p = Params {
+        skip_stability_check: true,
+        ..p
+    };
+    assert!(matches!(
+        sphere_diffusion::run(&p),
+        Err(Error::Integrate(IntegrateError::BlewUp { .. }))
+    ));
+}
+
+#[test]
+fn bad_parameters_are_rejected() {
+    for p in [
+        Params {
+            h: -1.0,
+            ..Params::default()
+        },
+        Params {
+            dt: 0.0,
+            ..Params::default()
+        },
+        Params {
+            particles: 3,
+            ..Params::default()
+        },
+    ] {
+        assert!(matches!(
+            sphere_diffusion::run(&p),
+            Err(Error::Param(_)) | Err(Error::Mls(_))
+        ));
+    }
+}
