@@ -21,4 +21,5 @@ pub mod integrate;
 pub mod io;
 pub mod linalg;
 pub mod sampling;
+pub mod solver;
 pub mod validate;

@@ -8,6 +8,7 @@ mod unit {
     mod neighbors;
     mod operators;
     mod ply;
+    mod solvers;
     mod sphere;
     mod threads;
 }

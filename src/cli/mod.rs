@@ -1,6 +1,7 @@
 //! Command-line interface: argument parsing and dispatch.
 
 mod mls_cmd;
+mod solve_cmd;
 mod validate_cmd;
 
 use anyhow::Result;
@@ -24,6 +25,9 @@ enum Command {
     /// Differential geometry of a PLY point cloud: normals, mean-curvature vectors, and the
     /// Laplace–Beltrami of every scalar property.
     Mls(mls_cmd::MlsArgs),
+    /// Solve a MatrixMarket linear system with a named solver and report iterations,
+    /// residual and timings (file reading excluded).
+    Solve(solve_cmd::SolveArgs),
 }
 
 /// Parse arguments and run.
@@ -38,5 +42,6 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Validate(a) => validate_cmd::run(a),
         Command::Mls(a) => mls_cmd::run(a),
+        Command::Solve(a) => solve_cmd::run(a),
     }
 }

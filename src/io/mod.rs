@@ -1,5 +1,6 @@
 //! File formats: PLY point clouds (read ASCII and binary, write binary little-endian).
 
+pub mod mtx;
 pub mod ply;
 
 use std::path::Path;

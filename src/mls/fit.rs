@@ -21,7 +21,6 @@
 //! the caller ([`super::MlsError::NonFinitePosition`]).
 
 use super::basis::{eval_monomials, second_derivative_index, term_count, MAX_TERMS};
-use nalgebra::{DMatrix, DVector};
 
 /// Status of one particle's fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
@@ -164,10 +163,11 @@ pub fn fit_rows(
         if usable < m {
             continue;
         }
-        // Normal matrix A = Σ w_q P(u_q) P(u_q)ᵀ on scaled coordinates u = ξ/h.
+        // Normal matrix A = Σ w_q P(u_q) P(u_q)ᵀ on scaled coordinates u = ξ/h (lower
+        // triangle, row-major m×m in a stack buffer).
         ws.basis.clear();
         ws.basis.resize(n * m, 0.0);
-        let mut a = DMatrix::<f64>::zeros(m, m);
+        let mut a = [0.0f64; MAX_TERMS * MAX_TERMS];
         let mut p = [0.0; MAX_TERMS];
         for q in 0..n {
             let u = [coords[q][0] * inv_h, coords[q][1] * inv_h];
@@ -180,52 +180,83 @@ pub fn fit_rows(
             for i in 0..m {
                 let wi = wq * p[i];
                 for j in 0..=i {
-                    a[(i, j)] += wi * p[j];
+                    a[i * m + j] += wi * p[j];
                 }
             }
         }
-        for i in 0..m {
-            for j in 0..i {
-                a[(j, i)] = a[(i, j)];
-            }
-        }
-        let max_diag = (0..m).map(|i| a[(i, i)]).fold(0.0, f64::max);
+        let max_diag = (0..m).map(|i| a[i * m + i]).fold(0.0, f64::max);
         if !(max_diag > 0.0) || !max_diag.is_finite() {
             continue;
         }
-        let Some(chol) = a.clone().cholesky() else {
-            continue;
-        };
-        let l = chol.l_dirty();
-        let min_pivot = (0..m)
-            .map(|i| l[(i, i)] * l[(i, i)])
-            .fold(f64::INFINITY, f64::min);
-        if !(min_pivot > params.rank_tol * max_diag) {
+        // In-place Cholesky A = L Lᵀ with the pivot test.
+        let mut ok = true;
+        for j in 0..m {
+            let mut d = a[j * m + j];
+            for k in 0..j {
+                d -= a[j * m + k] * a[j * m + k];
+            }
+            if !(d > params.rank_tol * max_diag) {
+                ok = false;
+                break;
+            }
+            let ljj = d.sqrt();
+            a[j * m + j] = ljj;
+            for i in j + 1..m {
+                let mut v = a[i * m + j];
+                for k in 0..j {
+                    v -= a[i * m + k] * a[j * m + k];
+                }
+                a[i * m + j] = v / ljj;
+            }
+        }
+        if !ok {
             continue;
         }
+        let solve = |r: usize| -> [f64; MAX_TERMS] {
+            // A c = e_r: forward (L y = e_r), then backward (Lᵀ c = y).
+            let mut c = [0.0; MAX_TERMS];
+            for i in 0..m {
+                let mut v = if i == r { 1.0 } else { 0.0 };
+                for k in 0..i {
+                    v -= a[i * m + k] * c[k];
+                }
+                c[i] = v / a[i * m + i];
+            }
+            for i in (0..m).rev() {
+                let mut v = c[i];
+                for k in i + 1..m {
+                    v -= a[k * m + i] * c[k];
+                }
+                c[i] = v / a[i * m + i];
+            }
+            c
+        };
         // Needed rows of A⁻¹ (A symmetric): c_r = A⁻¹ e_r for r in {0, 1..=dim, d2 indices}.
-        let mut targets: Vec<(usize, f64, Slot)> = vec![(0, 1.0, Slot::Value)];
+        let mut targets = [(0usize, 0.0f64, Slot::Value); 6];
+        let mut nt = 0;
+        targets[nt] = (0, 1.0, Slot::Value);
+        nt += 1;
         for k in 0..dim {
-            targets.push((1 + k, inv_h, Slot::D1(k)));
+            targets[nt] = (1 + k, inv_h, Slot::D1(k));
+            nt += 1;
         }
         if deg >= 2 {
             for k in 0..dim {
                 for l2 in k..dim {
                     let (idx, f) = second_derivative_index(dim, k, l2);
-                    targets.push((
+                    targets[nt] = (
                         idx,
                         f * inv_h * inv_h,
                         Slot::D2(DerivativeRows::d2_index(dim, k, l2)),
-                    ));
+                    );
+                    nt += 1;
                 }
             }
         }
         out.reset(n);
         out.dim = dim;
-        for (r, scale, slot) in targets {
-            let mut e = DVector::<f64>::zeros(m);
-            e[r] = 1.0;
-            let c = chol.solve(&e);
+        for &(r, scale, slot) in &targets[..nt] {
+            let c = solve(r);
             let row = match slot {
                 Slot::Value => &mut out.value,
                 Slot::D1(k) => &mut out.d1[k],
@@ -233,7 +264,7 @@ pub fn fit_rows(
             };
             for q in 0..n {
                 let pq = &ws.basis[q * m..(q + 1) * m];
-                let dot: f64 = c.iter().zip(pq).map(|(a, b)| a * b).sum();
+                let dot: f64 = c[..m].iter().zip(pq).map(|(a, b)| a * b).sum();
                 row[q] = scale * w[q] * dot;
             }
         }

@@ -162,3 +162,70 @@ fn validate_prints_json_with_the_error_split() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("unstable"));
 }
+
+#[test]
+fn mls_on_a_torus_matches_its_mean_curvature() {
+    // Torus x = ((R + r cos v) cos u, (R + r cos v) sin u, r sin v), sampled with density
+    // ∝ area by rejection on a low-discrepancy sequence. ∇²x = −2H n_out with
+    // H = (R + 2 r cos v) / (2 r (R + r cos v)).
+    let (big, small) = (1.0, 0.4);
+    let mut pts = Vec::new();
+    let mut uv = Vec::new();
+    let (a1, a2) = (0.754_877_666_246_692_7, 0.569_840_290_998_053_3); // R2 sequence
+    let mut i = 0u64;
+    while pts.len() < 20_000 {
+        i += 1;
+        let (s, t, acc) = (
+            (i as f64 * a1).fract(),
+            (i as f64 * a2).fract(),
+            ((i as f64) * 0.618_033_988_749_894_9).fract(),
+        );
+        let (u, v) = (
+            2.0 * std::f64::consts::PI * s,
+            2.0 * std::f64::consts::PI * t,
+        );
+        if acc > (big + small * v.cos()) / (big + small) {
+            continue;
+        }
+        let rho = big + small * v.cos();
+        pts.push([rho * u.cos(), rho * u.sin(), small * v.sin()]);
+        uv.push((u, v));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("torus.ply");
+    ply::write(
+        &input,
+        &PointCloud {
+            positions: pts.clone(),
+            scalars: vec![],
+        },
+    )
+    .unwrap();
+    let output = dir.path().join("out.ply");
+    let st = codim()
+        .args([
+            "mls",
+            "--input",
+            input.to_str().unwrap(),
+            "--h",
+            "0.12",
+            "--basis",
+            "quartic",
+        ])
+        .args(["--output", output.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = ply::read(&output).unwrap();
+    let col = |n: &str| &out.scalars.iter().find(|(m, _)| m == n).unwrap().1;
+    let mut worst = 0.0f64;
+    for (k, &(u, v)) in uv.iter().enumerate() {
+        let n_out = Vector3::new(v.cos() * u.cos(), v.cos() * u.sin(), v.sin());
+        let h = (big + 2.0 * small * v.cos()) / (2.0 * small * (big + small * v.cos()));
+        let kn = Vector3::new(col("kx")[k], col("ky")[k], col("kz")[k]);
+        let n = Vector3::new(col("nx")[k], col("ny")[k], col("nz")[k]);
+        assert!(n.dot(&n_out) > 0.99, "normal {k} not outward");
+        worst = worst.max((kn + 2.0 * h * n_out).norm() / (2.0 * h.abs()).max(1.0));
+    }
+    assert!(worst < 0.05, "worst relative curvature error {worst}");
+}

@@ -1,0 +1,87 @@
+//! `codim solve`: solve a MatrixMarket system with a named solver.
+
+use anyhow::{ensure, Result};
+use clap::Args;
+use codim::io::mtx;
+use codim::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SOLVER_NAMES};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct SolveArgs {
+    /// Matrix (MatrixMarket coordinate real general or symmetric).
+    #[arg(long)]
+    matrix: PathBuf,
+    /// Right-hand side (MatrixMarket array, or n×1 coordinate); default: all ones.
+    #[arg(long)]
+    rhs: Option<PathBuf>,
+    /// Solver: bicgstab-ilu0, gmres-ilu0, cg-ic0, cg-mic0, direct, … (see --help).
+    #[arg(long, default_value = "bicgstab-ilu0", help = format!("Solver, one of: {}", SOLVER_NAMES.join(", ")))]
+    solver: String,
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖.
+    #[arg(long, default_value_t = 1e-9)]
+    tol: f64,
+    /// Maximum iterations.
+    #[arg(long, default_value_t = 10_000)]
+    max_iter: usize,
+    /// GMRES restart length.
+    #[arg(long, default_value_t = 50)]
+    restart: usize,
+    /// Write the solution as MatrixMarket array.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print JSON (with the residual history).
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: SolveArgs) -> Result<()> {
+    ensure!(
+        a.tol > 0.0 && a.tol < 1.0,
+        "--tol {} must be in (0, 1)",
+        a.tol
+    );
+    let m = mtx::read_matrix(&a.matrix)?;
+    let b = match &a.rhs {
+        Some(p) => mtx::read_vector(p)?,
+        None => vec![1.0; m.rows()],
+    };
+    ensure!(
+        m.rows() == m.cols(),
+        "{}: the matrix is {}×{}, not square",
+        a.matrix.display(),
+        m.rows(),
+        m.cols()
+    );
+    ensure!(
+        b.len() == m.rows(),
+        "right-hand side has {} entries for a {}-row matrix",
+        b.len(),
+        m.rows()
+    );
+    let params = Params {
+        tol: a.tol,
+        max_iter: a.max_iter,
+        restart: a.restart,
+        ..Params::default()
+    };
+    let mut solver = by_name(&a.solver, params)?;
+    let t = std::time::Instant::now();
+    let csr = CsrMatrix::from_sprs(&m)?;
+    let convert = t.elapsed().as_secs_f64();
+    let (x, mut info) = solver.solve(&csr, &b)?;
+    info.setup_seconds += convert;
+    if let Some(p) = &a.out {
+        mtx::write_vector(p, &x)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        println!("solver          {}", info.solver);
+        println!("rows, nnz       {}, {}", csr.nrows(), csr.nnz());
+        println!("iterations      {}", info.iterations);
+        println!("rel. residual   {:.3e}", info.residual);
+        println!("setup seconds   {:.4}", info.setup_seconds);
+        println!("solve seconds   {:.4}", info.solve_seconds);
+    }
+    Ok(())
+}

@@ -1,0 +1,247 @@
+//! The solver layer's compressed-sparse-row matrix: `u32` column indices (12 bytes per
+//! non-zero instead of sprs's 16, which is what bounds a memory-bound SpMV), sorted columns,
+//! and a row-parallel SpMV that is bit-identical for any thread count.
+
+use super::{LinearOperator, SolveError};
+use rayon::prelude::*;
+use sprs::CsMat;
+
+/// A square or rectangular CSR matrix with sorted, unique column indices per row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsrMatrix {
+    nrows: usize,
+    ncols: usize,
+    /// Row starts, length `nrows + 1`.
+    pub indptr: Vec<usize>,
+    /// Column indices.
+    pub indices: Vec<u32>,
+    /// Values.
+    pub values: Vec<f64>,
+    /// Row blocks of about equal non-zeros for parallel loops.
+    blocks: Vec<usize>,
+}
+
+impl CsrMatrix {
+    /// From raw parts. Rows must have strictly increasing column indices.
+    ///
+    /// # Errors
+    /// [`SolveError::Dimension`] on inconsistent parts; [`SolveError::NonFinite`] on NaN/inf.
+    pub fn from_parts(
+        nrows: usize,
+        ncols: usize,
+        indptr: Vec<usize>,
+        indices: Vec<u32>,
+        values: Vec<f64>,
+    ) -> Result<Self, SolveError> {
+        let bad = || SolveError::Dimension {
+            rows: nrows,
+            cols: ncols,
+            rhs: indptr.len(),
+            x: indices.len(),
+        };
+        if indptr.len() != nrows + 1
+            || indices.len() != values.len()
+            || indptr[nrows] != indices.len()
+            || indptr[0] != 0
+        {
+            return Err(bad());
+        }
+        for i in 0..nrows {
+            let r = &indices[indptr[i]..indptr[i + 1]];
+            if indptr[i] > indptr[i + 1]
+                || r.windows(2).any(|w| w[0] >= w[1])
+                || r.last().is_some_and(|&c| c as usize >= ncols)
+            {
+                return Err(bad());
+            }
+        }
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite("the matrix".into()));
+        }
+        let blocks = partition(&indptr, 256);
+        Ok(Self {
+            nrows,
+            ncols,
+            indptr,
+            indices,
+            values,
+            blocks,
+        })
+    }
+
+    /// Convert an sprs matrix (CSR or CSC), summing duplicates.
+    ///
+    /// # Errors
+    /// As [`CsrMatrix::from_parts`]; a matrix with more than 2³² columns is rejected.
+    pub fn from_sprs(a: &CsMat<f64>) -> Result<Self, SolveError> {
+        let a = if a.is_csr() { a.clone() } else { a.to_csr() };
+        let (nrows, ncols) = a.shape();
+        if ncols > u32::MAX as usize {
+            return Err(SolveError::Dimension {
+                rows: nrows,
+                cols: ncols,
+                rhs: 0,
+                x: 0,
+            });
+        }
+        let mut indptr = Vec::with_capacity(nrows + 1);
+        let mut indices = Vec::with_capacity(a.nnz());
+        let mut values = Vec::with_capacity(a.nnz());
+        indptr.push(0);
+        for row in a.outer_iterator() {
+            let mut entries: Vec<(usize, f64)> = row.iter().map(|(j, &v)| (j, v)).collect();
+            entries.sort_by_key(|e| e.0);
+            for (j, v) in entries {
+                if indices.len() > *indptr.last().unwrap_or(&0)
+                    && indices.last() == Some(&(j as u32))
+                {
+                    *values.last_mut().expect("non-empty") += v;
+                } else {
+                    indices.push(j as u32);
+                    values.push(v);
+                }
+            }
+            indptr.push(indices.len());
+        }
+        Self::from_parts(nrows, ncols, indptr, indices, values)
+    }
+
+    /// Back to sprs (usize indices).
+    pub fn to_sprs(&self) -> CsMat<f64> {
+        CsMat::new(
+            (self.nrows, self.ncols),
+            self.indptr.clone(),
+            self.indices.iter().map(|&c| c as usize).collect(),
+            self.values.clone(),
+        )
+    }
+
+    /// From triplets `(row, col, value)`, duplicates summed.
+    ///
+    /// # Errors
+    /// As [`CsrMatrix::from_parts`].
+    pub fn from_triplets(
+        nrows: usize,
+        ncols: usize,
+        t: &[(usize, usize, f64)],
+    ) -> Result<Self, SolveError> {
+        let mut tri = sprs::TriMat::with_capacity((nrows, ncols), t.len());
+        for &(i, j, v) in t {
+            tri.add_triplet(i, j, v);
+        }
+        Self::from_sprs(&tri.to_csr())
+    }
+
+    /// Rows.
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+    /// Columns.
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+    /// Stored non-zeros.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Row `i` as (columns, values).
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let (s, e) = (self.indptr[i], self.indptr[i + 1]);
+        (&self.indices[s..e], &self.values[s..e])
+    }
+
+    /// The diagonal (0 where not stored).
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.nrows)
+            .map(|i| {
+                let (c, v) = self.row(i);
+                c.binary_search(&(i as u32)).map(|k| v[k]).unwrap_or(0.0)
+            })
+            .collect()
+    }
+
+    /// Is the matrix structurally and numerically symmetric to `rel_tol` (relative to the
+    /// largest entry)?
+    pub fn is_symmetric(&self, rel_tol: f64) -> bool {
+        if self.nrows != self.ncols {
+            return false;
+        }
+        let scale = self.values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        (0..self.nrows).into_par_iter().all(|i| {
+            let (c, v) = self.row(i);
+            c.iter().zip(v).all(|(&j, &a)| {
+                let (cj, vj) = self.row(j as usize);
+                match cj.binary_search(&(i as u32)) {
+                    Ok(k) => (vj[k] - a).abs() <= rel_tol * scale,
+                    Err(_) => a.abs() <= rel_tol * scale,
+                }
+            })
+        })
+    }
+
+    /// Memory traffic of one SpMV `y = A x` in bytes, streaming every array once:
+    /// values (8 B) + column indices (4 B) per non-zero, row pointers (8 B) per row, and
+    /// `x` read once and `y` written once (8 B per entry each). The lower bound on time is this
+    /// divided by the memory bandwidth.
+    pub fn spmv_bytes(&self) -> usize {
+        self.nnz() * 12 + (self.nrows + 1) * 8 + self.ncols * 8 + self.nrows * 8
+    }
+
+    /// `y[rows] = A[rows] x` for one block (serial).
+    #[inline]
+    pub(crate) fn spmv_rows(&self, rows: std::ops::Range<usize>, x: &[f64], y: &mut [f64]) {
+        let ip = &self.indptr;
+        let idx = &self.indices;
+        let val = &self.values;
+        for (k, i) in rows.enumerate() {
+            let mut acc = 0.0;
+            for p in ip[i]..ip[i + 1] {
+                // SAFETY: column indices were checked < ncols = x.len() in from_parts and
+                // apply() asserts x.len().
+                acc += val[p] * unsafe { *x.get_unchecked(*idx.get_unchecked(p) as usize) };
+            }
+            y[k] = acc;
+        }
+    }
+}
+
+/// Row boundaries splitting `indptr` into blocks of about `nnz / (parts)` non-zeros, with at
+/// least `min_rows` rows, independent of the thread count.
+fn partition(indptr: &[usize], min_rows: usize) -> Vec<usize> {
+    let n = indptr.len() - 1;
+    let nnz = indptr[n];
+    let target = (nnz / 256).max(4096);
+    let mut b = vec![0];
+    let mut last = 0;
+    for i in 1..n {
+        if indptr[i] - indptr[last] >= target && i - last >= min_rows {
+            b.push(i);
+            last = i;
+        }
+    }
+    b.push(n);
+    b
+}
+
+impl LinearOperator for CsrMatrix {
+    fn dim(&self) -> usize {
+        self.nrows
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), self.ncols, "spmv: x has the wrong length");
+        assert_eq!(y.len(), self.nrows, "spmv: y has the wrong length");
+        let blocks = &self.blocks;
+        let mut parts: Vec<&mut [f64]> = Vec::with_capacity(blocks.len());
+        let mut rest = y;
+        for w in blocks.windows(2) {
+            let (a, b) = rest.split_at_mut(w[1] - w[0]);
+            parts.push(a);
+            rest = b;
+        }
+        parts.into_par_iter().enumerate().for_each(|(k, yb)| {
+            self.spmv_rows(blocks[k]..blocks[k + 1], x, yb);
+        });
+    }
+}

@@ -1,0 +1,602 @@
+//! Krylov solvers over a [`LinearOperator`] and a [`Preconditioner`]: BiCGSTAB, restarted
+//! GMRES(m) and CG, as free functions (operator form, for block systems applied without
+//! assembly) and as [`LinearSolver`]s over an assembled [`CsrMatrix`].
+//!
+//! Departures from the textbook (documented as sprs does):
+//! - **BiCGSTAB** (van der Vorst 1992; Saad Alg. 7.7), right-preconditioned. On a breakdown
+//!   (`|ρ| ≤ 1e-30 ‖r̂‖‖r‖` or `ω = 0`) the shadow residual is reset to the current residual
+//!   and the recursion restarts, at most 5 times, then [`SolveError::Breakdown`]. Vector
+//!   updates are fused (one pass computes `s` and `‖s‖`, another `x`, `r`, `‖r‖`, `r̂·r`).
+//! - **GMRES(m)** (Saad Alg. 6.11), right-preconditioned, modified Gram–Schmidt, Givens
+//!   rotations; the true residual is recomputed at each restart.
+//! - **CG** (Saad Alg. 9.1), preconditioned; `pᵀAp ≤ 0` is reported as
+//!   [`SolveError::NotSpd`].
+//! - Every solver recomputes `‖b − A x‖` before declaring convergence, returns
+//!   [`SolveError::Stagnation`] when the best residual has not fallen by
+//!   `Params::stagnation_factor` in `Params::stagnation_window` iterations, and never leaves a
+//!   non-finite `x` (on a non-finite value `x` is restored to the initial guess).
+
+use super::csr::CsrMatrix;
+use super::precond::{Preconditioner, PreconditionerKind};
+use super::vector::{self, CHUNK};
+use super::{LinearOperator, LinearSolver, Params, SolveError, SolveInfo};
+use rayon::prelude::*;
+
+struct Monitor<'a> {
+    solver: &'a str,
+    params: &'a Params,
+    best: f64,
+    best_at: usize,
+    history: Vec<f64>,
+}
+
+impl<'a> Monitor<'a> {
+    fn new(solver: &'a str, params: &'a Params) -> Self {
+        Self {
+            solver,
+            params,
+            best: f64::INFINITY,
+            best_at: 0,
+            history: Vec::new(),
+        }
+    }
+    /// Record the residual of iteration `it`; error on stagnation or non-finite values.
+    fn record(&mut self, it: usize, res: f64) -> Result<(), SolveError> {
+        if !res.is_finite() {
+            return Err(SolveError::NonFinite(format!(
+                "the {} iteration",
+                self.solver
+            )));
+        }
+        if self.params.history {
+            self.history.push(res);
+        }
+        if res < self.best * self.params.stagnation_factor {
+            self.best = res;
+            self.best_at = it;
+        } else if it - self.best_at >= self.params.stagnation_window {
+            return Err(SolveError::Stagnation {
+                solver: self.solver.into(),
+                iterations: it,
+                residual: self.best,
+            });
+        }
+        Ok(())
+    }
+    fn not_converged(&self, it: usize, res: f64) -> SolveError {
+        SolveError::NotConverged {
+            solver: self.solver.into(),
+            iterations: it,
+            residual: res,
+            tol: self.params.tol,
+        }
+    }
+}
+
+fn true_residual<A: LinearOperator + ?Sized>(a: &A, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
+    a.apply(x, r);
+    vector::fused_sum(b.len(), |rg| {
+        let mut s = 0.0;
+        // SAFETY-free: index within bounds of the chunk range.
+        for i in rg {
+            s += (b[i] - r[i]) * (b[i] - r[i]);
+        }
+        s
+    })
+    .sqrt()
+}
+
+/// BiCGSTAB on `a x = b` with right preconditioner `m`; `x` holds the guess.
+///
+/// # Errors
+/// See the module docs.
+pub fn bicgstab<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+    a: &A,
+    m: &P,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+) -> Result<SolveInfo, SolveError> {
+    let n = b.len();
+    let x0 = x.to_vec();
+    let res = bicgstab_inner(a, m, b, x, params, name, n);
+    if res.is_err() && !x.iter().all(|v| v.is_finite()) {
+        x.copy_from_slice(&x0);
+    }
+    res
+}
+
+#[allow(clippy::too_many_arguments)]
+fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+    a: &A,
+    m: &P,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+    n: usize,
+) -> Result<SolveInfo, SolveError> {
+    let mut mon = Monitor::new(name, params);
+    let bnorm = vector::norm(b);
+    if !bnorm.is_finite() {
+        return Err(SolveError::NonFinite("the right-hand side".into()));
+    }
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(SolveInfo {
+            solver: name.into(),
+            ..SolveInfo::default()
+        });
+    }
+    let mut r = vec![0.0; n];
+    let rn = true_residual(a, b, x, &mut r);
+    a.apply(x, &mut r);
+    r.par_chunks_mut(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .for_each(|(r, b)| {
+            for i in 0..r.len() {
+                r[i] = b[i] - r[i];
+            }
+        });
+    if rn / bnorm <= params.tol {
+        return Ok(SolveInfo {
+            solver: name.into(),
+            residual: rn / bnorm,
+            ..SolveInfo::default()
+        });
+    }
+    let mut rhat = r.clone();
+    let (mut p, mut v, mut s, mut t) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut phat, mut shat) = (vec![0.0; n], vec![0.0; n]);
+    let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+    let mut rho_new = vector::dot(&rhat, &r);
+    let mut rnorm = rn;
+    let mut restarts = 0;
+    let mut it = 0;
+    while it < params.max_iter {
+        let rhn = vector::norm(&rhat);
+        if rho_new.abs() <= 1e-30 * rhn * rnorm || omega == 0.0 {
+            restarts += 1;
+            if restarts > 5 {
+                return Err(SolveError::Breakdown {
+                    solver: name.into(),
+                    restarts,
+                    residual: rnorm / bnorm,
+                });
+            }
+            vector::copy(&r, &mut rhat);
+            p.iter_mut().for_each(|v| *v = 0.0);
+            v.iter_mut().for_each(|v| *v = 0.0);
+            rho = 1.0;
+            alpha = 1.0;
+            omega = 1.0;
+            rho_new = vector::dot(&rhat, &r);
+            continue;
+        }
+        it += 1;
+        let beta = (rho_new / rho) * (alpha / omega);
+        rho = rho_new;
+        // p = r + β (p − ω v)
+        p.par_chunks_mut(CHUNK)
+            .zip(r.par_chunks(CHUNK))
+            .zip(v.par_chunks(CHUNK))
+            .for_each(|((p, r), v)| {
+                for i in 0..p.len() {
+                    p[i] = r[i] + beta * (p[i] - omega * v[i]);
+                }
+            });
+        m.apply(&p, &mut phat);
+        a.apply(&phat, &mut v);
+        let rv = vector::dot(&rhat, &v);
+        if rv == 0.0 || !rv.is_finite() {
+            omega = 0.0;
+            continue;
+        }
+        alpha = rho / rv;
+        // s = r − α v, ‖s‖²
+        let ss: f64 = s
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks(CHUNK))
+            .zip(v.par_chunks(CHUNK))
+            .map(|((s, r), v)| {
+                let mut acc = 0.0;
+                for i in 0..s.len() {
+                    s[i] = r[i] - alpha * v[i];
+                    acc += s[i] * s[i];
+                }
+                acc
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        if ss.sqrt() / bnorm <= params.tol {
+            vector::axpy(alpha, &phat, x);
+            let tr = true_residual(a, b, x, &mut t) / bnorm;
+            if tr <= params.tol {
+                mon.record(it, tr)?;
+                return Ok(SolveInfo {
+                    solver: name.into(),
+                    iterations: it,
+                    residual: tr,
+                    history: mon.history,
+                    ..SolveInfo::default()
+                });
+            }
+            // The recursion drifted: restart from the true residual.
+            vector::axpy(-alpha, &phat, x);
+        }
+        m.apply(&s, &mut shat);
+        a.apply(&shat, &mut t);
+        let (ts, tt) = t
+            .par_chunks(CHUNK)
+            .zip(s.par_chunks(CHUNK))
+            .map(|(t, s)| {
+                let (mut a1, mut a2) = (0.0, 0.0);
+                for i in 0..t.len() {
+                    a1 += t[i] * s[i];
+                    a2 += t[i] * t[i];
+                }
+                (a1, a2)
+            })
+            .collect::<Vec<(f64, f64)>>()
+            .iter()
+            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1));
+        omega = if tt > 0.0 { ts / tt } else { 0.0 };
+        if !omega.is_finite() || !alpha.is_finite() {
+            return Err(SolveError::NonFinite(format!("the {name} iteration")));
+        }
+        // x += α p̂ + ω ŝ; r = s − ω t; ‖r‖², r̂·r
+        let (rr, rhr) = x
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .zip(phat.par_chunks(CHUNK))
+            .zip(shat.par_chunks(CHUNK))
+            .zip(s.par_chunks(CHUNK))
+            .zip(t.par_chunks(CHUNK))
+            .zip(rhat.par_chunks(CHUNK))
+            .map(|((((((x, r), ph), sh), s), t), rh)| {
+                let (mut a1, mut a2) = (0.0, 0.0);
+                for i in 0..x.len() {
+                    x[i] += alpha * ph[i] + omega * sh[i];
+                    r[i] = s[i] - omega * t[i];
+                    a1 += r[i] * r[i];
+                    a2 += rh[i] * r[i];
+                }
+                (a1, a2)
+            })
+            .collect::<Vec<(f64, f64)>>()
+            .iter()
+            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1));
+        rnorm = rr.sqrt();
+        rho_new = rhr;
+        mon.record(it, rnorm / bnorm)?;
+        if rnorm / bnorm <= params.tol {
+            let tr = true_residual(a, b, x, &mut t) / bnorm;
+            if tr <= params.tol {
+                return Ok(SolveInfo {
+                    solver: name.into(),
+                    iterations: it,
+                    residual: tr,
+                    history: mon.history,
+                    ..SolveInfo::default()
+                });
+            }
+            // Replace the drifted recursive residual by the true one and go on.
+            a.apply(x, &mut r);
+            for i in 0..n {
+                r[i] = b[i] - r[i];
+            }
+            rnorm = vector::norm(&r);
+            rho_new = vector::dot(&rhat, &r);
+        }
+    }
+    let tr = true_residual(a, b, x, &mut t) / bnorm;
+    Err(mon.not_converged(it, tr))
+}
+
+/// Preconditioned CG on SPD `a`; `x` holds the guess.
+///
+/// # Errors
+/// See the module docs; [`SolveError::NotSpd`] when `pᵀAp ≤ 0`.
+pub fn cg<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+    a: &A,
+    m: &P,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+) -> Result<SolveInfo, SolveError> {
+    let n = b.len();
+    let x0 = x.to_vec();
+    let mut mon = Monitor::new(name, params);
+    let bnorm = vector::norm(b);
+    if !bnorm.is_finite() {
+        return Err(SolveError::NonFinite("the right-hand side".into()));
+    }
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(SolveInfo {
+            solver: name.into(),
+            ..SolveInfo::default()
+        });
+    }
+    let mut r = vec![0.0; n];
+    a.apply(x, &mut r);
+    r.par_chunks_mut(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .for_each(|(r, b)| {
+            for i in 0..r.len() {
+                r[i] = b[i] - r[i];
+            }
+        });
+    let mut z = vec![0.0; n];
+    let mut q = vec![0.0; n];
+    m.apply(&r, &mut z);
+    let mut p = z.clone();
+    let mut rz = vector::dot(&r, &z);
+    let mut it = 0;
+    let fail = |x: &mut [f64], e: SolveError| {
+        if !x.iter().all(|v| v.is_finite()) {
+            x.copy_from_slice(&x0);
+        }
+        Err(e)
+    };
+    while it < params.max_iter {
+        it += 1;
+        a.apply(&p, &mut q);
+        let pq = vector::dot(&p, &q);
+        if !(pq > 0.0) {
+            return fail(
+                x,
+                SolveError::NotSpd {
+                    solver: name.into(),
+                    detail: format!("pᵀAp = {pq:e} at iteration {it}"),
+                },
+            );
+        }
+        let alpha = rz / pq;
+        let rr: f64 = x
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .zip(p.par_chunks(CHUNK))
+            .zip(q.par_chunks(CHUNK))
+            .map(|(((x, r), p), q)| {
+                let mut acc = 0.0;
+                for i in 0..x.len() {
+                    x[i] += alpha * p[i];
+                    r[i] -= alpha * q[i];
+                    acc += r[i] * r[i];
+                }
+                acc
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        let res = rr.sqrt() / bnorm;
+        if let Err(e) = mon.record(it, res) {
+            return fail(x, e);
+        }
+        if res <= params.tol {
+            let tr = true_residual(a, b, x, &mut q) / bnorm;
+            if tr <= params.tol {
+                return Ok(SolveInfo {
+                    solver: name.into(),
+                    iterations: it,
+                    residual: tr,
+                    history: mon.history,
+                    ..SolveInfo::default()
+                });
+            }
+            a.apply(x, &mut r);
+            for i in 0..n {
+                r[i] = b[i] - r[i];
+            }
+        }
+        m.apply(&r, &mut z);
+        let rz_new = vector::dot(&r, &z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        vector::xpby(&z, beta, &mut p);
+    }
+    let tr = true_residual(a, b, x, &mut q) / bnorm;
+    fail(x, mon.not_converged(it, tr))
+}
+
+/// Restarted, right-preconditioned GMRES(m); `x` holds the guess.
+///
+/// # Errors
+/// See the module docs.
+pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+    a: &A,
+    m: &P,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+) -> Result<SolveInfo, SolveError> {
+    let n = b.len();
+    let x0 = x.to_vec();
+    let restart = params.restart.max(1);
+    let mut mon = Monitor::new(name, params);
+    let bnorm = vector::norm(b);
+    if !bnorm.is_finite() {
+        return Err(SolveError::NonFinite("the right-hand side".into()));
+    }
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(SolveInfo {
+            solver: name.into(),
+            ..SolveInfo::default()
+        });
+    }
+    let mut basis: Vec<Vec<f64>> = (0..=restart).map(|_| vec![0.0; n]).collect();
+    let mut h = vec![vec![0.0; restart]; restart + 1];
+    let (mut cs, mut sn, mut g) = (
+        vec![0.0; restart],
+        vec![0.0; restart],
+        vec![0.0; restart + 1],
+    );
+    let mut w = vec![0.0; n];
+    let mut zt = vec![0.0; n];
+    let mut it = 0;
+    let fail = |x: &mut [f64], e: SolveError| {
+        if !x.iter().all(|v| v.is_finite()) {
+            x.copy_from_slice(&x0);
+        }
+        Err(e)
+    };
+    loop {
+        // r = b − A x
+        a.apply(x, &mut w);
+        for i in 0..n {
+            basis[0][i] = b[i] - w[i];
+        }
+        let beta = vector::norm(&basis[0]);
+        if beta / bnorm <= params.tol {
+            return Ok(SolveInfo {
+                solver: name.into(),
+                iterations: it,
+                residual: beta / bnorm,
+                history: mon.history,
+                ..SolveInfo::default()
+            });
+        }
+        if it >= params.max_iter {
+            return fail(x, mon.not_converged(it, beta / bnorm));
+        }
+        let inv = 1.0 / beta;
+        basis[0].par_iter_mut().for_each(|v| *v *= inv);
+        g.iter_mut().for_each(|v| *v = 0.0);
+        g[0] = beta;
+        let mut k_used = 0;
+        for k in 0..restart {
+            if it >= params.max_iter {
+                break;
+            }
+            it += 1;
+            m.apply(&basis[k], &mut zt);
+            a.apply(&zt, &mut w);
+            for j in 0..=k {
+                let hj = vector::dot(&w, &basis[j]);
+                h[j][k] = hj;
+                vector::axpy(-hj, &basis[j], &mut w);
+            }
+            let hn = vector::norm(&w);
+            h[k + 1][k] = hn;
+            if hn > 0.0 {
+                let inv = 1.0 / hn;
+                let (_, tail) = basis.split_at_mut(k + 1);
+                tail[0]
+                    .par_iter_mut()
+                    .zip(w.par_iter())
+                    .for_each(|(v, w)| *v = w * inv);
+            }
+            for j in 0..k {
+                let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
+                h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
+                h[j][k] = t;
+            }
+            let d = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
+            if d == 0.0 {
+                return fail(
+                    x,
+                    SolveError::Breakdown {
+                        solver: name.into(),
+                        restarts: 0,
+                        residual: g[k].abs() / bnorm,
+                    },
+                );
+            }
+            cs[k] = h[k][k] / d;
+            sn[k] = h[k + 1][k] / d;
+            h[k][k] = d;
+            h[k + 1][k] = 0.0;
+            g[k + 1] = -sn[k] * g[k];
+            g[k] *= cs[k];
+            k_used = k + 1;
+            let res = g[k + 1].abs() / bnorm;
+            if let Err(e) = mon.record(it, res) {
+                return fail(x, e);
+            }
+            if res <= params.tol || hn == 0.0 {
+                break;
+            }
+        }
+        // y = H⁻¹ g; x += M⁻¹ V y.
+        let mut y = vec![0.0; k_used];
+        for i in (0..k_used).rev() {
+            let mut s = g[i];
+            for j in i + 1..k_used {
+                s -= h[i][j] * y[j];
+            }
+            y[i] = s / h[i][i];
+        }
+        w.iter_mut().for_each(|v| *v = 0.0);
+        for (j, yj) in y.iter().enumerate() {
+            vector::axpy(*yj, &basis[j], &mut w);
+        }
+        m.apply(&w, &mut zt);
+        vector::axpy(1.0, &zt, x);
+        if !x.iter().all(|v| v.is_finite()) {
+            return fail(x, SolveError::NonFinite(format!("the {name} iteration")));
+        }
+    }
+}
+
+macro_rules! krylov_solver {
+    ($(#[$m:meta])* $name:ident, $f:ident, $base:expr) => {
+        $(#[$m])*
+        pub struct $name {
+            /// Parameters.
+            pub params: Params,
+            /// Preconditioner kind.
+            pub kind: PreconditionerKind,
+            precond: Option<Box<dyn Preconditioner>>,
+        }
+
+        impl $name {
+            /// With the given parameters and preconditioner.
+            pub fn new(params: Params, kind: PreconditionerKind) -> Self {
+                Self { params, kind, precond: None }
+            }
+        }
+
+        impl LinearSolver for $name {
+            fn name(&self) -> String {
+                format!("{}{}", $base, self.kind.suffix())
+            }
+            fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
+                if a.nrows() != a.ncols() {
+                    return Err(SolveError::Dimension { rows: a.nrows(), cols: a.ncols(), rhs: 0, x: 0 });
+                }
+                if let Some(p) = self.precond.as_mut() {
+                    if p.refactor(a)? {
+                        return Ok(());
+                    }
+                }
+                self.precond = Some(self.kind.build(a)?);
+                Ok(())
+            }
+            fn solve_prepared(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
+                super::check_dims(a, b, x)?;
+                if self.precond.is_none() {
+                    self.setup(a)?;
+                }
+                let name = self.name();
+                let p = self.precond.as_deref().expect("set up above");
+                $f(a, p, b, x, &self.params, &name)
+            }
+        }
+    };
+}
+
+krylov_solver!(
+    /// BiCGSTAB over an assembled matrix (non-symmetric systems).
+    Bicgstab, bicgstab, "bicgstab");
+krylov_solver!(
+    /// Restarted GMRES(m) over an assembled matrix.
+    Gmres, gmres, "gmres");
+krylov_solver!(
+    /// Preconditioned CG over an assembled SPD matrix.
+    Cg, cg, "cg");

@@ -1,0 +1,415 @@
+//! Preconditioners `z = M⁻¹ r`: identity, Jacobi, ILU(0), and IC(0)/MIC(0) for CG.
+//!
+//! ILU(0) (Saad §10.3.2) keeps the sparsity pattern of `A`: `A ≈ L U`, `L` unit lower, `U`
+//! upper. For a symmetric `A` it yields `U = D Lᵀ`, i.e. the IC(0) factor `L D Lᵀ`, so
+//! [`Ic0`] is ILU(0) with a positive-pivot check (SPD), and MIC(0) adds the dropped fill to
+//! the diagonal (factor ω = 0.97; Bridson, *Fluid Simulation for Computer Graphics*, §5.2),
+//! with the safeguard that a pivot below ¼ of `a_ii` falls back to `a_ii`.
+//!
+//! The triangular solves are level-scheduled (Saad §11.6.1): rows whose dependencies are
+//! done form a level and are solved in parallel; each row is computed the same way whatever
+//! the thread count, so results are bit-identical for 1 and 2 threads.
+
+use super::csr::CsrMatrix;
+use super::vector::SyncPtr;
+use super::SolveError;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// `z = M⁻¹ r`.
+pub trait Preconditioner: Send + Sync {
+    /// Apply the preconditioner.
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+    /// Short name.
+    fn name(&self) -> &'static str;
+    /// Refresh the numeric values for a matrix with the same pattern; returns false if the
+    /// pattern differs (the caller then builds a new one).
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError>;
+}
+
+/// Which preconditioner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PreconditionerKind {
+    /// `M = I`.
+    Identity,
+    /// `M = diag(A)`.
+    Jacobi,
+    /// Incomplete LU with zero fill.
+    Ilu0,
+    /// Incomplete Cholesky with zero fill (SPD).
+    Ic0,
+    /// Modified incomplete Cholesky (SPD, diagonal compensation ω = 0.97).
+    Mic0,
+}
+
+impl PreconditionerKind {
+    /// Suffix used in solver names.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            PreconditionerKind::Identity => "",
+            PreconditionerKind::Jacobi => "-jacobi",
+            PreconditionerKind::Ilu0 => "-ilu0",
+            PreconditionerKind::Ic0 => "-ic0",
+            PreconditionerKind::Mic0 => "-mic0",
+        }
+    }
+
+    /// Build it for `a`.
+    ///
+    /// # Errors
+    /// [`SolveError::Singular`] for a zero pivot; [`SolveError::NotSpd`] for a non-positive
+    /// IC pivot.
+    pub fn build(self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, SolveError> {
+        Ok(match self {
+            PreconditionerKind::Identity => Box::new(Identity),
+            PreconditionerKind::Jacobi => Box::new(Jacobi::new(a)?),
+            PreconditionerKind::Ilu0 => Box::new(Ilu0::new(a)?),
+            PreconditionerKind::Ic0 => Box::new(Ic0::new(a, 0.0)?),
+            PreconditionerKind::Mic0 => Box::new(Ic0::new(a, 0.97)?),
+        })
+    }
+}
+
+/// `M = I`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Identity;
+
+impl Preconditioner for Identity {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        super::vector::copy(r, z);
+    }
+    fn name(&self) -> &'static str {
+        "identity"
+    }
+    fn refactor(&mut self, _a: &CsrMatrix) -> Result<bool, SolveError> {
+        Ok(true)
+    }
+}
+
+/// `M = diag(A)`.
+#[derive(Debug, Clone)]
+pub struct Jacobi {
+    inv_diag: Vec<f64>,
+}
+
+impl Jacobi {
+    /// # Errors
+    /// [`SolveError::Singular`] for a zero diagonal entry.
+    pub fn new(a: &CsrMatrix) -> Result<Self, SolveError> {
+        let d = a.diagonal();
+        if let Some(i) = d.iter().position(|&v| v == 0.0) {
+            return Err(SolveError::Singular {
+                detail: format!("zero diagonal entry in row {i} (Jacobi)"),
+            });
+        }
+        Ok(Self {
+            inv_diag: d.iter().map(|v| 1.0 / v).collect(),
+        })
+    }
+}
+
+impl Preconditioner for Jacobi {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.par_chunks_mut(super::vector::CHUNK)
+            .zip(r.par_chunks(super::vector::CHUNK))
+            .zip(self.inv_diag.par_chunks(super::vector::CHUNK))
+            .for_each(|((z, r), d)| {
+                for i in 0..z.len() {
+                    z[i] = r[i] * d[i];
+                }
+            });
+    }
+    fn name(&self) -> &'static str {
+        "jacobi"
+    }
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
+        *self = Self::new(a)?;
+        Ok(true)
+    }
+}
+
+/// Level schedule of a triangular sweep: rows grouped by dependency depth.
+#[derive(Debug, Clone)]
+struct Levels {
+    /// Rows in level order.
+    rows: Vec<u32>,
+    /// Level boundaries into `rows`.
+    bounds: Vec<usize>,
+}
+
+impl Levels {
+    fn mean_width(&self) -> f64 {
+        self.rows.len() as f64 / (self.bounds.len() - 1).max(1) as f64
+    }
+}
+
+/// ILU(0) factors: `L` (strict lower, unit diagonal implied) and `U` (strict upper) in `A`'s
+/// pattern, and `1/u_ii`.
+#[derive(Debug, Clone)]
+pub struct Ilu0 {
+    n: usize,
+    /// Pattern of `A` (to detect a pattern change).
+    indptr: Vec<usize>,
+    indices: Vec<u32>,
+    /// Factor values in `A`'s pattern (L below the diagonal, U on and above).
+    lu: Vec<f64>,
+    /// Position of the diagonal in each row.
+    diag: Vec<usize>,
+    inv_diag: Vec<f64>,
+    lower: Levels,
+    upper: Levels,
+    /// MIC ω (0 = plain ILU(0)/IC(0)).
+    omega: f64,
+    spd: bool,
+}
+
+impl Ilu0 {
+    /// Factor `a` (square, with a stored non-zero diagonal).
+    ///
+    /// # Errors
+    /// [`SolveError::Singular`] for a missing or zero pivot.
+    pub fn new(a: &CsrMatrix) -> Result<Self, SolveError> {
+        Self::with_options(a, 0.0, false)
+    }
+
+    fn with_options(a: &CsrMatrix, omega: f64, spd: bool) -> Result<Self, SolveError> {
+        let n = a.nrows();
+        if a.ncols() != n {
+            return Err(SolveError::Dimension {
+                rows: n,
+                cols: a.ncols(),
+                rhs: 0,
+                x: 0,
+            });
+        }
+        let mut diag = Vec::with_capacity(n);
+        for i in 0..n {
+            let (c, _) = a.row(i);
+            match c.binary_search(&(i as u32)) {
+                Ok(k) => diag.push(a.indptr[i] + k),
+                Err(_) => {
+                    return Err(SolveError::Singular {
+                        detail: format!("row {i} has no stored diagonal entry (ILU(0) needs one)"),
+                    })
+                }
+            }
+        }
+        let lower = schedule(a, &diag, true);
+        let upper = schedule(a, &diag, false);
+        let mut me = Self {
+            n,
+            indptr: a.indptr.clone(),
+            indices: a.indices.clone(),
+            lu: a.values.clone(),
+            diag,
+            inv_diag: vec![0.0; n],
+            lower,
+            upper,
+            omega,
+            spd,
+        };
+        me.factor(a)?;
+        Ok(me)
+    }
+
+    fn factor(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
+        let n = self.n;
+        self.lu.copy_from_slice(&a.values);
+        let ip = &self.indptr;
+        let idx = &self.indices;
+        let mut pos = vec![usize::MAX; n];
+        let lu = &mut self.lu;
+        for i in 0..n {
+            let (s, e) = (ip[i], ip[i + 1]);
+            for p in s..e {
+                pos[idx[p] as usize] = p;
+            }
+            let a_ii = lu[self.diag[i]];
+            let mut dropped = 0.0;
+            for p in s..self.diag[i] {
+                let k = idx[p] as usize;
+                let lik = lu[p] / lu[self.diag[k]];
+                lu[p] = lik;
+                for q in self.diag[k] + 1..ip[k + 1] {
+                    let j = idx[q] as usize;
+                    let upd = lik * lu[q];
+                    match pos[j] {
+                        usize::MAX => dropped += upd,
+                        t => lu[t] -= upd,
+                    }
+                }
+            }
+            if self.omega != 0.0 {
+                lu[self.diag[i]] -= self.omega * dropped;
+                if lu[self.diag[i]] < 0.25 * a_ii {
+                    lu[self.diag[i]] = a_ii;
+                }
+            }
+            let d = lu[self.diag[i]];
+            if self.spd && !(d > 0.0) {
+                return Err(SolveError::NotSpd {
+                    solver: "ic0".into(),
+                    detail: format!("pivot {d:e} ≤ 0 in row {i}"),
+                });
+            }
+            if d == 0.0 || !d.is_finite() {
+                return Err(SolveError::Singular {
+                    detail: format!("zero or non-finite ILU(0) pivot in row {i}"),
+                });
+            }
+            self.inv_diag[i] = 1.0 / d;
+            for p in s..e {
+                pos[idx[p] as usize] = usize::MAX;
+            }
+        }
+        Ok(())
+    }
+
+    fn same_pattern(&self, a: &CsrMatrix) -> bool {
+        a.nrows() == self.n && a.indptr == self.indptr && a.indices == self.indices
+    }
+
+    /// Forward then backward sweep.
+    fn sweep(&self, r: &[f64], z: &mut [f64]) {
+        let ip = &self.indptr;
+        let idx = &self.indices;
+        let lu = &self.lu;
+        let diag = &self.diag;
+        let zp = SyncPtr(z.as_mut_ptr());
+        // L y = r (unit diagonal), y stored in z.
+        run_levels(&self.lower, |i| {
+            let mut acc = r[i];
+            for p in ip[i]..diag[i] {
+                // SAFETY: z[j] for j < i in an earlier level is final; z[i] is written by
+                // this row only.
+                acc -= lu[p] * unsafe { *zp.ptr().add(idx[p] as usize) };
+            }
+            unsafe { *zp.ptr().add(i) = acc };
+        });
+        // U z = y.
+        run_levels(&self.upper, |i| {
+            let mut acc = unsafe { *zp.ptr().add(i) };
+            for p in diag[i] + 1..ip[i + 1] {
+                acc -= lu[p] * unsafe { *zp.ptr().add(idx[p] as usize) };
+            }
+            unsafe { *zp.ptr().add(i) = acc * self.inv_diag[i] };
+        });
+    }
+}
+
+/// Run `f(row)` level by level; rows within a level in parallel when the level is wide.
+fn run_levels<F: Fn(usize) + Sync>(lv: &Levels, f: F) {
+    let parallel = rayon::current_num_threads() > 1 && lv.mean_width() >= 256.0;
+    for w in lv.bounds.windows(2) {
+        let rows = &lv.rows[w[0]..w[1]];
+        if parallel && rows.len() >= 512 {
+            rows.par_chunks(256)
+                .for_each(|c| c.iter().for_each(|&i| f(i as usize)));
+        } else {
+            rows.iter().for_each(|&i| f(i as usize));
+        }
+    }
+}
+
+/// Level schedule of the lower (or upper) sweep of `a`'s pattern.
+fn schedule(a: &CsrMatrix, diag: &[usize], lower: bool) -> Levels {
+    let n = a.nrows();
+    let mut level = vec![0u32; n];
+    let mut max = 0;
+    let order: Box<dyn Iterator<Item = usize>> = if lower {
+        Box::new(0..n)
+    } else {
+        Box::new((0..n).rev())
+    };
+    for i in order {
+        let range = if lower {
+            a.indptr[i]..diag[i]
+        } else {
+            diag[i] + 1..a.indptr[i + 1]
+        };
+        let l = range
+            .map(|p| level[a.indices[p] as usize] + 1)
+            .max()
+            .unwrap_or(0);
+        level[i] = l;
+        max = max.max(l);
+    }
+    let nl = max as usize + 1;
+    let mut count = vec![0usize; nl + 1];
+    for &l in &level {
+        count[l as usize + 1] += 1;
+    }
+    for k in 0..nl {
+        count[k + 1] += count[k];
+    }
+    let bounds = count.clone();
+    let mut rows = vec![0u32; n];
+    let mut fill = count;
+    let order: Box<dyn Iterator<Item = usize>> = if lower {
+        Box::new(0..n)
+    } else {
+        Box::new((0..n).rev())
+    };
+    for i in order {
+        let l = level[i] as usize;
+        rows[fill[l]] = i as u32;
+        fill[l] += 1;
+    }
+    Levels { rows, bounds }
+}
+
+impl Preconditioner for Ilu0 {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.sweep(r, z);
+    }
+    fn name(&self) -> &'static str {
+        if self.spd {
+            if self.omega != 0.0 {
+                "mic0"
+            } else {
+                "ic0"
+            }
+        } else {
+            "ilu0"
+        }
+    }
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
+        if !self.same_pattern(a) {
+            return Ok(false);
+        }
+        self.factor(a)?;
+        Ok(true)
+    }
+}
+
+/// IC(0) / MIC(0): ILU(0) of a symmetric matrix (`L D Lᵀ`) with a positive-pivot check.
+#[derive(Debug, Clone)]
+pub struct Ic0(Ilu0);
+
+impl Ic0 {
+    /// `omega` = 0 for IC(0), 0.97 for MIC(0).
+    ///
+    /// # Errors
+    /// [`SolveError::NotSpd`] for a non-positive pivot or a non-symmetric matrix.
+    pub fn new(a: &CsrMatrix, omega: f64) -> Result<Self, SolveError> {
+        if !a.is_symmetric(1e-12) {
+            return Err(SolveError::NotSpd {
+                solver: "ic0".into(),
+                detail: "the matrix is not symmetric".into(),
+            });
+        }
+        Ok(Self(Ilu0::with_options(a, omega, true)?))
+    }
+}
+
+impl Preconditioner for Ic0 {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.0.sweep(r, z);
+    }
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
+        self.0.refactor(a)
+    }
+}

@@ -1,0 +1,300 @@
+//! The linear-solver layer: residuals checked independently, agreement between solvers,
+//! typed errors, pattern reuse, thread independence.
+
+use codim::solver::{
+    by_name, gallery, relative_residual, CsrMatrix, DirectCholesky, DirectLu, LinearSolver,
+    LinearSolverExt, Params, SolveError,
+};
+use proptest::prelude::*;
+
+/// Random sparse diagonally dominant matrix (non-symmetric, or symmetric positive definite
+/// when `spd`) and a right-hand side.
+fn system(spd: bool) -> impl Strategy<Value = (CsrMatrix, Vec<f64>)> {
+    (5usize..150, 1usize..6, any::<u64>()).prop_map(move |(n, per_row, seed)| {
+        let mut s = seed | 1;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut t = Vec::new();
+        let mut rowsum = vec![0.0; n];
+        for i in 0..n {
+            for _ in 0..per_row {
+                let j = (rnd() * n as f64) as usize % n;
+                if j == i {
+                    continue;
+                }
+                let v = rnd() * 2.0 - 1.0;
+                t.push((i, j, v));
+                rowsum[i] += v.abs();
+                if spd {
+                    t.push((j, i, v));
+                    rowsum[j] += v.abs();
+                }
+            }
+        }
+        for (i, rs) in rowsum.iter().enumerate() {
+            t.push((i, i, rs + 0.5 + rnd()));
+        }
+        let a = CsrMatrix::from_triplets(n, n, &t).unwrap();
+        let b = (0..n).map(|_| rnd() * 2.0 - 1.0).collect();
+        (a, b)
+    })
+}
+
+fn params(tol: f64) -> Params {
+    Params {
+        tol,
+        ..Params::default()
+    }
+}
+
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let n: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
+    d / n.max(1e-300)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn nonsymmetric_solvers_meet_tol_and_agree_with_direct((a, b) in system(false), tol in prop::sample::select(vec![1e-6, 1e-10])) {
+        let (xd, _) = DirectLu::default().solve(&a, &b).unwrap();
+        prop_assert!(relative_residual(&a, &b, &xd) < 1e-12);
+        for name in ["bicgstab", "bicgstab-jacobi", "bicgstab-ilu0", "gmres", "gmres-jacobi", "gmres-ilu0"] {
+            let mut s = by_name(name, params(tol)).unwrap();
+            let (x, info) = s.solve(&a, &b).unwrap();
+            let res = relative_residual(&a, &b, &x);
+            prop_assert!(res <= tol, "{name}: residual {res:e} > {tol:e}");
+            prop_assert!((info.residual - res).abs() <= 1e-3 * res.max(1e-16) + 1e-18);
+            // Diagonal dominance bounds the condition number, so the error is a few × tol.
+            prop_assert!(rel_diff(&x, &xd) <= 100.0 * tol, "{name}: differs from direct by {:e}", rel_diff(&x, &xd));
+        }
+    }
+
+    #[test]
+    fn spd_solvers_agree_with_cholesky((a, b) in system(true)) {
+        let (xc, _) = DirectCholesky::default().solve(&a, &b).unwrap();
+        prop_assert!(relative_residual(&a, &b, &xc) < 1e-12);
+        for name in ["cg", "cg-jacobi", "cg-ic0", "cg-mic0", "bicgstab-ilu0", "direct"] {
+            let (x, _) = by_name(name, params(1e-10)).unwrap().solve(&a, &b).unwrap();
+            prop_assert!(relative_residual(&a, &b, &x) <= 1e-10, "{name}");
+            prop_assert!(rel_diff(&x, &xc) <= 1e-8, "{name}: {:e}", rel_diff(&x, &xc));
+        }
+    }
+
+    #[test]
+    fn zero_rhs_gives_zero((a, b) in system(false)) {
+        let z = vec![0.0; b.len()];
+        for name in ["bicgstab-ilu0", "gmres-ilu0", "cg-jacobi", "direct"] {
+            let (x, info) = by_name(name, params(1e-9)).unwrap().solve(&a, &z).unwrap();
+            prop_assert!(x.iter().all(|&v| v == 0.0), "{name}");
+            prop_assert_eq!(info.iterations, 0);
+        }
+    }
+}
+
+fn singular() -> (CsrMatrix, Vec<f64>) {
+    // Rows 1 and 2 equal; b inconsistent with them.
+    let t = [
+        (0, 0, 2.0),
+        (0, 1, 1.0),
+        (1, 1, 1.0),
+        (1, 2, 1.0),
+        (2, 1, 1.0),
+        (2, 2, 1.0),
+        (3, 3, 1.0),
+    ];
+    (
+        CsrMatrix::from_triplets(4, 4, &t).unwrap(),
+        vec![1.0, 1.0, 2.0, 1.0],
+    )
+}
+
+#[test]
+fn singular_systems_give_typed_errors_and_finite_x() {
+    let (a, b) = singular();
+    assert!(matches!(
+        DirectLu::default().solve(&a, &b),
+        Err(SolveError::Singular { .. })
+    ));
+    assert!(matches!(
+        by_name("bicgstab-ilu0", params(1e-9))
+            .unwrap()
+            .solve(&a, &b),
+        Err(SolveError::Singular { .. })
+    ));
+    for name in ["bicgstab", "gmres", "bicgstab-jacobi"] {
+        let mut s = by_name(
+            name,
+            Params {
+                max_iter: 500,
+                stagnation_window: 50,
+                ..params(1e-9)
+            },
+        )
+        .unwrap();
+        let mut x = vec![0.0; 4];
+        let e = s.solve_with_guess(&a, &b, &mut x).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SolveError::NotConverged { .. }
+                    | SolveError::Stagnation { .. }
+                    | SolveError::Breakdown { .. }
+            ),
+            "{name}: {e:?}"
+        );
+        assert!(
+            x.iter().all(|v| v.is_finite()),
+            "{name} left a non-finite x"
+        );
+    }
+    // A zero diagonal: ILU(0) and Jacobi refuse.
+    let z = CsrMatrix::from_triplets(2, 2, &[(0, 1, 1.0), (1, 0, 1.0), (1, 1, 1.0)]).unwrap();
+    assert!(matches!(
+        by_name("gmres-jacobi", params(1e-9))
+            .unwrap()
+            .solve(&z, &[1.0, 1.0]),
+        Err(SolveError::Singular { .. })
+    ));
+}
+
+#[test]
+fn spd_solvers_reject_nonsymmetric_and_indefinite() {
+    let ns = gallery::convection_diffusion3d(5, 1.0);
+    let b = vec![1.0; ns.nrows()];
+    assert!(matches!(
+        by_name("cg-ic0", params(1e-9)).unwrap().solve(&ns, &b),
+        Err(SolveError::NotSpd { .. })
+    ));
+    assert!(matches!(
+        DirectCholesky::default().solve(&ns, &b),
+        Err(SolveError::NotSpd { .. })
+    ));
+    let indef = CsrMatrix::from_triplets(2, 2, &[(0, 0, 1.0), (1, 1, -1.0)]).unwrap();
+    assert!(matches!(
+        by_name("cg", params(1e-9))
+            .unwrap()
+            .solve(&indef, &[1.0, 1.0]),
+        Err(SolveError::NotSpd { .. })
+    ));
+}
+
+#[test]
+fn dimension_mismatch_and_nan_are_typed() {
+    let a = gallery::poisson3d(3);
+    assert!(matches!(
+        by_name("cg", params(1e-9)).unwrap().solve(&a, &[1.0; 5]),
+        Err(SolveError::Dimension { .. })
+    ));
+    let nan = CsrMatrix::from_triplets(1, 1, &[(0, 0, f64::NAN)]);
+    assert!(matches!(nan, Err(SolveError::NonFinite(_))));
+    let b = vec![f64::NAN; a.nrows()];
+    let mut x = vec![0.0; a.nrows()];
+    assert!(matches!(
+        by_name("bicgstab-ilu0", params(1e-9))
+            .unwrap()
+            .solve_with_guess(&a, &b, &mut x),
+        Err(SolveError::NonFinite(_))
+    ));
+    assert!(x.iter().all(|v| v.is_finite()));
+    assert!(matches!(
+        by_name("qr-magic", params(1e-9)),
+        Err(SolveError::UnknownSolver { .. })
+    ));
+}
+
+#[test]
+fn direct_solvers_reuse_the_symbolic_analysis_while_the_pattern_holds() {
+    let a = gallery::poisson3d(6);
+    let b = vec![1.0; a.nrows()];
+    let mut lu = DirectLu::default();
+    let mut ch = DirectCholesky::default();
+    for scale in [1.0, 2.0, 5.0] {
+        let mut s = a.clone();
+        s.values.iter_mut().for_each(|v| *v *= scale);
+        let (x, _) = lu.solve(&s, &b).unwrap();
+        assert!(relative_residual(&s, &b, &x) < 1e-12);
+        let (x, _) = ch.solve(&s, &b).unwrap();
+        assert!(relative_residual(&s, &b, &x) < 1e-12);
+    }
+    assert_eq!(lu.symbolic_count, 1);
+    assert_eq!(ch.symbolic_count, 1);
+    let other = gallery::poisson3d(5);
+    lu.setup(&other).unwrap();
+    assert_eq!(lu.symbolic_count, 2);
+}
+
+#[test]
+fn poisson_and_convection_diffusion_solve_to_tolerance() {
+    let p = gallery::poisson3d(16);
+    let b = vec![1.0; p.nrows()];
+    for name in [
+        "cg-mic0",
+        "cg-ic0",
+        "bicgstab-ilu0",
+        "gmres-ilu0",
+        "direct-cholesky",
+    ] {
+        let (x, info) = by_name(name, params(1e-9)).unwrap().solve(&p, &b).unwrap();
+        assert!(relative_residual(&p, &b, &x) <= 1e-9, "{name}: {info:?}");
+    }
+    let c = gallery::convection_diffusion3d(16, 1.5);
+    for name in ["bicgstab-ilu0", "gmres-ilu0", "direct"] {
+        let (x, _) = by_name(name, params(1e-9)).unwrap().solve(&c, &b).unwrap();
+        assert!(relative_residual(&c, &b, &x) <= 1e-9, "{name}");
+    }
+    // ILU(0) and MIC(0) must actually precondition.
+    let it = |n: &str| {
+        by_name(n, params(1e-9))
+            .unwrap()
+            .solve(&p, &b)
+            .unwrap()
+            .1
+            .iterations
+    };
+    assert!(it("cg-ic0") < it("cg"), "IC(0) should cut CG iterations");
+    assert!(
+        it("cg-mic0") < it("cg-ic0"),
+        "MIC(0) should cut IC(0) iterations"
+    );
+    assert!(it("bicgstab-ilu0") < it("bicgstab"));
+}
+
+#[test]
+fn results_are_identical_for_one_and_two_threads() {
+    let a = gallery::convection_diffusion3d(24, 1.0);
+    let b: Vec<f64> = (0..a.nrows())
+        .map(|i| ((i * 7919) % 113) as f64 / 113.0 - 0.5)
+        .collect();
+    for name in ["bicgstab-ilu0", "gmres-ilu0", "cg-mic0"] {
+        let a = if name.starts_with("cg") {
+            gallery::poisson3d(24)
+        } else {
+            a.clone()
+        };
+        let run = |t: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+                .install(|| by_name(name, params(1e-10)).unwrap().solve(&a, &b).unwrap())
+        };
+        let (x1, i1) = run(1);
+        let (x2, i2) = run(2);
+        assert_eq!(i1.iterations, i2.iterations, "{name}");
+        assert!(
+            x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "{name}: results differ between 1 and 2 threads"
+        );
+    }
+}
