@@ -1,5 +1,6 @@
 //! Command-line interface: argument parsing and dispatch.
 
+mod gallery_cmd;
 mod mls_cmd;
 mod solve_cmd;
 mod validate_cmd;
@@ -28,6 +29,8 @@ enum Command {
     /// Solve a MatrixMarket linear system with a named solver and report iterations,
     /// residual and timings (file reading excluded).
     Solve(solve_cmd::SolveArgs),
+    /// Write a test matrix (3-D Poisson, convection–diffusion) as MatrixMarket.
+    Gallery(gallery_cmd::GalleryArgs),
 }
 
 /// Parse arguments and run.
@@ -43,5 +46,6 @@ pub fn run() -> Result<()> {
         Command::Validate(a) => validate_cmd::run(a),
         Command::Mls(a) => mls_cmd::run(a),
         Command::Solve(a) => solve_cmd::run(a),
+        Command::Gallery(a) => gallery_cmd::run(a),
     }
 }

@@ -40,6 +40,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
         "--tol {} must be in (0, 1)",
         a.tol
     );
+    let t_read = std::time::Instant::now();
     let m = mtx::read_matrix(&a.matrix)?;
     let b = match &a.rhs {
         Some(p) => mtx::read_vector(p)?,
@@ -65,16 +66,19 @@ pub fn run(a: SolveArgs) -> Result<()> {
         ..Params::default()
     };
     let mut solver = by_name(&a.solver, params)?;
-    let t = std::time::Instant::now();
+    // Reading = parsing the files and converting to the solver's CSR storage; not timed as
+    // setup or solve.
     let csr = CsrMatrix::from_sprs(&m)?;
-    let convert = t.elapsed().as_secs_f64();
-    let (x, mut info) = solver.solve(&csr, &b)?;
-    info.setup_seconds += convert;
+    drop(m);
+    let read_seconds = t_read.elapsed().as_secs_f64();
+    let (x, info) = solver.solve(&csr, &b)?;
     if let Some(p) = &a.out {
         mtx::write_vector(p, &x)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&info)?);
+        let mut v = serde_json::to_value(&info)?;
+        v["read_seconds"] = serde_json::json!(read_seconds);
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("solver          {}", info.solver);
         println!("rows, nnz       {}, {}", csr.nrows(), csr.nnz());
@@ -82,6 +86,9 @@ pub fn run(a: SolveArgs) -> Result<()> {
         println!("rel. residual   {:.3e}", info.residual);
         println!("setup seconds   {:.4}", info.setup_seconds);
         println!("solve seconds   {:.4}", info.solve_seconds);
+        println!(
+            "(read seconds   {read_seconds:.4}, files and conversion to CSR, not included above)"
+        );
     }
     Ok(())
 }

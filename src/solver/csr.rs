@@ -84,6 +84,18 @@ impl CsrMatrix {
                 x: 0,
             });
         }
+        let sorted = a
+            .outer_iterator()
+            .all(|r| r.indices().windows(2).all(|w| w[0] < w[1]));
+        if sorted {
+            let ip = a.indptr();
+            let base = ip.raw_storage()[0];
+            let indptr: Vec<usize> = ip.raw_storage().iter().map(|&p| p - base).collect();
+            let nnz = indptr[nrows];
+            let indices = a.indices()[..nnz].iter().map(|&j| j as u32).collect();
+            let values = a.data()[..nnz].to_vec();
+            return Self::from_parts(nrows, ncols, indptr, indices, values);
+        }
         let mut indptr = Vec::with_capacity(nrows + 1);
         let mut indices = Vec::with_capacity(a.nnz());
         let mut values = Vec::with_capacity(a.nnz());
@@ -178,6 +190,16 @@ impl CsrMatrix {
                 }
             })
         })
+    }
+
+    /// Does `(i, j)` stored imply `(j, i)` stored?
+    pub fn is_structurally_symmetric(&self) -> bool {
+        self.nrows == self.ncols
+            && (0..self.nrows).into_par_iter().all(|i| {
+                let (c, _) = self.row(i);
+                c.iter()
+                    .all(|&j| self.row(j as usize).0.binary_search(&(i as u32)).is_ok())
+            })
     }
 
     /// Memory traffic of one SpMV `y = A x` in bytes, streaming every array once:

@@ -154,8 +154,9 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     let mut rnorm = rn;
     let mut restarts = 0;
     let mut it = 0;
+    // ‖r̂‖ changes only at a restart.
+    let mut rhn = vector::norm(&rhat);
     while it < params.max_iter {
-        let rhn = vector::norm(&rhat);
         if rho_new.abs() <= 1e-30 * rhn * rnorm || omega == 0.0 {
             restarts += 1;
             if restarts > 5 {
@@ -166,6 +167,7 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
                 });
             }
             vector::copy(&r, &mut rhat);
+            rhn = vector::norm(&rhat);
             p.iter_mut().for_each(|v| *v = 0.0);
             v.iter_mut().for_each(|v| *v = 0.0);
             rho = 1.0;

@@ -23,6 +23,7 @@ mod error;
 pub mod gallery;
 mod krylov;
 mod precond;
+mod trisolve;
 pub mod vector;
 
 pub use csr::CsrMatrix;

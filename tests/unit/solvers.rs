@@ -253,7 +253,10 @@ fn poisson_and_convection_diffusion_solve_to_tolerance() {
         let (x, _) = by_name(name, params(1e-9)).unwrap().solve(&c, &b).unwrap();
         assert!(relative_residual(&c, &b, &x) <= 1e-9, "{name}");
     }
-    // ILU(0) and MIC(0) must actually precondition.
+    // ILU(0) and MIC(0) must actually precondition (MIC's edge over IC grows with the grid:
+    // equal at 16³, 27 against 38 iterations at 32³).
+    let p = gallery::poisson3d(32);
+    let b = vec![1.0; p.nrows()];
     let it = |n: &str| {
         by_name(n, params(1e-9))
             .unwrap()

@@ -1,0 +1,66 @@
+//! Linear solvers on the 3-D 7-point Poisson matrix (64³, 96³) and a non-symmetric
+//! convection–diffusion matrix (64³), tol 1e-9, rhs = ones (criterion).
+//!
+//! `cargo bench --bench solvers`. Setup (preconditioner/factorisation) is included in each
+//! measured solve, as in the targets.
+
+use codim::solver::{by_name, gallery, CsrMatrix, LinearOperator, LinearSolverExt, Params};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+
+fn solve(a: &CsrMatrix, b: &[f64], name: &str) -> usize {
+    let params = Params {
+        tol: 1e-9,
+        history: false,
+        ..Params::default()
+    };
+    let (_, info) = by_name(name, params)
+        .expect("known")
+        .solve(a, b)
+        .expect("converges");
+    info.iterations
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("solvers");
+    g.sample_size(10);
+    let cases: Vec<(&str, CsrMatrix, Vec<&str>)> = vec![
+        (
+            "poisson64",
+            gallery::poisson3d(64),
+            vec![
+                "cg-mic0",
+                "cg-ic0",
+                "cg-jacobi",
+                "bicgstab-ilu0",
+                "gmres-ilu0",
+            ],
+        ),
+        (
+            "poisson96",
+            gallery::poisson3d(96),
+            vec!["cg-mic0", "cg-ic0", "bicgstab-ilu0"],
+        ),
+        (
+            "convdiff64",
+            gallery::convection_diffusion3d(64, 1.0),
+            vec!["bicgstab-ilu0", "gmres-ilu0", "bicgstab-jacobi"],
+        ),
+    ];
+    for (label, a, solvers) in &cases {
+        let b = vec![1.0; a.nrows()];
+        g.throughput(Throughput::Elements(a.nrows() as u64));
+        let mut y = vec![0.0; a.nrows()];
+        g.bench_function(BenchmarkId::new("spmv", label), |bch| {
+            bch.iter(|| a.apply(&b, &mut y))
+        });
+        for s in solvers {
+            g.bench_function(BenchmarkId::new(*s, label), |bch| {
+                bch.iter(|| solve(a, &b, s))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,372 @@
+//! Level-scheduled triangular solves with the factor stored in level order.
+//!
+//! A sweep `w_k = s_k (rhs_{σ(k)} − Σ_j v_kj w_{c_kj})` visits rows by dependency level
+//! (Saad §11.6.1). Storing the rows *permuted into level order* makes each level a contiguous
+//! stretch of memory, and the dependencies (earlier levels) recent and nearby, so the sweep
+//! streams instead of jumping. All threads of the current rayon pool run the whole sweep
+//! together (`rayon::broadcast`), each taking an equal slice of every level, with a spinning
+//! barrier between levels. Each row's arithmetic (the order of its sum included) does not
+//! depend on the number of threads, so results are bit-identical for any thread count.
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// One triangular factor in level order.
+#[derive(Debug)]
+pub(crate) struct LevelTri {
+    /// Original row of permuted position `k`.
+    order: Vec<u32>,
+    /// Level boundaries into positions.
+    bounds: Vec<usize>,
+    /// Row pointers (permuted rows).
+    ptr: Vec<usize>,
+    /// Dependencies as permuted positions.
+    col: Vec<u32>,
+    /// Coefficients.
+    val: Vec<f64>,
+    /// Per-row scale (`1/u_kk` for `U`, absent for unit `L`).
+    scale: Option<Vec<f64>>,
+    /// Scratch in permuted order.
+    work: Mutex<Vec<f64>>,
+}
+
+/// A rows-of-entries description of a triangular factor in original numbering: for row `i`,
+/// `entries(i)` yields `(j, v)` dependencies (`j` in an earlier level), in summation order.
+impl LevelTri {
+    /// Build from level order (`order`, `bounds`), entries per original row, and optional
+    /// per-row scale (original numbering).
+    pub(crate) fn new<'a, F, I>(
+        order: Vec<u32>,
+        bounds: Vec<usize>,
+        entries: F,
+        scale: Option<&[f64]>,
+    ) -> Self
+    where
+        F: Fn(usize) -> I,
+        I: Iterator<Item = (usize, f64)> + 'a,
+    {
+        let n = order.len();
+        let mut pos = vec![0u32; n];
+        for (k, &i) in order.iter().enumerate() {
+            pos[i as usize] = k as u32;
+        }
+        let mut ptr = Vec::with_capacity(n + 1);
+        ptr.push(0);
+        let mut col = Vec::new();
+        let mut val = Vec::new();
+        for &i in &order {
+            for (j, v) in entries(i as usize) {
+                col.push(pos[j]);
+                val.push(v);
+            }
+            ptr.push(col.len());
+        }
+        let scale = scale.map(|s| order.iter().map(|&i| s[i as usize]).collect());
+        Self {
+            order,
+            bounds,
+            ptr,
+            col,
+            val,
+            scale,
+            work: Mutex::new(vec![0.0; n]),
+        }
+    }
+
+    /// Replace the coefficients (same pattern), taking them in the same order as `new`.
+    pub(crate) fn refill<'a, F, I>(&mut self, entries: F, scale: Option<&[f64]>)
+    where
+        F: Fn(usize) -> I,
+        I: Iterator<Item = (usize, f64)> + 'a,
+    {
+        let mut p = 0;
+        for &i in &self.order {
+            for (_, v) in entries(i as usize) {
+                self.val[p] = v;
+                p += 1;
+            }
+        }
+        if let (Some(dst), Some(src)) = (self.scale.as_mut(), scale) {
+            for (k, &i) in self.order.iter().enumerate() {
+                dst[k] = src[i as usize];
+            }
+        }
+    }
+
+    /// `out_{σ(k)} = w_k` for the sweep on `rhs` (both in original numbering).
+    pub(crate) fn solve(&self, rhs: &[f64], out: &mut [f64]) {
+        let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
+        let w = SendPtr(guard.as_mut_ptr());
+        let o = SendPtr(out.as_mut_ptr());
+        let threads = rayon::current_num_threads();
+        let barrier = SpinBarrier::new(threads);
+        let run = |t: usize, nt: usize| {
+            for lv in self.bounds.windows(2) {
+                let (lo, hi) = (lv[0], lv[1]);
+                let len = hi - lo;
+                let s = lo + len * t / nt;
+                let e = lo + len * (t + 1) / nt;
+                for k in s..e {
+                    let mut acc = rhs[self.order[k] as usize];
+                    for p in self.ptr[k]..self.ptr[k + 1] {
+                        // SAFETY: dependencies lie in earlier levels, finished before the
+                        // barrier; position k is written by this thread only.
+                        acc -= self.val[p] * unsafe { *w.get().add(self.col[p] as usize) };
+                    }
+                    if let Some(sc) = &self.scale {
+                        acc *= sc[k];
+                    }
+                    unsafe {
+                        *w.get().add(k) = acc;
+                        *o.get().add(self.order[k] as usize) = acc;
+                    }
+                }
+                if nt > 1 {
+                    barrier.wait();
+                }
+            }
+        };
+        if threads == 1 {
+            run(0, 1);
+        } else {
+            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct SendU32(*mut u32);
+// SAFETY: as SendPtr.
+unsafe impl Send for SendU32 {}
+unsafe impl Sync for SendU32 {}
+impl SendU32 {
+    #[inline]
+    fn get(self) -> *mut u32 {
+        self.0
+    }
+}
+
+#[derive(Clone, Copy)]
+struct SendPtr(*mut f64);
+// SAFETY: writes go to disjoint positions, reads only to positions finished before a barrier.
+unsafe impl Send for SendPtr {}
+unsafe impl Sync for SendPtr {}
+impl SendPtr {
+    #[inline]
+    fn get(self) -> *mut f64 {
+        self.0
+    }
+}
+
+/// A sense-reversing spin barrier (microseconds matter: a sweep has hundreds of levels).
+struct SpinBarrier {
+    n: usize,
+    count: AtomicUsize,
+    generation: AtomicUsize,
+}
+
+impl SpinBarrier {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            count: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+        }
+    }
+    fn wait(&self) {
+        let gen = self.generation.load(Ordering::Acquire);
+        if self.count.fetch_add(1, Ordering::AcqRel) + 1 == self.n {
+            self.count.store(0, Ordering::Relaxed);
+            self.generation.fetch_add(1, Ordering::Release);
+        } else {
+            let mut spins = 0u32;
+            while self.generation.load(Ordering::Acquire) == gen {
+                spins += 1;
+                if spins < 1 << 12 {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        }
+    }
+}
+
+/// Both ILU factors in one level order, for a structurally symmetric pattern: the reverse
+/// of `L`'s level order is then a valid order for `U` (if `u_ij ≠ 0` then `l_ji ≠ 0`, so `j`
+/// sits in a later `L` level than `i`), so one gather, one in-place pair of sweeps and one
+/// scatter serve the whole `z = U⁻¹ L⁻¹ r`.
+#[derive(Debug)]
+pub(crate) struct LevelLu {
+    order: Vec<u32>,
+    bounds: Vec<usize>,
+    l_ptr: Vec<usize>,
+    l_col: Vec<u32>,
+    l_val: Vec<f64>,
+    u_ptr: Vec<usize>,
+    u_col: Vec<u32>,
+    u_val: Vec<f64>,
+    inv_diag: Vec<f64>,
+    work: Mutex<Vec<f64>>,
+}
+
+/// How [`LevelLu::build`] reads the factor: for original row `i`, the `L` and `U` entries in
+/// summation order, and `1/u_ii`.
+pub(crate) struct FactorView<'a> {
+    pub(crate) indptr: &'a [usize],
+    pub(crate) indices: &'a [u32],
+    pub(crate) lu: &'a [f64],
+    pub(crate) diag: &'a [usize],
+    pub(crate) inv_diag: &'a [f64],
+}
+
+impl LevelLu {
+    /// Build from `L`'s level order (in parallel: the gather by level order is
+    /// latency-bound).
+    pub(crate) fn build(order: Vec<u32>, bounds: Vec<usize>, f: &FactorView<'_>) -> Self {
+        let n = order.len();
+        let mut pos = vec![0u32; n];
+        for (k, &i) in order.iter().enumerate() {
+            pos[i as usize] = k as u32;
+        }
+        let lens: Vec<(usize, usize)> = order
+            .par_iter()
+            .map(|&i| {
+                let i = i as usize;
+                (f.diag[i] - f.indptr[i], f.indptr[i + 1] - f.diag[i] - 1)
+            })
+            .collect();
+        let mut l_ptr = Vec::with_capacity(n + 1);
+        let mut u_ptr = Vec::with_capacity(n + 1);
+        l_ptr.push(0);
+        u_ptr.push(0);
+        for &(a, b) in &lens {
+            l_ptr.push(l_ptr.last().copied().unwrap_or(0) + a);
+            u_ptr.push(u_ptr.last().copied().unwrap_or(0) + b);
+        }
+        let (nl, nu) = (l_ptr[n], u_ptr[n]);
+        let mut l_col = vec![0u32; nl];
+        let mut l_val = vec![0.0; nl];
+        let mut u_col = vec![0u32; nu];
+        let mut u_val = vec![0.0; nu];
+        let mut inv_diag = vec![0.0; n];
+        let chunk = 4096;
+        let lc = SendU32(l_col.as_mut_ptr());
+        let lv = SendPtr(l_val.as_mut_ptr());
+        let uc = SendU32(u_col.as_mut_ptr());
+        let uv = SendPtr(u_val.as_mut_ptr());
+        inv_diag
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(c, d)| {
+                for (o, k) in (c * chunk..(c * chunk + d.len())).enumerate() {
+                    let i = order[k] as usize;
+                    // SAFETY: row k's slots [ptr[k], ptr[k+1]) are written by this chunk only.
+                    for (t, p) in (f.indptr[i]..f.diag[i]).enumerate() {
+                        unsafe {
+                            *lc.get().add(l_ptr[k] + t) = pos[f.indices[p] as usize];
+                            *lv.get().add(l_ptr[k] + t) = f.lu[p];
+                        }
+                    }
+                    for (t, p) in (f.diag[i] + 1..f.indptr[i + 1]).enumerate() {
+                        unsafe {
+                            *uc.get().add(u_ptr[k] + t) = pos[f.indices[p] as usize];
+                            *uv.get().add(u_ptr[k] + t) = f.lu[p];
+                        }
+                    }
+                    d[o] = f.inv_diag[i];
+                }
+            });
+        Self {
+            order,
+            bounds,
+            l_ptr,
+            l_col,
+            l_val,
+            u_ptr,
+            u_col,
+            u_val,
+            inv_diag,
+            work: Mutex::new(vec![0.0; n]),
+        }
+    }
+
+    /// New values, same pattern.
+    pub(crate) fn refill(&mut self, f: &FactorView<'_>) {
+        let lv = SendPtr(self.l_val.as_mut_ptr());
+        let uv = SendPtr(self.u_val.as_mut_ptr());
+        let (order, l_ptr, u_ptr) = (&self.order, &self.l_ptr, &self.u_ptr);
+        let chunk = 4096;
+        self.inv_diag
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(c, d)| {
+                for (o, k) in (c * chunk..(c * chunk + d.len())).enumerate() {
+                    let i = order[k] as usize;
+                    for (t, p) in (f.indptr[i]..f.diag[i]).enumerate() {
+                        // SAFETY: row k's slots are written by this chunk only.
+                        unsafe { *lv.get().add(l_ptr[k] + t) = f.lu[p] };
+                    }
+                    for (t, p) in (f.diag[i] + 1..f.indptr[i + 1]).enumerate() {
+                        unsafe { *uv.get().add(u_ptr[k] + t) = f.lu[p] };
+                    }
+                    d[o] = f.inv_diag[i];
+                }
+            });
+    }
+
+    /// `z = U⁻¹ L⁻¹ r` (original numbering).
+    pub(crate) fn solve(&self, r: &[f64], z: &mut [f64]) {
+        let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
+        let w = SendPtr(guard.as_mut_ptr());
+        let zo = SendPtr(z.as_mut_ptr());
+        let threads = rayon::current_num_threads();
+        let barrier = SpinBarrier::new(threads);
+        let nl = self.bounds.len() - 1;
+        let run = |t: usize, nt: usize| {
+            let slice = |lv: usize| {
+                let (lo, hi) = (self.bounds[lv], self.bounds[lv + 1]);
+                let len = hi - lo;
+                (lo + len * t / nt, lo + len * (t + 1) / nt)
+            };
+            for lv in 0..nl {
+                let (s, e) = slice(lv);
+                for k in s..e {
+                    let mut acc = r[self.order[k] as usize];
+                    for p in self.l_ptr[k]..self.l_ptr[k + 1] {
+                        // SAFETY: dependencies are in earlier levels (done before the
+                        // barrier); position k is written by this thread only.
+                        acc -= self.l_val[p] * unsafe { *w.get().add(self.l_col[p] as usize) };
+                    }
+                    unsafe { *w.get().add(k) = acc };
+                }
+                if nt > 1 {
+                    barrier.wait();
+                }
+            }
+            for lv in (0..nl).rev() {
+                let (s, e) = slice(lv);
+                for k in s..e {
+                    let mut acc = unsafe { *w.get().add(k) };
+                    for p in self.u_ptr[k]..self.u_ptr[k + 1] {
+                        acc -= self.u_val[p] * unsafe { *w.get().add(self.u_col[p] as usize) };
+                    }
+                    acc *= self.inv_diag[k];
+                    unsafe {
+                        *w.get().add(k) = acc;
+                        *zo.get().add(self.order[k] as usize) = acc;
+                    }
+                }
+                if nt > 1 {
+                    barrier.wait();
+                }
+            }
+        };
+        if threads == 1 {
+            run(0, 1);
+        } else {
+            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
+        }
+    }
+}
