@@ -4,6 +4,7 @@
 //! ```text
 //! cargo run --release --example solver_study            # full tables (several minutes)
 //! cargo run --release --example solver_study -- --short
+//! cargo run --release --example solver_study -- --model-only   # kernels and per-iteration model
 //! ```
 
 use codim::solver::{
@@ -29,7 +30,19 @@ fn bandwidth() -> (f64, f64) {
     let n = 1 << 26;
     let a: Vec<f64> = (0..n).into_par_iter().map(|i| i as f64).collect();
     let read = best(5, || {
-        let s: f64 = a.par_chunks(1 << 16).map(|c| c.iter().sum::<f64>()).sum();
+        // Eight independent accumulators, so the loop is bound by memory, not by add latency.
+        let s: f64 = a
+            .par_chunks(1 << 16)
+            .map(|c| {
+                let mut acc = [0.0f64; 8];
+                for w in c.chunks_exact(8) {
+                    for k in 0..8 {
+                        acc[k] += w[k];
+                    }
+                }
+                acc.iter().sum::<f64>()
+            })
+            .sum();
         std::hint::black_box(s);
     });
     let m = 1 << 24;
@@ -107,6 +120,68 @@ fn main() {
             );
         }
     }
+    // Per-iteration time against a bandwidth model: SpMVs + preconditioner sweeps + vector
+    // passes (8 n bytes each), all at the read bandwidth.
+    println!("\n## Per-iteration time against the bandwidth model (tol 1e-9)\n");
+    println!("Model per iteration: CG = 1 SpMV + 1 sweep + 13 vector passes; BiCGSTAB = 2 SpMV + 2 sweeps + 20 passes; GMRES(50) = 1 SpMV + 1 sweep + (5(k+1) + 3) passes at inner step k (Gram–Schmidt), summed over the actual iterations. A Jacobi sweep is 3 passes.\n");
+    println!("| matrix | solver | iterations | measured ms/it | model ms/it | ratio |");
+    println!("|---|---|---:|---:|---:|---:|");
+    for (label, a) in &sizes {
+        let spd = label.starts_with("poisson");
+        let n = a.nrows();
+        let pass = (n * 8) as f64 / bw_read * 1e3;
+        let spmv = a.spmv_bytes() as f64 / bw_read * 1e3;
+        let ilu = ((a.nnz() - n) as f64 * 12.0 + (n * 8 * 2 + n * 4) as f64 + (n * 8 * 4) as f64)
+            / bw_read
+            * 1e3;
+        let names: Vec<&str> = if spd {
+            vec![
+                "cg-mic0",
+                "cg-jacobi",
+                "bicgstab-ilu0",
+                "bicgstab-jacobi",
+                "gmres-ilu0",
+            ]
+        } else {
+            vec!["bicgstab-ilu0", "bicgstab-jacobi", "gmres-ilu0"]
+        };
+        let b = vec![1.0; n];
+        for s in names {
+            let params = Params {
+                tol: 1e-9,
+                history: false,
+                ..Params::default()
+            };
+            let Ok((_, info)) = by_name(s, params).expect("name").solve(a, &b) else {
+                continue;
+            };
+            let it = info.iterations.max(1);
+            let sweep = if s.ends_with("jacobi") {
+                3.0 * pass
+            } else {
+                ilu
+            };
+            let model = if s.starts_with("cg") {
+                spmv + sweep + 13.0 * pass
+            } else if s.starts_with("bicgstab") {
+                2.0 * spmv + 2.0 * sweep + 20.0 * pass
+            } else {
+                let passes: f64 = (0..it)
+                    .map(|j| (5 * ((j % 50) + 1) + 3) as f64)
+                    .sum::<f64>()
+                    / it as f64;
+                spmv + sweep + passes * pass
+            };
+            let measured = info.solve_seconds / it as f64 * 1e3;
+            println!(
+                "| {label} | {s} | {it} | {measured:.2} | {model:.2} | {:.2} |",
+                measured / model
+            );
+        }
+    }
+    if std::env::args().any(|a| a == "--model-only") {
+        return;
+    }
     let tols: Vec<f64> = if short {
         vec![1e-3, 1e-9]
     } else {
@@ -145,8 +220,10 @@ fn main() {
         println!("{head}\n{sep}");
         for s in solvers {
             let mut line = format!("| {s} |");
-            if s.starts_with("direct") && a.nrows() > 300_000 {
-                line += " not run: 3-D fill makes the factor too large for this table |";
+            if s.starts_with("direct") && a.nrows() > 100_000 {
+                // Measured: faer's LU of the 64³ convection–diffusion matrix passed 15 GB of
+                // memory before we stopped it; 3-D fill is the reason.
+                line += " not run above 100k rows: 3-D fill (LU of convdiff 64³ passed 15 GB) |";
                 println!("{line}");
                 continue;
             }

@@ -13,7 +13,13 @@ for m in poisson:64 poisson:96 convdiff:64; do
   f="$out/$kind$n.mtx"
   [ -f "$f" ] || ./target/release/codim gallery "$kind" --n "$n" --out "$f"
   echo "== $kind $n³ tol $tol"
-  OMP_NUM_THREADS=2 "$out/eigen_solve" "$f" "$tol" all
+  if [ "$kind" = poisson ]; then
+    OMP_NUM_THREADS=2 "$out/eigen_solve" "$f" "$tol" all
+  else
+    # CG does not apply to a non-symmetric matrix.
+    OMP_NUM_THREADS=2 "$out/eigen_solve" "$f" "$tol" bicgstab-diag
+    OMP_NUM_THREADS=2 "$out/eigen_solve" "$f" "$tol" bicgstab-ilut
+  fi
   for s in bicgstab-ilu0 bicgstab-jacobi gmres-ilu0 cg-mic0 cg-ic0 cg-jacobi; do
     case "$kind:$s" in convdiff:cg-*) continue;; esac
     ./target/release/codim --threads 2 solve --matrix "$f" --solver "$s" --tol "$tol" --json | tr -d '\n' | sed 's/"history": \[[^]]*\],//; s/  */ /g'; echo
