@@ -192,6 +192,78 @@ impl CsrMatrix {
         })
     }
 
+    /// `P A Pᵀ` for the permutation `order` (`order[k]` = original index of new index `k`),
+    /// rows sorted by new column. Built in parallel.
+    pub fn permuted(&self, order: &[u32]) -> CsrMatrix {
+        let n = self.nrows;
+        assert!(
+            order.len() == n && self.ncols == n,
+            "permuted: order must match a square matrix"
+        );
+        let mut pos = vec![0u32; n];
+        for (k, &i) in order.iter().enumerate() {
+            pos[i as usize] = k as u32;
+        }
+        let mut indptr = Vec::with_capacity(n + 1);
+        indptr.push(0);
+        for &i in order {
+            let i = i as usize;
+            indptr.push(indptr.last().copied().unwrap_or(0) + self.indptr[i + 1] - self.indptr[i]);
+        }
+        let nnz = indptr[n];
+        let mut indices = vec![0u32; nnz];
+        let mut values = vec![0.0; nnz];
+        let chunk = 2048;
+        // Split the output at row boundaries of each chunk of rows.
+        let mut idx_parts: Vec<&mut [u32]> = Vec::new();
+        let mut val_parts: Vec<&mut [f64]> = Vec::new();
+        let (mut ri, mut rv) = (&mut indices[..], &mut values[..]);
+        let mut start = 0;
+        while start < n {
+            let end = (start + chunk).min(n);
+            let len = indptr[end] - indptr[start];
+            let (a, b) = ri.split_at_mut(len);
+            let (c, d) = rv.split_at_mut(len);
+            idx_parts.push(a);
+            val_parts.push(c);
+            ri = b;
+            rv = d;
+            start = end;
+        }
+        idx_parts
+            .into_par_iter()
+            .zip(val_parts)
+            .enumerate()
+            .for_each(|(c, (ci, cv))| {
+                let base = indptr[c * chunk];
+                for k in c * chunk..((c + 1) * chunk).min(n) {
+                    let i = order[k] as usize;
+                    let (s, e) = (indptr[k] - base, indptr[k + 1] - base);
+                    let (cols, vals) = self.row(i);
+                    let mut row: Vec<(u32, f64)> = cols
+                        .iter()
+                        .zip(vals)
+                        .map(|(&j, &v)| (pos[j as usize], v))
+                        .collect();
+                    row.sort_unstable_by_key(|e| e.0);
+                    for (t, (j, v)) in row.into_iter().enumerate() {
+                        ci[s + t] = j;
+                        cv[s + t] = v;
+                    }
+                    let _ = e;
+                }
+            });
+        let blocks = partition(&indptr, 256);
+        CsrMatrix {
+            nrows: n,
+            ncols: n,
+            indptr,
+            indices,
+            values,
+            blocks,
+        }
+    }
+
     /// Does `(i, j)` stored imply `(j, i)` stored?
     pub fn is_structurally_symmetric(&self) -> bool {
         self.nrows == self.ncols

@@ -17,7 +17,7 @@
 //!   non-finite `x` (on a non-finite value `x` is restored to the initial guess).
 
 use super::csr::CsrMatrix;
-use super::precond::{Preconditioner, PreconditionerKind};
+use super::precond::{PermutedPreconditioner, Preconditioner, PreconditionerKind};
 use super::vector::{self, CHUNK};
 use super::{LinearOperator, LinearSolver, Params, SolveError, SolveInfo};
 use rayon::prelude::*;
@@ -555,12 +555,15 @@ macro_rules! krylov_solver {
             /// Preconditioner kind.
             pub kind: PreconditionerKind,
             precond: Option<Box<dyn Preconditioner>>,
+            /// Level-ordered system `P A Pᵀ` and preconditioner, when the preconditioner has
+            /// one (ILU/IC on a structurally symmetric pattern with wide levels).
+            permuted: Option<(CsrMatrix, PermutedPreconditioner)>,
         }
 
         impl $name {
             /// With the given parameters and preconditioner.
             pub fn new(params: Params, kind: PreconditionerKind) -> Self {
-                Self { params, kind, precond: None }
+                Self { params, kind, precond: None, permuted: None }
             }
         }
 
@@ -572,12 +575,19 @@ macro_rules! krylov_solver {
                 if a.nrows() != a.ncols() {
                     return Err(SolveError::Dimension { rows: a.nrows(), cols: a.ncols(), rhs: 0, x: 0 });
                 }
-                if let Some(p) = self.precond.as_mut() {
-                    if p.refactor(a)? {
-                        return Ok(());
-                    }
+                // Release the shared factor first so that it can be refactored in place.
+                self.permuted = None;
+                let reused = match self.precond.as_mut() {
+                    Some(p) => p.refactor(a)?,
+                    None => false,
+                };
+                if !reused {
+                    self.precond = Some(self.kind.build(a)?);
                 }
-                self.precond = Some(self.kind.build(a)?);
+                if let Some(pp) = self.precond.as_ref().and_then(|p| p.permuted()) {
+                    let ap = a.permuted(pp.order());
+                    self.permuted = Some((ap, pp));
+                }
                 Ok(())
             }
             fn solve_prepared(&mut self, a: &CsrMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
@@ -586,6 +596,17 @@ macro_rules! krylov_solver {
                     self.setup(a)?;
                 }
                 let name = self.name();
+                if let Some((ap, pp)) = self.permuted.as_ref() {
+                    // Iterate on P A Pᵀ with P b and P x; norms are unchanged by P.
+                    let order = pp.order();
+                    let bp: Vec<f64> = order.par_iter().map(|&i| b[i as usize]).collect();
+                    let mut xp: Vec<f64> = order.par_iter().map(|&i| x[i as usize]).collect();
+                    let res = $f(ap, pp, &bp, &mut xp, &self.params, &name);
+                    for (k, &i) in order.iter().enumerate() {
+                        x[i as usize] = xp[k];
+                    }
+                    return res;
+                }
                 let p = self.precond.as_deref().expect("set up above");
                 $f(a, p, b, x, &self.params, &name)
             }

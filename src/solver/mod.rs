@@ -30,7 +30,9 @@ pub use csr::CsrMatrix;
 pub use direct::{DirectCholesky, DirectLu};
 pub use error::SolveError;
 pub use krylov::{bicgstab, cg, gmres, Bicgstab, Cg, Gmres};
-pub use precond::{Ic0, Identity, Ilu0, Jacobi, Preconditioner, PreconditionerKind};
+pub use precond::{
+    Ic0, Identity, Ilu0, Jacobi, PermutedPreconditioner, Preconditioner, PreconditionerKind,
+};
 
 use serde::Serialize;
 use sprs::CsMat;

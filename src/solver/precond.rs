@@ -16,9 +16,15 @@ use super::vector::SyncPtr;
 use super::SolveError;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::Arc;
 
 /// `z = M⁻¹ r`.
 pub trait Preconditioner: Send + Sync {
+    /// The same preconditioner acting in a permuted numbering (`r' = P r`), where applying it
+    /// streams through memory; a solver then iterates on `P A Pᵀ`. `None` if there is none.
+    fn permuted(&self) -> Option<PermutedPreconditioner> {
+        None
+    }
     /// Apply the preconditioner.
     fn apply(&self, r: &[f64], z: &mut [f64]);
     /// Short name.
@@ -161,8 +167,9 @@ pub struct Ilu0 {
     upper: Levels,
     /// Level-ordered copies of L and U for the parallel sweep (built when it pays).
     tri: Option<(LevelTri, LevelTri)>,
-    /// Fused level-ordered factor for structurally symmetric patterns.
-    fused: Option<LevelLu>,
+    /// Fused level-ordered factor for structurally symmetric patterns (shared with the
+    /// [`PermutedPreconditioner`] a solver may hold).
+    fused: Option<Arc<LevelLu>>,
     /// Scratch for the intermediate `y = L⁻¹ r` of the parallel sweep.
     ybuf: std::sync::Mutex<Vec<f64>>,
     /// MIC ω (0 = plain ILU(0)/IC(0)).
@@ -300,14 +307,14 @@ impl Ilu0 {
                 diag: &self.diag,
                 inv_diag: &self.inv_diag,
             };
-            match self.fused.as_mut() {
+            match self.fused.as_mut().and_then(Arc::get_mut) {
                 Some(f) => f.refill(&view),
                 None => {
-                    self.fused = Some(LevelLu::build(
+                    self.fused = Some(Arc::new(LevelLu::build(
                         self.lower.rows.clone(),
                         self.lower.bounds.clone(),
                         &view,
-                    ))
+                    )))
                 }
             }
             return;
@@ -447,6 +454,12 @@ fn schedule(a: &CsrMatrix, diag: &[usize], lower: bool) -> Levels {
 }
 
 impl Preconditioner for Ilu0 {
+    fn permuted(&self) -> Option<PermutedPreconditioner> {
+        self.fused.as_ref().map(|f| PermutedPreconditioner {
+            lu: Arc::clone(f),
+            name: self.name(),
+        })
+    }
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         self.sweep(r, z);
     }
@@ -471,6 +484,32 @@ impl Preconditioner for Ilu0 {
     }
 }
 
+/// An ILU(0)/IC(0) factor acting in its level-ordered numbering (see
+/// [`Preconditioner::permuted`]).
+pub struct PermutedPreconditioner {
+    lu: Arc<LevelLu>,
+    name: &'static str,
+}
+
+impl PermutedPreconditioner {
+    /// `order[k]` is the original index of permuted position `k`.
+    pub fn order(&self) -> &[u32] {
+        self.lu.order()
+    }
+}
+
+impl Preconditioner for PermutedPreconditioner {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.lu.solve_permuted(r, z);
+    }
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn refactor(&mut self, _a: &CsrMatrix) -> Result<bool, SolveError> {
+        Ok(false)
+    }
+}
+
 /// IC(0) / MIC(0): ILU(0) of a symmetric matrix (`L D Lᵀ`) with a positive-pivot check.
 #[derive(Debug)]
 pub struct Ic0(Ilu0);
@@ -492,6 +531,9 @@ impl Ic0 {
 }
 
 impl Preconditioner for Ic0 {
+    fn permuted(&self) -> Option<PermutedPreconditioner> {
+        self.0.permuted()
+    }
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         self.0.sweep(r, z);
     }

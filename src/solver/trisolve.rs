@@ -316,6 +316,60 @@ impl LevelLu {
             });
     }
 
+    /// Original row of each level-ordered position.
+    pub(crate) fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// `z = U⁻¹ L⁻¹ r` with `r` and `z` both in the level-ordered numbering: no gather or
+    /// scatter, every access streams.
+    pub(crate) fn solve_permuted(&self, r: &[f64], z: &mut [f64]) {
+        let zp = SendPtr(z.as_mut_ptr());
+        let threads = rayon::current_num_threads();
+        let barrier = SpinBarrier::new(threads);
+        let nl = self.bounds.len() - 1;
+        let run = |t: usize, nt: usize| {
+            let slice = |lv: usize| {
+                let (lo, hi) = (self.bounds[lv], self.bounds[lv + 1]);
+                let len = hi - lo;
+                (lo + len * t / nt, lo + len * (t + 1) / nt)
+            };
+            for lv in 0..nl {
+                let (s, e) = slice(lv);
+                for k in s..e {
+                    let mut acc = r[k];
+                    for p in self.l_ptr[k]..self.l_ptr[k + 1] {
+                        // SAFETY: dependencies are in earlier levels (done before the
+                        // barrier); position k is written by this thread only.
+                        acc -= self.l_val[p] * unsafe { *zp.get().add(self.l_col[p] as usize) };
+                    }
+                    unsafe { *zp.get().add(k) = acc };
+                }
+                if nt > 1 {
+                    barrier.wait();
+                }
+            }
+            for lv in (0..nl).rev() {
+                let (s, e) = slice(lv);
+                for k in s..e {
+                    let mut acc = unsafe { *zp.get().add(k) };
+                    for p in self.u_ptr[k]..self.u_ptr[k + 1] {
+                        acc -= self.u_val[p] * unsafe { *zp.get().add(self.u_col[p] as usize) };
+                    }
+                    unsafe { *zp.get().add(k) = acc * self.inv_diag[k] };
+                }
+                if nt > 1 {
+                    barrier.wait();
+                }
+            }
+        };
+        if threads == 1 {
+            run(0, 1);
+        } else {
+            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
+        }
+    }
+
     /// `z = U⁻¹ L⁻¹ r` (original numbering).
     pub(crate) fn solve(&self, r: &[f64], z: &mut [f64]) {
         let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
