@@ -8,7 +8,8 @@
 //! ```
 
 use codim::solver::{
-    by_name, gallery, CsrMatrix, LinearOperator, LinearSolverExt, Params, PreconditionerKind,
+    by_name, gallery, CsrMatrix, LinearOperator, LinearSolverExt, Params, Preconditioner,
+    PreconditionerKind,
 };
 use rayon::prelude::*;
 use std::time::Instant;
@@ -109,6 +110,11 @@ fn main() {
                 _ => (a.nnz() - n) as f64 * 12.0 + (n * 8 * 2 + n * 4) as f64 + (n * 8 * 4) as f64,
             };
             let t = best(20, || p.apply(&x, &mut y));
+            if let Some(pp) = p.permuted() {
+                // What the Krylov solvers use: the same factor applied in its level order.
+                let t = best(20, || pp.apply(&x, &mut y));
+                println!("| {label} | {n} | {} | {} apply, level-ordered | {:.1} | {:.2} | {:.2} | {:.2} |", a.nnz(), p.name(), pbytes / 1e6, pbytes / bw_read * 1e3, t * 1e3, t / (pbytes / bw_read));
+            }
             println!(
                 "| {label} | {n} | {} | {} apply | {:.1} | {:.2} | {:.2} | {:.2} |",
                 a.nnz(),

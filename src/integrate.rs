@@ -5,10 +5,16 @@
 //! |---|---|---|
 //! | forward Euler | `1 + z` | `Δt·|λ| ≤ 2` |
 //! | RK4 | `1 + z + z²/2 + z³/6 + z⁴/24` | `Δt·|λ| ≤ 2.785` |
-//! | Crank–Nicolson | `(1 + z/2)/(1 − z/2)` | always (one BiCGSTAB solve per step) |
-//! | backward Euler | `1/(1 − z)` | always (one BiCGSTAB solve per step) |
+//! | Crank–Nicolson | `(1 + z/2)/(1 − z/2)` | always (one BiCGSTAB-ILU(0) solve per step) |
+//! | backward Euler | `1/(1 − z)` | always (one BiCGSTAB-ILU(0) solve per step) |
+//!
+//! "Always" holds only for operators whose eigenvalues have non-positive real part; the MLS
+//! Laplacian with some weights has not (docs/accuracy/mls.md), which the growth estimate
+//! catches.
 
-use crate::linalg::{bicgstab, spmv_into, SolveError};
+use crate::solver::{
+    Bicgstab, CsrMatrix, LinearOperator, LinearSolver, Params, PreconditionerKind, SolveError,
+};
 use serde::{Deserialize, Serialize};
 use sprs::CsMat;
 use thiserror::Error;
@@ -68,38 +74,55 @@ pub enum IntegrateError {
 
 /// Steps `ds/dt = L s` with reusable buffers and, for implicit integrators, the assembled
 /// system matrix.
-pub struct LinearStepper<'a> {
-    l: &'a CsMat<f64>,
+pub struct LinearStepper {
+    l: CsrMatrix,
     dt: f64,
     integrator: Integrator,
-    system: Option<CsMat<f64>>,
+    /// `I − θ Δt L` and its solver (BiCGSTAB with ILU(0), set up once) for implicit steps.
+    system: Option<(CsrMatrix, Bicgstab)>,
     k: [Vec<f64>; 4],
     tmp: Vec<f64>,
-    /// Relative tolerance of implicit solves.
-    pub tol: f64,
     /// Total BiCGSTAB iterations spent so far.
     pub solver_iterations: usize,
 }
 
-impl<'a> LinearStepper<'a> {
+impl LinearStepper {
     /// Prepare stepping with square `L` (1/s) and step `dt` (s).
-    pub fn new(l: &'a CsMat<f64>, dt: f64, integrator: Integrator) -> Self {
+    ///
+    /// # Errors
+    /// [`IntegrateError::Solve`] when `L` is not square or the implicit system cannot be
+    /// preconditioned.
+    pub fn new(l: &CsMat<f64>, dt: f64, integrator: Integrator) -> Result<Self, IntegrateError> {
         let n = l.rows();
-        let system = match integrator {
-            Integrator::CrankNicolson => Some(shifted_identity(l, -0.5 * dt)),
-            Integrator::BackwardEuler => Some(shifted_identity(l, -dt)),
+        let theta = match integrator {
+            Integrator::CrankNicolson => Some(0.5),
+            Integrator::BackwardEuler => Some(1.0),
             _ => None,
         };
-        Self {
-            l,
+        let system = match theta {
+            Some(th) => {
+                let a = CsrMatrix::from_sprs(&shifted_identity(l, -th * dt))?;
+                let params = Params {
+                    tol: 1e-12,
+                    max_iter: 1000,
+                    history: false,
+                    ..Params::default()
+                };
+                let mut solver = Bicgstab::new(params, PreconditionerKind::Ilu0);
+                solver.setup(&a)?;
+                Some((a, solver))
+            }
+            None => None,
+        };
+        Ok(Self {
+            l: CsrMatrix::from_sprs(l)?,
             dt,
             integrator,
             system,
             k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             tmp: vec![0.0; n],
-            tol: 1e-12,
             solver_iterations: 0,
-        }
+        })
     }
 
     /// Advance `s` by one step in place.
@@ -111,20 +134,20 @@ impl<'a> LinearStepper<'a> {
         let dt = self.dt;
         match self.integrator {
             Integrator::ForwardEuler => {
-                spmv_into(self.l, s, &mut self.k[0]);
+                self.l.apply(s, &mut self.k[0]);
                 for i in 0..n {
                     s[i] += dt * self.k[0][i];
                 }
             }
             Integrator::Rk4 => {
-                spmv_into(self.l, s, &mut self.k[0]);
+                self.l.apply(s, &mut self.k[0]);
                 for (c, j) in [(0.5, 0usize), (0.5, 1), (1.0, 2)] {
                     for i in 0..n {
                         self.tmp[i] = s[i] + c * dt * self.k[j][i];
                     }
                     let (a, b) = self.k.split_at_mut(j + 1);
                     let _ = a;
-                    spmv_into(self.l, &self.tmp, &mut b[0]);
+                    self.l.apply(&self.tmp, &mut b[0]);
                 }
                 for i in 0..n {
                     s[i] += dt / 6.0
@@ -134,18 +157,18 @@ impl<'a> LinearStepper<'a> {
             Integrator::CrankNicolson | Integrator::BackwardEuler => {
                 let rhs = &mut self.k[0];
                 if self.integrator == Integrator::CrankNicolson {
-                    spmv_into(self.l, s, rhs);
+                    self.l.apply(s, rhs);
                     for i in 0..n {
                         rhs[i] = s[i] + 0.5 * dt * rhs[i];
                     }
                 } else {
                     rhs.copy_from_slice(s);
                 }
-                let a = self
+                let (a, solver) = self
                     .system
-                    .as_ref()
+                    .as_mut()
                     .expect("implicit system assembled in new()");
-                let info = bicgstab(a, rhs, s, self.tol, 1000)?;
+                let info = solver.solve_prepared(a, rhs, s)?;
                 self.solver_iterations += info.iterations;
             }
         }
@@ -159,7 +182,7 @@ impl<'a> LinearStepper<'a> {
     /// # Errors
     /// As [`LinearStepper::step`].
     pub fn growth_estimate(&mut self, iters: usize) -> Result<f64, IntegrateError> {
-        let n = self.l.rows();
+        let n = self.l.nrows();
         let mut v: Vec<f64> = (0..n)
             .map(|i| {
                 let mut z = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);

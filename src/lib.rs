@@ -19,7 +19,6 @@ pub mod particles;
 pub use particles::{Codim, Particles};
 pub mod integrate;
 pub mod io;
-pub mod linalg;
 pub mod sampling;
 pub mod solver;
 pub mod validate;

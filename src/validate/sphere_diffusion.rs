@@ -149,7 +149,7 @@ pub fn run(p: &Params) -> Result<Report, Error> {
     let steps = (p.t_end / p.dt).round() as usize;
     let t_final = steps as f64 * p.dt;
 
-    let mut stepper = LinearStepper::new(&l, p.dt, p.integrator);
+    let mut stepper = LinearStepper::new(&l, p.dt, p.integrator)?;
     let growth = if p.skip_stability_check {
         None
     } else {

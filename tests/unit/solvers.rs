@@ -301,3 +301,69 @@ fn results_are_identical_for_one_and_two_threads() {
         );
     }
 }
+
+/// A block operator `[[A, C], [0, B]]` applied without assembly: the free Krylov functions
+/// solve it and agree with the assembled matrix solved directly.
+struct Block<'a> {
+    a: &'a CsrMatrix,
+    b: &'a CsrMatrix,
+    c: &'a CsrMatrix,
+}
+
+impl codim::solver::LinearOperator for Block<'_> {
+    fn dim(&self) -> usize {
+        self.a.nrows() + self.b.nrows()
+    }
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.a.nrows();
+        let (x1, x2) = x.split_at(n);
+        let (y1, y2) = y.split_at_mut(n);
+        self.a.apply(x1, y1);
+        let mut t = vec![0.0; n];
+        self.c.apply(x2, &mut t);
+        for (u, v) in y1.iter_mut().zip(t) {
+            *u += v;
+        }
+        self.b.apply(x2, y2);
+    }
+}
+
+#[test]
+fn block_operator_without_assembly_matches_assembled_direct_solve() {
+    use codim::solver::{bicgstab, gmres, Identity, LinearOperator};
+    let a = gallery::convection_diffusion3d(6, 0.5);
+    let b = gallery::poisson3d(6);
+    let n = a.nrows();
+    let c = CsrMatrix::from_triplets(n, n, &[(0, 5, 0.3), (7, 2, -0.2), (100, 150, 0.5)]).unwrap();
+    let op = Block {
+        a: &a,
+        b: &b,
+        c: &c,
+    };
+    // Assemble the same block matrix for the reference solve.
+    let mut t = Vec::new();
+    for (m, (ro, co)) in [(&a, (0, 0)), (&b, (n, n)), (&c, (0, n))] {
+        for i in 0..m.nrows() {
+            let (cols, vals) = m.row(i);
+            for (&j, &v) in cols.iter().zip(vals) {
+                t.push((i + ro, j as usize + co, v));
+            }
+        }
+    }
+    let full = CsrMatrix::from_triplets(2 * n, 2 * n, &t).unwrap();
+    let rhs: Vec<f64> = (0..2 * n).map(|i| (i % 7) as f64 - 3.0).collect();
+    let (xd, _) = DirectLu::default().solve(&full, &rhs).unwrap();
+    let p = params(1e-11);
+    for which in ["gmres", "bicgstab"] {
+        let mut x = vec![0.0; 2 * n];
+        let info = if which == "gmres" {
+            gmres(&op, &Identity, &rhs, &mut x, &p, which).unwrap()
+        } else {
+            bicgstab(&op, &Identity, &rhs, &mut x, &p, which).unwrap()
+        };
+        assert!(info.residual <= 1e-11);
+        assert!(relative_residual(&op, &rhs, &x) <= 1e-11);
+        assert!(rel_diff(&x, &xd) < 1e-8, "{which}");
+        assert_eq!(op.dim(), 2 * n);
+    }
+}
