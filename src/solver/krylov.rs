@@ -73,6 +73,51 @@ impl<'a> Monitor<'a> {
     }
 }
 
+enum Start {
+    /// `‖b‖` (finite, non-zero).
+    Norm(f64),
+    /// `b = 0`: the answer is `x = 0` (already written).
+    Zero(SolveInfo),
+}
+
+/// `‖b‖`, or the finished zero solve for `b = 0`; a non-finite `b` is an error.
+fn rhs_norm(b: &[f64], x: &mut [f64], name: &str) -> Result<Start, SolveError> {
+    let bnorm = vector::norm(b);
+    if !bnorm.is_finite() {
+        return Err(SolveError::NonFinite("the right-hand side".into()));
+    }
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(Start::Zero(SolveInfo {
+            solver: name.into(),
+            ..SolveInfo::default()
+        }));
+    }
+    Ok(Start::Norm(bnorm))
+}
+
+fn converged(name: &str, iterations: usize, residual: f64, history: Vec<f64>) -> SolveInfo {
+    SolveInfo {
+        solver: name.into(),
+        iterations,
+        residual,
+        history,
+        ..SolveInfo::default()
+    }
+}
+
+/// `r = b − A x`.
+fn residual_into<A: LinearOperator + ?Sized>(a: &A, b: &[f64], x: &[f64], r: &mut [f64]) {
+    a.apply(x, r);
+    r.par_chunks_mut(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .for_each(|(r, b)| {
+            for i in 0..r.len() {
+                r[i] = b[i] - r[i];
+            }
+        });
+}
+
 fn true_residual<A: LinearOperator + ?Sized>(a: &A, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     a.apply(x, r);
     vector::fused_sum(b.len(), |rg| {
@@ -118,27 +163,13 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     n: usize,
 ) -> Result<SolveInfo, SolveError> {
     let mut mon = Monitor::new(name, params);
-    let bnorm = vector::norm(b);
-    if !bnorm.is_finite() {
-        return Err(SolveError::NonFinite("the right-hand side".into()));
-    }
-    if bnorm == 0.0 {
-        x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(SolveInfo {
-            solver: name.into(),
-            ..SolveInfo::default()
-        });
-    }
+    let bnorm = match rhs_norm(b, x, name)? {
+        Start::Norm(v) => v,
+        Start::Zero(info) => return Ok(info),
+    };
     let mut r = vec![0.0; n];
-    let rn = true_residual(a, b, x, &mut r);
-    a.apply(x, &mut r);
-    r.par_chunks_mut(CHUNK)
-        .zip(b.par_chunks(CHUNK))
-        .for_each(|(r, b)| {
-            for i in 0..r.len() {
-                r[i] = b[i] - r[i];
-            }
-        });
+    residual_into(a, b, x, &mut r);
+    let rn = vector::norm(&r);
     if rn / bnorm <= params.tol {
         return Ok(SolveInfo {
             solver: name.into(),
@@ -217,13 +248,7 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
             let tr = true_residual(a, b, x, &mut t) / bnorm;
             if tr <= params.tol {
                 mon.record(it, tr)?;
-                return Ok(SolveInfo {
-                    solver: name.into(),
-                    iterations: it,
-                    residual: tr,
-                    history: mon.history,
-                    ..SolveInfo::default()
-                });
+                return Ok(converged(name, it, tr, mon.history));
             }
             // The recursion drifted: restart from the true residual.
             vector::axpy(-alpha, &phat, x);
@@ -276,19 +301,10 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
         if rnorm / bnorm <= params.tol {
             let tr = true_residual(a, b, x, &mut t) / bnorm;
             if tr <= params.tol {
-                return Ok(SolveInfo {
-                    solver: name.into(),
-                    iterations: it,
-                    residual: tr,
-                    history: mon.history,
-                    ..SolveInfo::default()
-                });
+                return Ok(converged(name, it, tr, mon.history));
             }
             // Replace the drifted recursive residual by the true one and go on.
-            a.apply(x, &mut r);
-            for i in 0..n {
-                r[i] = b[i] - r[i];
-            }
+            residual_into(a, b, x, &mut r);
             rnorm = vector::norm(&r);
             rho_new = vector::dot(&rhat, &r);
         }
@@ -312,26 +328,12 @@ pub fn cg<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     let n = b.len();
     let x0 = x.to_vec();
     let mut mon = Monitor::new(name, params);
-    let bnorm = vector::norm(b);
-    if !bnorm.is_finite() {
-        return Err(SolveError::NonFinite("the right-hand side".into()));
-    }
-    if bnorm == 0.0 {
-        x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(SolveInfo {
-            solver: name.into(),
-            ..SolveInfo::default()
-        });
-    }
+    let bnorm = match rhs_norm(b, x, name)? {
+        Start::Norm(v) => v,
+        Start::Zero(info) => return Ok(info),
+    };
     let mut r = vec![0.0; n];
-    a.apply(x, &mut r);
-    r.par_chunks_mut(CHUNK)
-        .zip(b.par_chunks(CHUNK))
-        .for_each(|(r, b)| {
-            for i in 0..r.len() {
-                r[i] = b[i] - r[i];
-            }
-        });
+    residual_into(a, b, x, &mut r);
     let mut z = vec![0.0; n];
     let mut q = vec![0.0; n];
     m.apply(&r, &mut z);
@@ -382,18 +384,9 @@ pub fn cg<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
         if res <= params.tol {
             let tr = true_residual(a, b, x, &mut q) / bnorm;
             if tr <= params.tol {
-                return Ok(SolveInfo {
-                    solver: name.into(),
-                    iterations: it,
-                    residual: tr,
-                    history: mon.history,
-                    ..SolveInfo::default()
-                });
+                return Ok(converged(name, it, tr, mon.history));
             }
-            a.apply(x, &mut r);
-            for i in 0..n {
-                r[i] = b[i] - r[i];
-            }
+            residual_into(a, b, x, &mut r);
         }
         m.apply(&r, &mut z);
         let rz_new = vector::dot(&r, &z);
@@ -421,17 +414,10 @@ pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     let x0 = x.to_vec();
     let restart = params.restart.max(1);
     let mut mon = Monitor::new(name, params);
-    let bnorm = vector::norm(b);
-    if !bnorm.is_finite() {
-        return Err(SolveError::NonFinite("the right-hand side".into()));
-    }
-    if bnorm == 0.0 {
-        x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(SolveInfo {
-            solver: name.into(),
-            ..SolveInfo::default()
-        });
-    }
+    let bnorm = match rhs_norm(b, x, name)? {
+        Start::Norm(v) => v,
+        Start::Zero(info) => return Ok(info),
+    };
     let mut basis: Vec<Vec<f64>> = (0..=restart).map(|_| vec![0.0; n]).collect();
     let mut h = vec![vec![0.0; restart]; restart + 1];
     let (mut cs, mut sn, mut g) = (
@@ -456,13 +442,7 @@ pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
         }
         let beta = vector::norm(&basis[0]);
         if beta / bnorm <= params.tol {
-            return Ok(SolveInfo {
-                solver: name.into(),
-                iterations: it,
-                residual: beta / bnorm,
-                history: mon.history,
-                ..SolveInfo::default()
-            });
+            return Ok(converged(name, it, beta / bnorm, mon.history));
         }
         if it >= params.max_iter {
             return fail(x, mon.not_converged(it, beta / bnorm));

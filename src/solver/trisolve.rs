@@ -159,7 +159,9 @@ impl SendPtr {
     }
 }
 
-/// A sense-reversing spin barrier (microseconds matter: a sweep has hundreds of levels).
+/// A generation-counting spin barrier (microseconds matter: a sweep has hundreds of levels).
+/// After 256 spins a waiter yields its core, so a thread descheduled by another process (a
+/// busy machine) is not starved by its partner's spinning.
 struct SpinBarrier {
     n: usize,
     count: AtomicUsize,
@@ -183,7 +185,7 @@ impl SpinBarrier {
             let mut spins = 0u32;
             while self.generation.load(Ordering::Acquire) == gen {
                 spins += 1;
-                if spins < 1 << 12 {
+                if spins < 1 << 8 {
                     std::hint::spin_loop();
                 } else {
                     std::thread::yield_now();
@@ -324,6 +326,25 @@ impl LevelLu {
     /// `z = U⁻¹ L⁻¹ r` with `r` and `z` both in the level-ordered numbering: no gather or
     /// scatter, every access streams.
     pub(crate) fn solve_permuted(&self, r: &[f64], z: &mut [f64]) {
+        super::vector::copy(r, z);
+        self.solve_in_place(z);
+    }
+
+    /// `z = U⁻¹ L⁻¹ r` (original numbering): gather into level order, solve, scatter back.
+    pub(crate) fn solve(&self, r: &[f64], z: &mut [f64]) {
+        let mut w = self.work.lock().unwrap_or_else(|e| e.into_inner());
+        w.par_iter_mut()
+            .zip(self.order.par_iter())
+            .for_each(|(w, &i)| *w = r[i as usize]);
+        self.solve_in_place(&mut w);
+        for (k, &i) in self.order.iter().enumerate() {
+            z[i as usize] = w[k];
+        }
+    }
+
+    /// In place: `z` holds `r` (level order) on entry and `U⁻¹ L⁻¹ r` on exit. Reading `z_k`
+    /// before writing it, and dependencies only from finished levels, makes in-place safe.
+    fn solve_in_place(&self, z: &mut [f64]) {
         let zp = SendPtr(z.as_mut_ptr());
         let threads = rayon::current_num_threads();
         let barrier = SpinBarrier::new(threads);
@@ -337,10 +358,10 @@ impl LevelLu {
             for lv in 0..nl {
                 let (s, e) = slice(lv);
                 for k in s..e {
-                    let mut acc = r[k];
+                    // SAFETY: dependencies are in earlier levels (done before the barrier);
+                    // position k is read and written by this thread only.
+                    let mut acc = unsafe { *zp.get().add(k) };
                     for p in self.l_ptr[k]..self.l_ptr[k + 1] {
-                        // SAFETY: dependencies are in earlier levels (done before the
-                        // barrier); position k is written by this thread only.
                         acc -= self.l_val[p] * unsafe { *zp.get().add(self.l_col[p] as usize) };
                     }
                     unsafe { *zp.get().add(k) = acc };
@@ -357,60 +378,6 @@ impl LevelLu {
                         acc -= self.u_val[p] * unsafe { *zp.get().add(self.u_col[p] as usize) };
                     }
                     unsafe { *zp.get().add(k) = acc * self.inv_diag[k] };
-                }
-                if nt > 1 {
-                    barrier.wait();
-                }
-            }
-        };
-        if threads == 1 {
-            run(0, 1);
-        } else {
-            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
-        }
-    }
-
-    /// `z = U⁻¹ L⁻¹ r` (original numbering).
-    pub(crate) fn solve(&self, r: &[f64], z: &mut [f64]) {
-        let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
-        let w = SendPtr(guard.as_mut_ptr());
-        let zo = SendPtr(z.as_mut_ptr());
-        let threads = rayon::current_num_threads();
-        let barrier = SpinBarrier::new(threads);
-        let nl = self.bounds.len() - 1;
-        let run = |t: usize, nt: usize| {
-            let slice = |lv: usize| {
-                let (lo, hi) = (self.bounds[lv], self.bounds[lv + 1]);
-                let len = hi - lo;
-                (lo + len * t / nt, lo + len * (t + 1) / nt)
-            };
-            for lv in 0..nl {
-                let (s, e) = slice(lv);
-                for k in s..e {
-                    let mut acc = r[self.order[k] as usize];
-                    for p in self.l_ptr[k]..self.l_ptr[k + 1] {
-                        // SAFETY: dependencies are in earlier levels (done before the
-                        // barrier); position k is written by this thread only.
-                        acc -= self.l_val[p] * unsafe { *w.get().add(self.l_col[p] as usize) };
-                    }
-                    unsafe { *w.get().add(k) = acc };
-                }
-                if nt > 1 {
-                    barrier.wait();
-                }
-            }
-            for lv in (0..nl).rev() {
-                let (s, e) = slice(lv);
-                for k in s..e {
-                    let mut acc = unsafe { *w.get().add(k) };
-                    for p in self.u_ptr[k]..self.u_ptr[k + 1] {
-                        acc -= self.u_val[p] * unsafe { *w.get().add(self.u_col[p] as usize) };
-                    }
-                    acc *= self.inv_diag[k];
-                    unsafe {
-                        *w.get().add(k) = acc;
-                        *zo.get().add(self.order[k] as usize) = acc;
-                    }
                 }
                 if nt > 1 {
                     barrier.wait();
