@@ -139,3 +139,35 @@ fn bad_parameters_are_rejected() {
         ));
     }
 }
+
+#[test]
+fn surface_divergence_of_position_is_two_and_of_a_rotation_is_zero() {
+    // On the unit sphere: ∇_s · x = tr(P) = 2 (P the tangent projector), ∇_s · (ω × x) = 0,
+    // and the surface gradient of z is e_z − (e_z · n) n.
+    let x = fibonacci_sphere(20_000, 1.0, Vector3::zeros());
+    let p = Particles::from_positions(&x, Codim::Sheet);
+    let cloud = Cloud::new(&p, 0.08, SearchKind::CellGrid).unwrap();
+    let set = build_dyn(
+        &cloud,
+        1,
+        BasisKind::Quadratic,
+        WeightKind::Wendland,
+        OperatorConfig::default(),
+    )
+    .unwrap();
+    let omega = Vector3::new(0.3, -1.0, 0.5);
+    let rot: Vec<Vector3<f64>> = x.iter().map(|v| omega.cross(v)).collect();
+    let z: Vec<f64> = x.iter().map(|v| v.z).collect();
+    let (dx, dr, gz) = (set.divergence(&x), set.divergence(&rot), set.gradient(&z));
+    for i in 0..x.len() {
+        assert!((dx[i] - 2.0).abs() < 1e-2, "div x = {}", dx[i]);
+        assert!(dr[i].abs() < 1e-2, "div (ω × x) = {}", dr[i]);
+        let n = x[i].normalize();
+        let exact = Vector3::z() - n * n.z;
+        assert!(
+            (gz[i] - exact).norm() < 1e-2,
+            "grad z at {i}: {:?} vs {exact:?}",
+            gz[i]
+        );
+    }
+}
