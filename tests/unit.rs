@@ -3,6 +3,7 @@
 mod unit {
     mod cli;
     mod frames;
+    mod grid;
     mod hard_cases;
     mod joint;
     mod neighbors;

@@ -1,0 +1,162 @@
+//! A staggered (MAC) grid: `n = [nx, ny, nz]` cells of edge `dx` (m) from `origin`; velocity
+//! component `a` lives on the faces normal to axis `a`, an `(n + e_a)`-sized array, at
+//! `origin + dx (i, j + ½, k + ½)` for `a = x` (and likewise for y, z).
+
+use nalgebra::Vector3;
+
+/// Face velocities and the masses transferred to them.
+#[derive(Debug, Clone)]
+pub struct MacGrid {
+    /// Cells per axis.
+    pub n: [usize; 3],
+    /// Cell edge (m).
+    pub dx: f64,
+    /// Position of the grid's lower corner (m).
+    pub origin: Vector3<f64>,
+    /// Face velocity per component (m/s).
+    pub u: [Vec<f64>; 3],
+    /// Face mass per component from the last particle→grid transfer (kg).
+    pub mass: [Vec<f64>; 3],
+    /// Face velocity right after the last particle→grid transfer (for FLIP).
+    pub u_saved: [Vec<f64>; 3],
+}
+
+/// The 8 faces of one component around a point, and their trilinear weights and weight
+/// gradients (1/m).
+#[derive(Debug, Clone, Copy)]
+pub struct Stencil8 {
+    /// Flat face indices.
+    pub idx: [usize; 8],
+    /// Weights `w_f` (sum 1).
+    pub w: [f64; 8],
+    /// Gradients `∇w_f`.
+    pub grad: [Vector3<f64>; 8],
+    /// Offsets `x_f − x` (m).
+    pub d: [Vector3<f64>; 8],
+}
+
+impl MacGrid {
+    /// A grid of `n` cells of edge `dx` at `origin`, all velocities zero.
+    ///
+    /// # Panics
+    /// If a dimension is zero or `dx` is not positive (a contract violation: scene validation
+    /// rejects such input first).
+    pub fn new(n: [usize; 3], dx: f64, origin: Vector3<f64>) -> Self {
+        assert!(
+            n.iter().all(|&v| v > 0) && dx > 0.0,
+            "MacGrid needs cells and dx > 0"
+        );
+        let sizes: Vec<usize> = (0..3)
+            .map(|a| Self::face_dims_of(n, a).iter().product())
+            .collect();
+        let z = |a: usize| vec![0.0; sizes[a]];
+        Self {
+            n,
+            dx,
+            origin,
+            u: [z(0), z(1), z(2)],
+            mass: [z(0), z(1), z(2)],
+            u_saved: [z(0), z(1), z(2)],
+        }
+    }
+
+    fn face_dims_of(n: [usize; 3], a: usize) -> [usize; 3] {
+        let mut d = n;
+        d[a] += 1;
+        d
+    }
+
+    /// Face-array dimensions of component `a`.
+    pub fn face_dims(&self, a: usize) -> [usize; 3] {
+        Self::face_dims_of(self.n, a)
+    }
+
+    /// Flat index of face `(i, j, k)` of component `a`.
+    pub fn face_index(&self, a: usize, i: usize, j: usize, k: usize) -> usize {
+        let d = self.face_dims(a);
+        i + d[0] * (j + d[1] * k)
+    }
+
+    /// World position of face `(i, j, k)` of component `a`.
+    pub fn face_position(&self, a: usize, i: usize, j: usize, k: usize) -> Vector3<f64> {
+        let mut c = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5);
+        c[a] -= 0.5;
+        self.origin + c * self.dx
+    }
+
+    /// Trilinear stencil of component `a` at `x`; `None` if `x` is outside the region where
+    /// all 8 faces exist.
+    pub fn stencil(&self, a: usize, x: &Vector3<f64>) -> Option<Stencil8> {
+        let d = self.face_dims(a);
+        let mut base = [0usize; 3];
+        let mut f = [0.0; 3];
+        for b in 0..3 {
+            let off = if b == a { 0.0 } else { 0.5 };
+            let s = (x[b] - self.origin[b]) / self.dx - off;
+            if !(s >= 0.0) || s >= (d[b] - 1) as f64 {
+                return None;
+            }
+            let fl = s.floor();
+            base[b] = fl as usize;
+            f[b] = s - fl;
+        }
+        let mut st = Stencil8 {
+            idx: [0; 8],
+            w: [0.0; 8],
+            grad: [Vector3::zeros(); 8],
+            d: [Vector3::zeros(); 8],
+        };
+        for c in 0..8 {
+            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+            let mut w1 = [0.0; 3];
+            let mut dw = [0.0; 3];
+            for b in 0..3 {
+                w1[b] = if o[b] == 1 { f[b] } else { 1.0 - f[b] };
+                dw[b] = if o[b] == 1 { 1.0 } else { -1.0 } / self.dx;
+            }
+            let (i, j, k) = (base[0] + o[0], base[1] + o[1], base[2] + o[2]);
+            st.idx[c] = self.face_index(a, i, j, k);
+            st.w[c] = w1[0] * w1[1] * w1[2];
+            st.grad[c] = Vector3::new(
+                dw[0] * w1[1] * w1[2],
+                w1[0] * dw[1] * w1[2],
+                w1[0] * w1[1] * dw[2],
+            );
+            st.d[c] = self.face_position(a, i, j, k) - x;
+        }
+        Some(st)
+    }
+
+    /// Total linear momentum on the faces, `Σ_a Σ_f m_f u_f e_a` (kg·m/s).
+    pub fn momentum(&self) -> Vector3<f64> {
+        Vector3::from_fn(|a, _| {
+            self.u[a]
+                .iter()
+                .zip(&self.mass[a])
+                .map(|(u, m)| u * m)
+                .sum()
+        })
+    }
+
+    /// Total angular momentum about the origin of the world, `Σ_a Σ_f m_f u_f (x_f × e_a)`.
+    pub fn angular_momentum(&self) -> Vector3<f64> {
+        let mut l = Vector3::zeros();
+        for a in 0..3 {
+            let d = self.face_dims(a);
+            let mut e = Vector3::zeros();
+            e[a] = 1.0;
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let f = self.face_index(a, i, j, k);
+                        let mu = self.mass[a][f] * self.u[a][f];
+                        if mu != 0.0 {
+                            l += self.face_position(a, i, j, k).cross(&e) * mu;
+                        }
+                    }
+                }
+            }
+        }
+        l
+    }
+}

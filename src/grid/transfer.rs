@@ -1,0 +1,196 @@
+//! Particle↔grid transfers on the MAC grid (SPEC §5 steps 5 and 8): PIC, FLIP with a PIC
+//! blend, and APIC (Jiang et al. 2015) with one affine vector per velocity component.
+//!
+//! Particle→grid: `m_f = Σ_p w_fp m_p`, `m_f u_f = Σ_p w_fp m_p (u_{p,a} + c_{p,a}·(x_f − x_p))`
+//! (`c = 0` for PIC/FLIP). Grid→particle: PIC `u_{p,a} = Σ_f w_fp u_f`; FLIP adds the grid
+//! change `Σ_f w_fp (u_f − u_f^saved)` to the old particle velocity and blends with PIC by
+//! `pic_ratio`; APIC takes the PIC velocity and `c_{p,a} = Σ_f u_f ∇w_fp`.
+//!
+//! For trilinear weights `Σ_f w_fp (x_f − x_p) = 0` and `∇w_fp = D_{p,a}⁻¹ w_fp (x_f − x_p)`
+//! with `D_{p,a} = Σ_f w_fp (x_f − x_p)(x_f − x_p)ᵀ` (diagonal), so APIC conserves linear
+//! momentum and the angular momentum `Σ_p m_p (x_p × u_p + Σ_a (D_{p,a} c_{p,a}) × e_a)` in
+//! both directions; [`Apic::angular_momentum`] computes it.
+
+use super::mac::MacGrid;
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Which transfer (scene setting).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TransferKind {
+    /// Particle-in-cell.
+    Pic,
+    /// FLIP blended with PIC by the ratio (0 = pure FLIP).
+    Flip {
+        /// PIC fraction in [0, 1].
+        pic_ratio: f64,
+    },
+    /// Affine particle-in-cell.
+    Apic,
+}
+
+/// Particle↔grid velocity transfers for codim-0 particles.
+pub trait FluidBackend: Send {
+    /// Rasterise particle velocities `u` (m/s) with masses `m` (kg) at `x` (m) onto the faces;
+    /// faces with no mass get velocity 0. Particles outside the grid's interior are skipped.
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]);
+    /// Interpolate face velocities back to the particles, updating `u` (and any per-particle
+    /// transfer state).
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]);
+    /// Short name.
+    fn name(&self) -> &'static str;
+}
+
+fn scatter(
+    grid: &mut MacGrid,
+    x: &[Vector3<f64>],
+    u: &[Vector3<f64>],
+    m: &[f64],
+    c: Option<&[Matrix3<f64>]>,
+) {
+    for a in 0..3 {
+        grid.u[a].iter_mut().for_each(|v| *v = 0.0);
+        grid.mass[a].iter_mut().for_each(|v| *v = 0.0);
+    }
+    for p in 0..x.len() {
+        for a in 0..3 {
+            let Some(st) = grid.stencil(a, &x[p]) else {
+                continue;
+            };
+            let ca = c.map(|c| c[p].row(a).transpose());
+            for s in 0..8 {
+                let wm = st.w[s] * m[p];
+                let affine = ca.map_or(0.0, |ca| ca.dot(&st.d[s]));
+                grid.mass[a][st.idx[s]] += wm;
+                grid.u[a][st.idx[s]] += wm * (u[p][a] + affine);
+            }
+        }
+    }
+    for a in 0..3 {
+        for (v, &mf) in grid.u[a].iter_mut().zip(&grid.mass[a]) {
+            *v = if mf > 0.0 { *v / mf } else { 0.0 };
+        }
+        grid.u_saved[a].clone_from(&grid.u[a]);
+    }
+}
+
+fn gather(grid: &MacGrid, x: &Vector3<f64>, field: &[Vec<f64>; 3]) -> Option<Vector3<f64>> {
+    let mut v = Vector3::zeros();
+    for a in 0..3 {
+        let st = grid.stencil(a, x)?;
+        v[a] = (0..8).map(|s| st.w[s] * field[a][st.idx[s]]).sum();
+    }
+    Some(v)
+}
+
+/// PIC: the particle velocity is the interpolated grid velocity (dissipative, stable).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pic;
+
+impl FluidBackend for Pic {
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+        scatter(grid, x, u, m, None);
+    }
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+        for (xp, up) in x.iter().zip(u.iter_mut()) {
+            if let Some(v) = gather(grid, xp, &grid.u) {
+                *up = v;
+            }
+        }
+    }
+    fn name(&self) -> &'static str {
+        "pic"
+    }
+}
+
+/// FLIP blended with PIC: `u_p ← (1 − r)(u_p + Δu_grid) + r u_PIC`.
+#[derive(Debug, Clone, Copy)]
+pub struct Flip {
+    /// PIC fraction `r` in [0, 1] (0.05 is common: "FLIP 0.95").
+    pub pic_ratio: f64,
+}
+
+impl FluidBackend for Flip {
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+        scatter(grid, x, u, m, None);
+    }
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+        let r = self.pic_ratio.clamp(0.0, 1.0);
+        for (xp, up) in x.iter().zip(u.iter_mut()) {
+            if let (Some(pic), Some(old)) =
+                (gather(grid, xp, &grid.u), gather(grid, xp, &grid.u_saved))
+            {
+                *up = (1.0 - r) * (*up + pic - old) + r * pic;
+            }
+        }
+    }
+    fn name(&self) -> &'static str {
+        "flip"
+    }
+}
+
+/// APIC: PIC velocity plus an affine velocity field per particle (rows `c_{p,a}` of `C_p`).
+#[derive(Debug, Clone, Default)]
+pub struct Apic {
+    /// `C_p` per particle (1/s); row `a` is `c_{p,a}`. Resized to the particle count by
+    /// [`FluidBackend::g2p`]; zero for new particles.
+    pub c: Vec<Matrix3<f64>>,
+}
+
+impl Apic {
+    /// `Σ_p m_p (x_p × u_p + Σ_a (D_{p,a} c_{p,a}) × e_a)`, the angular momentum APIC
+    /// transfers conserve (kg·m²/s).
+    pub fn angular_momentum(
+        &self,
+        grid: &MacGrid,
+        x: &[Vector3<f64>],
+        u: &[Vector3<f64>],
+        m: &[f64],
+    ) -> Vector3<f64> {
+        let mut l = Vector3::zeros();
+        for p in 0..x.len() {
+            l += m[p] * x[p].cross(&u[p]);
+            let Some(c) = self.c.get(p) else { continue };
+            for a in 0..3 {
+                let Some(st) = grid.stencil(a, &x[p]) else {
+                    continue;
+                };
+                let ca = c.row(a).transpose();
+                // D c = Σ_f w_f d_f (d_f · c).
+                let dc: Vector3<f64> = (0..8).map(|s| st.d[s] * (st.w[s] * st.d[s].dot(&ca))).sum();
+                let mut e = Vector3::zeros();
+                e[a] = 1.0;
+                l += m[p] * dc.cross(&e);
+            }
+        }
+        l
+    }
+}
+
+impl FluidBackend for Apic {
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+        self.c.resize(x.len(), Matrix3::zeros());
+        scatter(grid, x, u, m, Some(&self.c));
+    }
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+        self.c.resize(x.len(), Matrix3::zeros());
+        for p in 0..x.len() {
+            let mut v = u[p];
+            let mut c = self.c[p];
+            for a in 0..3 {
+                let Some(st) = grid.stencil(a, &x[p]) else {
+                    continue;
+                };
+                v[a] = (0..8).map(|s| st.w[s] * grid.u[a][st.idx[s]]).sum();
+                let g: Vector3<f64> = (0..8).map(|s| st.grad[s] * grid.u[a][st.idx[s]]).sum();
+                c.set_row(a, &g.transpose());
+            }
+            u[p] = v;
+            self.c[p] = c;
+        }
+    }
+    fn name(&self) -> &'static str {
+        "apic"
+    }
+}

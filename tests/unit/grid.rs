@@ -1,0 +1,144 @@
+//! MAC-grid transfers: conservation laws and exactness (issue 4, transfers only so far).
+
+use codim::grid::{Apic, Flip, FluidBackend, MacGrid, Pic};
+use nalgebra::{Matrix3, Vector3};
+use proptest::prelude::*;
+
+fn grid() -> MacGrid {
+    MacGrid::new([12, 10, 8], 0.1, Vector3::new(-0.6, -0.5, -0.4))
+}
+
+/// Particles strictly inside the region where every component's stencil exists.
+fn particles() -> impl Strategy<Value = (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>)> {
+    prop::collection::vec(
+        (
+            (-0.45f64..0.45, -0.35f64..0.35, -0.25f64..0.25),
+            (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
+            0.1f64..2.0,
+        ),
+        1..200,
+    )
+    .prop_map(|v| {
+        let x = v
+            .iter()
+            .map(|(p, _, _)| Vector3::new(p.0, p.1, p.2))
+            .collect();
+        let u = v
+            .iter()
+            .map(|(_, q, _)| Vector3::new(q.0, q.1, q.2))
+            .collect();
+        let m = v.iter().map(|t| t.2).collect();
+        (x, u, m)
+    })
+}
+
+fn momentum(u: &[Vector3<f64>], m: &[f64]) -> Vector3<f64> {
+    u.iter().zip(m).map(|(u, m)| u * *m).sum()
+}
+
+proptest! {
+    #[test]
+    fn transfers_conserve_linear_momentum((x, u, m) in particles()) {
+        let p0 = momentum(&u, &m);
+        let backends: Vec<Box<dyn FluidBackend>> = vec![Box::new(Pic), Box::new(Flip { pic_ratio: 0.05 }), Box::new(Apic::default())];
+        for mut b in backends {
+            let mut g = grid();
+            let mut v = u.clone();
+            b.p2g(&mut g, &x, &v, &m);
+            let pg = g.momentum();
+            b.g2p(&g, &x, &mut v);
+            let p1 = momentum(&v, &m);
+            let scale = 1.0 + p0.norm();
+            prop_assert!((pg - p0).norm() < 1e-12 * scale, "{}: P2G {:?} vs {:?}", b.name(), pg, p0);
+            prop_assert!((p1 - p0).norm() < 1e-12 * scale, "{}: G2P {:?} vs {:?}", b.name(), p1, p0);
+        }
+    }
+
+    #[test]
+    fn apic_conserves_angular_momentum_both_ways((x, u, m) in particles(), cs in prop::collection::vec(prop::array::uniform9(-2.0f64..2.0), 200)) {
+        let mut apic = Apic { c: cs.iter().take(x.len()).map(|c| Matrix3::from_row_slice(c)).collect() };
+        let mut g = grid();
+        let l0 = apic.angular_momentum(&g, &x, &u, &m);
+        apic.p2g(&mut g, &x, &u, &m);
+        let lg = g.angular_momentum();
+        let mut v = u.clone();
+        apic.g2p(&g, &x, &mut v);
+        let l1 = apic.angular_momentum(&g, &x, &v, &m);
+        let scale = 1.0 + l0.norm();
+        prop_assert!((lg - l0).norm() < 1e-11 * scale, "P2G: {lg:?} vs {l0:?}");
+        prop_assert!((l1 - l0).norm() < 1e-11 * scale, "G2P: {l1:?} vs {l0:?}");
+    }
+
+    #[test]
+    fn apic_reproduces_affine_velocity_fields((x, _, m) in particles(), a in prop::array::uniform9(-2.0f64..2.0), b in prop::array::uniform3(-1.0f64..1.0)) {
+        let a = Matrix3::from_row_slice(&a);
+        let b = Vector3::from(b);
+        let u: Vec<Vector3<f64>> = x.iter().map(|x| a * x + b).collect();
+        let mut apic = Apic { c: vec![a; x.len()] };
+        let mut g = grid();
+        apic.p2g(&mut g, &x, &u, &m);
+        let mut v = vec![Vector3::zeros(); x.len()];
+        apic.g2p(&g, &x, &mut v);
+        for p in 0..x.len() {
+            prop_assert!((v[p] - u[p]).norm() < 1e-12 * (1.0 + u[p].norm()));
+            prop_assert!((apic.c[p] - a).norm() < 1e-10 * (1.0 + a.norm()));
+        }
+    }
+}
+
+#[test]
+fn repeated_transfers_keep_far_more_rotation_with_apic_than_pic() {
+    // A rigid rotation sampled by a jittered lattice of particles: repeated P→G→P with no
+    // forces. PIC smears the rotation (loses angular momentum each round), APIC keeps it.
+    let mut x = Vec::new();
+    let mut k = 0u64;
+    for i in 0..16 {
+        for j in 0..16 {
+            for l in 0..8 {
+                k = k
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let jit = ((k >> 33) as f64 / (1u64 << 31) as f64) * 0.02;
+                x.push(Vector3::new(
+                    -0.4 + i as f64 * 0.05 + jit,
+                    -0.3 + j as f64 * 0.04 + jit,
+                    -0.2 + l as f64 * 0.05 + jit,
+                ));
+            }
+        }
+    }
+    let omega = Vector3::new(0.0, 0.0, 2.0);
+    let u0: Vec<Vector3<f64>> = x.iter().map(|p| omega.cross(p)).collect();
+    let m = vec![1.0; x.len()];
+    let lz = |u: &[Vector3<f64>]| -> f64 { x.iter().zip(u).map(|(p, v)| p.cross(v).z).sum() };
+    let run = |b: &mut dyn FluidBackend| {
+        let mut u = u0.clone();
+        let mut g = grid();
+        for _ in 0..20 {
+            g = grid();
+            b.p2g(&mut g, &x, &u, &m);
+            b.g2p(&g, &x, &mut u);
+        }
+        (u, g)
+    };
+    let l0 = lz(&u0);
+    let (u_pic, _) = run(&mut Pic);
+    let mut apic = Apic::default();
+    let (u_apic, g) = run(&mut apic);
+    let (pic, apic_particles) = (lz(&u_pic), lz(&u_apic));
+    // APIC's conserved total includes the affine part; it must be unchanged.
+    let apic_total = apic.angular_momentum(&g, &x, &u_apic, &m).z;
+    println!("angular momentum after 20 transfers: start {l0:.5}, PIC {pic:.5}, APIC particles {apic_particles:.5} (total with affine part {apic_total:.5})");
+    assert!(
+        (apic_total - l0).abs() < 1e-9 * l0.abs(),
+        "APIC total {apic_total} vs {l0}"
+    );
+    assert!(
+        apic_particles > 0.9 * l0,
+        "APIC kept {apic_particles} of {l0}"
+    );
+    assert!(
+        l0 - pic > 5.0 * (l0 - apic_particles),
+        "PIC {pic} should lose far more than APIC {apic_particles}"
+    );
+}
