@@ -1,10 +1,12 @@
 //! The volume half of the method (SPEC §4 codim 0, §5 steps 5 and 8): a staggered MAC grid
 //! and particle↔grid transfers behind the [`FluidBackend`] trait.
 //!
-//! Work in progress (issue 4): the grid storage and the PIC, FLIP and APIC transfers exist;
-//! cell labels, the free-surface projection with cut cells, viscosity and advection do not yet.
+//! Work in progress (issue 4): the grid storage, the PIC, FLIP and APIC transfers, cell
+//! labels and a free-surface projection with fractional solid faces exist; exact cut-cell
+//! fractions, velocity extrapolation, viscosity and advection do not yet.
 
 mod mac;
+pub mod projection;
 mod transfer;
 
 pub use mac::{MacGrid, Stencil8};

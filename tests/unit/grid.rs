@@ -142,3 +142,57 @@ fn repeated_transfers_keep_far_more_rotation_with_apic_than_pic() {
         "PIC {pic} should lose far more than APIC {apic_particles}"
     );
 }
+
+fn random_velocities(g: &mut MacGrid, seed: u64) {
+    let mut s = seed | 1;
+    for a in 0..3 {
+        for v in g.u[a].iter_mut() {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            *v = (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+    }
+}
+
+fn max_fluid_div(g: &MacGrid, dom: &codim::grid::projection::Domain) -> f64 {
+    use codim::grid::projection::{divergence, CellLabel};
+    divergence(g, dom)
+        .iter()
+        .zip(&dom.label)
+        .filter(|(_, l)| **l == CellLabel::Fluid)
+        .map(|(d, _)| d.abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn projection_makes_fluid_cells_divergence_free() {
+    use codim::grid::projection::{project, Domain};
+    let mut g = MacGrid::new([12, 12, 12], 0.1, Vector3::zeros());
+    // Fluid in the lower half (one particle per cell centre), air above.
+    let mut parts = Vec::new();
+    for k in 0..6 {
+        for j in 0..12 {
+            for i in 0..12 {
+                parts.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * 0.1);
+            }
+        }
+    }
+    // A sloped solid wall: φ > 0 above the plane x + z = 0.35.
+    let slope = |x: &Vector3<f64>| (x.x + x.z - 0.35) / 2f64.sqrt();
+    for (name, phi) in [
+        ("box", None),
+        ("sloped wall", Some(&slope as &dyn Fn(&Vector3<f64>) -> f64)),
+    ] {
+        let dom = Domain::new(&g, &parts, phi);
+        random_velocities(&mut g, 42);
+        let before = max_fluid_div(&g, &dom);
+        let info = project(&mut g, &dom, "cg-mic0", 1e-13).unwrap();
+        let after = max_fluid_div(&g, &dom);
+        println!(
+            "{name}: max |div| {before:.3e} → {after:.3e} in {} iterations",
+            info.iterations
+        );
+        assert!(after < 1e-8 * before, "{name}: {after:e} vs {before:e}");
+    }
+}
