@@ -7,6 +7,7 @@
 
 mod mac;
 pub mod projection;
+pub mod step;
 mod transfer;
 
 pub use mac::{MacGrid, Stencil8};

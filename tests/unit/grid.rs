@@ -196,3 +196,34 @@ fn projection_makes_fluid_cells_divergence_free() {
         assert!(after < 1e-8 * before, "{name}: {after:e} vs {before:e}");
     }
 }
+
+#[test]
+fn tank_at_rest_stays_at_rest_for_one_second() {
+    use codim::grid::step::{step, FluidParams};
+    let dx = 1.0 / 16.0;
+    let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+    // 2×2×2 particles per cell in the lower 8 layers, at rest.
+    let mut x = Vec::new();
+    for k in 0..16 {
+        for j in 0..32 {
+            for i in 0..32 {
+                x.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (dx / 2.0));
+            }
+        }
+    }
+    let mut u = vec![Vector3::zeros(); x.len()];
+    let m = vec![1e-3; x.len()];
+    let params = FluidParams {
+        tol: 1e-12,
+        ..FluidParams::default()
+    };
+    let mut apic = Apic::default();
+    let dt = 1.0 / 60.0;
+    let mut worst = 0.0f64;
+    for _ in 0..60 {
+        let r = step(&mut g, &mut apic, &mut x, &mut u, &m, dt, &params, None).unwrap();
+        worst = worst.max(r.max_speed);
+    }
+    println!("largest speed over 1 s at rest: {worst:.3e} m/s");
+    assert!(worst < 1e-4, "tank at rest moved: {worst:e} m/s");
+}

@@ -1,0 +1,189 @@
+//! One time step for codim-0 particles on the MAC grid (SPEC §5 steps 4, 5, 7, 8 and 1 for
+//! the volume alone): particles→grid, gravity, free-surface projection, velocity extrapolation,
+//! grid→particles, then RK2 advection through the grid velocity in CFL-limited substeps.
+//! Viscosity and the codim-1/2 coupling slot in between gravity and projection (not yet).
+
+use super::mac::MacGrid;
+use super::projection::{project, CellLabel, Domain, SolidPhi};
+use super::transfer::FluidBackend;
+use crate::solver::SolveError;
+use nalgebra::Vector3;
+
+/// Parameters of a volume step.
+#[derive(Debug, Clone)]
+pub struct FluidParams {
+    /// Gravity (m/s²); `None` when the scene does not enable it.
+    pub gravity: Option<Vector3<f64>>,
+    /// Largest CFL number `|u|max Δt / Δx` per advection substep. Default 1.
+    pub max_cfl: f64,
+    /// Pressure solver name (see `solver::by_name`). Default `cg-mic0`.
+    pub solver: String,
+    /// Pressure solve relative tolerance. Default 1e-9.
+    pub tol: f64,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            gravity: Some(Vector3::new(0.0, 0.0, -9.81)),
+            max_cfl: 1.0,
+            solver: "cg-mic0".into(),
+            tol: 1e-9,
+        }
+    }
+}
+
+/// What a step did.
+#[derive(Debug, Clone, Default)]
+pub struct StepReport {
+    /// Pressure-solve iterations.
+    pub solver_iterations: usize,
+    /// Advection substeps.
+    pub substeps: usize,
+    /// Largest particle speed after the step (m/s).
+    pub max_speed: f64,
+}
+
+/// Advance codim-0 particles (`x` m, `u` m/s, `m` kg) by `dt` (s).
+///
+/// # Errors
+/// [`SolveError`] from the pressure solve.
+#[allow(clippy::too_many_arguments)]
+pub fn step(
+    grid: &mut MacGrid,
+    backend: &mut dyn FluidBackend,
+    x: &mut [Vector3<f64>],
+    u: &mut [Vector3<f64>],
+    m: &[f64],
+    dt: f64,
+    params: &FluidParams,
+    solid_phi: Option<SolidPhi<'_>>,
+) -> Result<StepReport, SolveError> {
+    backend.p2g(grid, x, u, m);
+    if let Some(g) = params.gravity {
+        for a in 0..3 {
+            if g[a] != 0.0 {
+                for (v, &mf) in grid.u[a].iter_mut().zip(&grid.mass[a]) {
+                    if mf > 0.0 {
+                        *v += g[a] * dt;
+                    }
+                }
+            }
+        }
+    }
+    let dom = Domain::new(grid, x, solid_phi);
+    let info = project(grid, &dom, &params.solver, params.tol)?;
+    extrapolate(grid, &dom);
+    backend.g2p(grid, x, u);
+    // RK2 (midpoint) advection through the grid velocity, CFL-limited.
+    let umax = u.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let substeps = ((umax * dt / (params.max_cfl * grid.dx)).ceil() as usize).max(1);
+    let h = dt / substeps as f64;
+    let lo = grid.origin + Vector3::repeat(0.5 * grid.dx);
+    let hi = grid.origin
+        + Vector3::new(grid.n[0] as f64, grid.n[1] as f64, grid.n[2] as f64) * grid.dx
+        - Vector3::repeat(0.5 * grid.dx);
+    for _ in 0..substeps {
+        for xp in x.iter_mut() {
+            let v1 = velocity_at(grid, xp);
+            let mid = *xp + 0.5 * h * v1;
+            let v2 = velocity_at(grid, &mid);
+            *xp = (*xp + h * v2).sup(&lo).inf(&hi);
+        }
+    }
+    Ok(StepReport {
+        solver_iterations: info.iterations,
+        substeps,
+        max_speed: u.iter().map(|v| v.norm()).fold(0.0, f64::max),
+    })
+}
+
+/// Trilinear grid velocity at `x` (0 outside).
+pub fn velocity_at(grid: &MacGrid, x: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::from_fn(|a, _| {
+        grid.stencil(a, x).map_or(0.0, |st| {
+            (0..8).map(|s| st.w[s] * grid.u[a][st.idx[s]]).sum()
+        })
+    })
+}
+
+/// Faces adjacent to a fluid cell are known; every other open face takes the mean of its
+/// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0.
+fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
+    let n = grid.n;
+    let cell = |q: [usize; 3]| q[0] + n[0] * (q[1] + n[1] * q[2]);
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        let len = grid.u[a].len();
+        let mut known = vec![false; len];
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let idx = [i, j, k];
+                    let mut q = idx;
+                    let hi = (idx[a] < n[a]).then(|| cell(q));
+                    let lo = (idx[a] > 0).then(|| {
+                        q[a] -= 1;
+                        cell(q)
+                    });
+                    let fluid =
+                        |c: Option<usize>| c.is_some_and(|c| dom.label[c] == CellLabel::Fluid);
+                    known[grid.face_index(a, i, j, k)] = fluid(lo) || fluid(hi);
+                }
+            }
+        }
+        for _layer in 0..4 {
+            let mut next = known.clone();
+            let mut vals = grid.u[a].clone();
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let f = grid.face_index(a, i, j, k);
+                        if known[f] {
+                            continue;
+                        }
+                        let (mut s, mut c) = (0.0, 0);
+                        let idx = [i as isize, j as isize, k as isize];
+                        for b in 0..3 {
+                            for off in [-1isize, 1] {
+                                let mut q = idx;
+                                q[b] += off;
+                                if q.iter()
+                                    .zip(&d)
+                                    .all(|(&v, &dim)| v >= 0 && (v as usize) < dim)
+                                {
+                                    let g = grid.face_index(
+                                        a,
+                                        q[0] as usize,
+                                        q[1] as usize,
+                                        q[2] as usize,
+                                    );
+                                    if known[g] {
+                                        s += grid.u[a][g];
+                                        c += 1;
+                                    }
+                                }
+                            }
+                        }
+                        if c > 0 {
+                            vals[f] = s / c as f64;
+                            next[f] = true;
+                        }
+                    }
+                }
+            }
+            grid.u[a] = vals;
+            known = next;
+        }
+        for (v, k) in grid.u[a].iter_mut().zip(&known) {
+            if !k {
+                *v = 0.0;
+            }
+        }
+        for (v, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
+            if t == 0.0 {
+                *v = 0.0;
+            }
+        }
+    }
+}
