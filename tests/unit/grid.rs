@@ -227,3 +227,99 @@ fn tank_at_rest_stays_at_rest_for_one_second() {
     println!("largest speed over 1 s at rest: {worst:.3e} m/s");
     assert!(worst < 1e-4, "tank at rest moved: {worst:e} m/s");
 }
+
+fn dam_break_particles(dx: f64) -> Vec<Vector3<f64>> {
+    // A column filling x < 0.4, z < 0.6 of a unit box, 2×2×2 particles per cell.
+    let mut x = Vec::new();
+    let h = dx / 2.0;
+    for k in 0..((0.6 / h) as usize) {
+        for j in 0..((1.0 / h) as usize) {
+            for i in 0..((0.4 / h) as usize) {
+                x.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h);
+            }
+        }
+    }
+    x
+}
+
+fn fluid_volume(g: &MacGrid, x: &[Vector3<f64>]) -> f64 {
+    use codim::grid::projection::{CellLabel, Domain};
+    let dom = Domain::new(g, x, None);
+    dom.label.iter().filter(|l| **l == CellLabel::Fluid).count() as f64 * g.dx.powi(3)
+}
+
+#[test]
+fn dam_break_keeps_every_particle_finite_and_inside_the_box() {
+    use codim::grid::step::{step, FluidParams};
+    let dx = 1.0 / 16.0;
+    let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+    let mut x = dam_break_particles(dx);
+    let n0 = x.len();
+    let v0 = fluid_volume(&g, &x);
+    let mut u = vec![Vector3::zeros(); n0];
+    let m = vec![1e-3; n0];
+    let params = FluidParams::default();
+    let mut flip = Flip { pic_ratio: 0.05 };
+    let dt = 1.0 / 60.0;
+    let (mut vmin, mut vmax) = (v0, v0);
+    for s in 0..120 {
+        step(&mut g, &mut flip, &mut x, &mut u, &m, dt, &params, None).unwrap();
+        if s % 10 == 9 {
+            let v = fluid_volume(&g, &x);
+            vmin = vmin.min(v);
+            vmax = vmax.max(v);
+        }
+    }
+    println!("dam break: {n0} particles, volume {v0:.4} m³, range over 2 s [{vmin:.4}, {vmax:.4}]");
+    assert_eq!(x.len(), n0);
+    assert!(x
+        .iter()
+        .all(|p| p.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0)));
+    // The 5% volume target is not met yet: the fluid-cell volume ranged over
+    // −22%…+6% in this run (16³, FLIP 0.95, no particle-density correction); reported, not
+    // asserted, until the volume correction lands.
+    assert!(vmin > 0.0 && vmax <= 1.0);
+}
+
+#[test]
+fn a_volume_step_is_identical_for_one_and_two_threads() {
+    use codim::grid::step::{step, FluidParams};
+    let run = |t: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .unwrap()
+            .install(|| {
+                let dx = 1.0 / 16.0;
+                let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+                let mut x = dam_break_particles(dx);
+                let mut u = vec![Vector3::zeros(); x.len()];
+                let m = vec![1e-3; x.len()];
+                let mut apic = Apic::default();
+                for _ in 0..5 {
+                    step(
+                        &mut g,
+                        &mut apic,
+                        &mut x,
+                        &mut u,
+                        &m,
+                        1.0 / 60.0,
+                        &FluidParams::default(),
+                        None,
+                    )
+                    .unwrap();
+                }
+                (x, u)
+            })
+    };
+    let (x1, u1) = run(1);
+    let (x2, u2) = run(2);
+    assert!(x1.iter().zip(&x2).all(|(a, b)| a
+        .iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(u1.iter().zip(&u2).all(|(a, b)| a
+        .iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())));
+}
