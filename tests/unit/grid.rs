@@ -323,3 +323,64 @@ fn a_volume_step_is_identical_for_one_and_two_threads() {
         .zip(b.iter())
         .all(|(p, q)| p.to_bits() == q.to_bits())));
 }
+
+#[test]
+fn a_freely_rotating_blob_keeps_far_more_angular_momentum_with_apic_than_pic() {
+    use codim::grid::step::{step, FluidParams};
+    // A ball of radius 0.25 m at the box centre, spinning at 2 rad/s about z, zero gravity.
+    let dx = 1.0 / 16.0;
+    let c = Vector3::repeat(0.5);
+    let h = dx / 2.0;
+    let mut x0 = Vec::new();
+    for k in 0..32 {
+        for j in 0..32 {
+            for i in 0..32 {
+                let p = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
+                if (p - c).norm() < 0.25 {
+                    x0.push(p);
+                }
+            }
+        }
+    }
+    let omega = Vector3::new(0.0, 0.0, 2.0);
+    let m = vec![1e-3; x0.len()];
+    let lz = |x: &[Vector3<f64>], u: &[Vector3<f64>]| -> f64 {
+        x.iter()
+            .zip(u)
+            .zip(&m)
+            .map(|((p, v), m)| m * (p - c).cross(v).z)
+            .sum()
+    };
+    let params = FluidParams {
+        gravity: None,
+        ..FluidParams::default()
+    };
+    let run = |b: &mut dyn FluidBackend| {
+        let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+        let mut x = x0.clone();
+        let mut u: Vec<Vector3<f64>> = x.iter().map(|p| omega.cross(&(p - c))).collect();
+        for _ in 0..60 {
+            step(&mut g, b, &mut x, &mut u, &m, 1.0 / 60.0, &params, None).unwrap();
+        }
+        lz(&x, &u)
+    };
+    let u0: Vec<Vector3<f64>> = x0.iter().map(|p| omega.cross(&(p - c))).collect();
+    let l0 = lz(&x0, &u0);
+    let pic = run(&mut Pic);
+    let apic = run(&mut Apic::default());
+    println!(
+        "rotating blob, 1 s: L_z start {l0:.4e}, PIC {pic:.4e} ({:.1}%), APIC {apic:.4e} ({:.1}%)",
+        100.0 * pic / l0,
+        100.0 * apic / l0
+    );
+    assert!(
+        apic > pic,
+        "APIC should keep more angular momentum than PIC"
+    );
+    assert!(
+        l0 - pic > 3.0 * (l0 - apic),
+        "APIC loss {} should be far below PIC loss {}",
+        l0 - apic,
+        l0 - pic
+    );
+}
