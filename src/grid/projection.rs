@@ -101,6 +101,31 @@ impl Domain {
                 }
             }
         }
+        // A face between a fluid or air cell and a solid cell is closed: the solid cell holds
+        // no pressure, and treating it as air would drain the fluid into the wall.
+        if solid_phi.is_some() {
+            for a in 0..3 {
+                let d = grid.face_dims(a);
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let idx = [i, j, k];
+                            let mut q = idx;
+                            let hi = (idx[a] < n[a]).then(|| cell(q[0], q[1], q[2]));
+                            let lo = (idx[a] > 0).then(|| {
+                                q[a] -= 1;
+                                cell(q[0], q[1], q[2])
+                            });
+                            let solid =
+                                |c: Option<usize>| c.is_some_and(|c| label[c] == CellLabel::Solid);
+                            if solid(lo) || solid(hi) {
+                                theta[a][grid.face_index(a, i, j, k)] = 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+        }
         Self { label, theta }
     }
 }

@@ -62,12 +62,11 @@ pub fn step(
     backend.p2g(grid, x, u, m);
     if let Some(g) = params.gravity {
         for a in 0..3 {
+            // On every face: faces away from the fluid are overwritten by extrapolation, and a
+            // face the pressure acts on must feel gravity too, or a hydrostatic state is not
+            // at rest where a cut cell holds no particle.
             if g[a] != 0.0 {
-                for (v, &mf) in grid.u[a].iter_mut().zip(&grid.mass[a]) {
-                    if mf > 0.0 {
-                        *v += g[a] * dt;
-                    }
-                }
+                grid.u[a].iter_mut().for_each(|v| *v += g[a] * dt);
             }
         }
     }
@@ -89,6 +88,9 @@ pub fn step(
             let mid = *xp + 0.5 * h * v1;
             let v2 = velocity_at(grid, &mid);
             *xp = (*xp + h * v2).sup(&lo).inf(&hi);
+            if let Some(phi) = solid_phi {
+                push_out_of_solid(phi, xp, grid.dx);
+            }
         }
     }
     Ok(StepReport {
@@ -96,6 +98,27 @@ pub fn step(
         substeps,
         max_speed: u.iter().map(|v| v.norm()).fold(0.0, f64::max),
     })
+}
+
+/// Move a particle that ended inside a solid (`φ < 0`) back along `∇φ` (central differences)
+/// to `φ = Δx/4`.
+fn push_out_of_solid(phi: SolidPhi<'_>, x: &mut Vector3<f64>, dx: f64) {
+    let d = phi(x);
+    if d >= 0.0 {
+        return;
+    }
+    let e = 1e-3 * dx;
+    let grad = Vector3::from_fn(|a, _| {
+        let mut p = *x;
+        let mut q = *x;
+        p[a] += e;
+        q[a] -= e;
+        (phi(&p) - phi(&q)) / (2.0 * e)
+    });
+    let gn = grad.norm();
+    if gn > 0.0 {
+        *x += grad / gn * (0.25 * dx - d);
+    }
 }
 
 /// Trilinear grid velocity at `x` (0 outside).

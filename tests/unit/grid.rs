@@ -384,3 +384,48 @@ fn a_freely_rotating_blob_keeps_far_more_angular_momentum_with_apic_than_pic() {
         l0 - pic
     );
 }
+
+#[test]
+fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
+    use codim::grid::step::{step, FluidParams};
+    let dx = 1.0 / 16.0;
+    let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+    // Solid below the plane z = 0.3 x + 0.1 (φ > 0 above it); water up to z = 0.55.
+    let phi = |x: &Vector3<f64>| (x.z - 0.3 * x.x - 0.1) / (1.0f64 + 0.09).sqrt();
+    let h = dx / 2.0;
+    let mut x = Vec::new();
+    for k in 0..32 {
+        for j in 0..32 {
+            for i in 0..32 {
+                let p = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
+                if p.z < 0.55 && phi(&p) > 0.0 {
+                    x.push(p);
+                }
+            }
+        }
+    }
+    let mut u = vec![Vector3::zeros(); x.len()];
+    let m = vec![1e-3; x.len()];
+    let params = FluidParams {
+        tol: 1e-12,
+        ..FluidParams::default()
+    };
+    let mut apic = Apic::default();
+    let mut worst = 0.0f64;
+    for _ in 0..60 {
+        let r = step(
+            &mut g,
+            &mut apic,
+            &mut x,
+            &mut u,
+            &m,
+            1.0 / 60.0,
+            &params,
+            Some(&phi),
+        )
+        .unwrap();
+        worst = worst.max(r.max_speed);
+    }
+    println!("sloped tank at rest: largest speed over 1 s {worst:.3e} m/s");
+    assert!(worst < 1e-2, "sloped tank moved: {worst:e} m/s");
+}
