@@ -20,6 +20,9 @@ pub struct FluidParams {
     pub solver: String,
     /// Pressure solve relative tolerance. Default 1e-9.
     pub tol: f64,
+    /// Kinematic viscosity ν (m²/s); `None` when the scene does not enable viscosity (then
+    /// no viscosity matrix is built). Default `None`.
+    pub viscosity: Option<f64>,
 }
 
 impl Default for FluidParams {
@@ -29,6 +32,7 @@ impl Default for FluidParams {
             max_cfl: 1.0,
             solver: "cg-mic0".into(),
             tol: 1e-9,
+            viscosity: None,
         }
     }
 }
@@ -71,6 +75,9 @@ pub fn step(
         }
     }
     let dom = Domain::new(grid, x, solid_phi);
+    if let Some(nu) = params.viscosity {
+        super::viscosity::apply_viscosity(grid, &dom, nu, dt, &params.solver, params.tol)?;
+    }
     let info = project(grid, &dom, &params.solver, params.tol)?;
     extrapolate(grid, &dom);
     backend.g2p(grid, x, u);

@@ -429,3 +429,53 @@ fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
     println!("sloped tank at rest: largest speed over 1 s {worst:.3e} m/s");
     assert!(worst < 1e-2, "sloped tank moved: {worst:e} m/s");
 }
+
+#[test]
+fn viscous_shear_mode_decays_at_the_exact_rate() {
+    use codim::grid::projection::Domain;
+    use codim::grid::viscosity::apply_viscosity;
+    // u_x = sin(πx/L) sin(πy/L) sin(πz/L) in a full unit box with no-slip walls decays as
+    // exp(−ν k² t), k² = 3π²/L² (viscosity alone, backward Euler in time).
+    let nc = 32;
+    let dx = 1.0 / nc as f64;
+    let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
+    let mut parts = Vec::new();
+    for k in 0..nc {
+        for j in 0..nc {
+            for i in 0..nc {
+                parts.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * dx);
+            }
+        }
+    }
+    let dom = Domain::new(&g, &parts, None);
+    let pi = std::f64::consts::PI;
+    let d = g.face_dims(0);
+    let mut probe = 0;
+    for k in 0..d[2] {
+        for j in 0..d[1] {
+            for i in 0..d[0] {
+                let p = g.face_position(0, i, j, k);
+                let f = g.face_index(0, i, j, k);
+                g.u[0][f] = (pi * p.x).sin() * (pi * p.y).sin() * (pi * p.z).sin();
+                if i == nc / 2 && j == nc / 2 && k == nc / 2 {
+                    probe = f;
+                }
+            }
+        }
+    }
+    let a0 = g.u[0][probe];
+    let (nu, dt, steps) = (0.05, 0.01, 100);
+    for _ in 0..steps {
+        apply_viscosity(&mut g, &dom, nu, dt, "cg-mic0", 1e-12).unwrap();
+    }
+    let t = dt * steps as f64;
+    let measured = -(g.u[0][probe] / a0).ln() / t;
+    let exact = nu * 3.0 * pi * pi;
+    println!("shear mode decay rate: measured {measured:.5} 1/s, exact ν k² = {exact:.5} 1/s");
+    assert!(
+        (measured - exact).abs() < 0.05 * exact,
+        "{measured} vs {exact}"
+    );
+    // The other components stay zero.
+    assert!(g.u[1].iter().chain(&g.u[2]).all(|v| v.abs() < 1e-14));
+}

@@ -1,0 +1,108 @@
+//! Implicit, component-decoupled grid viscosity (SPEC §6 for codim 0, paper eq. 13 on the
+//! grid): `(I − ν Δt ∇²) u** = u*` for each velocity component on its faces.
+//!
+//! Unknowns are the open faces (`θ > 0`) next to a fluid cell. Boundary conditions, documented
+//! as the paper's "inexact" decoupled treatment: a closed face (`θ = 0`) or the wall face one
+//! step beyond is a no-slip value 0 one `Δx` away; a missing neighbour across the grid's outer
+//! wall in a tangential direction is mirrored (`u_ghost = −u`, the wall half a cell away); an
+//! open face outside the fluid (air) is dropped (zero normal derivative, a free surface).
+//! The matrix is SPD; it is built only when a scene enables viscosity.
+
+use super::mac::MacGrid;
+use super::projection::{CellLabel, Domain};
+use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError};
+
+/// Apply implicit viscosity with kinematic viscosity `nu` (m²/s) over `dt` (s); returns the
+/// total solver iterations over the three components.
+///
+/// # Errors
+/// [`SolveError`] from a component solve.
+pub fn apply_viscosity(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    nu: f64,
+    dt: f64,
+    solver: &str,
+    tol: f64,
+) -> Result<usize, SolveError> {
+    let n = grid.n;
+    let cell = |q: [usize; 3]| q[0] + n[0] * (q[1] + n[1] * q[2]);
+    let c = nu * dt / (grid.dx * grid.dx);
+    let mut iterations = 0;
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        let nf = grid.u[a].len();
+        let mut unknown = vec![usize::MAX; nf];
+        let mut faces = Vec::new();
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = grid.face_index(a, i, j, k);
+                    if dom.theta[a][f] == 0.0 {
+                        continue;
+                    }
+                    let idx = [i, j, k];
+                    let mut q = idx;
+                    let hi = (idx[a] < n[a]).then(|| cell(q));
+                    let lo = (idx[a] > 0).then(|| {
+                        q[a] -= 1;
+                        cell(q)
+                    });
+                    let fluid =
+                        |c: Option<usize>| c.is_some_and(|c| dom.label[c] == CellLabel::Fluid);
+                    if fluid(lo) || fluid(hi) {
+                        unknown[f] = faces.len();
+                        faces.push(idx);
+                    }
+                }
+            }
+        }
+        if faces.is_empty() {
+            continue;
+        }
+        let mut trip = Vec::with_capacity(faces.len() * 7);
+        let mut rhs = Vec::with_capacity(faces.len());
+        for (row, idx) in faces.iter().enumerate() {
+            let f = grid.face_index(a, idx[0], idx[1], idx[2]);
+            let mut diag = 1.0;
+            for b in 0..3 {
+                for off in [-1isize, 1] {
+                    let v = idx[b] as isize + off;
+                    if v < 0 || v as usize >= d[b] {
+                        // Across the outer wall in a tangential direction: mirror.
+                        diag += 2.0 * c;
+                        continue;
+                    }
+                    let mut q = *idx;
+                    q[b] = v as usize;
+                    let g = grid.face_index(a, q[0], q[1], q[2]);
+                    if unknown[g] != usize::MAX {
+                        diag += c;
+                        trip.push((row, unknown[g], -c));
+                    } else if dom.theta[a][g] == 0.0 {
+                        // A closed face: no-slip value 0 one Δx away.
+                        diag += c;
+                    }
+                    // An open face outside the fluid: dropped (free surface).
+                }
+            }
+            trip.push((row, row, diag));
+            rhs.push(grid.u[a][f]);
+        }
+        let m = CsrMatrix::from_triplets(faces.len(), faces.len(), &trip)?;
+        let mut s = by_name(
+            solver,
+            Params {
+                tol,
+                ..Params::default()
+            },
+        )?;
+        let (x, info) = s.solve(&m, &rhs)?;
+        iterations += info.iterations;
+        for (row, idx) in faces.iter().enumerate() {
+            let f = grid.face_index(a, idx[0], idx[1], idx[2]);
+            grid.u[a][f] = x[row];
+        }
+    }
+    Ok(iterations)
+}
