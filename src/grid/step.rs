@@ -46,6 +46,14 @@ pub struct StepReport {
     pub substeps: usize,
     /// Largest particle speed after the step (m/s).
     pub max_speed: f64,
+    /// Seconds in particle↔grid transfers (both directions).
+    pub transfer_seconds: f64,
+    /// Seconds in labelling, projection and extrapolation.
+    pub projection_seconds: f64,
+    /// Seconds in viscosity (0 when disabled).
+    pub viscosity_seconds: f64,
+    /// Seconds in advection.
+    pub advection_seconds: f64,
 }
 
 /// Advance codim-0 particles (`x` m, `u` m/s, `m` kg) by `dt` (s).
@@ -63,7 +71,9 @@ pub fn step(
     params: &FluidParams,
     solid_phi: Option<SolidPhi<'_>>,
 ) -> Result<StepReport, SolveError> {
+    let clock = std::time::Instant::now();
     backend.p2g(grid, x, u, m);
+    let mut transfer_seconds = clock.elapsed().as_secs_f64();
     if let Some(g) = params.gravity {
         for a in 0..3 {
             // On every face: faces away from the fluid are overwritten by extrapolation, and a
@@ -74,13 +84,21 @@ pub fn step(
             }
         }
     }
+    let clock = std::time::Instant::now();
     let dom = Domain::new(grid, x, solid_phi);
+    let mut viscosity_seconds = 0.0;
     if let Some(nu) = params.viscosity {
+        let cv = std::time::Instant::now();
         super::viscosity::apply_viscosity(grid, &dom, nu, dt, &params.solver, params.tol)?;
+        viscosity_seconds = cv.elapsed().as_secs_f64();
     }
     let info = project(grid, &dom, &params.solver, params.tol)?;
     extrapolate(grid, &dom);
+    let projection_seconds = clock.elapsed().as_secs_f64() - viscosity_seconds;
+    let clock = std::time::Instant::now();
     backend.g2p(grid, x, u);
+    transfer_seconds += clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
     // RK2 (midpoint) advection through the grid velocity, CFL-limited.
     let umax = u.iter().map(|v| v.norm()).fold(0.0, f64::max);
     let substeps = ((umax * dt / (params.max_cfl * grid.dx)).ceil() as usize).max(1);
@@ -100,10 +118,15 @@ pub fn step(
             }
         }
     }
+    let advection_seconds = clock.elapsed().as_secs_f64();
     Ok(StepReport {
         solver_iterations: info.iterations,
         substeps,
         max_speed: u.iter().map(|v| v.norm()).fold(0.0, f64::max),
+        transfer_seconds,
+        projection_seconds,
+        viscosity_seconds,
+        advection_seconds,
     })
 }
 

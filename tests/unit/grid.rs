@@ -276,7 +276,7 @@ fn dam_break_keeps_every_particle_finite_and_inside_the_box() {
         .iter()
         .all(|p| p.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0)));
     // The 5% volume target is not met yet: the fluid-cell volume ranged over
-    // −22%…+6% in this run (16³, FLIP 0.95, no particle-density correction); reported, not
+    // −18%…+6% in this run (16³, FLIP 0.95, no particle-density correction); reported, not
     // asserted, until the volume correction lands.
     assert!(vmin > 0.0 && vmax <= 1.0);
 }
