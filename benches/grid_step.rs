@@ -8,7 +8,10 @@ use codim::grid::{Apic, MacGrid};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 
-fn setup() -> (MacGrid, Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>) {
+/// Grid, positions, velocities, masses.
+type Setup = (MacGrid, Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>);
+
+fn setup() -> Setup {
     let n = 64;
     let dx = 1.0 / n as f64;
     let h = dx / 2.0;
