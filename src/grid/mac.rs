@@ -77,6 +77,23 @@ impl MacGrid {
         i + d[0] * (j + d[1] * k)
     }
 
+    /// Flat index of cell `(i, j, k)`.
+    pub fn cell_index(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.n[0] * (j + self.n[1] * k)
+    }
+
+    /// The cells on the low and the high side of face `idx` of component `a` (`None` beyond
+    /// the grid).
+    pub fn face_cells(&self, a: usize, idx: [usize; 3]) -> (Option<usize>, Option<usize>) {
+        let hi = (idx[a] < self.n[a]).then(|| self.cell_index(idx[0], idx[1], idx[2]));
+        let lo = (idx[a] > 0).then(|| {
+            let mut q = idx;
+            q[a] -= 1;
+            self.cell_index(q[0], q[1], q[2])
+        });
+        (lo, hi)
+    }
+
     /// World position of face `(i, j, k)` of component `a`.
     pub fn face_position(&self, a: usize, i: usize, j: usize, k: usize) -> Vector3<f64> {
         let mut c = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5);

@@ -109,13 +109,7 @@ impl Domain {
                 for k in 0..d[2] {
                     for j in 0..d[1] {
                         for i in 0..d[0] {
-                            let idx = [i, j, k];
-                            let mut q = idx;
-                            let hi = (idx[a] < n[a]).then(|| cell(q[0], q[1], q[2]));
-                            let lo = (idx[a] > 0).then(|| {
-                                q[a] -= 1;
-                                cell(q[0], q[1], q[2])
-                            });
+                            let (lo, hi) = grid.face_cells(a, [i, j, k]);
                             let solid =
                                 |c: Option<usize>| c.is_some_and(|c| label[c] == CellLabel::Solid);
                             if solid(lo) || solid(hi) {
@@ -127,6 +121,16 @@ impl Domain {
             }
         }
         Self { label, theta }
+    }
+}
+
+impl Domain {
+    /// Is either cell of face `idx` of component `a` a fluid cell?
+    pub fn touches_fluid(&self, grid: &MacGrid, a: usize, idx: [usize; 3]) -> bool {
+        let (lo, hi) = grid.face_cells(a, idx);
+        [lo, hi]
+            .iter()
+            .any(|c| c.is_some_and(|c| self.label[c] == CellLabel::Fluid))
     }
 }
 
@@ -286,16 +290,8 @@ pub fn project(
                     if dom.theta[a][f] == 0.0 {
                         continue;
                     }
-                    let idx = [i, j, k];
-                    let lo = (idx[a] > 0).then(|| {
-                        let mut q = idx;
-                        q[a] -= 1;
-                        cell(q[0], q[1], q[2])
-                    });
-                    let hi = (idx[a] < n[a]).then(|| cell(i, j, k));
-                    let fluid =
-                        |c: Option<usize>| c.is_some_and(|c| dom.label[c] == CellLabel::Fluid);
-                    if fluid(lo) || fluid(hi) {
+                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
+                    if dom.touches_fluid(grid, a, [i, j, k]) {
                         grid.u[a][f] -= (pval(hi) - pval(lo)) / grid.dx;
                     }
                 }

@@ -4,7 +4,7 @@
 //! Viscosity and the codim-1/2 coupling slot in between gravity and projection (not yet).
 
 use super::mac::MacGrid;
-use super::projection::{project, CellLabel, Domain, SolidPhi};
+use super::projection::{project, Domain, SolidPhi};
 use super::transfer::FluidBackend;
 use crate::solver::SolveError;
 use nalgebra::Vector3;
@@ -163,8 +163,6 @@ pub fn velocity_at(grid: &MacGrid, x: &Vector3<f64>) -> Vector3<f64> {
 /// Faces adjacent to a fluid cell are known; every other open face takes the mean of its
 /// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0.
 fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
-    let n = grid.n;
-    let cell = |q: [usize; 3]| q[0] + n[0] * (q[1] + n[1] * q[2]);
     for a in 0..3 {
         let d = grid.face_dims(a);
         let len = grid.u[a].len();
@@ -172,16 +170,7 @@ fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
         for k in 0..d[2] {
             for j in 0..d[1] {
                 for i in 0..d[0] {
-                    let idx = [i, j, k];
-                    let mut q = idx;
-                    let hi = (idx[a] < n[a]).then(|| cell(q));
-                    let lo = (idx[a] > 0).then(|| {
-                        q[a] -= 1;
-                        cell(q)
-                    });
-                    let fluid =
-                        |c: Option<usize>| c.is_some_and(|c| dom.label[c] == CellLabel::Fluid);
-                    known[grid.face_index(a, i, j, k)] = fluid(lo) || fluid(hi);
+                    known[grid.face_index(a, i, j, k)] = dom.touches_fluid(grid, a, [i, j, k]);
                 }
             }
         }

@@ -9,7 +9,7 @@
 //! The matrix is SPD; it is built only when a scene enables viscosity.
 
 use super::mac::MacGrid;
-use super::projection::{CellLabel, Domain};
+use super::projection::Domain;
 use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError};
 
 /// Apply implicit viscosity with kinematic viscosity `nu` (m²/s) over `dt` (s); returns the
@@ -25,8 +25,6 @@ pub fn apply_viscosity(
     solver: &str,
     tol: f64,
 ) -> Result<usize, SolveError> {
-    let n = grid.n;
-    let cell = |q: [usize; 3]| q[0] + n[0] * (q[1] + n[1] * q[2]);
     let c = nu * dt / (grid.dx * grid.dx);
     let mut iterations = 0;
     for a in 0..3 {
@@ -42,15 +40,7 @@ pub fn apply_viscosity(
                         continue;
                     }
                     let idx = [i, j, k];
-                    let mut q = idx;
-                    let hi = (idx[a] < n[a]).then(|| cell(q));
-                    let lo = (idx[a] > 0).then(|| {
-                        q[a] -= 1;
-                        cell(q)
-                    });
-                    let fluid =
-                        |c: Option<usize>| c.is_some_and(|c| dom.label[c] == CellLabel::Fluid);
-                    if fluid(lo) || fluid(hi) {
+                    if dom.touches_fluid(grid, a, idx) {
                         unknown[f] = faces.len();
                         faces.push(idx);
                     }
