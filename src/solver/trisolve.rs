@@ -99,39 +99,52 @@ impl LevelTri {
         let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
         let w = SendPtr(guard.as_mut_ptr());
         let o = SendPtr(out.as_mut_ptr());
-        let threads = rayon::current_num_threads();
-        let barrier = SpinBarrier::new(threads);
-        let run = |t: usize, nt: usize| {
-            for lv in self.bounds.windows(2) {
-                let (lo, hi) = (lv[0], lv[1]);
+        let row = |k: usize| {
+            let mut acc = rhs[self.order[k] as usize];
+            for p in self.ptr[k]..self.ptr[k + 1] {
+                // SAFETY: dependencies lie in earlier levels, finished before the barrier;
+                // position k is written by this thread only.
+                acc -= self.val[p] * unsafe { *w.get().add(self.col[p] as usize) };
+            }
+            if let Some(sc) = &self.scale {
+                acc *= sc[k];
+            }
+            unsafe {
+                *w.get().add(k) = acc;
+                *o.get().add(self.order[k] as usize) = acc;
+            }
+        };
+        run_sweeps(&self.bounds, &[false], |_, k| row(k));
+    }
+}
+
+/// Run one level-scheduled sweep per entry of `reverse` (levels in reverse order where it is
+/// true), calling `row(sweep, position)`; generic, so the row body is inlined. All threads of the current rayon pool take part in one
+/// `rayon::broadcast`, each taking an equal slice of every level, with a barrier between
+/// levels; one thread runs everything in order.
+fn run_sweeps<F: Fn(usize, usize) + Sync>(bounds: &[usize], reverse: &[bool], row: F) {
+    let nl = bounds.len() - 1;
+    let threads = rayon::current_num_threads();
+    let barrier = SpinBarrier::new(threads);
+    let run = |t: usize, nt: usize| {
+        for (sweep, &rev) in reverse.iter().enumerate() {
+            for step in 0..nl {
+                let lv = if rev { nl - 1 - step } else { step };
+                let (lo, hi) = (bounds[lv], bounds[lv + 1]);
                 let len = hi - lo;
-                let s = lo + len * t / nt;
-                let e = lo + len * (t + 1) / nt;
-                for k in s..e {
-                    let mut acc = rhs[self.order[k] as usize];
-                    for p in self.ptr[k]..self.ptr[k + 1] {
-                        // SAFETY: dependencies lie in earlier levels, finished before the
-                        // barrier; position k is written by this thread only.
-                        acc -= self.val[p] * unsafe { *w.get().add(self.col[p] as usize) };
-                    }
-                    if let Some(sc) = &self.scale {
-                        acc *= sc[k];
-                    }
-                    unsafe {
-                        *w.get().add(k) = acc;
-                        *o.get().add(self.order[k] as usize) = acc;
-                    }
+                for k in lo + len * t / nt..lo + len * (t + 1) / nt {
+                    row(sweep, k);
                 }
                 if nt > 1 {
                     barrier.wait();
                 }
             }
-        };
-        if threads == 1 {
-            run(0, 1);
-        } else {
-            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
         }
+    };
+    if threads == 1 {
+        run(0, 1);
+    } else {
+        rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
     }
 }
 
@@ -346,48 +359,28 @@ impl LevelLu {
     /// before writing it, and dependencies only from finished levels, makes in-place safe.
     fn solve_in_place(&self, z: &mut [f64]) {
         let zp = SendPtr(z.as_mut_ptr());
-        let threads = rayon::current_num_threads();
-        let barrier = SpinBarrier::new(threads);
-        let nl = self.bounds.len() - 1;
-        let run = |t: usize, nt: usize| {
-            let slice = |lv: usize| {
-                let (lo, hi) = (self.bounds[lv], self.bounds[lv + 1]);
-                let len = hi - lo;
-                (lo + len * t / nt, lo + len * (t + 1) / nt)
-            };
-            for lv in 0..nl {
-                let (s, e) = slice(lv);
-                for k in s..e {
-                    // SAFETY: dependencies are in earlier levels (done before the barrier);
-                    // position k is read and written by this thread only.
-                    let mut acc = unsafe { *zp.get().add(k) };
-                    for p in self.l_ptr[k]..self.l_ptr[k + 1] {
-                        acc -= self.l_val[p] * unsafe { *zp.get().add(self.l_col[p] as usize) };
-                    }
-                    unsafe { *zp.get().add(k) = acc };
-                }
-                if nt > 1 {
-                    barrier.wait();
-                }
+        // SAFETY (both rows): dependencies are in earlier levels of the sweep, finished before
+        // the barrier; position k is read and written by this thread only.
+        let lower = |k: usize| {
+            let mut acc = unsafe { *zp.get().add(k) };
+            for p in self.l_ptr[k]..self.l_ptr[k + 1] {
+                acc -= self.l_val[p] * unsafe { *zp.get().add(self.l_col[p] as usize) };
             }
-            for lv in (0..nl).rev() {
-                let (s, e) = slice(lv);
-                for k in s..e {
-                    let mut acc = unsafe { *zp.get().add(k) };
-                    for p in self.u_ptr[k]..self.u_ptr[k + 1] {
-                        acc -= self.u_val[p] * unsafe { *zp.get().add(self.u_col[p] as usize) };
-                    }
-                    unsafe { *zp.get().add(k) = acc * self.inv_diag[k] };
-                }
-                if nt > 1 {
-                    barrier.wait();
-                }
-            }
+            unsafe { *zp.get().add(k) = acc };
         };
-        if threads == 1 {
-            run(0, 1);
-        } else {
-            rayon::broadcast(|ctx| run(ctx.index(), ctx.num_threads()));
-        }
+        let upper = |k: usize| {
+            let mut acc = unsafe { *zp.get().add(k) };
+            for p in self.u_ptr[k]..self.u_ptr[k + 1] {
+                acc -= self.u_val[p] * unsafe { *zp.get().add(self.u_col[p] as usize) };
+            }
+            unsafe { *zp.get().add(k) = acc * self.inv_diag[k] };
+        };
+        run_sweeps(&self.bounds, &[false, true], |sweep, k| {
+            if sweep == 0 {
+                lower(k)
+            } else {
+                upper(k)
+            }
+        });
     }
 }
