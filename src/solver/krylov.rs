@@ -73,6 +73,19 @@ impl<'a> Monitor<'a> {
     }
 }
 
+/// Run a solve; if it fails and left a non-finite `x`, restore the initial guess.
+fn keep_finite(
+    x: &mut [f64],
+    solve: impl FnOnce(&mut [f64]) -> Result<SolveInfo, SolveError>,
+) -> Result<SolveInfo, SolveError> {
+    let x0 = x.to_vec();
+    let res = solve(x);
+    if res.is_err() && !x.iter().all(|v| v.is_finite()) {
+        x.copy_from_slice(&x0);
+    }
+    res
+}
+
 enum Start {
     /// `‖b‖` (finite, non-zero).
     Norm(f64),
@@ -143,13 +156,7 @@ pub fn bicgstab<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     params: &Params,
     name: &str,
 ) -> Result<SolveInfo, SolveError> {
-    let n = b.len();
-    let x0 = x.to_vec();
-    let res = bicgstab_inner(a, m, b, x, params, name, n);
-    if res.is_err() && !x.iter().all(|v| v.is_finite()) {
-        x.copy_from_slice(&x0);
-    }
-    res
+    keep_finite(x, |x| bicgstab_inner(a, m, b, x, params, name, b.len()))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -325,77 +332,67 @@ pub fn cg<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     params: &Params,
     name: &str,
 ) -> Result<SolveInfo, SolveError> {
-    let n = b.len();
-    let x0 = x.to_vec();
-    let mut mon = Monitor::new(name, params);
-    let bnorm = match rhs_norm(b, x, name)? {
-        Start::Norm(v) => v,
-        Start::Zero(info) => return Ok(info),
-    };
-    let mut r = vec![0.0; n];
-    residual_into(a, b, x, &mut r);
-    let mut z = vec![0.0; n];
-    let mut q = vec![0.0; n];
-    m.apply(&r, &mut z);
-    let mut p = z.clone();
-    let mut rz = vector::dot(&r, &z);
-    let mut it = 0;
-    let fail = |x: &mut [f64], e: SolveError| {
-        if !x.iter().all(|v| v.is_finite()) {
-            x.copy_from_slice(&x0);
-        }
-        Err(e)
-    };
-    while it < params.max_iter {
-        it += 1;
-        a.apply(&p, &mut q);
-        let pq = vector::dot(&p, &q);
-        if !(pq > 0.0) {
-            return fail(
-                x,
-                SolveError::NotSpd {
+    keep_finite(x, |x| {
+        let n = b.len();
+        let mut mon = Monitor::new(name, params);
+        let bnorm = match rhs_norm(b, x, name)? {
+            Start::Norm(v) => v,
+            Start::Zero(info) => return Ok(info),
+        };
+        let mut r = vec![0.0; n];
+        residual_into(a, b, x, &mut r);
+        let mut z = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        m.apply(&r, &mut z);
+        let mut p = z.clone();
+        let mut rz = vector::dot(&r, &z);
+        let mut it = 0;
+        while it < params.max_iter {
+            it += 1;
+            a.apply(&p, &mut q);
+            let pq = vector::dot(&p, &q);
+            if !(pq > 0.0) {
+                return Err(SolveError::NotSpd {
                     solver: name.into(),
                     detail: format!("pᵀAp = {pq:e} at iteration {it}"),
-                },
-            );
-        }
-        let alpha = rz / pq;
-        let rr: f64 = x
-            .par_chunks_mut(CHUNK)
-            .zip(r.par_chunks_mut(CHUNK))
-            .zip(p.par_chunks(CHUNK))
-            .zip(q.par_chunks(CHUNK))
-            .map(|(((x, r), p), q)| {
-                let mut acc = 0.0;
-                for i in 0..x.len() {
-                    x[i] += alpha * p[i];
-                    r[i] -= alpha * q[i];
-                    acc += r[i] * r[i];
-                }
-                acc
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum();
-        let res = rr.sqrt() / bnorm;
-        if let Err(e) = mon.record(it, res) {
-            return fail(x, e);
-        }
-        if res <= params.tol {
-            let tr = true_residual(a, b, x, &mut q) / bnorm;
-            if tr <= params.tol {
-                return Ok(converged(name, it, tr, mon.history));
+                });
             }
-            residual_into(a, b, x, &mut r);
+            let alpha = rz / pq;
+            let rr: f64 = x
+                .par_chunks_mut(CHUNK)
+                .zip(r.par_chunks_mut(CHUNK))
+                .zip(p.par_chunks(CHUNK))
+                .zip(q.par_chunks(CHUNK))
+                .map(|(((x, r), p), q)| {
+                    let mut acc = 0.0;
+                    for i in 0..x.len() {
+                        x[i] += alpha * p[i];
+                        r[i] -= alpha * q[i];
+                        acc += r[i] * r[i];
+                    }
+                    acc
+                })
+                .collect::<Vec<f64>>()
+                .iter()
+                .sum();
+            let res = rr.sqrt() / bnorm;
+            mon.record(it, res)?;
+            if res <= params.tol {
+                let tr = true_residual(a, b, x, &mut q) / bnorm;
+                if tr <= params.tol {
+                    return Ok(converged(name, it, tr, mon.history));
+                }
+                residual_into(a, b, x, &mut r);
+            }
+            m.apply(&r, &mut z);
+            let rz_new = vector::dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            vector::xpby(&z, beta, &mut p);
         }
-        m.apply(&r, &mut z);
-        let rz_new = vector::dot(&r, &z);
-        let beta = rz_new / rz;
-        rz = rz_new;
-        vector::xpby(&z, beta, &mut p);
-    }
-    let tr = true_residual(a, b, x, &mut q) / bnorm;
-    fail(x, mon.not_converged(it, tr))
+        let tr = true_residual(a, b, x, &mut q) / bnorm;
+        Err(mon.not_converged(it, tr))
+    })
 }
 
 /// Restarted, right-preconditioned GMRES(m); `x` holds the guess.
@@ -410,120 +407,110 @@ pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     params: &Params,
     name: &str,
 ) -> Result<SolveInfo, SolveError> {
-    let n = b.len();
-    let x0 = x.to_vec();
-    let restart = params.restart.max(1);
-    let mut mon = Monitor::new(name, params);
-    let bnorm = match rhs_norm(b, x, name)? {
-        Start::Norm(v) => v,
-        Start::Zero(info) => return Ok(info),
-    };
-    let mut basis: Vec<Vec<f64>> = (0..=restart).map(|_| vec![0.0; n]).collect();
-    let mut h = vec![vec![0.0; restart]; restart + 1];
-    let (mut cs, mut sn, mut g) = (
-        vec![0.0; restart],
-        vec![0.0; restart],
-        vec![0.0; restart + 1],
-    );
-    let mut w = vec![0.0; n];
-    let mut zt = vec![0.0; n];
-    let mut it = 0;
-    let fail = |x: &mut [f64], e: SolveError| {
-        if !x.iter().all(|v| v.is_finite()) {
-            x.copy_from_slice(&x0);
-        }
-        Err(e)
-    };
-    loop {
-        // r = b − A x
-        a.apply(x, &mut w);
-        for i in 0..n {
-            basis[0][i] = b[i] - w[i];
-        }
-        let beta = vector::norm(&basis[0]);
-        if beta / bnorm <= params.tol {
-            return Ok(converged(name, it, beta / bnorm, mon.history));
-        }
-        if it >= params.max_iter {
-            return fail(x, mon.not_converged(it, beta / bnorm));
-        }
-        let inv = 1.0 / beta;
-        basis[0].par_iter_mut().for_each(|v| *v *= inv);
-        g.iter_mut().for_each(|v| *v = 0.0);
-        g[0] = beta;
-        let mut k_used = 0;
-        for k in 0..restart {
+    keep_finite(x, |x| {
+        let n = b.len();
+        let restart = params.restart.max(1);
+        let mut mon = Monitor::new(name, params);
+        let bnorm = match rhs_norm(b, x, name)? {
+            Start::Norm(v) => v,
+            Start::Zero(info) => return Ok(info),
+        };
+        let mut basis: Vec<Vec<f64>> = (0..=restart).map(|_| vec![0.0; n]).collect();
+        let mut h = vec![vec![0.0; restart]; restart + 1];
+        let (mut cs, mut sn, mut g) = (
+            vec![0.0; restart],
+            vec![0.0; restart],
+            vec![0.0; restart + 1],
+        );
+        let mut w = vec![0.0; n];
+        let mut zt = vec![0.0; n];
+        let mut it = 0;
+        loop {
+            // r = b − A x
+            a.apply(x, &mut w);
+            for i in 0..n {
+                basis[0][i] = b[i] - w[i];
+            }
+            let beta = vector::norm(&basis[0]);
+            if beta / bnorm <= params.tol {
+                return Ok(converged(name, it, beta / bnorm, mon.history));
+            }
             if it >= params.max_iter {
-                break;
+                return Err(mon.not_converged(it, beta / bnorm));
             }
-            it += 1;
-            m.apply(&basis[k], &mut zt);
-            a.apply(&zt, &mut w);
-            for j in 0..=k {
-                let hj = vector::dot(&w, &basis[j]);
-                h[j][k] = hj;
-                vector::axpy(-hj, &basis[j], &mut w);
-            }
-            let hn = vector::norm(&w);
-            h[k + 1][k] = hn;
-            if hn > 0.0 {
-                let inv = 1.0 / hn;
-                let (_, tail) = basis.split_at_mut(k + 1);
-                tail[0]
-                    .par_iter_mut()
-                    .zip(w.par_iter())
-                    .for_each(|(v, w)| *v = w * inv);
-            }
-            for j in 0..k {
-                let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
-                h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
-                h[j][k] = t;
-            }
-            let d = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
-            if d == 0.0 {
-                return fail(
-                    x,
-                    SolveError::Breakdown {
+            let inv = 1.0 / beta;
+            basis[0].par_iter_mut().for_each(|v| *v *= inv);
+            g.iter_mut().for_each(|v| *v = 0.0);
+            g[0] = beta;
+            let mut k_used = 0;
+            for k in 0..restart {
+                if it >= params.max_iter {
+                    break;
+                }
+                it += 1;
+                m.apply(&basis[k], &mut zt);
+                a.apply(&zt, &mut w);
+                for j in 0..=k {
+                    let hj = vector::dot(&w, &basis[j]);
+                    h[j][k] = hj;
+                    vector::axpy(-hj, &basis[j], &mut w);
+                }
+                let hn = vector::norm(&w);
+                h[k + 1][k] = hn;
+                if hn > 0.0 {
+                    let inv = 1.0 / hn;
+                    let (_, tail) = basis.split_at_mut(k + 1);
+                    tail[0]
+                        .par_iter_mut()
+                        .zip(w.par_iter())
+                        .for_each(|(v, w)| *v = w * inv);
+                }
+                for j in 0..k {
+                    let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
+                    h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
+                    h[j][k] = t;
+                }
+                let d = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
+                if d == 0.0 {
+                    return Err(SolveError::Breakdown {
                         solver: name.into(),
                         restarts: 0,
                         residual: g[k].abs() / bnorm,
-                    },
-                );
+                    });
+                }
+                cs[k] = h[k][k] / d;
+                sn[k] = h[k + 1][k] / d;
+                h[k][k] = d;
+                h[k + 1][k] = 0.0;
+                g[k + 1] = -sn[k] * g[k];
+                g[k] *= cs[k];
+                k_used = k + 1;
+                let res = g[k + 1].abs() / bnorm;
+                mon.record(it, res)?;
+                if res <= params.tol || hn == 0.0 {
+                    break;
+                }
             }
-            cs[k] = h[k][k] / d;
-            sn[k] = h[k + 1][k] / d;
-            h[k][k] = d;
-            h[k + 1][k] = 0.0;
-            g[k + 1] = -sn[k] * g[k];
-            g[k] *= cs[k];
-            k_used = k + 1;
-            let res = g[k + 1].abs() / bnorm;
-            if let Err(e) = mon.record(it, res) {
-                return fail(x, e);
+            // y = H⁻¹ g; x += M⁻¹ V y.
+            let mut y = vec![0.0; k_used];
+            for i in (0..k_used).rev() {
+                let mut s = g[i];
+                for j in i + 1..k_used {
+                    s -= h[i][j] * y[j];
+                }
+                y[i] = s / h[i][i];
             }
-            if res <= params.tol || hn == 0.0 {
-                break;
+            w.iter_mut().for_each(|v| *v = 0.0);
+            for (j, yj) in y.iter().enumerate() {
+                vector::axpy(*yj, &basis[j], &mut w);
+            }
+            m.apply(&w, &mut zt);
+            vector::axpy(1.0, &zt, x);
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(SolveError::NonFinite(format!("the {name} iteration")));
             }
         }
-        // y = H⁻¹ g; x += M⁻¹ V y.
-        let mut y = vec![0.0; k_used];
-        for i in (0..k_used).rev() {
-            let mut s = g[i];
-            for j in i + 1..k_used {
-                s -= h[i][j] * y[j];
-            }
-            y[i] = s / h[i][i];
-        }
-        w.iter_mut().for_each(|v| *v = 0.0);
-        for (j, yj) in y.iter().enumerate() {
-            vector::axpy(*yj, &basis[j], &mut w);
-        }
-        m.apply(&w, &mut zt);
-        vector::axpy(1.0, &zt, x);
-        if !x.iter().all(|v| v.is_finite()) {
-            return fail(x, SolveError::NonFinite(format!("the {name} iteration")));
-        }
-    }
+    })
 }
 
 macro_rules! krylov_solver {
