@@ -479,3 +479,29 @@ fn viscous_shear_mode_decays_at_the_exact_rate() {
     // The other components stay zero.
     assert!(g.u[1].iter().chain(&g.u[2]).all(|v| v.abs() < 1e-14));
 }
+
+#[test]
+fn a_large_time_step_is_split_by_the_cfl_limit_and_stays_finite() {
+    use codim::grid::step::{step, FluidParams};
+    // A falling column with Δt = 0.2 s (12× the usual 1/60): advection must substep at CFL ≤ 1
+    // and nothing may leave the box or turn NaN.
+    let dx = 1.0 / 16.0;
+    let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+    let mut x = dam_break_particles(dx);
+    let mut u = vec![Vector3::zeros(); x.len()];
+    let m = vec![1e-3; x.len()];
+    let params = FluidParams::default();
+    let mut apic = Apic::default();
+    let mut most = 0;
+    for _ in 0..5 {
+        let r = step(&mut g, &mut apic, &mut x, &mut u, &m, 0.2, &params, None).unwrap();
+        // CFL: each substep moves at most max_cfl cells at the largest particle speed.
+        assert!(r.max_speed * 0.2 / r.substeps as f64 <= params.max_cfl * dx * (1.0 + 1e-12));
+        most = most.max(r.substeps);
+    }
+    assert!(most > 1, "a 0.2 s step under gravity must be substepped");
+    assert!(x
+        .iter()
+        .all(|p| p.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v))));
+    assert!(u.iter().all(|v| v.iter().all(|c| c.is_finite())));
+}
