@@ -25,7 +25,7 @@ fn setup() -> Setup {
         }
     }
     let u = vec![Vector3::zeros(); x.len()];
-    let m = vec![1e-3; x.len()];
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
     (MacGrid::new([n, n, n], dx, Vector3::zeros()), x, u, m)
 }
 

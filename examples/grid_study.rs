@@ -1,6 +1,8 @@
 //! What the grid backend's choices cost (DEVELOPERS.md demand 1): kinetic-energy loss per
 //! second for PIC, FLIP 0.95, FLIP 0.99 and APIC beside time per step (a freely rotating blob,
-//! zero gravity), and the hydrostatic error of a tank at rest against resolution beside time
+//! zero gravity); the hydrostatic error of a tank at rest against resolution; the viscous
+//! decay-rate error against resolution and what viscosity adds to a step; and a dam break's
+//! volume drift against resolution and the volume-correction stiffness — each beside time
 //! per step. Prints markdown.
 //!
 //! ```text
@@ -8,7 +10,9 @@
 //! cargo run --release --example grid_study -- --short
 //! ```
 
+use codim::grid::projection::{volume_estimate, Domain};
 use codim::grid::step::{step, FluidParams};
+use codim::grid::viscosity::apply_viscosity;
 use codim::grid::{Apic, Flip, FluidBackend, MacGrid, Pic};
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -39,7 +43,8 @@ fn main() {
     let c = Vector3::repeat(0.5);
     let omega = Vector3::new(0.0, 0.0, 2.0);
     let x0 = lattice(nc, |p| (p - c).norm() < 0.25);
-    let m = vec![1e-3; x0.len()];
+    let dx = 1.0 / nc as f64;
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x0.len()];
     println!("## Kinetic energy of a freely rotating blob (r 0.25 m, 2 rad/s, zero gravity, {nc}³, {} particles, {:.2} s)\n", x0.len(), steps as f64 * dt);
     println!("| transfer | KE kept | KE loss per second | angular momentum kept | ms per step |");
     println!("|---|---:|---:|---:|---:|");
@@ -98,7 +103,7 @@ fn main() {
         let mut g = MacGrid::new([n, n, n], dx, Vector3::zeros());
         let mut x = lattice(n, |p| p.z < 0.5);
         let mut u = vec![Vector3::zeros(); x.len()];
-        let mm = vec![1e-3; x.len()];
+        let mm = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
         let mut apic = Apic::default();
         let mut worst = 0.0f64;
         let t = Instant::now();
@@ -118,5 +123,137 @@ fn main() {
         }
         let ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
         println!("| {n}³ | {} | {worst:.2e} | {ms:.1} |", x.len());
+    }
+    viscosity(short);
+    volume(short);
+}
+
+/// Decay of `u_x = sin πx sin πy sin πz` under viscosity alone (exact rate `3π²ν`), and the
+/// share of a dam-break step that viscosity takes.
+fn viscosity(short: bool) {
+    println!("\n## Viscosity: decay rate of a shear mode against resolution (ν 0.05 m²/s, Δt 0.01 s, 50 steps, backward Euler, cg-mic0 1e-12)\n");
+    println!("| grid | unknowns per component | rate error | ms per viscosity solve |");
+    println!("|---|---:|---:|---:|");
+    let pi = std::f64::consts::PI;
+    let sizes: Vec<usize> = if short { vec![8] } else { vec![8, 16, 32, 48] };
+    for nc in sizes {
+        let dx = 1.0 / nc as f64;
+        let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
+        let parts = lattice(nc, |_| true);
+        let dom = Domain::new(&g, &parts, None);
+        let d = g.face_dims(0);
+        let mut probe = 0;
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let p = g.face_position(0, i, j, k);
+                    let f = g.face_index(0, i, j, k);
+                    g.u[0][f] = (pi * p.x).sin() * (pi * p.y).sin() * (pi * p.z).sin();
+                    if i == nc / 2 && j == nc / 2 && k == nc / 2 {
+                        probe = f;
+                    }
+                }
+            }
+        }
+        let a0 = g.u[0][probe];
+        let (nu, dt, steps) = (0.05, 0.01, 50);
+        let t = Instant::now();
+        for _ in 0..steps {
+            apply_viscosity(&mut g, &dom, nu, dt, "cg-mic0", 1e-12).expect("viscosity");
+        }
+        let ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
+        let rate = -(g.u[0][probe] / a0).ln() / (dt * steps as f64);
+        let exact = 3.0 * pi * pi * nu;
+        println!(
+            "| {nc}³ | {} | {:+.2}% | {ms:.1} |",
+            (nc - 1) * nc * nc,
+            100.0 * (rate / exact - 1.0)
+        );
+    }
+    let nc = if short { 12 } else { 32 };
+    let steps = if short { 5 } else { 30 };
+    println!("\n## What viscosity adds to a step (dam break, {nc}³, FLIP 0.95, {steps} steps of 1/60 s)\n");
+    println!("| viscosity | ms per step | transfer | projection | viscosity | advection |");
+    println!("|---|---:|---:|---:|---:|---:|");
+    for nu in [None, Some(1e-6), Some(1e-2)] {
+        let (_, t) = dam_break(nc, steps, Some(1.0), nu);
+        let label = nu.map_or("off".to_string(), |v| format!("ν = {v:e} m²/s"));
+        println!(
+            "| {label} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            t[0], t[1], t[2], t[3], t[4]
+        );
+    }
+}
+
+/// Dam break in the unit box (column x < 0.4, z < 0.6, 8 particles per cell); returns the
+/// range of the half-full volume relative to the particle volume, and ms per step
+/// `[total, transfer, projection, viscosity, advection]`.
+fn dam_break(
+    nc: usize,
+    steps: usize,
+    kappa: Option<f64>,
+    nu: Option<f64>,
+) -> ((f64, f64), [f64; 5]) {
+    let dx = 1.0 / nc as f64;
+    let rho = 1000.0;
+    let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
+    let mut x = lattice(nc, |p| p.x < 0.4 && p.z < 0.6);
+    let mut u = vec![Vector3::zeros(); x.len()];
+    let m = vec![rho * (dx / 2.0).powi(3); x.len()];
+    let v0 = m.iter().sum::<f64>() / rho;
+    let params = FluidParams {
+        volume_correction: kappa,
+        viscosity: nu,
+        ..FluidParams::default()
+    };
+    let mut flip = Flip { pic_ratio: 0.05 };
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    let mut t = [0.0; 5];
+    let clock = Instant::now();
+    for s in 0..steps {
+        let r = step(
+            &mut g,
+            &mut flip,
+            &mut x,
+            &mut u,
+            &m,
+            1.0 / 60.0,
+            &params,
+            None,
+        )
+        .expect("step");
+        t[1] += r.transfer_seconds;
+        t[2] += r.projection_seconds;
+        t[3] += r.viscosity_seconds;
+        t[4] += r.advection_seconds;
+        if s % 10 == 9 || s + 1 == steps {
+            let v = volume_estimate(&g, &x, &m, rho).half_full / v0 - 1.0;
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    t[0] = clock.elapsed().as_secs_f64();
+    ((lo, hi), t.map(|v| v * 1e3 / steps as f64))
+}
+
+/// Volume drift of the dam break against resolution and the correction's stiffness κ.
+fn volume(short: bool) {
+    let steps = if short { 20 } else { 120 };
+    println!("\n## Dam-break volume against resolution and volume correction (FLIP 0.95, {steps} steps of 1/60 s)\n");
+    println!("Volume: the half-full estimate (cells at least half full at rest density), relative to the particles' volume; range over the run.\n");
+    println!("| grid | κ | volume range | ms per step |");
+    println!("|---|---:|---:|---:|");
+    let sizes: Vec<usize> = if short { vec![12] } else { vec![16, 24, 32] };
+    for nc in sizes {
+        for kappa in [None, Some(0.5), Some(1.0)] {
+            let ((lo, hi), t) = dam_break(nc, steps, kappa, None);
+            let k = kappa.map_or("off".to_string(), |v| format!("{v}"));
+            println!(
+                "| {nc}³ | {k} | {:+.1}% … {:+.1}% | {:.1} |",
+                100.0 * lo,
+                100.0 * hi,
+                t[0]
+            );
+        }
     }
 }

@@ -1,9 +1,10 @@
 //! The volume half of the method (SPEC §4 codim 0, §5 steps 5 and 8): a staggered MAC grid
 //! and particle↔grid transfers behind the [`FluidBackend`] trait.
 //!
-//! Work in progress (issue 4): the grid storage, the PIC, FLIP and APIC transfers, cell
-//! labels and a free-surface projection with fractional solid faces exist; exact cut-cell
-//! fractions and a volume correction do not yet. Implicit grid viscosity is in [`viscosity`].
+//! Contents: the grid storage ([`MacGrid`]); PIC, FLIP and APIC transfers; cell labels, cut-cell
+//! face fractions and the free-surface projection ([`projection`]); implicit viscosity
+//! ([`viscosity`]); and one volume step with a particle-volume correction and CFL-limited
+//! RK2 advection ([`step`]).
 
 mod mac;
 pub mod projection;

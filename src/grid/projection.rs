@@ -8,9 +8,11 @@
 //! update is `u_f ← u_f − (p̄_+ − p̄_−)/dx` on faces with `θ_f > 0`; faces with `θ_f = 0` take
 //! the solid's velocity (0 here).
 //!
-//! Face fractions: `θ_f = clamp(½ + φ(x_f)/dx, 0, 1)` from a solid signed distance `φ` (> 0
-//! outside the solid) sampled at the face centre — a first-order stand-in for Batty's exact
-//! area fractions, which are on the list. Designed so the coupling of SPEC §7 can add
+//! Face fractions: `θ_f` is the part of the face's area outside the solid, from a solid
+//! signed distance `φ` (> 0 outside) at the face's four corners ([`square_fraction_inside`],
+//! exact for planar solids, as in Batty et al. 2007). A cell whose centre is inside the solid
+//! but which is joined to fluid through an open face holds a pressure unknown (the liquid is
+//! extrapolated into the solid); a cell with no open face is solid. Designed so the coupling of SPEC §7 can add
 //! constraint faces and impulse unknowns as extra rows and columns of the same system.
 
 use super::mac::MacGrid;
@@ -52,9 +54,6 @@ impl Domain {
         let n = grid.n;
         let cell = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
         let mut label = vec![CellLabel::Air; n[0] * n[1] * n[2]];
-        let centre = |i: usize, j: usize, k: usize| {
-            grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
-        };
         for x in particles {
             let s = (x - grid.origin) / grid.dx;
             if s.iter().all(|v| *v >= 0.0)
@@ -65,6 +64,21 @@ impl Domain {
                 label[cell(s.x as usize, s.y as usize, s.z as usize)] = CellLabel::Fluid;
             }
         }
+        // φ at the grid nodes, once: each face's fraction needs its four corners.
+        let nodes = [n[0] + 1, n[1] + 1, n[2] + 1];
+        let node = |i: usize, j: usize, k: usize| i + nodes[0] * (j + nodes[1] * k);
+        let node_phi: Option<Vec<f64>> = solid_phi.map(|phi| {
+            let mut v = vec![0.0; nodes.iter().product()];
+            for k in 0..nodes[2] {
+                for j in 0..nodes[1] {
+                    for i in 0..nodes[0] {
+                        let x = grid.origin + Vector3::new(i as f64, j as f64, k as f64) * grid.dx;
+                        v[node(i, j, k)] = phi(&x);
+                    }
+                }
+            }
+            v
+        });
         let mut theta = [
             vec![0.0; grid.u[0].len()],
             vec![0.0; grid.u[1].len()],
@@ -72,55 +86,116 @@ impl Domain {
         ];
         for a in 0..3 {
             let d = grid.face_dims(a);
+            let (b, c) = ((a + 1) % 3, (a + 2) % 3);
             for k in 0..d[2] {
                 for j in 0..d[1] {
                     for i in 0..d[0] {
-                        let f = grid.face_index(a, i, j, k);
                         let idx = [i, j, k];
                         // Faces on the outer boundary are walls.
                         if idx[a] == 0 || idx[a] == n[a] {
                             continue;
                         }
-                        theta[a][f] = match solid_phi {
-                            Some(phi) => (0.5 + phi(&grid.face_position(a, i, j, k)) / grid.dx)
-                                .clamp(0.0, 1.0),
+                        let f = grid.face_index(a, i, j, k);
+                        theta[a][f] = match &node_phi {
                             None => 1.0,
+                            Some(v) => {
+                                let corner = |ob: usize, oc: usize| {
+                                    let mut q = idx;
+                                    q[b] += ob;
+                                    q[c] += oc;
+                                    v[node(q[0], q[1], q[2])]
+                                };
+                                1.0 - square_fraction_inside([
+                                    corner(0, 0),
+                                    corner(1, 0),
+                                    corner(0, 1),
+                                    corner(1, 1),
+                                ])
+                            }
                         };
                     }
                 }
             }
         }
         if let Some(phi) = solid_phi {
+            // A cell whose centre is inside the solid: fluid if an open face joins it to a
+            // fluid cell (Batty's extrapolation of the liquid into the solid — its pressure
+            // is an unknown, so a particle-free cut cell under the fluid is not a hole),
+            // solid otherwise.
+            let fluid = label.clone();
             for k in 0..n[2] {
                 for j in 0..n[1] {
                     for i in 0..n[0] {
-                        if phi(&centre(i, j, k)) < 0.0 {
-                            label[cell(i, j, k)] = CellLabel::Solid;
-                        }
-                    }
-                }
-            }
-        }
-        // A face between a fluid or air cell and a solid cell is closed: the solid cell holds
-        // no pressure, and treating it as air would drain the fluid into the wall.
-        if solid_phi.is_some() {
-            for a in 0..3 {
-                let d = grid.face_dims(a);
-                for k in 0..d[2] {
-                    for j in 0..d[1] {
-                        for i in 0..d[0] {
-                            let (lo, hi) = grid.face_cells(a, [i, j, k]);
-                            let solid =
-                                |c: Option<usize>| c.is_some_and(|c| label[c] == CellLabel::Solid);
-                            if solid(lo) || solid(hi) {
-                                theta[a][grid.face_index(a, i, j, k)] = 0.0;
-                            }
+                        let c = cell(i, j, k);
+                        let x = grid.origin
+                            + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5)
+                                * grid.dx;
+                        let closed = faces(grid, i, j, k)
+                            .iter()
+                            .all(|&(a, lo, hi)| theta[a][lo] == 0.0 && theta[a][hi] == 0.0);
+                        if closed {
+                            label[c] = CellLabel::Solid;
+                        } else if fluid[c] != CellLabel::Fluid && phi(&x) < 0.0 {
+                            let idx = [i, j, k];
+                            let joined = faces(grid, i, j, k).iter().any(|&(a, lo, hi)| {
+                                let side = |f: usize, up: bool| {
+                                    if theta[a][f] == 0.0 {
+                                        return false;
+                                    }
+                                    let mut q = idx;
+                                    if up {
+                                        q[a] += 1;
+                                    } else {
+                                        q[a] -= 1;
+                                    }
+                                    fluid[cell(q[0], q[1], q[2])] == CellLabel::Fluid
+                                };
+                                (idx[a] > 0 && side(lo, false))
+                                    || (idx[a] + 1 < n[a] && side(hi, true))
+                            });
+                            label[c] = if joined {
+                                CellLabel::Fluid
+                            } else {
+                                CellLabel::Solid
+                            };
                         }
                     }
                 }
             }
         }
         Self { label, theta }
+    }
+}
+
+/// Fraction of the unit square with corner values `φ = [φ00, φ10, φ01, φ11]` where `φ < 0`
+/// (Batty et al. 2007): the square is cut into four triangles about its centre (`φ` there is
+/// the corner mean), and each triangle's fraction is exact for a linear `φ`. So the result is
+/// exact for a planar solid.
+pub fn square_fraction_inside(phi: [f64; 4]) -> f64 {
+    let centre = 0.25 * phi.iter().sum::<f64>();
+    // Corners in cyclic order around the square.
+    let ring = [phi[0], phi[1], phi[3], phi[2]];
+    (0..4)
+        .map(|e| triangle_fraction_inside(centre, ring[e], ring[(e + 1) % 4]))
+        .sum::<f64>()
+        / 4.0
+}
+
+/// Fraction of a triangle where the linear interpolant of vertex values `a, b, c` is negative.
+fn triangle_fraction_inside(a: f64, b: f64, c: f64) -> f64 {
+    let mut v = [a, b, c];
+    v.sort_by(f64::total_cmp);
+    let [p, q, r] = v;
+    if r <= 0.0 {
+        1.0
+    } else if p >= 0.0 {
+        0.0
+    } else if q <= 0.0 {
+        // Two (or three) negative: all but the corner at r.
+        1.0 - r * r / ((r - p) * (r - q))
+    } else {
+        // One negative, at p.
+        p * p / ((p - q) * (p - r))
     }
 }
 
@@ -135,7 +210,7 @@ impl Domain {
 }
 
 /// Face indices around cell `(i, j, k)`: `(component, low face, high face)`.
-fn faces(grid: &MacGrid, i: usize, j: usize, k: usize) -> [(usize, usize, usize); 3] {
+pub(crate) fn faces(grid: &MacGrid, i: usize, j: usize, k: usize) -> [(usize, usize, usize); 3] {
     [
         (
             0,
@@ -185,6 +260,22 @@ pub fn project(
     solver: &str,
     tol: f64,
 ) -> Result<SolveInfo, SolveError> {
+    project_with_target(grid, dom, None, solver, tol)
+}
+
+/// [`project`] towards a prescribed divergence: after the solve `div_c = target_c` (1/s) in
+/// fluid cells instead of 0 (`None` = 0 everywhere). The volume correction uses it to let
+/// over-full cells expand.
+///
+/// # Errors
+/// As [`project`].
+pub fn project_with_target(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    solver: &str,
+    tol: f64,
+) -> Result<SolveInfo, SolveError> {
     let n = grid.n;
     let cell = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
     let mut unknown = vec![usize::MAX; dom.label.len()];
@@ -217,7 +308,7 @@ pub fn project(
                 let Some(row) = (unknown[c] != usize::MAX).then_some(unknown[c]) else {
                     continue;
                 };
-                rhs[row] = -div[c];
+                rhs[row] = target.map_or(0.0, |t| t[c]) - div[c];
                 let mut diag = 0.0;
                 let nbrs = [
                     (
@@ -299,4 +390,65 @@ pub fn project(
         }
     }
     Ok(info)
+}
+
+/// Particle volume per cell relative to the cell's volume, `r_c = Σ_p V_p w_cp / Δx³`, with
+/// `V_p = m_p / ρ` (m³) and trilinear weights `w_cp` on cell centres (a stencil reaching past
+/// the grid is clamped to the boundary cells, so `Σ_c r_c Δx³ = Σ_p V_p` exactly). `r_c = 1`
+/// is a cell at rest density; `r_c > 1` a compressed one.
+pub fn cell_fill(grid: &MacGrid, x: &[Vector3<f64>], m: &[f64], density: f64) -> Vec<f64> {
+    let n = grid.n;
+    let mut r = vec![0.0; n[0] * n[1] * n[2]];
+    let inv = 1.0 / (density * grid.dx.powi(3));
+    for (p, mp) in x.iter().zip(m) {
+        let s = (p - grid.origin) / grid.dx - Vector3::repeat(0.5);
+        if !s.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let mut base = [0isize; 3];
+        let mut f = [0.0; 3];
+        for a in 0..3 {
+            let fl = s[a].floor();
+            base[a] = fl as isize;
+            f[a] = s[a] - fl;
+        }
+        for c in 0..8 {
+            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+            let mut w = mp * inv;
+            let mut idx = [0usize; 3];
+            for a in 0..3 {
+                w *= if o[a] == 1 { f[a] } else { 1.0 - f[a] };
+                idx[a] = (base[a] + o[a] as isize).clamp(0, n[a] as isize - 1) as usize;
+            }
+            r[grid.cell_index(idx[0], idx[1], idx[2])] += w;
+        }
+    }
+    r
+}
+
+/// Fluid volume estimates (m³) from [`cell_fill`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VolumeEstimate {
+    /// `Σ_c min(r_c, 1) Δx³`: the volume the particles fill at rest density, less what
+    /// compression has lost (blind to gaps).
+    pub filled: f64,
+    /// `Δx³ · #{c : r_c ≥ ½}`: the volume inside the half-full iso-surface of the fill, which
+    /// shrinks under compression and grows when gaps open; stray spray particles (each a small
+    /// fraction of a cell) do not count, unlike a count of cells holding a particle.
+    pub half_full: f64,
+}
+
+/// Both [`VolumeEstimate`]s for particles `x` (m) of mass `m` (kg) at rest density `density`.
+pub fn volume_estimate(
+    grid: &MacGrid,
+    x: &[Vector3<f64>],
+    m: &[f64],
+    density: f64,
+) -> VolumeEstimate {
+    let fill = cell_fill(grid, x, m, density);
+    let cv = grid.dx.powi(3);
+    VolumeEstimate {
+        filled: fill.iter().map(|r| r.min(1.0)).sum::<f64>() * cv,
+        half_full: fill.iter().filter(|r| **r >= 0.5).count() as f64 * cv,
+    }
 }

@@ -4,7 +4,7 @@
 //! Viscosity and the codim-1/2 coupling slot in between gravity and projection (not yet).
 
 use super::mac::MacGrid;
-use super::projection::{project, Domain, SolidPhi};
+use super::projection::{cell_fill, faces, project_with_target, CellLabel, Domain, SolidPhi};
 use super::transfer::FluidBackend;
 use crate::solver::SolveError;
 use nalgebra::Vector3;
@@ -23,6 +23,15 @@ pub struct FluidParams {
     /// Kinematic viscosity ν (m²/s); `None` when the scene does not enable viscosity (then
     /// no viscosity matrix is built). Default `None`.
     pub viscosity: Option<f64>,
+    /// Rest density ρ (kg/m³), for the volume correction: a particle's volume is `m/ρ`.
+    /// Default 1000.
+    pub density: f64,
+    /// Volume correction stiffness κ ∈ (0, 1]: cells holding more particle volume than they
+    /// can (`r_c > 1`, see [`super::projection::cell_fill`]) are projected towards
+    /// `div u = κ (r_c − 1)/Δt`, so compressed fluid re-expands over about `1/κ` steps.
+    /// Interior fluid cells with `r_c < 1` are pulled together at the same rate. `None` = off.
+    /// Default `Some(1.0)` (see docs/accuracy/grid.md for the measured choice).
+    pub volume_correction: Option<f64>,
 }
 
 impl Default for FluidParams {
@@ -33,6 +42,8 @@ impl Default for FluidParams {
             solver: "cg-mic0".into(),
             tol: 1e-9,
             viscosity: None,
+            density: 1000.0,
+            volume_correction: Some(1.0),
         }
     }
 }
@@ -92,7 +103,16 @@ pub fn step(
         super::viscosity::apply_viscosity(grid, &dom, nu, dt, &params.solver, params.tol)?;
         viscosity_seconds = cv.elapsed().as_secs_f64();
     }
-    let info = project(grid, &dom, &params.solver, params.tol)?;
+    let target = params.volume_correction.map(|kappa| {
+        volume_target(
+            grid,
+            &dom,
+            &cell_fill(grid, x, m, params.density),
+            kappa,
+            dt,
+        )
+    });
+    let info = project_with_target(grid, &dom, target.as_deref(), &params.solver, params.tol)?;
     extrapolate(grid, &dom);
     let projection_seconds = clock.elapsed().as_secs_f64() - viscosity_seconds;
     let clock = std::time::Instant::now();
@@ -128,6 +148,61 @@ pub fn step(
         viscosity_seconds,
         advection_seconds,
     })
+}
+
+/// The volume correction's divergence target (1/s) per cell: `κ (r_c − 1)/Δt` where the
+/// cell is over-full (`r_c > 1`), or under-full and interior; 0 elsewhere. Interior means that
+/// the cell and its six face neighbours are fluid cells whose faces inside the grid are all
+/// fully open (measured: counting diagonal neighbours too keeps fewer cells and lets the dam
+/// break lose 5.3% instead of 3.7%). Surface and cut cells are partly empty by nature and are never pulled together; interior ones are,
+/// so gaps that FLIP noise opens close again.
+fn volume_target(grid: &MacGrid, dom: &Domain, fill: &[f64], kappa: f64, dt: f64) -> Vec<f64> {
+    let n = grid.n;
+    let mut clean = vec![false; fill.len()];
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let c = grid.cell_index(i, j, k);
+                let idx = [i, j, k];
+                clean[c] = dom.label[c] == CellLabel::Fluid
+                    && faces(grid, i, j, k).iter().all(|&(a, lo, hi)| {
+                        (idx[a] == 0 || dom.theta[a][lo] == 1.0)
+                            && (idx[a] + 1 == n[a] || dom.theta[a][hi] == 1.0)
+                    });
+            }
+        }
+    }
+    let mut t = vec![0.0; fill.len()];
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let c = grid.cell_index(i, j, k);
+                if dom.label[c] != CellLabel::Fluid {
+                    continue;
+                }
+                let r = fill[c];
+                let interior = || {
+                    let idx = [i, j, k];
+                    clean[c]
+                        && (0..3).all(|a| {
+                            let mut ok = true;
+                            for q in [idx[a].wrapping_sub(1), idx[a] + 1] {
+                                if q < n[a] {
+                                    let mut nb = idx;
+                                    nb[a] = q;
+                                    ok &= clean[grid.cell_index(nb[0], nb[1], nb[2])];
+                                }
+                            }
+                            ok
+                        })
+                };
+                if r > 1.0 || (r < 1.0 && interior()) {
+                    t[c] = kappa * (r - 1.0) / dt;
+                }
+            }
+        }
+    }
+    t
 }
 
 /// Move a particle that ended inside a solid (`φ < 0`) back along `∇φ` (central differences)

@@ -30,6 +30,17 @@ pub enum TransferKind {
     Apic,
 }
 
+impl TransferKind {
+    /// The backend this setting names (APIC starts with zero affine vectors).
+    pub fn backend(&self) -> Box<dyn FluidBackend> {
+        match *self {
+            Self::Pic => Box::new(Pic),
+            Self::Flip { pic_ratio } => Box::new(Flip { pic_ratio }),
+            Self::Apic => Box::new(Apic::default()),
+        }
+    }
+}
+
 /// Particle↔grid velocity transfers for codim-0 particles.
 pub trait FluidBackend: Send {
     /// Rasterise particle velocities `u` (m/s) with masses `m` (kg) at `x` (m) onto the faces;

@@ -212,7 +212,7 @@ fn tank_at_rest_stays_at_rest_for_one_second() {
         }
     }
     let mut u = vec![Vector3::zeros(); x.len()];
-    let m = vec![1e-3; x.len()];
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
     let params = FluidParams {
         tol: 1e-12,
         ..FluidParams::default()
@@ -242,43 +242,77 @@ fn dam_break_particles(dx: f64) -> Vec<Vector3<f64>> {
     x
 }
 
-fn fluid_volume(g: &MacGrid, x: &[Vector3<f64>]) -> f64 {
-    use codim::grid::projection::{CellLabel, Domain};
-    let dom = Domain::new(g, x, None);
-    dom.label.iter().filter(|l| **l == CellLabel::Fluid).count() as f64 * g.dx.powi(3)
-}
-
-#[test]
-fn dam_break_keeps_every_particle_finite_and_inside_the_box() {
+/// Runs the 16³ dam break for 2 s; returns the initial particle volume and the range of both
+/// volume estimates, sampled every 10 steps.
+fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, [f64; 4]) {
+    use codim::grid::projection::volume_estimate;
     use codim::grid::step::{step, FluidParams};
     let dx = 1.0 / 16.0;
+    let rho = 1000.0;
     let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
     let mut x = dam_break_particles(dx);
     let n0 = x.len();
-    let v0 = fluid_volume(&g, &x);
     let mut u = vec![Vector3::zeros(); n0];
-    let m = vec![1e-3; n0];
-    let params = FluidParams::default();
+    let m = vec![rho * (dx / 2.0).powi(3); n0];
+    let v0 = m.iter().sum::<f64>() / rho;
+    let params = FluidParams {
+        volume_correction,
+        density: rho,
+        ..FluidParams::default()
+    };
     let mut flip = Flip { pic_ratio: 0.05 };
     let dt = 1.0 / 60.0;
-    let (mut vmin, mut vmax) = (v0, v0);
+    let mut r = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
     for s in 0..120 {
         step(&mut g, &mut flip, &mut x, &mut u, &m, dt, &params, None).unwrap();
         if s % 10 == 9 {
-            let v = fluid_volume(&g, &x);
-            vmin = vmin.min(v);
-            vmax = vmax.max(v);
+            let e = volume_estimate(&g, &x, &m, rho);
+            r = [
+                r[0].min(e.filled),
+                r[1].max(e.filled),
+                r[2].min(e.half_full),
+                r[3].max(e.half_full),
+            ];
         }
     }
-    println!("dam break: {n0} particles, volume {v0:.4} m³, range over 2 s [{vmin:.4}, {vmax:.4}]");
+    (n0, x, v0, r)
+}
+
+#[test]
+fn dam_break_keeps_its_particles_and_its_volume_within_five_percent() {
+    let (n0, x, v0, r) = dam_break(Some(1.0));
+    let rel = |v: f64| v / v0 - 1.0;
+    println!(
+        "dam break 16³, FLIP 0.95, κ = 1: {n0} particles, volume {v0:.4} m³; over 2 s filled \
+         {:+.1}%…{:+.1}%, half-full {:+.1}%…{:+.1}%",
+        100.0 * rel(r[0]),
+        100.0 * rel(r[1]),
+        100.0 * rel(r[2]),
+        100.0 * rel(r[3])
+    );
     assert_eq!(x.len(), n0);
     assert!(x
         .iter()
         .all(|p| p.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0)));
-    // The issue's 5% volume target is not met yet: the fluid-cell volume ranged over
-    // −18%…+6% in this run (16³, FLIP 0.95, no particle-density correction); reported, not
-    // asserted, until the volume correction lands.
-    assert!(vmin > 0.0 && vmax <= 1.0);
+    for v in r {
+        assert!(
+            rel(v).abs() < 0.05,
+            "volume drifted by {:.1}%",
+            100.0 * rel(v)
+        );
+    }
+}
+
+#[test]
+fn without_the_volume_correction_the_dam_break_loses_volume() {
+    // The check that the test above measures something: the same run without the
+    // correction compresses (FLIP's known volume loss).
+    let (_, _, v0, r) = dam_break(None);
+    println!(
+        "dam break without correction: half-full volume down to {:+.1}%",
+        100.0 * (r[2] / v0 - 1.0)
+    );
+    assert!(r[2] / v0 - 1.0 < -0.10);
 }
 
 #[test]
@@ -294,7 +328,7 @@ fn a_volume_step_is_identical_for_one_and_two_threads() {
                 let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
                 let mut x = dam_break_particles(dx);
                 let mut u = vec![Vector3::zeros(); x.len()];
-                let m = vec![1e-3; x.len()];
+                let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
                 let mut apic = Apic::default();
                 for _ in 0..5 {
                     step(
@@ -343,7 +377,7 @@ fn a_freely_rotating_blob_keeps_far_more_angular_momentum_with_apic_than_pic() {
         }
     }
     let omega = Vector3::new(0.0, 0.0, 2.0);
-    let m = vec![1e-3; x0.len()];
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x0.len()];
     let lz = |x: &[Vector3<f64>], u: &[Vector3<f64>]| -> f64 {
         x.iter()
             .zip(u)
@@ -405,7 +439,7 @@ fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
         }
     }
     let mut u = vec![Vector3::zeros(); x.len()];
-    let m = vec![1e-3; x.len()];
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
     let params = FluidParams {
         tol: 1e-12,
         ..FluidParams::default()
@@ -489,7 +523,7 @@ fn a_large_time_step_is_split_by_the_cfl_limit_and_stays_finite() {
     let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
     let mut x = dam_break_particles(dx);
     let mut u = vec![Vector3::zeros(); x.len()];
-    let m = vec![1e-3; x.len()];
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
     let params = FluidParams::default();
     let mut apic = Apic::default();
     let mut most = 0;
@@ -504,4 +538,44 @@ fn a_large_time_step_is_split_by_the_cfl_limit_and_stays_finite() {
         .iter()
         .all(|p| p.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v))));
     assert!(u.iter().all(|v| v.iter().all(|c| c.is_finite())));
+}
+
+/// Area of `{x ∈ [0,1]² : n·x < c}` by clipping the square to the half-plane and the
+/// shoelace formula (independent of the four-triangle split under test).
+fn clipped_area(n: (f64, f64), c: f64) -> f64 {
+    let sq = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+    let f = |p: (f64, f64)| n.0 * p.0 + n.1 * p.1 - c;
+    let mut poly = Vec::new();
+    for e in 0..4 {
+        let (p, q) = (sq[e], sq[(e + 1) % 4]);
+        let (fp, fq) = (f(p), f(q));
+        if fp < 0.0 {
+            poly.push(p);
+        }
+        if (fp < 0.0) != (fq < 0.0) {
+            let t = fp / (fp - fq);
+            poly.push((p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1)));
+        }
+    }
+    let mut a = 0.0;
+    for e in 0..poly.len() {
+        let (p, q) = (poly[e], poly[(e + 1) % poly.len()]);
+        a += p.0 * q.1 - q.0 * p.1;
+    }
+    0.5 * a.abs()
+}
+
+proptest! {
+    #[test]
+    fn cut_face_fractions_are_exact_for_planar_solids(
+        angle in 0.0f64..std::f64::consts::TAU,
+        c in -1.6f64..1.6,
+    ) {
+        use codim::grid::projection::square_fraction_inside;
+        let n = (angle.cos(), angle.sin());
+        let phi = |x: f64, y: f64| n.0 * x + n.1 * y - c;
+        let got = square_fraction_inside([phi(0.0, 0.0), phi(1.0, 0.0), phi(0.0, 1.0), phi(1.0, 1.0)]);
+        let want = clipped_area(n, c);
+        prop_assert!((got - want).abs() < 1e-12, "fraction {} vs clipped area {}", got, want);
+    }
 }
