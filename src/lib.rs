@@ -21,5 +21,8 @@ pub mod grid;
 pub mod integrate;
 pub mod io;
 pub mod sampling;
+pub mod scene;
+pub mod sim;
 pub mod solver;
 pub mod validate;
+pub mod viz;

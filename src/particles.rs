@@ -59,6 +59,10 @@ pub struct Particles {
     pub area: Vec<f64>,
     /// Codimension `C`.
     pub codim: Vec<Codim>,
+    /// Unit normal (codim 1) or tangent (codim 2); zero where undefined.
+    pub normal: Vec<Vector3<f64>>,
+    /// Film thickness, m (codim 1 films; 0 elsewhere).
+    pub thickness: Vec<f64>,
     /// Static boundary particle (Dirichlet neighbour only).
     pub fixed: Vec<bool>,
 }
@@ -115,6 +119,8 @@ impl Particles {
             r: Vec::with_capacity(n),
             area: Vec::with_capacity(n),
             codim: Vec::with_capacity(n),
+            normal: Vec::with_capacity(n),
+            thickness: Vec::with_capacity(n),
             fixed: Vec::with_capacity(n),
         }
     }
@@ -137,6 +143,8 @@ impl Particles {
         self.r.push(p.r);
         self.area.push(0.0);
         self.codim.push(p.codim);
+        self.normal.push(Vector3::zeros());
+        self.thickness.push(0.0);
         self.fixed.push(false);
         self.x.len() - 1
     }
@@ -164,6 +172,8 @@ impl Particles {
             self.r.len(),
             self.area.len(),
             self.codim.len(),
+            self.normal.len(),
+            self.thickness.len(),
             self.fixed.len(),
         ]
         .iter()

@@ -2,6 +2,10 @@
 
 mod gallery_cmd;
 mod mls_cmd;
+mod plot_cmd;
+mod render_cmd;
+mod run_cmd;
+mod scenes_cmd;
 mod solve_cmd;
 mod validate_cmd;
 
@@ -21,6 +25,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scene (the main job). Without a scene file, runs the built-in default scene
+    /// into ./codim-out.
+    Run(run_cmd::RunArgs),
+    /// List the built-in scenes and whether each can run yet.
+    Scenes,
+    /// Draw a frame of a run as particle splats coloured by codimension (PNG).
+    Render(render_cmd::RenderArgs),
+    /// Plot a run's stats.jsonl: kinetic energy, volume, particle counts (PNG).
+    Plot(plot_cmd::PlotArgs),
     /// Run one of the paper's numerical validations.
     Validate(validate_cmd::ValidateArgs),
     /// Differential geometry of a PLY point cloud: normals, mean-curvature vectors, and the
@@ -43,6 +56,10 @@ pub fn run() -> Result<()> {
             .build_global()?;
     }
     match cli.command {
+        Command::Run(a) => run_cmd::run_cmd(a),
+        Command::Scenes => scenes_cmd::run(),
+        Command::Render(a) => render_cmd::run(a),
+        Command::Plot(a) => plot_cmd::run(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Mls(a) => mls_cmd::run(a),
         Command::Solve(a) => solve_cmd::run(a),

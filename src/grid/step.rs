@@ -53,6 +53,12 @@ impl Default for FluidParams {
 pub struct StepReport {
     /// Pressure-solve iterations.
     pub solver_iterations: usize,
+    /// Final relative residual of the pressure solve (0 when there was nothing to solve).
+    pub solver_residual: f64,
+    /// Viscosity solves run (3 per step when enabled, 0 otherwise).
+    pub viscosity_solves: usize,
+    /// Viscosity solver iterations, all components.
+    pub viscosity_iterations: usize,
     /// Advection substeps.
     pub substeps: usize,
     /// Largest particle speed after the step (m/s).
@@ -98,9 +104,12 @@ pub fn step(
     let clock = std::time::Instant::now();
     let dom = Domain::new(grid, x, solid_phi);
     let mut viscosity_seconds = 0.0;
+    let (mut viscosity_solves, mut viscosity_iterations) = (0, 0);
     if let Some(nu) = params.viscosity {
         let cv = std::time::Instant::now();
-        super::viscosity::apply_viscosity(grid, &dom, nu, dt, &params.solver, params.tol)?;
+        viscosity_iterations =
+            super::viscosity::apply_viscosity(grid, &dom, nu, dt, &params.solver, params.tol)?;
+        viscosity_solves = 3;
         viscosity_seconds = cv.elapsed().as_secs_f64();
     }
     let target = params.volume_correction.map(|kappa| {
@@ -141,6 +150,9 @@ pub fn step(
     let advection_seconds = clock.elapsed().as_secs_f64();
     Ok(StepReport {
         solver_iterations: info.iterations,
+        solver_residual: info.residual,
+        viscosity_solves,
+        viscosity_iterations,
         substeps,
         max_speed: u.iter().map(|v| v.norm()).fold(0.0, f64::max),
         transfer_seconds,

@@ -51,6 +51,26 @@ pub trait FluidBackend: Send {
     fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]);
     /// Short name.
     fn name(&self) -> &'static str;
+    /// Per-particle transfer state that must survive a checkpoint, flattened (APIC: the
+    /// nine entries of each `C_p`, row-major); empty for stateless transfers.
+    fn state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restore what [`FluidBackend::state`] returned.
+    ///
+    /// # Errors
+    /// A message when `s` does not fit this transfer.
+    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
+        if s.is_empty() {
+            Ok(())
+        } else {
+            Err(format!(
+                "{} keeps no state, got {} values",
+                self.name(),
+                s.len()
+            ))
+        }
+    }
 }
 
 fn scatter(
@@ -203,5 +223,24 @@ impl FluidBackend for Apic {
     }
     fn name(&self) -> &'static str {
         "apic"
+    }
+    fn state(&self) -> Vec<f64> {
+        self.c
+            .iter()
+            .flat_map(|c| (0..9).map(move |i| c[(i / 3, i % 3)]))
+            .collect()
+    }
+    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
+        if !s.len().is_multiple_of(9) {
+            return Err(format!(
+                "APIC state has {} values, not a multiple of 9",
+                s.len()
+            ));
+        }
+        self.c = s
+            .chunks_exact(9)
+            .map(|v| Matrix3::from_fn(|r, c| v[3 * r + c]))
+            .collect();
+        Ok(())
     }
 }

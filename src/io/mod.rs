@@ -1,7 +1,9 @@
-//! File formats: PLY point clouds (read ASCII and binary, write binary little-endian).
+//! File formats: PLY point clouds (read ASCII and binary, write binary little-endian),
+//! MatrixMarket, and VTK XML unstructured grids for ParaView.
 
 pub mod mtx;
 pub mod ply;
+pub mod vtu;
 
 use std::path::Path;
 

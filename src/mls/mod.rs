@@ -100,3 +100,17 @@ pub fn build_dyn(
         c => Err(MlsError::UnsupportedDegree { degree: c }),
     }
 }
+
+thread_local! {
+    static BUILDS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+pub(crate) fn count_build() {
+    BUILDS.with(|b| b.set(b.get() + 1));
+}
+
+/// How many MLS point clouds (the start of every operator build) this thread has built. The
+/// scene runner reports the change per step, so a scene without MLS effects shows zero.
+pub fn builds_on_this_thread() -> u64 {
+    BUILDS.with(|b| b.get())
+}

@@ -56,6 +56,7 @@ impl<'a> Cloud<'a> {
         h: f64,
         search: SearchKind,
     ) -> Result<Self, MlsError> {
+        super::count_build();
         if !(h.is_finite() && h > 0.0) {
             return Err(MlsError::InvalidSupport { h });
         }

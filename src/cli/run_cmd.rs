@@ -1,0 +1,114 @@
+//! `codim run [SCENE.toml] --out DIR [--frames N] [--resume]`, the main job.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use codim::scene::{self, Scene};
+use codim::sim::output::{run, RunOptions};
+use codim::sim::Simulation;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Scene file (TOML). Without one, the built-in default scene runs (see `codim scenes`).
+    scene: Option<PathBuf>,
+    /// Output folder (created if needed).
+    #[arg(long, default_value = "codim-out")]
+    out: PathBuf,
+    /// Stop after this many frames (default: the scene's duration).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Continue from the newest checkpoint in the output folder.
+    #[arg(long)]
+    resume: bool,
+}
+
+/// Load a scene from a file, or the built-in `name` when it matches one of `codim scenes`.
+pub fn load_scene(path: Option<&PathBuf>) -> Result<Scene> {
+    match path {
+        None => Ok(scene::parse(
+            scene::DEFAULT_SCENE,
+            "<built-in default.toml>",
+        )?),
+        Some(p) if !p.exists() => {
+            let name = p.to_string_lossy();
+            let file = if name.ends_with(".toml") {
+                name.to_string()
+            } else {
+                format!("{name}.toml")
+            };
+            match scene::BUILTIN.iter().find(|(f, _)| *f == file) {
+                Some((f, text)) => Ok(scene::parse(text, &format!("<built-in {f}>"))?),
+                None => Err(scene::load(p).map(|_| ()).unwrap_err().into()),
+            }
+        }
+        Some(p) => Ok(scene::load(p)?),
+    }
+}
+
+pub fn run_cmd(a: RunArgs) -> Result<()> {
+    let scene = load_scene(a.scene.as_ref())?;
+    let name = scene.name.clone();
+    let spf = scene.steps_per_frame();
+    let mut sim = Simulation::new(scene)?;
+    let g = sim.grid.n;
+    let tty = std::io::stderr().is_terminal();
+    eprintln!(
+        "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s, a frame every {spf} steps, output {}",
+        g[0],
+        g[1],
+        g[2],
+        sim.grid.dx,
+        sim.state.particles.len(),
+        sim.scene.time.dt,
+        a.out.display()
+    );
+    let bar = tty.then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40.cyan/blue} {pos}/{len} steps  t = {msg}  [{elapsed_precise} < {eta_precise}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let opts = RunOptions {
+        frames: a.frames,
+        resume: a.resume,
+        quiet: false,
+    };
+    let summary = run(&mut sim, &a.out, &opts, |step, total, st| {
+        if let Some(b) = &bar {
+            b.set_length(total);
+            b.set_position(step);
+            b.set_message(format!("{:.3} s", st.time));
+        } else if step % spf as u64 == 0 {
+            eprintln!(
+                "step {step}/{total}  t = {:.3} s  particles {}  KE {:.3e} J  volume {:.4e} m³  {:.3} s/step  pressure {} it",
+                st.time,
+                st.particles.iter().sum::<usize>(),
+                st.kinetic_energy,
+                st.volume,
+                st.wall.total,
+                st.pressure.iterations
+            );
+        }
+    })
+    .with_context(|| format!("running scene `{name}`"))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if let Some(s) = summary.resumed_from {
+        eprintln!("resumed from step {s}");
+    }
+    eprintln!(
+        "done: {} steps, frames 0…{} in {}, {:.1} s wall; particles per codim {:?}",
+        summary.steps,
+        summary.last_frame,
+        a.out.display(),
+        summary.seconds,
+        summary.particles
+    );
+    Ok(())
+}

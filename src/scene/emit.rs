@@ -1,0 +1,396 @@
+//! Sampling of emitters into particles (SPEC §10): spacing `s = Δx / sampling` (`sampling` 2,
+//! 3 or 4); a volume's outermost layer is codim 1; spheres are concentric shells sampled along
+//! circles of latitude; jets are discs whose outline is codim 1; films are codim 1 with a
+//! thickness; rings are fixed codim-2 particles. Also the solids' signed distance.
+//!
+//! Masses: a volume particle (and its codim-1 skin) carries `ρ s³`; a film particle
+//! `ρ τ s²` for thickness `τ`; a ring particle `ρ s³` (it is fixed, its mass only enters
+//! output). Every particle's radius is `s/2`; a codim-1 particle's control area `s²`.
+
+use super::format::{Emitter, Solid};
+use crate::particles::{Codim, Particles};
+use nalgebra::Vector3;
+
+/// One sampled particle before it joins [`Particles`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Position (m).
+    pub x: Vector3<f64>,
+    /// Codimension.
+    pub codim: Codim,
+    /// Unit normal (codim 1), tangent (codim 2), or zero.
+    pub normal: Vector3<f64>,
+}
+
+fn v3(a: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// Two unit vectors completing `n` (unit) to an orthonormal frame.
+pub fn complete_frame(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// Axis-aligned bounds `(lo, hi)` of what an emitter places at time 0 (for a jet, its nozzle
+/// disc), for the inside-the-domain check.
+pub fn bounds(e: &Emitter) -> (Vector3<f64>, Vector3<f64>) {
+    let disc = |c: &[f64; 3], n: &[f64; 3], r: f64| {
+        let n = v3(n).normalize();
+        let ext = Vector3::from_fn(|a, _| r * (1.0 - n[a] * n[a]).max(0.0).sqrt());
+        (v3(c) - ext, v3(c) + ext)
+    };
+    match e {
+        Emitter::Box { min, max, .. } => (v3(min), v3(max)),
+        Emitter::Sphere { center, radius, .. } | Emitter::SphereMembrane { center, radius, .. } => {
+            (
+                v3(center) - Vector3::repeat(*radius),
+                v3(center) + Vector3::repeat(*radius),
+            )
+        }
+        Emitter::Ellipsoid { center, radii, .. } => {
+            (v3(center) - v3(radii), v3(center) + v3(radii))
+        }
+        Emitter::Jet {
+            center,
+            direction,
+            radius,
+            ..
+        } => disc(center, direction, *radius),
+        Emitter::DiscMembrane {
+            center,
+            normal,
+            radius,
+            ..
+        }
+        | Emitter::Ring {
+            center,
+            normal,
+            radius,
+            ..
+        } => disc(center, normal, *radius),
+        Emitter::CylinderMembrane {
+            center,
+            axis,
+            radius,
+            length,
+            ..
+        } => {
+            let a = v3(axis).normalize();
+            let ext = Vector3::from_fn(|i, _| {
+                0.5 * length * a[i].abs() + radius * (1.0 - a[i] * a[i]).max(0.0).sqrt()
+            });
+            (v3(center) - ext, v3(center) + ext)
+        }
+    }
+}
+
+/// Points of the lattice `anchor + (i + ½) s` (the domain's lattice, so every cell holds the
+/// same pattern and a full cell is at exactly rest density) that fall inside `[lo, hi]`, with a
+/// flag for the outermost layer.
+fn box_lattice(
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    s: f64,
+    anchor: Vector3<f64>,
+) -> Vec<(Vector3<f64>, bool)> {
+    let first = Vector3::from_fn(|a, _| ((lo[a] - anchor[a]) / s - 0.5 - 1e-9).ceil() as i64);
+    let last = Vector3::from_fn(|a, _| ((hi[a] - anchor[a]) / s - 0.5 + 1e-9).floor() as i64);
+    if (0..3).any(|a| last[a] < first[a]) {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for k in first[2]..=last[2] {
+        for j in first[1]..=last[1] {
+            for i in first[0]..=last[0] {
+                let idx = [i, j, k];
+                let outer = (0..3).any(|a| idx[a] == first[a] || idx[a] == last[a]);
+                let p = anchor + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * s;
+                out.push((p, outer));
+            }
+        }
+    }
+    out
+}
+
+/// `count` points on a circle of radius `r` about `c` in the plane spanned by `t1, t2`,
+/// starting at angle `phase`.
+fn circle(
+    c: Vector3<f64>,
+    t1: Vector3<f64>,
+    t2: Vector3<f64>,
+    r: f64,
+    count: usize,
+    phase: f64,
+) -> impl Iterator<Item = Vector3<f64>> {
+    (0..count).map(move |i| {
+        let a = phase + std::f64::consts::TAU * i as f64 / count as f64;
+        c + r * (a.cos() * t1 + a.sin() * t2)
+    })
+}
+
+/// A filled disc of radius `r` about `c` with normal `n`: concentric rings at radii
+/// `r − (k + ½) s` (and a centre point when the innermost ring would fall inside `s/2`); the
+/// outermost ring is flagged.
+fn disc_points(c: Vector3<f64>, n: Vector3<f64>, r: f64, s: f64) -> Vec<(Vector3<f64>, bool)> {
+    let (t1, t2) = complete_frame(&n);
+    let mut out = Vec::new();
+    let rings = ((r / s).round() as usize).max(1);
+    for k in 0..rings {
+        let rk = r - (k as f64 + 0.5) * s;
+        if rk < 0.25 * s {
+            out.push((c, k == 0));
+            break;
+        }
+        let count = ((std::f64::consts::TAU * rk / s).round() as usize).max(3);
+        out.extend(circle(c, t1, t2, rk, count, 0.5 * k as f64).map(|p| (p, k == 0)));
+    }
+    out
+}
+
+/// Sample the particles an emitter places at time 0 (a jet places none at time 0; see
+/// [`jet_layer`]). `s` is the spacing (m); box and ellipsoid lattices are anchored at
+/// `anchor` (the domain's lower corner).
+pub fn sample(e: &Emitter, s: f64, anchor: Vector3<f64>) -> Vec<Sample> {
+    let vol = |x: Vector3<f64>, outer: bool| Sample {
+        x,
+        codim: if outer { Codim::Sheet } else { Codim::Volume },
+        normal: Vector3::zeros(),
+    };
+    match e {
+        Emitter::Box { min, max, .. } => box_lattice(v3(min), v3(max), s, anchor)
+            .into_iter()
+            .map(|(x, o)| vol(x, o))
+            .collect(),
+        Emitter::Ellipsoid { center, radii, .. } => {
+            let c = v3(center);
+            let r = v3(radii);
+            let inside = |p: &Vector3<f64>| ((p - c).component_div(&r)).norm_squared() <= 1.0;
+            box_lattice(c - r, c + r, s, anchor)
+                .into_iter()
+                .filter(|(p, _)| inside(p))
+                .map(|(p, _)| {
+                    // Outermost layer: a lattice neighbour falls outside.
+                    let outer = (0..3).any(|a| {
+                        [-s, s].iter().any(|d| {
+                            let mut q = p;
+                            q[a] += d;
+                            !inside(&q)
+                        })
+                    });
+                    let mut smp = vol(p, outer);
+                    if outer {
+                        smp.normal = (p - c).component_div(&r.component_mul(&r)).normalize();
+                    }
+                    smp
+                })
+                .collect()
+        }
+        Emitter::Sphere { center, radius, .. } => {
+            let c = v3(center);
+            let mut out = Vec::new();
+            let shells = ((radius / s).round() as usize).max(1);
+            for k in 0..shells {
+                let r = radius - (k as f64 + 0.5) * s;
+                if r < 0.25 * s {
+                    out.push(vol(c, k == 0));
+                    break;
+                }
+                let lats = ((std::f64::consts::PI * r / s).round() as usize).max(1);
+                for j in 0..lats {
+                    let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
+                    let ring = r * theta.sin();
+                    let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
+                    let z = c + Vector3::z() * (r * theta.cos());
+                    for p in circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64) {
+                        let mut smp = vol(p, k == 0);
+                        if k == 0 {
+                            smp.normal = (p - c).normalize();
+                        }
+                        out.push(smp);
+                    }
+                }
+            }
+            out
+        }
+        Emitter::Jet { .. } => Vec::new(),
+        Emitter::DiscMembrane {
+            center,
+            normal,
+            radius,
+            ..
+        } => {
+            let n = v3(normal).normalize();
+            let (t1, t2) = complete_frame(&n);
+            let mut out = vec![Sample {
+                x: v3(center),
+                codim: Codim::Sheet,
+                normal: n,
+            }];
+            let rings = (radius / s).round() as usize;
+            for k in 1..=rings {
+                let rk = *radius * k as f64 / rings as f64;
+                let count = ((std::f64::consts::TAU * rk / s).round() as usize).max(3);
+                out.extend(
+                    circle(v3(center), t1, t2, rk, count, 0.5 * k as f64).map(|x| Sample {
+                        x,
+                        codim: Codim::Sheet,
+                        normal: n,
+                    }),
+                );
+            }
+            out
+        }
+        Emitter::SphereMembrane {
+            center,
+            radius,
+            hole_radius,
+            ..
+        } => {
+            let c = v3(center);
+            // Latitude circles; those within the hole's polar angle are left out.
+            let cap = (hole_radius / radius).clamp(0.0, 1.0).asin();
+            let lats = ((std::f64::consts::PI * radius / s).round() as usize).max(1);
+            let mut out = Vec::new();
+            for j in 0..lats {
+                let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
+                if *hole_radius > 0.0 && theta < cap {
+                    continue;
+                }
+                let ring = radius * theta.sin();
+                let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
+                let z = c + Vector3::z() * (radius * theta.cos());
+                out.extend(
+                    circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64).map(|x| {
+                        Sample {
+                            x,
+                            codim: Codim::Sheet,
+                            normal: (x - c).normalize(),
+                        }
+                    }),
+                );
+            }
+            out
+        }
+        Emitter::CylinderMembrane {
+            center,
+            axis,
+            radius,
+            length,
+            ..
+        } => {
+            let a = v3(axis).normalize();
+            let (t1, t2) = complete_frame(&a);
+            let rows = ((length / s).round() as usize).max(1) + 1;
+            let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
+            let mut out = Vec::new();
+            for k in 0..rows {
+                let z = v3(center) + a * (-0.5 * length + length * k as f64 / (rows - 1) as f64);
+                out.extend(
+                    circle(z, t1, t2, *radius, count, 0.5 * k as f64).map(|x| Sample {
+                        x,
+                        codim: Codim::Sheet,
+                        normal: (x - z).normalize(),
+                    }),
+                );
+            }
+            out
+        }
+        Emitter::Ring {
+            center,
+            normal,
+            radius,
+            ..
+        } => {
+            let n = v3(normal).normalize();
+            let (t1, t2) = complete_frame(&n);
+            let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
+            circle(v3(center), t1, t2, *radius, count, 0.0)
+                .map(|x| Sample {
+                    x,
+                    codim: Codim::Filament,
+                    normal: n.cross(&(x - v3(center))).normalize(),
+                })
+                .collect()
+        }
+    }
+}
+
+/// One disc layer of a jet, `travelled` metres past its nozzle: the jet's cross-section with
+/// its outline codim 1.
+pub fn jet_layer(
+    center: &[f64; 3],
+    direction: &[f64; 3],
+    radius: f64,
+    s: f64,
+    travelled: f64,
+) -> Vec<Sample> {
+    let n = v3(direction).normalize();
+    disc_points(v3(center) + n * travelled, n, radius, s)
+        .into_iter()
+        .map(|(x, outer)| Sample {
+            x,
+            codim: if outer { Codim::Sheet } else { Codim::Volume },
+            normal: Vector3::zeros(),
+        })
+        .collect()
+}
+
+/// Append samples to `p` with velocity `u`, the masses and radii of the module docs, and
+/// film thickness `thickness` (m, films only). Returns the first new index.
+pub fn append(
+    p: &mut Particles,
+    samples: &[Sample],
+    u: Vector3<f64>,
+    density: f64,
+    s: f64,
+    film_thickness: Option<f64>,
+    fixed: bool,
+) -> usize {
+    use crate::particles::ParticleInit;
+    let first = p.len();
+    for smp in samples {
+        let m = match film_thickness {
+            Some(t) => density * t * s * s,
+            None => density * s * s * s,
+        };
+        let i = p.push(ParticleInit {
+            x: smp.x,
+            u,
+            m,
+            r: 0.5 * s,
+            codim: smp.codim,
+        });
+        p.normal[i] = smp.normal;
+        if smp.codim == Codim::Sheet {
+            p.area[i] = s * s;
+        }
+        p.thickness[i] = film_thickness.unwrap_or(0.0);
+        p.fixed[i] = fixed;
+    }
+    first
+}
+
+/// Signed distance to the union of `solids` (m, > 0 outside every solid).
+pub fn solid_distance(solids: &[Solid], x: &Vector3<f64>) -> f64 {
+    solids
+        .iter()
+        .map(|s| match s {
+            Solid::Plane { point, normal } => (x - v3(point)).dot(&v3(normal).normalize()),
+            Solid::Box { min, max } => {
+                let (lo, hi) = (v3(min), v3(max));
+                let c = 0.5 * (lo + hi);
+                let h = 0.5 * (hi - lo);
+                let q = (x - c).abs() - h;
+                let outside = q.sup(&Vector3::zeros()).norm();
+                outside + q.max().min(0.0)
+            }
+        })
+        .fold(f64::INFINITY, f64::min)
+}

@@ -1,0 +1,438 @@
+//! The scene file format (TOML, every table closed to unknown fields). Units are SI: m, s,
+//! kg, N/m, Pa·s. `docs/scene-format.md` documents every field; the defaults live here, in
+//! the `default_*` functions, and nowhere else.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name (used in logs and output metadata).
+    pub name: String,
+    /// One line on what the scene shows.
+    #[serde(default)]
+    pub description: String,
+    /// Where the scene comes from (e.g. "paper Table 1, App. E").
+    #[serde(default)]
+    pub source: String,
+    /// The simulation box and its grid.
+    pub domain: Domain,
+    /// Time stepping and output rate.
+    pub time: Time,
+    /// Material constants.
+    #[serde(default)]
+    pub fluid: Fluid,
+    /// The physics this scene enables; everything else is neither built nor run.
+    #[serde(default)]
+    pub effects: Vec<Effect>,
+    /// Numerical choices.
+    #[serde(default)]
+    pub numerics: Numerics,
+    /// Output options.
+    #[serde(default)]
+    pub output: Output,
+    /// Where liquid comes from.
+    #[serde(default, rename = "emitter")]
+    pub emitters: Vec<Emitter>,
+    /// Static solids inside the domain (the domain's own walls are always solid).
+    #[serde(default, rename = "solid")]
+    pub solids: Vec<Solid>,
+}
+
+/// The simulation box. Give exactly one of `cell_size` and `resolution`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner (m).
+    pub min: [f64; 3],
+    /// Upper corner (m).
+    pub max: [f64; 3],
+    /// Grid cell edge Δx (m); the box is rounded up to whole cells.
+    pub cell_size: Option<f64>,
+    /// Cells along the longest axis (Δx = longest edge / resolution).
+    pub resolution: Option<usize>,
+}
+
+/// Time stepping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    /// Time step Δt (s).
+    pub dt: f64,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Output frames per simulated second; a frame is written every
+    /// `round(1 / (frame_rate Δt))` steps (at least 1).
+    #[serde(default = "default_frame_rate")]
+    pub frame_rate: f64,
+}
+
+/// Material constants.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Density ρ (kg/m³).
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// Surface tension σ (N/m); required when `surface-tension` is enabled.
+    pub surface_tension: Option<f64>,
+    /// Dynamic viscosity μ (Pa·s); required when `viscosity` is enabled.
+    pub viscosity: Option<f64>,
+    /// Gravity (m/s²), used when `gravity` is enabled.
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Wind velocity (m/s), used when `wind` is enabled.
+    pub wind: Option<[f64; 3]>,
+}
+
+impl Default for Fluid {
+    fn default() -> Self {
+        Self {
+            density: default_density(),
+            surface_tension: None,
+            viscosity: None,
+            gravity: default_gravity(),
+            wind: None,
+        }
+    }
+}
+
+/// A piece of physics a scene can enable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Effect {
+    /// Body force `fluid.gravity`.
+    Gravity,
+    /// Viscosity `fluid.viscosity` (grid, and MLS for codim 1/2 once issue 6 lands).
+    Viscosity,
+    /// Semi-implicit surface tension on codim-1/2 particles (SPEC §6).
+    SurfaceTension,
+    /// Explicit rim tension on sheet boundaries (SPEC §6).
+    RimTension,
+    /// Explicit bud tension on filament ends (SPEC §6).
+    BudTension,
+    /// Codimension transitions (SPEC §8).
+    Transitions,
+    /// Particle reseeding (SPEC §9).
+    Reseeding,
+    /// The `[[solid]]` obstacles.
+    Solids,
+    /// Wind drag on films.
+    Wind,
+}
+
+impl Effect {
+    /// All effects, in documentation order.
+    pub const ALL: [Effect; 9] = [
+        Effect::Gravity,
+        Effect::Viscosity,
+        Effect::SurfaceTension,
+        Effect::RimTension,
+        Effect::BudTension,
+        Effect::Transitions,
+        Effect::Reseeding,
+        Effect::Solids,
+        Effect::Wind,
+    ];
+
+    /// The scene-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::Gravity => "gravity",
+            Effect::Viscosity => "viscosity",
+            Effect::SurfaceTension => "surface-tension",
+            Effect::RimTension => "rim-tension",
+            Effect::BudTension => "bud-tension",
+            Effect::Transitions => "transitions",
+            Effect::Reseeding => "reseeding",
+            Effect::Solids => "solids",
+            Effect::Wind => "wind",
+        }
+    }
+
+    /// `None` when the physics exists; otherwise what it waits for.
+    pub fn missing(self) -> Option<&'static str> {
+        match self {
+            Effect::Gravity | Effect::Viscosity | Effect::Solids => None,
+            Effect::SurfaceTension | Effect::RimTension | Effect::BudTension => {
+                Some("surface tension and the monolithic coupling (issue 6)")
+            }
+            Effect::Transitions => Some("codimension transitions (SPEC §8)"),
+            Effect::Reseeding => Some("reseeding (SPEC §9)"),
+            Effect::Wind => Some("wind drag on films"),
+        }
+    }
+}
+
+/// Numerical choices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Numerics {
+    /// Particle↔grid transfer: `pic`, `flip` or `apic`.
+    #[serde(default = "default_transfer")]
+    pub transfer: Transfer,
+    /// PIC share of the FLIP blend, in [0, 1] (used when `transfer = "flip"`).
+    #[serde(default = "default_flip_pic_ratio")]
+    pub flip_pic_ratio: f64,
+    /// Linear solver name (see `codim solve --help`).
+    #[serde(default = "default_solver")]
+    pub solver: String,
+    /// Relative tolerance of every linear solve, in (0, 0.1].
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// Largest CFL number per advection substep, in (0, 10].
+    #[serde(default = "default_max_cfl")]
+    pub max_cfl: f64,
+    /// Volume-correction stiffness κ in [0, 1] (0 = off).
+    #[serde(default = "default_volume_correction")]
+    pub volume_correction: f64,
+    /// Particles per cell edge when sampling: 2, 3 or 4 (spacing Δx/2, Δx/3, Δx/4).
+    #[serde(default = "default_sampling")]
+    pub sampling: usize,
+    /// MLS polynomial basis for codim-1/2 operators: `linear`, `quadratic`, `cubic`, `quartic`.
+    #[serde(default = "default_mls_basis")]
+    pub mls_basis: String,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            transfer: default_transfer(),
+            flip_pic_ratio: default_flip_pic_ratio(),
+            solver: default_solver(),
+            tolerance: default_tolerance(),
+            max_cfl: default_max_cfl(),
+            volume_correction: default_volume_correction(),
+            sampling: default_sampling(),
+            mls_basis: default_mls_basis(),
+        }
+    }
+}
+
+/// Particle↔grid transfer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transfer {
+    /// Particle-in-cell.
+    Pic,
+    /// FLIP blended with PIC by `flip_pic_ratio`.
+    Flip,
+    /// Affine particle-in-cell.
+    Apic,
+}
+
+/// Output options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Write `frame_NNNNN.vtu` (ParaView).
+    #[serde(default = "yes")]
+    pub vtu: bool,
+    /// Write `frame_NNNNN.ply` (binary little-endian; Houdini, Blender).
+    #[serde(default = "yes")]
+    pub ply: bool,
+    /// Write a checkpoint every this many frames (0 = never).
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: usize,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            vtu: true,
+            ply: true,
+            checkpoint_every: default_checkpoint_every(),
+        }
+    }
+}
+
+/// A source of liquid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Emitter {
+    /// An axis-aligned box of liquid.
+    Box {
+        /// Lower corner (m).
+        min: [f64; 3],
+        /// Upper corner (m).
+        max: [f64; 3],
+        /// Initial velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+    /// A ball of liquid, sampled as concentric shells along circles of latitude.
+    Sphere {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Initial velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+    /// An axis-aligned ellipsoid of liquid.
+    Ellipsoid {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Semi-axes (m).
+        radii: [f64; 3],
+        /// Initial velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+    /// A cylindrical jet: discs of liquid leave a nozzle along `direction` at `speed`.
+    Jet {
+        /// Centre of the nozzle disc (m).
+        center: [f64; 3],
+        /// Flow direction (normalised on load).
+        direction: [f64; 3],
+        /// Nozzle radius (m).
+        radius: f64,
+        /// Exit speed (m/s).
+        speed: f64,
+        /// Emission starts (s).
+        #[serde(default)]
+        start: f64,
+        /// Emission stops (s); default: never.
+        stop: Option<f64>,
+    },
+    /// A flat disc of film (codim 1).
+    DiscMembrane {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Normal.
+        normal: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Film thickness (m).
+        thickness: f64,
+    },
+    /// A spherical film (codim 1), optionally with a circular hole about its top (+z) pole.
+    SphereMembrane {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Film thickness (m).
+        thickness: f64,
+        /// Radius of the hole at the +z pole (m); 0 = closed.
+        #[serde(default)]
+        hole_radius: f64,
+    },
+    /// An open cylinder of film (codim 1).
+    CylinderMembrane {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Axis.
+        axis: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Length along the axis (m).
+        length: f64,
+        /// Film thickness (m).
+        thickness: f64,
+    },
+    /// A static boundary ring (fixed codim-2 particles a film is attached to), optionally
+    /// moving at constant velocity.
+    Ring {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Normal of the ring's plane.
+        normal: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Velocity of the ring (m/s).
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+}
+
+impl Emitter {
+    /// The scene-file spelling of the kind.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Emitter::Box { .. } => "box",
+            Emitter::Sphere { .. } => "sphere",
+            Emitter::Ellipsoid { .. } => "ellipsoid",
+            Emitter::Jet { .. } => "jet",
+            Emitter::DiscMembrane { .. } => "disc-membrane",
+            Emitter::SphereMembrane { .. } => "sphere-membrane",
+            Emitter::CylinderMembrane { .. } => "cylinder-membrane",
+            Emitter::Ring { .. } => "ring",
+        }
+    }
+
+    /// `None` when this emitter's particles can be simulated now; otherwise what it needs.
+    pub fn missing(&self) -> Option<&'static str> {
+        match self {
+            Emitter::DiscMembrane { .. }
+            | Emitter::SphereMembrane { .. }
+            | Emitter::CylinderMembrane { .. }
+            | Emitter::Ring { .. } => {
+                Some("thin films and filaments (codim-1/2 dynamics, issue 6)")
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A static solid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Solid {
+    /// The half-space behind a plane: solid where `(x − point)·normal < 0`.
+    Plane {
+        /// A point on the plane (m).
+        point: [f64; 3],
+        /// Normal, pointing out of the solid into the liquid.
+        normal: [f64; 3],
+    },
+    /// A solid axis-aligned box.
+    Box {
+        /// Lower corner (m).
+        min: [f64; 3],
+        /// Upper corner (m).
+        max: [f64; 3],
+    },
+}
+
+fn default_frame_rate() -> f64 {
+    30.0
+}
+fn default_density() -> f64 {
+    1000.0
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+fn default_transfer() -> Transfer {
+    Transfer::Apic
+}
+fn default_flip_pic_ratio() -> f64 {
+    0.05
+}
+fn default_solver() -> String {
+    "cg-mic0".into()
+}
+fn default_tolerance() -> f64 {
+    1e-8
+}
+fn default_max_cfl() -> f64 {
+    1.0
+}
+fn default_volume_correction() -> f64 {
+    1.0
+}
+fn default_sampling() -> usize {
+    3
+}
+fn default_mls_basis() -> String {
+    "quadratic".into()
+}
+fn default_checkpoint_every() -> usize {
+    10
+}
+fn yes() -> bool {
+    true
+}

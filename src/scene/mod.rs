@@ -1,0 +1,661 @@
+//! Scenes as data (issue 5): the TOML format ([`format`]), its validation with errors that
+//! name the file, line, column, field and allowed range, the built-in scenes, and the
+//! emitters' sampling ([`emit`], SPEC §10).
+
+pub mod emit;
+pub mod format;
+
+pub use format::{Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid, Time, Transfer};
+
+use nalgebra::Vector3;
+use std::path::Path;
+
+/// Why a scene cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file cannot be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown field, or a value of the wrong type.
+    #[error("{file}:{line}:{column}: {msg}")]
+    Syntax {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser says.
+        msg: String,
+    },
+    /// A value outside its allowed range, or fields that contradict each other.
+    #[error("{file}:{line}:{column}: `{field}` {msg}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Dotted path of the field (`emitter[1].radius`).
+        field: String,
+        /// What is wrong and the allowed range.
+        msg: String,
+    },
+    /// The scene needs physics that does not exist yet.
+    #[error("scene `{scene}` cannot run yet: it needs {needs}")]
+    NotRunnable {
+        /// Scene name.
+        scene: String,
+        /// What it waits for.
+        needs: String,
+    },
+}
+
+/// The default scene of `codim run` with no file: a small dam break that finishes in well
+/// under a minute.
+pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
+
+/// Every built-in scene: `(file name, TOML text)`.
+pub const BUILTIN: [(&str, &str); 12] = [
+    ("default.toml", DEFAULT_SCENE),
+    (
+        "dam-break.toml",
+        include_str!("../../scenes/dam-break.toml"),
+    ),
+    (
+        "viscous-drop.toml",
+        include_str!("../../scenes/viscous-drop.toml"),
+    ),
+    (
+        "blowing-bubble.toml",
+        include_str!("../../scenes/blowing-bubble.toml"),
+    ),
+    (
+        "film-catenoid.toml",
+        include_str!("../../scenes/film-catenoid.toml"),
+    ),
+    (
+        "bursting-bubble.toml",
+        include_str!("../../scenes/bursting-bubble.toml"),
+    ),
+    (
+        "droplet-on-plane.toml",
+        include_str!("../../scenes/droplet-on-plane.toml"),
+    ),
+    (
+        "droplet-collision.toml",
+        include_str!("../../scenes/droplet-collision.toml"),
+    ),
+    (
+        "dripping-water.toml",
+        include_str!("../../scenes/dripping-water.toml"),
+    ),
+    (
+        "fluid-chain.toml",
+        include_str!("../../scenes/fluid-chain.toml"),
+    ),
+    (
+        "waterbell.toml",
+        include_str!("../../scenes/waterbell.toml"),
+    ),
+    (
+        "fluid-polygon.toml",
+        include_str!("../../scenes/fluid-polygon.toml"),
+    ),
+];
+
+/// Read and validate a scene file.
+///
+/// # Errors
+/// [`SceneError`] naming the file, and for content problems the line, column and field.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    parse(&text, &path.display().to_string())
+}
+
+/// Parse and validate scene text; `file` names it in messages.
+///
+/// # Errors
+/// As [`load`].
+pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+    let scene: Scene = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
+        SceneError::Syntax {
+            file: file.to_string(),
+            line,
+            column,
+            msg: e.message().trim().to_string(),
+        }
+    })?;
+    if let Err((path, msg)) = validate(&scene) {
+        let (line, column) = locate(text, &path);
+        return Err(SceneError::Invalid {
+            file: file.to_string(),
+            line,
+            column,
+            field: path_string(&path),
+            msg,
+        });
+    }
+    Ok(scene)
+}
+
+/// One step of a field path.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Seg {
+    /// A key.
+    Key(&'static str),
+    /// An element of an array of tables.
+    Index(usize),
+}
+
+type Invalid = (Vec<Seg>, String);
+
+fn path_string(p: &[Seg]) -> String {
+    let mut s = String::new();
+    for seg in p {
+        match seg {
+            Seg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Line and column of the deepest part of `path` present in the document (the key of a
+/// field, the header of a table); line 1 when even the first part is absent (a field left to
+/// its default at top level).
+fn locate(text: &str, path: &[Seg]) -> (usize, usize) {
+    let Ok(doc) = toml_edit::Document::parse(text) else {
+        return (1, 1);
+    };
+    let mut best: Option<std::ops::Range<usize>> = None;
+    let mut item: Option<&toml_edit::Item> = None;
+    let mut table: Option<&dyn toml_edit::TableLike> = Some(doc.as_table());
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                let Some(t) = table else { break };
+                if let Some(span) = t.key(k).and_then(|k| k.span()) {
+                    best = Some(span);
+                }
+                item = t.get(k);
+                table = item.and_then(|i| i.as_table_like());
+            }
+            Seg::Index(i) => {
+                let el = item
+                    .and_then(|it| it.as_array_of_tables())
+                    .and_then(|a| a.get(*i));
+                let Some(el) = el else { break };
+                if let Some(span) = el.span() {
+                    best = Some(span);
+                }
+                table = Some(el);
+                item = None;
+            }
+        }
+    }
+    best.map_or((1, 1), |s| line_column(text, s.start))
+}
+
+fn bad(path: Vec<Seg>, msg: impl Into<String>) -> Invalid {
+    (path, msg.into())
+}
+
+fn finite3(v: &[f64; 3]) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+fn check_positive(path: Vec<Seg>, v: f64, unit: &str) -> Result<(), Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(
+            path,
+            format!("is {v}; it must be a finite number > 0 ({unit})"),
+        ))
+    }
+}
+
+fn check_range(path: Vec<Seg>, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), Invalid> {
+    let ok = v.is_finite() && (if open_lo { v > lo } else { v >= lo }) && v <= hi;
+    if ok {
+        Ok(())
+    } else {
+        let l = if open_lo { "(" } else { "[" };
+        Err(bad(path, format!("is {v}; allowed range {l}{lo}, {hi}]")))
+    }
+}
+
+fn check_vector(path: Vec<Seg>, v: &[f64; 3]) -> Result<(), Invalid> {
+    if finite3(v) && v.iter().any(|c| *c != 0.0) {
+        Ok(())
+    } else {
+        Err(bad(path, "must be a finite, non-zero vector"))
+    }
+}
+
+/// Largest number of grid cells a scene may ask for (about 2 GiB of grid arrays).
+pub const MAX_CELLS: usize = 1 << 27;
+
+/// Check every field; the first problem found is returned with its path.
+fn validate(s: &Scene) -> Result<(), Invalid> {
+    use Seg::{Index, Key};
+    if s.name.trim().is_empty() {
+        return Err(bad(vec![Key("name")], "must not be empty"));
+    }
+    let d = &s.domain;
+    for (k, v) in [("min", &d.min), ("max", &d.max)] {
+        if !finite3(v) {
+            return Err(bad(vec![Key("domain"), Key(k)], "must be finite"));
+        }
+    }
+    if (0..3).any(|a| d.max[a] <= d.min[a]) {
+        return Err(bad(
+            vec![Key("domain"), Key("max")],
+            format!(
+                "{:?} must exceed `domain.min` {:?} on every axis",
+                d.max, d.min
+            ),
+        ));
+    }
+    match (d.cell_size, d.resolution) {
+        (Some(_), Some(_)) | (None, None) => {
+            return Err(bad(
+                vec![Key("domain")],
+                "needs exactly one of `cell_size` (m) and `resolution` (cells on the longest axis)",
+            ))
+        }
+        (Some(h), None) => check_positive(vec![Key("domain"), Key("cell_size")], h, "m")?,
+        (None, Some(r)) => {
+            if !(1..=4096).contains(&r) {
+                return Err(bad(
+                    vec![Key("domain"), Key("resolution")],
+                    format!("is {r}; allowed range [1, 4096]"),
+                ));
+            }
+        }
+    }
+    let g = grid_of(d);
+    let cells: usize = g.n.iter().product();
+    if cells > MAX_CELLS {
+        return Err(bad(
+            vec![Key("domain")],
+            format!(
+                "asks for {}×{}×{} = {cells} cells; at most {MAX_CELLS} are allowed (raise cell_size)",
+                g.n[0], g.n[1], g.n[2]
+            ),
+        ));
+    }
+    let t = &s.time;
+    check_positive(vec![Key("time"), Key("dt")], t.dt, "s")?;
+    check_positive(vec![Key("time"), Key("duration")], t.duration, "s")?;
+    check_positive(vec![Key("time"), Key("frame_rate")], t.frame_rate, "1/s")?;
+    if t.dt > t.duration {
+        return Err(bad(
+            vec![Key("time"), Key("dt")],
+            format!("{} s is longer than `time.duration` {} s", t.dt, t.duration),
+        ));
+    }
+    let f = &s.fluid;
+    check_positive(vec![Key("fluid"), Key("density")], f.density, "kg/m³")?;
+    if let Some(v) = f.surface_tension {
+        check_positive(vec![Key("fluid"), Key("surface_tension")], v, "N/m")?;
+    }
+    if let Some(v) = f.viscosity {
+        check_positive(vec![Key("fluid"), Key("viscosity")], v, "Pa·s")?;
+    }
+    if !finite3(&f.gravity) {
+        return Err(bad(vec![Key("fluid"), Key("gravity")], "must be finite"));
+    }
+    for (i, e) in s.effects.iter().enumerate() {
+        if s.effects[..i].contains(e) {
+            return Err(bad(
+                vec![Key("effects")],
+                format!("lists `{}` twice", e.name()),
+            ));
+        }
+    }
+    let has = |e: Effect| s.effects.contains(&e);
+    let needs_sigma = [
+        Effect::SurfaceTension,
+        Effect::RimTension,
+        Effect::BudTension,
+    ];
+    if needs_sigma.iter().any(|e| has(*e)) && f.surface_tension.is_none() {
+        return Err(bad(
+            vec![Key("fluid"), Key("surface_tension")],
+            "is required (N/m, > 0) when surface, rim or bud tension is enabled",
+        ));
+    }
+    if has(Effect::Viscosity) && f.viscosity.is_none() {
+        return Err(bad(
+            vec![Key("fluid"), Key("viscosity")],
+            "is required (Pa·s, > 0) when `viscosity` is enabled",
+        ));
+    }
+    if has(Effect::Wind) {
+        match &f.wind {
+            Some(w) if finite3(w) => {}
+            _ => {
+                return Err(bad(
+                    vec![Key("fluid"), Key("wind")],
+                    "is required (m/s, finite) when `wind` is enabled",
+                ))
+            }
+        }
+    }
+    if !s.solids.is_empty() && !has(Effect::Solids) {
+        return Err(bad(
+            vec![Key("effects")],
+            "must list `solids` when the scene has [[solid]] tables (or remove them)",
+        ));
+    }
+    let n = &s.numerics;
+    check_range(
+        vec![Key("numerics"), Key("flip_pic_ratio")],
+        n.flip_pic_ratio,
+        0.0,
+        1.0,
+        false,
+    )?;
+    if !crate::solver::SOLVER_NAMES.contains(&n.solver.as_str()) {
+        return Err(bad(
+            vec![Key("numerics"), Key("solver")],
+            format!(
+                "`{}` is not a solver; choose one of {}",
+                n.solver,
+                crate::solver::SOLVER_NAMES.join(", ")
+            ),
+        ));
+    }
+    check_range(
+        vec![Key("numerics"), Key("tolerance")],
+        n.tolerance,
+        0.0,
+        0.1,
+        true,
+    )?;
+    check_range(
+        vec![Key("numerics"), Key("max_cfl")],
+        n.max_cfl,
+        0.0,
+        10.0,
+        true,
+    )?;
+    check_range(
+        vec![Key("numerics"), Key("volume_correction")],
+        n.volume_correction,
+        0.0,
+        1.0,
+        false,
+    )?;
+    if !(2..=4).contains(&n.sampling) {
+        return Err(bad(
+            vec![Key("numerics"), Key("sampling")],
+            format!(
+                "is {}; allowed 2, 3 or 4 particles per cell edge",
+                n.sampling
+            ),
+        ));
+    }
+    const BASES: [&str; 4] = ["linear", "quadratic", "cubic", "quartic"];
+    if !BASES.contains(&n.mls_basis.as_str()) {
+        return Err(bad(
+            vec![Key("numerics"), Key("mls_basis")],
+            format!("`{}` is not one of {}", n.mls_basis, BASES.join(", ")),
+        ));
+    }
+    if s.emitters.is_empty() {
+        return Err(bad(
+            vec![Key("emitter")],
+            "the scene is empty: add at least one [[emitter]]",
+        ));
+    }
+    let inside =
+        |lo: Vector3<f64>, hi: Vector3<f64>| (0..3).all(|a| lo[a] >= d.min[a] && hi[a] <= d.max[a]);
+    for (i, e) in s.emitters.iter().enumerate() {
+        let p = |k: &'static str| vec![Key("emitter"), Index(i), Key(k)];
+        match e {
+            Emitter::Box { min, max, velocity } => {
+                if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+                    return Err(bad(
+                        p("max"),
+                        "must be finite and exceed `min` on every axis",
+                    ));
+                }
+                if !finite3(velocity) {
+                    return Err(bad(p("velocity"), "must be finite"));
+                }
+            }
+            Emitter::Sphere {
+                center,
+                radius,
+                velocity,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_positive(p("radius"), *radius, "m")?;
+                if !finite3(velocity) {
+                    return Err(bad(p("velocity"), "must be finite"));
+                }
+            }
+            Emitter::Ellipsoid {
+                center,
+                radii,
+                velocity,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                if !radii.iter().all(|r| r.is_finite() && *r > 0.0) {
+                    return Err(bad(p("radii"), "must all be finite and > 0 (m)"));
+                }
+                if !finite3(velocity) {
+                    return Err(bad(p("velocity"), "must be finite"));
+                }
+            }
+            Emitter::Jet {
+                center,
+                direction,
+                radius,
+                speed,
+                start,
+                stop,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_vector(p("direction"), direction)?;
+                check_positive(p("radius"), *radius, "m")?;
+                check_positive(p("speed"), *speed, "m/s")?;
+                if !(start.is_finite() && *start >= 0.0) {
+                    return Err(bad(p("start"), format!("is {start}; it must be ≥ 0 (s)")));
+                }
+                if let Some(stop) = stop {
+                    if !(stop.is_finite() && stop > start) {
+                        return Err(bad(
+                            p("stop"),
+                            format!("is {stop}; it must be finite and after `start` {start} s"),
+                        ));
+                    }
+                }
+            }
+            Emitter::DiscMembrane {
+                center,
+                normal,
+                radius,
+                thickness,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_vector(p("normal"), normal)?;
+                check_positive(p("radius"), *radius, "m")?;
+                check_positive(p("thickness"), *thickness, "m")?;
+            }
+            Emitter::SphereMembrane {
+                center,
+                radius,
+                thickness,
+                hole_radius,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_positive(p("radius"), *radius, "m")?;
+                check_positive(p("thickness"), *thickness, "m")?;
+                if !(hole_radius.is_finite() && *hole_radius >= 0.0 && hole_radius < radius) {
+                    return Err(bad(
+                        p("hole_radius"),
+                        format!("is {hole_radius}; allowed range [0, radius {radius})"),
+                    ));
+                }
+            }
+            Emitter::CylinderMembrane {
+                center,
+                axis,
+                radius,
+                length,
+                thickness,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_vector(p("axis"), axis)?;
+                check_positive(p("radius"), *radius, "m")?;
+                check_positive(p("length"), *length, "m")?;
+                check_positive(p("thickness"), *thickness, "m")?;
+            }
+            Emitter::Ring {
+                center,
+                normal,
+                radius,
+                velocity,
+            } => {
+                if !finite3(center) {
+                    return Err(bad(p("center"), "must be finite"));
+                }
+                check_vector(p("normal"), normal)?;
+                check_positive(p("radius"), *radius, "m")?;
+                if !finite3(velocity) {
+                    return Err(bad(p("velocity"), "must be finite"));
+                }
+            }
+        }
+        let (lo, hi) = emit::bounds(e);
+        if !inside(lo, hi) {
+            return Err(bad(
+                vec![Key("emitter"), Index(i)],
+                format!(
+                    "({}) reaches from {:?} to {:?}, outside the domain {:?}…{:?}",
+                    e.kind(),
+                    lo.as_slice(),
+                    hi.as_slice(),
+                    d.min,
+                    d.max
+                ),
+            ));
+        }
+    }
+    for (i, so) in s.solids.iter().enumerate() {
+        let p = |k: &'static str| vec![Key("solid"), Index(i), Key(k)];
+        match so {
+            Solid::Plane { point, normal } => {
+                if !finite3(point) {
+                    return Err(bad(p("point"), "must be finite"));
+                }
+                check_vector(p("normal"), normal)?;
+            }
+            Solid::Box { min, max } => {
+                if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+                    return Err(bad(
+                        p("max"),
+                        "must be finite and exceed `min` on every axis",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The grid a domain asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridSpec {
+    /// Cells per axis.
+    pub n: [usize; 3],
+    /// Cell edge (m).
+    pub dx: f64,
+    /// Lower corner (m).
+    pub origin: Vector3<f64>,
+}
+
+/// Cells and Δx of a (validated) domain: `cell_size` as given, or the longest edge over
+/// `resolution`; each axis is rounded up to whole cells (at least 1).
+pub fn grid_of(d: &Domain) -> GridSpec {
+    let ext = Vector3::from_fn(|a, _| d.max[a] - d.min[a]);
+    let dx = match (d.cell_size, d.resolution) {
+        (Some(h), _) => h,
+        (None, Some(r)) => ext.max() / r as f64,
+        (None, None) => ext.max(),
+    };
+    let n = [0, 1, 2].map(|a| ((ext[a] / dx - 1e-9).ceil().max(1.0)) as usize);
+    GridSpec {
+        n,
+        dx,
+        origin: Vector3::from_column_slice(&d.min),
+    }
+}
+
+impl Scene {
+    /// What physics this scene needs that is not built yet (empty: runnable).
+    pub fn missing_physics(&self) -> Vec<&'static str> {
+        let mut v: Vec<&'static str> = self
+            .effects
+            .iter()
+            .filter_map(|e| e.missing())
+            .chain(self.emitters.iter().filter_map(|e| e.missing()))
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Steps in the whole run: `round(duration / Δt)`, at least 1.
+    pub fn total_steps(&self) -> usize {
+        ((self.time.duration / self.time.dt).round() as usize).max(1)
+    }
+
+    /// Steps between frames: `round(1 / (frame_rate Δt))`, at least 1.
+    pub fn steps_per_frame(&self) -> usize {
+        ((1.0 / (self.time.frame_rate * self.time.dt)).round() as usize).max(1)
+    }
+
+    /// Is effect `e` enabled?
+    pub fn has(&self, e: Effect) -> bool {
+        self.effects.contains(&e)
+    }
+}

@@ -1,0 +1,290 @@
+//! What a run writes into its output folder, and the driver loop that writes it.
+//!
+//! - `frame_NNNNN.vtu` (ParaView) and `frame_NNNNN.ply` (binary little-endian; Houdini,
+//!   Blender) per frame, with `position`, `velocity`, `codim`, `mass`, `radius`, and where the
+//!   scene has codim-1/2 particles `area`, `normal` and `thickness` (0 where undefined);
+//! - `frames.pvd`, the collection ParaView opens to play the frames at their times;
+//! - `stats.jsonl`, one [`super::StepStats`] per line;
+//! - `checkpoint_NNNNN.bin` every `output.checkpoint_every` frames;
+//! - `scene.toml`, the scene as run (every default filled in).
+//!
+//! Every file is written atomically (temporary file, then rename), and `stats.jsonl` is
+//! rewritten whole at each frame, so a killed run leaves no truncated file.
+
+use super::{checkpoint, RunError, Simulation};
+use crate::io::ply::PointCloud;
+use crate::io::vtu::{self, VtuArray};
+use crate::particles::Codim;
+use std::path::{Path, PathBuf};
+
+/// Options of a run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Stop after this many frames (after frame 0); default: the scene's duration.
+    pub frames: Option<u64>,
+    /// Continue from the newest checkpoint in the output folder.
+    pub resume: bool,
+    /// Print nothing (tests).
+    pub quiet: bool,
+}
+
+/// What a finished run did.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// Steps taken in this invocation.
+    pub steps: u64,
+    /// Index of the last frame written.
+    pub last_frame: u64,
+    /// Step the run resumed from (None: from the start).
+    pub resumed_from: Option<u64>,
+    /// Wall seconds.
+    pub seconds: f64,
+    /// Particles at the end, per codim.
+    pub particles: [usize; 4],
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |e| RunError::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// The scene's fingerprint for checkpoints: FNV-1a of its canonical TOML.
+pub fn fingerprint(sim: &Simulation) -> u64 {
+    checkpoint::fnv1a(toml::to_string(&sim.scene).unwrap_or_default().as_bytes())
+}
+
+/// Write frame `frame` of `sim` into `dir`.
+///
+/// # Errors
+/// [`RunError::Io`].
+pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunError> {
+    let p = &sim.state.particles;
+    let n = p.len();
+    let points: Vec<[f64; 3]> = p.x.iter().map(|v| [v.x, v.y, v.z]).collect();
+    let films = p
+        .codim
+        .iter()
+        .any(|c| matches!(c, Codim::Sheet | Codim::Filament))
+        && p.thickness.iter().any(|t| *t > 0.0);
+    let time = sim.time();
+    let vec3 = |v: &[nalgebra::Vector3<f64>]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+    if sim.scene.output.vtu {
+        let mut arrays = vec![
+            VtuArray::F64 {
+                name: "velocity".into(),
+                components: 3,
+                values: vec3(&p.u),
+            },
+            VtuArray::U8 {
+                name: "codim".into(),
+                values: p.codim.iter().map(|c| *c as u8).collect(),
+            },
+            VtuArray::F64 {
+                name: "mass".into(),
+                components: 1,
+                values: p.m.clone(),
+            },
+            VtuArray::F64 {
+                name: "radius".into(),
+                components: 1,
+                values: p.r.clone(),
+            },
+        ];
+        if films || p.area.iter().any(|a| *a > 0.0) {
+            arrays.push(VtuArray::F64 {
+                name: "area".into(),
+                components: 1,
+                values: p.area.clone(),
+            });
+            arrays.push(VtuArray::F64 {
+                name: "normal".into(),
+                components: 3,
+                values: vec3(&p.normal),
+            });
+        }
+        if films {
+            arrays.push(VtuArray::F64 {
+                name: "thickness".into(),
+                components: 1,
+                values: p.thickness.clone(),
+            });
+        }
+        let path = dir.join(format!("frame_{frame:05}.vtu"));
+        vtu::write(&path, &points, &arrays, time).map_err(io_err(&path))?;
+    }
+    if sim.scene.output.ply {
+        let mut scalars = vec![
+            ("vx".to_string(), p.u.iter().map(|v| v.x).collect()),
+            ("vy".to_string(), p.u.iter().map(|v| v.y).collect()),
+            ("vz".to_string(), p.u.iter().map(|v| v.z).collect()),
+            (
+                "codim".to_string(),
+                p.codim.iter().map(|c| *c as u8 as f64).collect(),
+            ),
+            ("mass".to_string(), p.m.clone()),
+            ("radius".to_string(), p.r.clone()),
+        ];
+        if films || p.area.iter().any(|a| *a > 0.0) {
+            scalars.push(("area".to_string(), p.area.clone()));
+            scalars.push(("nx".to_string(), p.normal.iter().map(|v| v.x).collect()));
+            scalars.push(("ny".to_string(), p.normal.iter().map(|v| v.y).collect()));
+            scalars.push(("nz".to_string(), p.normal.iter().map(|v| v.z).collect()));
+        }
+        if films {
+            scalars.push(("thickness".to_string(), p.thickness.clone()));
+        }
+        debug_assert!(scalars.iter().all(|(_, v)| v.len() == n));
+        let path = dir.join(format!("frame_{frame:05}.ply"));
+        crate::io::ply::write(
+            &path,
+            &PointCloud {
+                positions: points,
+                scalars,
+            },
+        )
+        .map_err(|e| RunError::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    }
+    Ok(())
+}
+
+/// The newest checkpoint in `dir` (highest frame number), if any.
+pub fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
+    let mut best: Option<(u64, PathBuf)> = None;
+    for e in std::fs::read_dir(dir).ok()?.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(num) = name
+            .strip_prefix("checkpoint_")
+            .and_then(|s| s.strip_suffix(".bin"))
+            .and_then(|s| s.parse::<u64>().ok())
+        else {
+            continue;
+        };
+        if best.as_ref().is_none_or(|(b, _)| num > *b) {
+            best = Some((num, e.path()));
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// Check that `dir` can be created and written, before anything is simulated.
+///
+/// # Errors
+/// [`RunError::Io`] naming the folder.
+pub fn prepare_dir(dir: &Path) -> Result<(), RunError> {
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let probe = dir.join(".codim-write-probe");
+    std::fs::write(&probe, b"probe").map_err(io_err(dir))?;
+    std::fs::remove_file(&probe).map_err(io_err(dir))?;
+    Ok(())
+}
+
+/// Run `sim` to its end (or `opts.frames`), writing into `dir`; `progress(step, total,
+/// stats)` is called after every step.
+///
+/// # Errors
+/// [`RunError`]: output problems, a failed solve, a non-finite state, a bad checkpoint. What
+/// was written before stays valid (frames and checkpoints are atomic).
+pub fn run(
+    sim: &mut Simulation,
+    dir: &Path,
+    opts: &RunOptions,
+    mut progress: impl FnMut(u64, u64, &super::StepStats),
+) -> Result<RunSummary, RunError> {
+    let clock = std::time::Instant::now();
+    prepare_dir(dir)?;
+    let fp = fingerprint(sim);
+    let spf = sim.scene.steps_per_frame() as u64;
+    let total_steps = match opts.frames {
+        Some(f) => f * spf,
+        None => sim.scene.total_steps() as u64,
+    };
+    let stats_path = dir.join("stats.jsonl");
+    let mut stats_lines: Vec<String> = Vec::new();
+    let mut pvd: Vec<(f64, String)> = Vec::new();
+    let mut resumed_from = None;
+    if opts.resume {
+        if let Some(ck) = newest_checkpoint(dir) {
+            let bytes = std::fs::read(&ck).map_err(io_err(&ck))?;
+            let state = checkpoint::decode(&bytes, fp).map_err(|msg| RunError::Checkpoint {
+                path: ck.display().to_string(),
+                msg,
+            })?;
+            sim.restore(state).map_err(|msg| RunError::Checkpoint {
+                path: ck.display().to_string(),
+                msg,
+            })?;
+            resumed_from = Some(sim.state.step);
+            // Keep the statistics up to the checkpoint's step; later lines are redone.
+            if let Ok(text) = std::fs::read_to_string(&stats_path) {
+                stats_lines = text
+                    .lines()
+                    .filter(|l| {
+                        serde_json::from_str::<serde_json::Value>(l)
+                            .ok()
+                            .and_then(|v| v.get("step").and_then(|s| s.as_u64()))
+                            .is_some_and(|s| s <= sim.state.step)
+                    })
+                    .map(str::to_string)
+                    .collect();
+            }
+        }
+    }
+    let scene_text = toml::to_string(&sim.scene).unwrap_or_default();
+    let scene_path = dir.join("scene.toml");
+    crate::io::atomic_write(&scene_path, scene_text.as_bytes()).map_err(io_err(&scene_path))?;
+    let dt = sim.scene.time.dt;
+    for f in 0..sim.state.frame {
+        pvd.push(((f * spf) as f64 * dt, format!("frame_{f:05}.vtu")));
+    }
+    let start_step = sim.state.step;
+    if resumed_from.is_none() {
+        sim.emit_due();
+        write_frame(sim, dir, 0)?;
+        pvd.push((0.0, "frame_00000.vtu".into()));
+        sim.state.frame = 1;
+    }
+    let write_pvd = |pvd: &[(f64, String)]| -> Result<(), RunError> {
+        let p = dir.join("frames.pvd");
+        crate::io::atomic_write(&p, &vtu::encode_pvd(pvd)).map_err(io_err(&p))
+    };
+    let vtu_on = sim.scene.output.vtu;
+    let ck_every = sim.scene.output.checkpoint_every as u64;
+    while sim.state.step < total_steps {
+        let st = sim.step()?;
+        stats_lines.push(serde_json::to_string(&st).unwrap_or_default());
+        progress(sim.state.step, total_steps, &st);
+        if sim.state.step.is_multiple_of(spf) {
+            let frame = sim.state.frame;
+            write_frame(sim, dir, frame)?;
+            pvd.push((sim.time(), format!("frame_{frame:05}.vtu")));
+            sim.state.frame += 1;
+            let body = stats_lines.join("\n") + "\n";
+            crate::io::atomic_write(&stats_path, body.as_bytes()).map_err(io_err(&stats_path))?;
+            if vtu_on {
+                write_pvd(&pvd)?;
+            }
+            if ck_every > 0 && frame.is_multiple_of(ck_every) {
+                let path = dir.join(format!("checkpoint_{frame:05}.bin"));
+                let bytes = checkpoint::encode(&sim.snapshot(), fp);
+                crate::io::atomic_write(&path, &bytes).map_err(io_err(&path))?;
+            }
+        }
+    }
+    let body = stats_lines.join("\n") + if stats_lines.is_empty() { "" } else { "\n" };
+    crate::io::atomic_write(&stats_path, body.as_bytes()).map_err(io_err(&stats_path))?;
+    if vtu_on {
+        write_pvd(&pvd)?;
+    }
+    Ok(RunSummary {
+        steps: sim.state.step - start_step,
+        last_frame: sim.state.frame.saturating_sub(1),
+        resumed_from,
+        seconds: clock.elapsed().as_secs_f64(),
+        particles: sim.state.particles.count_by_codim(),
+    })
+}
