@@ -9,6 +9,8 @@ mod unit {
     mod neighbors;
     mod operators;
     mod ply;
+    mod run;
+    mod scene;
     mod solvers;
     mod sphere;
     mod threads;

@@ -1,0 +1,290 @@
+//! Scene files: every built-in scene, validation errors with their location, emitter sampling.
+
+use codim::particles::Codim;
+use codim::scene::{self, emit, Emitter, SceneError};
+use codim::sim::Simulation;
+use nalgebra::Vector3;
+
+/// A small valid scene to break one field at a time.
+pub const SMALL: &str = r#"name = "small"
+effects = ["gravity"]
+
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [1.0, 0.5, 1.0]
+resolution = 12
+
+[time]
+dt = 0.02
+duration = 0.4
+frame_rate = 25
+
+[fluid]
+density = 1000.0
+
+[numerics]
+transfer = "flip"
+sampling = 2
+
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.5, 0.5]
+"#;
+
+fn invalid(text: &str) -> (usize, usize, String, String) {
+    match scene::parse(text, "t.toml") {
+        Err(SceneError::Invalid {
+            file,
+            line,
+            column,
+            field,
+            msg,
+        }) => {
+            assert_eq!(file, "t.toml");
+            (line, column, field, msg)
+        }
+        other => panic!("expected an Invalid error, got {other:?}"),
+    }
+}
+
+/// 1-based line of the first line of `text` containing `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn every_builtin_scene_parses_and_says_whether_it_can_run() {
+    let runnable = ["default.toml", "dam-break.toml", "viscous-drop.toml"];
+    for (file, text) in scene::BUILTIN {
+        let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let missing = s.missing_physics();
+        if runnable.contains(&file) {
+            assert!(missing.is_empty(), "{file} should run: {missing:?}");
+        } else {
+            assert!(!missing.is_empty(), "{file} needs surface tension at least");
+            match Simulation::new(s) {
+                Err(SceneError::NotRunnable { needs, .. }) => {
+                    assert!(needs.contains("surface tension"), "{file}: {needs}")
+                }
+                Ok(_) => panic!("{file} must not run yet"),
+                Err(e) => panic!("{file}: {e}"),
+            }
+        }
+    }
+    // The files on disk are the built-in ones.
+    for (file, text) in scene::BUILTIN {
+        let disk = std::fs::read_to_string(format!("scenes/{file}")).unwrap();
+        assert_eq!(disk, text, "{file}");
+    }
+}
+
+#[test]
+fn paper_scenes_carry_the_papers_parameters() {
+    // SPEC §10: Δt, σ and the grid of three scenes, as a check that the files were not
+    // typed wrong.
+    let get = |f: &str| {
+        let (_, t) = scene::BUILTIN.iter().find(|(n, _)| *n == f).unwrap();
+        scene::parse(t, f).unwrap()
+    };
+    let s = get("droplet-collision.toml");
+    assert_eq!((s.time.dt, s.fluid.surface_tension), (0.005, Some(0.03)));
+    assert_eq!(scene::grid_of(&s.domain).n, [64, 64, 64]);
+    assert_eq!(s.numerics.sampling, 4);
+    let s = get("waterbell.toml");
+    assert_eq!((s.time.dt, s.fluid.surface_tension), (0.002, Some(0.0075)));
+    assert_eq!(scene::grid_of(&s.domain).n, [192, 192, 192]);
+    let s = get("fluid-chain.toml");
+    assert_eq!(scene::grid_of(&s.domain).n, [96, 256, 96]);
+    assert_eq!(s.numerics.sampling, 3);
+}
+
+#[test]
+fn malformed_toml_is_a_syntax_error_with_its_line() {
+    let text = SMALL.replace("dt = 0.02", "dt = = 0.02");
+    match scene::parse(&text, "t.toml") {
+        Err(SceneError::Syntax { line, .. }) => assert_eq!(line, line_of(&text, "dt = =")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn an_unknown_field_is_rejected_with_its_name_and_line() {
+    let text = SMALL.replace("density = 1000.0", "density = 1000.0\nviscosty = 0.1");
+    match scene::parse(&text, "t.toml") {
+        Err(e @ SceneError::Syntax { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains("viscosty"), "{msg}");
+            assert!(
+                msg.starts_with(&format!("t.toml:{}:", line_of(&text, "viscosty"))),
+                "{msg}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // Also inside an emitter.
+    let text = SMALL.replace("kind = \"box\"", "kind = \"box\"\nradius = 0.1");
+    assert!(matches!(
+        scene::parse(&text, "t.toml"),
+        Err(SceneError::Syntax { .. })
+    ));
+}
+
+#[test]
+fn zero_or_negative_time_step_is_rejected_at_its_line() {
+    for bad in ["dt = 0.0", "dt = -0.01"] {
+        let text = SMALL.replace("dt = 0.02", bad);
+        let (line, _, field, msg) = invalid(&text);
+        assert_eq!(field, "time.dt");
+        assert_eq!(line, line_of(&text, bad));
+        assert!(msg.contains("> 0"), "{msg}");
+    }
+}
+
+#[test]
+fn zero_or_negative_density_surface_tension_and_cell_size_are_rejected() {
+    let cases = [
+        ("density = 1000.0", "density = 0.0", "fluid.density"),
+        ("density = 1000.0", "density = -5.0", "fluid.density"),
+        (
+            "density = 1000.0",
+            "density = 1000.0\nsurface_tension = 0.0",
+            "fluid.surface_tension",
+        ),
+        (
+            "density = 1000.0",
+            "density = 1000.0\nsurface_tension = -0.03",
+            "fluid.surface_tension",
+        ),
+        ("resolution = 12", "cell_size = 0.0", "domain.cell_size"),
+        ("resolution = 12", "cell_size = -0.1", "domain.cell_size"),
+    ];
+    for (from, to, field) in cases {
+        let text = SMALL.replace(from, to);
+        let (line, _, f, msg) = invalid(&text);
+        assert_eq!(f, field, "{to}: {msg}");
+        let last = to.lines().last().unwrap();
+        assert_eq!(line, line_of(&text, last), "{to}");
+    }
+}
+
+#[test]
+fn an_emitter_outside_the_domain_is_rejected_at_its_table() {
+    let text = SMALL.replace("max = [0.4, 0.5, 0.5]", "max = [0.4, 0.5, 1.5]");
+    let (line, _, field, msg) = invalid(&text);
+    assert_eq!(field, "emitter[0]");
+    assert_eq!(line, line_of(&text, "[[emitter]]"));
+    assert!(msg.contains("outside the domain"), "{msg}");
+}
+
+#[test]
+fn an_empty_scene_is_rejected() {
+    let cut = SMALL.find("[[emitter]]").unwrap();
+    let (_, _, field, msg) = invalid(&SMALL[..cut]);
+    assert_eq!(field, "emitter");
+    assert!(msg.contains("empty"), "{msg}");
+}
+
+#[test]
+fn contradictory_settings_are_rejected() {
+    // Viscosity enabled without a value; solids without the effect; both grid sizes.
+    let text = SMALL.replace(
+        "effects = [\"gravity\"]",
+        "effects = [\"gravity\", \"viscosity\"]",
+    );
+    assert_eq!(invalid(&text).2, "fluid.viscosity");
+    let text = format!(
+        "{SMALL}\n[[solid]]\nkind = \"plane\"\npoint = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 1.0]\n"
+    );
+    assert_eq!(invalid(&text).2, "effects");
+    let text = SMALL.replace("resolution = 12", "resolution = 12\ncell_size = 0.1");
+    assert_eq!(invalid(&text).2, "domain");
+    let text = SMALL.replace("sampling = 2", "sampling = 5");
+    let (_, _, f, msg) = invalid(&text);
+    assert_eq!(f, "numerics.sampling");
+    assert!(msg.contains("2, 3 or 4"));
+}
+
+#[test]
+fn box_emitters_fill_their_cells_at_exactly_rest_density() {
+    // The lattice is anchored at the domain corner: a box of whole cells holds sampling³
+    // particles per cell, each of mass ρ s³, so its particle volume is the box volume.
+    let s = 0.1 / 3.0;
+    let e = Emitter::Box {
+        min: [0.1, 0.2, 0.0],
+        max: [0.5, 0.4, 0.3],
+        velocity: [0.0; 3],
+    };
+    let pts = emit::sample(&e, s, Vector3::zeros());
+    assert_eq!(pts.len(), 12 * 6 * 9);
+    let vol = pts.len() as f64 * s.powi(3);
+    assert!((vol - 0.4 * 0.2 * 0.3).abs() < 1e-12);
+    // Outer layer codim 1, the rest codim 0.
+    let skin = pts.iter().filter(|p| p.codim == Codim::Sheet).count();
+    assert_eq!(skin, 12 * 6 * 9 - 10 * 4 * 7);
+}
+
+#[test]
+fn sphere_emitters_are_shells_of_the_right_spacing_and_volume() {
+    let (r, s) = (0.2, 0.01);
+    let c = Vector3::new(0.5, 0.5, 0.5);
+    let e = Emitter::Sphere {
+        center: [0.5; 3],
+        radius: r,
+        velocity: [0.0; 3],
+    };
+    let pts = emit::sample(&e, s, Vector3::zeros());
+    // Volume: N s³ against 4/3 π R³.
+    let vol = pts.len() as f64 * s.powi(3);
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    assert!((vol / exact - 1.0).abs() < 0.05, "{vol} vs {exact}");
+    // The outer shell is codim 1 at radius R − s/2 with outward normals.
+    for p in &pts {
+        let d = (p.x - c).norm();
+        if p.codim == Codim::Sheet {
+            assert!((d - (r - 0.5 * s)).abs() < 1e-12);
+            assert!((p.normal - (p.x - c) / d).norm() < 1e-12);
+        } else {
+            assert!(d < r - s);
+        }
+    }
+    // Spacing: every particle's nearest neighbour is between 0.5 s and 1.5 s away (shells
+    // along circles of latitude, not a lattice).
+    use codim::neighbors::{NeighborSearch, RStarSearch};
+    let x: Vec<Vector3<f64>> = pts.iter().map(|p| p.x).collect();
+    let tree = RStarSearch::new(&x);
+    let mut nb = Vec::new();
+    for (i, p) in x.iter().enumerate() {
+        nb.clear();
+        tree.within(p, 1.5 * s, &mut nb);
+        let near = nb
+            .iter()
+            .filter(|&&j| j != i)
+            .map(|&j| (x[j] - p).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near > 0.5 * s && near < 1.5 * s,
+            "particle {i}: nearest {near}"
+        );
+    }
+}
+
+#[test]
+fn jet_layers_have_a_codim_one_outline() {
+    let s = 0.002;
+    let layer = emit::jet_layer(&[0.0; 3], &[0.0, -1.0, 0.0], 0.008, s, 0.01);
+    assert!(!layer.is_empty());
+    for p in &layer {
+        assert!((p.x.y + 0.01).abs() < 1e-12, "layer lies in its plane");
+        let rho = (p.x.x * p.x.x + p.x.z * p.x.z).sqrt();
+        assert!(rho < 0.008);
+        assert_eq!(
+            p.codim == Codim::Sheet,
+            (rho - (0.008 - 0.5 * s)).abs() < 1e-12
+        );
+    }
+    // Its area: N s² against π r².
+    let area = layer.len() as f64 * s * s;
+    let exact = std::f64::consts::PI * 0.008f64.powi(2);
+    assert!((area / exact - 1.0).abs() < 0.1, "{area} vs {exact}");
+}
