@@ -20,7 +20,7 @@ use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError, Sol
 use nalgebra::Vector3;
 
 /// A solid signed distance `φ(x)` (m), positive outside the solid.
-pub type SolidPhi<'a> = &'a dyn Fn(&Vector3<f64>) -> f64;
+pub type SolidPhi<'a> = &'a (dyn Fn(&Vector3<f64>) -> f64 + Sync);
 
 /// What a cell holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -8,6 +8,7 @@ use super::projection::{cell_fill, faces, project_with_target, CellLabel, Domain
 use super::transfer::FluidBackend;
 use crate::solver::SolveError;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// Parameters of a volume step.
 #[derive(Debug, Clone)]
@@ -136,17 +137,19 @@ pub fn step(
     let hi = grid.origin
         + Vector3::new(grid.n[0] as f64, grid.n[1] as f64, grid.n[2] as f64) * grid.dx
         - Vector3::repeat(0.5 * grid.dx);
-    for _ in 0..substeps {
-        for xp in x.iter_mut() {
-            let v1 = velocity_at(grid, xp);
+    let g: &MacGrid = grid;
+    // Each particle moves on its own: parallel, and the same for any thread count.
+    x.par_iter_mut().for_each(|xp| {
+        for _ in 0..substeps {
+            let v1 = velocity_at(g, xp);
             let mid = *xp + 0.5 * h * v1;
-            let v2 = velocity_at(grid, &mid);
+            let v2 = velocity_at(g, &mid);
             *xp = (*xp + h * v2).sup(&lo).inf(&hi);
             if let Some(phi) = solid_phi {
-                push_out_of_solid(phi, xp, grid.dx);
+                push_out_of_solid(phi, xp, g.dx);
             }
         }
-    }
+    });
     let advection_seconds = clock.elapsed().as_secs_f64();
     Ok(StepReport {
         solver_iterations: info.iterations,

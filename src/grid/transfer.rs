@@ -13,6 +13,7 @@
 
 use super::mac::MacGrid;
 use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Which transfer (scene setting).
@@ -80,28 +81,36 @@ fn scatter(
     m: &[f64],
     c: Option<&[Matrix3<f64>]>,
 ) {
-    for a in 0..3 {
-        grid.u[a].iter_mut().for_each(|v| *v = 0.0);
-        grid.mass[a].iter_mut().for_each(|v| *v = 0.0);
-    }
-    for p in 0..x.len() {
-        for a in 0..3 {
-            let Some(st) = grid.stencil(a, &x[p]) else {
-                continue;
-            };
-            let ca = c.map(|c| c[p].row(a).transpose());
-            for s in 0..8 {
-                let wm = st.w[s] * m[p];
-                let affine = ca.map_or(0.0, |ca| ca.dot(&st.d[s]));
-                grid.mass[a][st.idx[s]] += wm;
-                grid.u[a][st.idx[s]] += wm * (u[p][a] + affine);
+    // The three components are independent: one task each, particles in storage order
+    // within a component, so the sums are the same for any thread count.
+    let mut vel = std::mem::take(&mut grid.u);
+    let mut mass = std::mem::take(&mut grid.mass);
+    let g: &MacGrid = grid;
+    vel.par_iter_mut()
+        .zip(mass.par_iter_mut())
+        .enumerate()
+        .for_each(|(a, (ua, ma))| {
+            ua.iter_mut().for_each(|v| *v = 0.0);
+            ma.iter_mut().for_each(|v| *v = 0.0);
+            for p in 0..x.len() {
+                let Some(st) = g.stencil(a, &x[p]) else {
+                    continue;
+                };
+                let ca = c.map(|c| c[p].row(a).transpose());
+                for s in 0..8 {
+                    let wm = st.w[s] * m[p];
+                    let affine = ca.map_or(0.0, |ca| ca.dot(&st.d[s]));
+                    ma[st.idx[s]] += wm;
+                    ua[st.idx[s]] += wm * (u[p][a] + affine);
+                }
             }
-        }
-    }
+            for (v, &mf) in ua.iter_mut().zip(ma.iter()) {
+                *v = if mf > 0.0 { *v / mf } else { 0.0 };
+            }
+        });
+    grid.u = vel;
+    grid.mass = mass;
     for a in 0..3 {
-        for (v, &mf) in grid.u[a].iter_mut().zip(&grid.mass[a]) {
-            *v = if mf > 0.0 { *v / mf } else { 0.0 };
-        }
         grid.u_saved[a].clone_from(&grid.u[a]);
     }
 }
@@ -124,11 +133,11 @@ impl FluidBackend for Pic {
         scatter(grid, x, u, m, None);
     }
     fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
-        for (xp, up) in x.iter().zip(u.iter_mut()) {
+        x.par_iter().zip(u.par_iter_mut()).for_each(|(xp, up)| {
             if let Some(v) = gather(grid, xp, &grid.u) {
                 *up = v;
             }
-        }
+        });
     }
     fn name(&self) -> &'static str {
         "pic"
@@ -148,13 +157,13 @@ impl FluidBackend for Flip {
     }
     fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
         let r = self.pic_ratio.clamp(0.0, 1.0);
-        for (xp, up) in x.iter().zip(u.iter_mut()) {
+        x.par_iter().zip(u.par_iter_mut()).for_each(|(xp, up)| {
             if let (Some(pic), Some(old)) =
                 (gather(grid, xp, &grid.u), gather(grid, xp, &grid.u_saved))
             {
                 *up = (1.0 - r) * (*up + pic - old) + r * pic;
             }
-        }
+        });
     }
     fn name(&self) -> &'static str {
         "flip"
@@ -206,20 +215,19 @@ impl FluidBackend for Apic {
     }
     fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
         self.c.resize(x.len(), Matrix3::zeros());
-        for p in 0..x.len() {
-            let mut v = u[p];
-            let mut c = self.c[p];
-            for a in 0..3 {
-                let Some(st) = grid.stencil(a, &x[p]) else {
-                    continue;
-                };
-                v[a] = (0..8).map(|s| st.w[s] * grid.u[a][st.idx[s]]).sum();
-                let g: Vector3<f64> = (0..8).map(|s| st.grad[s] * grid.u[a][st.idx[s]]).sum();
-                c.set_row(a, &g.transpose());
-            }
-            u[p] = v;
-            self.c[p] = c;
-        }
+        x.par_iter()
+            .zip(u.par_iter_mut())
+            .zip(self.c.par_iter_mut())
+            .for_each(|((xp, up), cp)| {
+                for a in 0..3 {
+                    let Some(st) = grid.stencil(a, xp) else {
+                        continue;
+                    };
+                    up[a] = (0..8).map(|s| st.w[s] * grid.u[a][st.idx[s]]).sum();
+                    let g: Vector3<f64> = (0..8).map(|s| st.grad[s] * grid.u[a][st.idx[s]]).sum();
+                    cp.set_row(a, &g.transpose());
+                }
+            });
     }
     fn name(&self) -> &'static str {
         "apic"

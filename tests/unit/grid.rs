@@ -182,7 +182,10 @@ fn projection_makes_fluid_cells_divergence_free() {
     let slope = |x: &Vector3<f64>| (x.x + x.z - 0.35) / 2f64.sqrt();
     for (name, phi) in [
         ("box", None),
-        ("sloped wall", Some(&slope as &dyn Fn(&Vector3<f64>) -> f64)),
+        (
+            "sloped wall",
+            Some(&slope as &(dyn Fn(&Vector3<f64>) -> f64 + Sync)),
+        ),
     ] {
         let dom = Domain::new(&g, &parts, phi);
         random_velocities(&mut g, 42);
