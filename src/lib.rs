@@ -17,6 +17,7 @@ pub mod neighbors;
 pub mod particles;
 
 pub use particles::{Codim, Particles};
+pub mod forces;
 pub mod grid;
 pub mod integrate;
 pub mod io;

@@ -1,6 +1,7 @@
 //! All integration tests in one binary (faster to link), one module per concept.
 
 mod unit {
+    mod areas;
     mod cli;
     mod frames;
     mod grid;

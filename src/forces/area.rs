@@ -1,0 +1,158 @@
+//! Control areas (paper App. D, SPEC §6), in m².
+//!
+//! - **Codim 1**: a local Voronoi area. The neighbours within `h` are projected onto the
+//!   particle's tangent plane (weighted-PCA frame, SPEC §2), and the particle's Voronoi cell
+//!   among them is cut from a square of side `2h` by the bisector of each neighbour; `S` is
+//!   that polygon's area. A free film (`thickness > 0`, not the skin of a volume) has tension
+//!   on both sides: its area is doubled.
+//! - **Codim 2**: a tube of radius `r_p` and length `l_p`, the mean distance to the particle's
+//!   two closest neighbours of codim 2 (`= s` on a uniformly sampled filament): `S = 2π r_p l_p`.
+//! - **Rim** (a codim-2 particle on a sheet's edge, Bush and Hasha 2004): the rim-tension area
+//!   `S_r = 2 r_p l_p` (the tube's section) and the filament area `S_f = 2(π − 1) r_p l_p`.
+//! - **Bud** (a filament's end): `S_b = π r_p²`.
+//!
+//! Fallbacks: a codim-1 particle with no neighbour gets the area of a disc of radius `r_p`
+//! (never 0, never NaN); a codim-2 particle with fewer than two codim-2 neighbours uses the one
+//! it has, or `2 r_p` with none.
+
+use crate::mls::frame::pca_frame;
+use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::particles::{Codim, Particles};
+use nalgebra::{Vector2, Vector3};
+use rayon::prelude::*;
+
+/// Area of the Voronoi cell of the origin among planar `points` (m, tangent coordinates),
+/// bounded by the square `[−h, h]²`: the square clipped by each bisector half-plane
+/// `{y : y·q ≤ |q|²/2}` (Sutherland–Hodgman), then the shoelace formula.
+pub fn voronoi_cell_area(points: &[Vector2<f64>], h: f64) -> f64 {
+    let mut poly = vec![
+        Vector2::new(-h, -h),
+        Vector2::new(h, -h),
+        Vector2::new(h, h),
+        Vector2::new(-h, h),
+    ];
+    for q in points {
+        let qq = q.norm_squared();
+        if !(qq > 0.0) {
+            continue; // A coincident neighbour carries no bisector.
+        }
+        let f = |y: &Vector2<f64>| y.dot(q) - 0.5 * qq;
+        let mut next = Vec::with_capacity(poly.len() + 1);
+        for e in 0..poly.len() {
+            let (a, b) = (poly[e], poly[(e + 1) % poly.len()]);
+            let (fa, fb) = (f(&a), f(&b));
+            if fa <= 0.0 {
+                next.push(a);
+            }
+            if (fa <= 0.0) != (fb <= 0.0) {
+                let t = fa / (fa - fb);
+                next.push(a + t * (b - a));
+            }
+        }
+        poly = next;
+        if poly.len() < 3 {
+            return 0.0;
+        }
+    }
+    let mut area = 0.0;
+    for e in 0..poly.len() {
+        let (a, b) = (poly[e], poly[(e + 1) % poly.len()]);
+        area += a.x * b.y - b.x * a.y;
+    }
+    0.5 * area.abs()
+}
+
+/// The areas of one particle (m²).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Areas {
+    /// Surface-tension area `S` (codim 1: Voronoi, doubled for films; codim 2: the tube's
+    /// lateral area, or `S_f` for a rim particle); 0 for other codims.
+    pub surface: f64,
+    /// Rim-tension area `S_r` (rim particles only).
+    pub rim: f64,
+    /// Tube length `l_p` (codim 2), m.
+    pub length: f64,
+}
+
+/// Control areas of every particle, with neighbourhoods of radius `h` (m). `rim[i]` marks a
+/// codim-2 particle on a sheet's edge (its tube is split into `S_r` and `S_f`).
+///
+/// # Panics
+/// If `rim` is not as long as the particles (a programming error).
+pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
+    assert_eq!(rim.len(), p.len(), "one rim flag per particle");
+    let grid = CellGrid::new(&p.x, h);
+    (0..p.len())
+        .into_par_iter()
+        .map_init(Vec::new, |nb, i| {
+            nb.clear();
+            grid.within(&p.x[i], h, nb);
+            let r = p.r[i];
+            match p.codim[i] {
+                Codim::Sheet => {
+                    let same: Vec<usize> = nb
+                        .iter()
+                        .copied()
+                        .filter(|&j| matches!(p.codim[j], Codim::Sheet | Codim::Filament))
+                        .collect();
+                    let frame = pca_frame(&p.x[i], &p.x, &same, h);
+                    let (b1, b2) = (frame.axes.column(0), frame.axes.column(1));
+                    let planar: Vec<Vector2<f64>> = same
+                        .iter()
+                        .filter(|&&j| j != i)
+                        .map(|&j| {
+                            let d: Vector3<f64> = p.x[j] - p.x[i];
+                            Vector2::new(d.dot(&b1), d.dot(&b2))
+                        })
+                        .collect();
+                    let mut s = if planar.is_empty() {
+                        std::f64::consts::PI * r * r
+                    } else {
+                        voronoi_cell_area(&planar, h)
+                    };
+                    if p.thickness[i] > 0.0 {
+                        s *= 2.0;
+                    }
+                    Areas {
+                        surface: s,
+                        rim: 0.0,
+                        length: 0.0,
+                    }
+                }
+                Codim::Filament => {
+                    let mut d: Vec<f64> = nb
+                        .iter()
+                        .filter(|&&j| j != i && p.codim[j] == Codim::Filament)
+                        .map(|&j| (p.x[j] - p.x[i]).norm())
+                        .filter(|d| *d > 0.0)
+                        .collect();
+                    d.sort_by(f64::total_cmp);
+                    let l = match d.len() {
+                        0 => 2.0 * r,
+                        1 => d[0],
+                        _ => 0.5 * (d[0] + d[1]),
+                    };
+                    if rim[i] {
+                        Areas {
+                            surface: 2.0 * (std::f64::consts::PI - 1.0) * r * l,
+                            rim: 2.0 * r * l,
+                            length: l,
+                        }
+                    } else {
+                        Areas {
+                            surface: 2.0 * std::f64::consts::PI * r * l,
+                            rim: 0.0,
+                            length: l,
+                        }
+                    }
+                }
+                _ => Areas::default(),
+            }
+        })
+        .collect()
+}
+
+/// Bud-tension area `S_b = π r_p²` (m²) of a filament end of radius `r_p` (m).
+pub fn bud_area(r: f64) -> f64 {
+    std::f64::consts::PI * r * r
+}
