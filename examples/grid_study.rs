@@ -10,19 +10,19 @@
 //! cargo run --release --example grid_study -- --short
 //! ```
 
-use codim::grid::projection::{volume_estimate, Domain};
+use codim::grid::projection::volume_estimate;
 use codim::grid::step::{step, FluidParams};
-use codim::grid::viscosity::apply_viscosity;
 use codim::grid::{Apic, Flip, FluidBackend, MacGrid, Pic};
 use nalgebra::Vector3;
 use std::time::Instant;
 
-fn lattice(nc: usize, keep: impl Fn(&Vector3<f64>) -> bool) -> Vec<Vector3<f64>> {
-    let h = 0.5 / nc as f64;
+/// `per`³ particles per cell of an `nc³` grid on the unit box, those that `keep` accepts.
+fn lattice_of(nc: usize, per: usize, keep: impl Fn(&Vector3<f64>) -> bool) -> Vec<Vector3<f64>> {
+    let h = 1.0 / (per * nc) as f64;
     let mut x = Vec::new();
-    for k in 0..2 * nc {
-        for j in 0..2 * nc {
-            for i in 0..2 * nc {
+    for k in 0..per * nc {
+        for j in 0..per * nc {
+            for i in 0..per * nc {
                 let p = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
                 if keep(&p) {
                     x.push(p);
@@ -33,10 +33,23 @@ fn lattice(nc: usize, keep: impl Fn(&Vector3<f64>) -> bool) -> Vec<Vector3<f64>>
     x
 }
 
+fn lattice(nc: usize, keep: impl Fn(&Vector3<f64>) -> bool) -> Vec<Vector3<f64>> {
+    lattice_of(nc, 2, keep)
+}
+
 fn main() {
-    let short = std::env::args().any(|a| a == "--short");
+    let args: Vec<String> = std::env::args().collect();
+    let short = args.iter().any(|a| a == "--short");
     let threads = rayon::current_num_threads();
     println!("Measured with `cargo run --release --example grid_study` on {threads} threads.\n");
+    // `--only sampling` runs that section alone.
+    if args
+        .windows(2)
+        .any(|w| w[0] == "--only" && w[1] == "sampling")
+    {
+        sampling(short);
+        return;
+    }
     let nc = if short { 12 } else { 32 };
     let steps = if short { 10 } else { 60 };
     let dt = 1.0 / 60.0;
@@ -126,6 +139,7 @@ fn main() {
     }
     viscosity(short);
     volume(short);
+    sampling(short);
 }
 
 /// Decay of `u_x = sin πx sin πy sin πz` under viscosity alone (exact rate `3π²ν`), and the
@@ -134,40 +148,15 @@ fn viscosity(short: bool) {
     println!("\n## Viscosity: decay rate of a shear mode against resolution (ν 0.05 m²/s, Δt 0.01 s, 50 steps, backward Euler, cg-mic0 1e-12)\n");
     println!("| grid | unknowns per component | rate error | ms per viscosity solve |");
     println!("|---|---:|---:|---:|");
-    let pi = std::f64::consts::PI;
     let sizes: Vec<usize> = if short { vec![8] } else { vec![8, 16, 32, 48] };
     for nc in sizes {
-        let dx = 1.0 / nc as f64;
-        let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
-        let parts = lattice(nc, |_| true);
-        let dom = Domain::new(&g, &parts, None);
-        let d = g.face_dims(0);
-        let mut probe = 0;
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let p = g.face_position(0, i, j, k);
-                    let f = g.face_index(0, i, j, k);
-                    g.u[0][f] = (pi * p.x).sin() * (pi * p.y).sin() * (pi * p.z).sin();
-                    if i == nc / 2 && j == nc / 2 && k == nc / 2 {
-                        probe = f;
-                    }
-                }
-            }
-        }
-        let a0 = g.u[0][probe];
-        let (nu, dt, steps) = (0.05, 0.01, 50);
-        let t = Instant::now();
-        for _ in 0..steps {
-            apply_viscosity(&mut g, &dom, nu, dt, "cg-mic0", 1e-12).expect("viscosity");
-        }
-        let ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
-        let rate = -(g.u[0][probe] / a0).ln() / (dt * steps as f64);
-        let exact = 3.0 * pi * pi * nu;
+        let r = codim::validate::shear_mode::run(nc, 0.05, 0.01, 50, "cg-mic0", 1e-12)
+            .expect("viscosity");
         println!(
-            "| {nc}³ | {} | {:+.2}% | {ms:.1} |",
+            "| {nc}³ | {} | {:+.2}% | {:.1} |",
             (nc - 1) * nc * nc,
-            100.0 * (rate / exact - 1.0)
+            100.0 * (r.measured / r.exact - 1.0),
+            r.seconds_per_solve * 1e3
         );
     }
     let nc = if short { 12 } else { 32 };
@@ -194,12 +183,23 @@ fn dam_break(
     kappa: Option<f64>,
     nu: Option<f64>,
 ) -> ((f64, f64), [f64; 5]) {
+    dam_break_sampled(nc, 2, steps, kappa, nu).0
+}
+
+/// [`dam_break`] with `per`³ particles per cell; also returns the particle count.
+fn dam_break_sampled(
+    nc: usize,
+    per: usize,
+    steps: usize,
+    kappa: Option<f64>,
+    nu: Option<f64>,
+) -> (((f64, f64), [f64; 5]), usize) {
     let dx = 1.0 / nc as f64;
     let rho = 1000.0;
     let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
-    let mut x = lattice(nc, |p| p.x < 0.4 && p.z < 0.6);
+    let mut x = lattice_of(nc, per, |p| p.x < 0.4 && p.z < 0.6);
     let mut u = vec![Vector3::zeros(); x.len()];
-    let m = vec![rho * (dx / 2.0).powi(3); x.len()];
+    let m = vec![rho * (dx / per as f64).powi(3); x.len()];
     let v0 = m.iter().sum::<f64>() / rho;
     let params = FluidParams {
         volume_correction: kappa,
@@ -233,7 +233,24 @@ fn dam_break(
         }
     }
     t[0] = clock.elapsed().as_secs_f64();
-    ((lo, hi), t.map(|v| v * 1e3 / steps as f64))
+    (((lo, hi), t.map(|v| v * 1e3 / steps as f64)), x.len())
+}
+
+/// Volume drift and cost of the dam break against sampling density (`numerics.sampling`).
+fn sampling(short: bool) {
+    let (nc, steps) = if short { (12, 20) } else { (16, 120) };
+    println!("\n## Dam-break volume against sampling density ({nc}³, FLIP 0.95, κ = 1, {steps} steps of 1/60 s)\n");
+    println!("| particles per cell edge | particles | volume range | ms per step |");
+    println!("|---:|---:|---:|---:|");
+    for per in [2, 3, 4] {
+        let (((lo, hi), t), n) = dam_break_sampled(nc, per, steps, Some(1.0), None);
+        println!(
+            "| {per} | {n} | {:+.1}% … {:+.1}% | {:.1} |",
+            100.0 * lo,
+            100.0 * hi,
+            t[0]
+        );
+    }
 }
 
 /// Volume drift of the dam break against resolution and the correction's stiffness κ.

@@ -77,7 +77,8 @@ pub struct StepReport {
 /// Advance codim-0 particles (`x` m, `u` m/s, `m` kg) by `dt` (s).
 ///
 /// # Errors
-/// [`SolveError`] from the pressure solve.
+/// [`SolveError`] from the viscosity or pressure solve. Both come before grid→particle and
+/// advection, so on an error `x` and `u` are unchanged (the grid is not).
 #[allow(clippy::too_many_arguments)]
 pub fn step(
     grid: &mut MacGrid,

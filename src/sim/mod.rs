@@ -10,7 +10,7 @@ pub mod checkpoint;
 pub mod output;
 
 use crate::grid::projection::{volume_estimate, SolidPhi};
-use crate::grid::step::{step, FluidParams, StepReport};
+use crate::grid::step::{step, FluidParams};
 use crate::grid::{FluidBackend, MacGrid, TransferKind};
 use crate::particles::Particles;
 use crate::scene::{emit, grid_of, Effect, Emitter, Scene, SceneError, Transfer};
@@ -263,7 +263,7 @@ impl Simulation {
                 speed,
                 start,
                 stop,
-            } = self.scene.emitters[i].clone()
+            } = self.scene.emitters[i]
             else {
                 continue;
             };
@@ -292,7 +292,10 @@ impl Simulation {
     /// Take one step.
     ///
     /// # Errors
-    /// [`RunError::Solve`] or [`RunError::NonFinite`]; the state is then unchanged.
+    /// [`RunError::Solve`]: the grid step fails before it moves a particle, so the state is
+    /// unchanged. [`RunError::NonFinite`]: the step is not counted or written, but the
+    /// particles keep the non-finite values (keeping a copy to roll back would cost two full
+    /// particle arrays every step); the last frame and checkpoint stand.
     pub fn step(&mut self) -> Result<StepStats, RunError> {
         let clock = std::time::Instant::now();
         let dt = self.scene.time.dt;
@@ -300,15 +303,11 @@ impl Simulation {
         let c = std::time::Instant::now();
         self.emit_due();
         let emit_seconds = c.elapsed().as_secs_f64();
-        let solids = self.scene.solids.clone();
-        let phi_fn = move |x: &Vector3<f64>| emit::solid_distance(&solids, x);
+        let solids = &self.scene.solids;
+        let phi_fn = |x: &Vector3<f64>| emit::solid_distance(solids, x);
         let phi: Option<SolidPhi<'_>> = self.solids_enabled().then_some(&phi_fn);
-        let backup = (
-            self.state.particles.x.clone(),
-            self.state.particles.u.clone(),
-        );
         let p = &mut self.state.particles;
-        let report: Result<StepReport, RunError> = step(
+        let report = step(
             &mut self.grid,
             self.backend.as_mut(),
             &mut p.x,
@@ -322,21 +321,13 @@ impl Simulation {
             step: self.state.step + 1,
             time: (self.state.step + 1) as f64 * dt,
             source: e,
-        });
-        let report = match report {
-            Ok(r) => r,
-            Err(e) => {
-                (p.x, p.u) = backup;
-                return Err(e);
-            }
-        };
+        })?;
         if !p
             .x
             .iter()
             .chain(p.u.iter())
             .all(|v| v.iter().all(|c| c.is_finite()))
         {
-            (p.x, p.u) = backup;
             return Err(RunError::NonFinite {
                 step: self.state.step + 1,
                 time: (self.state.step + 1) as f64 * dt,

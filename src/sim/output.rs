@@ -8,8 +8,10 @@
 //! - `checkpoint_NNNNN.bin` every `output.checkpoint_every` frames;
 //! - `scene.toml`, the scene as run (every default filled in).
 //!
-//! Every file is written atomically (temporary file, then rename), and `stats.jsonl` is
-//! rewritten whole at each frame, so a killed run leaves no truncated file.
+//! Every frame, checkpoint and `.pvd` is written atomically (temporary file, then rename), so a
+//! killed run leaves no truncated one; `stats.jsonl` gets the steps since the last frame
+//! appended at each frame, so at worst its last line is cut short (skipped on resume and by
+//! `codim plot`).
 
 use super::{checkpoint, RunError, Simulation};
 use crate::io::ply::PointCloud;
@@ -152,6 +154,24 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
     Ok(())
 }
 
+/// Append `lines` to `path` and sync, then clear them. Appending keeps each frame's cost
+/// independent of the run's length; a kill mid-append can leave only a partial last line,
+/// which `--resume` and `codim plot` skip.
+fn append(path: &Path, lines: &mut String) -> Result<(), RunError> {
+    use std::io::Write;
+    if lines.is_empty() {
+        return Ok(());
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(io_err(path))?;
+    f.write_all(lines.as_bytes()).map_err(io_err(path))?;
+    f.sync_data().map_err(io_err(path))?;
+    lines.clear();
+    Ok(())
+}
+
 /// The newest checkpoint in `dir` (highest frame number), if any.
 pub fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
     let mut best: Option<(u64, PathBuf)> = None;
@@ -204,7 +224,8 @@ pub fn run(
         None => sim.scene.total_steps() as u64,
     };
     let stats_path = dir.join("stats.jsonl");
-    let mut stats_lines: Vec<String> = Vec::new();
+    // Lines kept from before a resume; a fresh run starts the file empty.
+    let mut kept = String::new();
     let mut pvd: Vec<(f64, String)> = Vec::new();
     let mut resumed_from = None;
     if opts.resume {
@@ -220,20 +241,22 @@ pub fn run(
             })?;
             resumed_from = Some(sim.state.step);
             // Keep the statistics up to the checkpoint's step; later lines are redone.
+            // A line cut short by a kill does not parse and is dropped too.
             if let Ok(text) = std::fs::read_to_string(&stats_path) {
-                stats_lines = text
-                    .lines()
-                    .filter(|l| {
-                        serde_json::from_str::<serde_json::Value>(l)
-                            .ok()
-                            .and_then(|v| v.get("step").and_then(|s| s.as_u64()))
-                            .is_some_and(|s| s <= sim.state.step)
-                    })
-                    .map(str::to_string)
-                    .collect();
+                for l in text.lines().filter(|l| {
+                    serde_json::from_str::<serde_json::Value>(l)
+                        .ok()
+                        .and_then(|v| v.get("step").and_then(|s| s.as_u64()))
+                        .is_some_and(|s| s <= sim.state.step)
+                }) {
+                    kept.push_str(l);
+                    kept.push('\n');
+                }
             }
         }
     }
+    crate::io::atomic_write(&stats_path, kept.as_bytes()).map_err(io_err(&stats_path))?;
+    let mut pending = String::new();
     let scene_text = toml::to_string(&sim.scene).unwrap_or_default();
     let scene_path = dir.join("scene.toml");
     crate::io::atomic_write(&scene_path, scene_text.as_bytes()).map_err(io_err(&scene_path))?;
@@ -256,15 +279,15 @@ pub fn run(
     let ck_every = sim.scene.output.checkpoint_every as u64;
     while sim.state.step < total_steps {
         let st = sim.step()?;
-        stats_lines.push(serde_json::to_string(&st).unwrap_or_default());
+        pending.push_str(&serde_json::to_string(&st).unwrap_or_default());
+        pending.push('\n');
         progress(sim.state.step, total_steps, &st);
         if sim.state.step.is_multiple_of(spf) {
             let frame = sim.state.frame;
             write_frame(sim, dir, frame)?;
             pvd.push((sim.time(), format!("frame_{frame:05}.vtu")));
             sim.state.frame += 1;
-            let body = stats_lines.join("\n") + "\n";
-            crate::io::atomic_write(&stats_path, body.as_bytes()).map_err(io_err(&stats_path))?;
+            append(&stats_path, &mut pending)?;
             if vtu_on {
                 write_pvd(&pvd)?;
             }
@@ -275,8 +298,7 @@ pub fn run(
             }
         }
     }
-    let body = stats_lines.join("\n") + if stats_lines.is_empty() { "" } else { "\n" };
-    crate::io::atomic_write(&stats_path, body.as_bytes()).map_err(io_err(&stats_path))?;
+    append(&stats_path, &mut pending)?;
     if vtu_on {
         write_pvd(&pvd)?;
     }

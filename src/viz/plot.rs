@@ -17,18 +17,24 @@ pub struct Series {
     pub counts: [Vec<f64>; 4],
 }
 
-/// Parse `stats.jsonl` text; lines that do not parse are reported by number.
+/// Parse `stats.jsonl` text; a bad line is reported by number, except a last line without
+/// its newline (a run killed while appending), which is skipped.
 ///
 /// # Errors
 /// A message naming the first bad line.
 pub fn parse_stats(text: &str) -> Result<Series, String> {
     let mut s = Series::default();
-    for (i, line) in text.lines().enumerate() {
+    let lines: Vec<&str> = text.lines().collect();
+    let cut_short = !text.ends_with('\n');
+    for (i, line) in lines.iter().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let v: serde_json::Value =
-            serde_json::from_str(line).map_err(|e| format!("line {}: {e}", i + 1))?;
+        let v: serde_json::Value = match serde_json::from_str(line) {
+            Ok(v) => v,
+            Err(_) if cut_short && i + 1 == lines.len() => break,
+            Err(e) => return Err(format!("line {}: {e}", i + 1)),
+        };
         let num = |k: &str| {
             v.get(k)
                 .and_then(|x| x.as_f64())

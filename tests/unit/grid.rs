@@ -469,52 +469,16 @@ fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
 
 #[test]
 fn viscous_shear_mode_decays_at_the_exact_rate() {
-    use codim::grid::projection::Domain;
-    use codim::grid::viscosity::apply_viscosity;
-    // u_x = sin(πx/L) sin(πy/L) sin(πz/L) in a full unit box with no-slip walls decays as
-    // exp(−ν k² t), k² = 3π²/L² (viscosity alone, backward Euler in time).
-    let nc = 32;
-    let dx = 1.0 / nc as f64;
-    let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
-    let mut parts = Vec::new();
-    for k in 0..nc {
-        for j in 0..nc {
-            for i in 0..nc {
-                parts.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * dx);
-            }
-        }
-    }
-    let dom = Domain::new(&g, &parts, None);
-    let pi = std::f64::consts::PI;
-    let d = g.face_dims(0);
-    let mut probe = 0;
-    for k in 0..d[2] {
-        for j in 0..d[1] {
-            for i in 0..d[0] {
-                let p = g.face_position(0, i, j, k);
-                let f = g.face_index(0, i, j, k);
-                g.u[0][f] = (pi * p.x).sin() * (pi * p.y).sin() * (pi * p.z).sin();
-                if i == nc / 2 && j == nc / 2 && k == nc / 2 {
-                    probe = f;
-                }
-            }
-        }
-    }
-    let a0 = g.u[0][probe];
-    let (nu, dt, steps) = (0.05, 0.01, 100);
-    for _ in 0..steps {
-        apply_viscosity(&mut g, &dom, nu, dt, "cg-mic0", 1e-12).unwrap();
-    }
-    let t = dt * steps as f64;
-    let measured = -(g.u[0][probe] / a0).ln() / t;
-    let exact = nu * 3.0 * pi * pi;
-    println!("shear mode decay rate: measured {measured:.5} 1/s, exact ν k² = {exact:.5} 1/s");
-    assert!(
-        (measured - exact).abs() < 0.05 * exact,
-        "{measured} vs {exact}"
+    // u_x = sin πx sin πy sin πz in a full unit box with no-slip walls decays as
+    // exp(−ν k² t), k² = 3π² (viscosity alone, backward Euler in time), 32³, t = 1 s.
+    let r = codim::validate::shear_mode::run(32, 0.05, 0.01, 100, "cg-mic0", 1e-12).unwrap();
+    println!(
+        "shear mode decay rate: measured {:.5} 1/s, exact ν k² = {:.5} 1/s",
+        r.measured, r.exact
     );
+    assert!((r.measured - r.exact).abs() < 0.05 * r.exact, "{r:?}");
     // The other components stay zero.
-    assert!(g.u[1].iter().chain(&g.u[2]).all(|v| v.abs() < 1e-14));
+    assert!(r.cross_talk < 1e-14, "{r:?}");
 }
 
 #[test]
@@ -581,4 +545,34 @@ proptest! {
         let want = clipped_area(n, c);
         prop_assert!((got - want).abs() < 1e-12, "fraction {} vs clipped area {}", got, want);
     }
+}
+
+#[test]
+fn a_failed_pressure_solve_leaves_the_particles_untouched() {
+    use codim::grid::step::{step, FluidParams};
+    // A tolerance no solver can meet: the solve stops (stagnation or the iteration cap) with
+    // an error, and the particles must be as they were.
+    let dx = 1.0 / 8.0;
+    let mut g = MacGrid::new([8, 8, 8], dx, Vector3::zeros());
+    let mut x = dam_break_particles(dx);
+    let mut u: Vec<Vector3<f64>> = x.iter().map(|p| Vector3::new(p.z, 0.0, -p.x)).collect();
+    let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
+    let (x0, u0) = (x.clone(), u.clone());
+    let params = FluidParams {
+        tol: 1e-300,
+        ..FluidParams::default()
+    };
+    let r = step(
+        &mut g,
+        &mut Apic::default(),
+        &mut x,
+        &mut u,
+        &m,
+        1.0 / 60.0,
+        &params,
+        None,
+    );
+    assert!(r.is_err(), "a 1e-300 tolerance cannot be met");
+    assert_eq!(x, x0);
+    assert_eq!(u, u0);
 }

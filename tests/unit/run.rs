@@ -282,3 +282,38 @@ fn render_and_plot_draw_a_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(image::open(&plot).unwrap().width(), 1000);
 }
+
+#[test]
+fn a_stats_line_cut_short_by_a_kill_is_skipped_on_resume_and_by_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = SMALL.replace(
+        "sampling = 2",
+        "sampling = 2\n\n[output]\ncheckpoint_every = 2",
+    );
+    let mut sim = Simulation::new(scene::parse(&text, "t").unwrap()).unwrap();
+    let first = RunOptions {
+        frames: Some(5),
+        ..quiet()
+    };
+    run(&mut sim, dir.path(), &first, |_, _, _| {}).unwrap();
+    // A kill during the next append leaves half a line.
+    let path = dir.path().join("stats.jsonl");
+    let mut body = std::fs::read_to_string(&path).unwrap();
+    body.push_str("{\"step\":11,\"time\":0.2");
+    std::fs::write(&path, &body).unwrap();
+    let series = codim::viz::plot::parse_stats(&body).unwrap();
+    assert_eq!(series.time.len(), 10);
+    // A bad line in the middle is still an error.
+    assert!(codim::viz::plot::parse_stats(&format!("{{\"bad\n{body}")).is_err());
+    let mut sim = Simulation::new(scene::parse(&text, "t").unwrap()).unwrap();
+    let again = RunOptions {
+        resume: true,
+        ..quiet()
+    };
+    run(&mut sim, dir.path(), &again, |_, _, _| {}).unwrap();
+    let steps: Vec<u64> = stats(dir.path())
+        .iter()
+        .map(|l| l["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, (1..=20).collect::<Vec<u64>>());
+}
