@@ -17,6 +17,7 @@ pub mod neighbors;
 pub mod particles;
 
 pub use particles::{Codim, Particles};
+pub mod coupling;
 pub mod forces;
 pub mod grid;
 pub mod integrate;
@@ -25,5 +26,6 @@ pub mod sampling;
 pub mod scene;
 pub mod sim;
 pub mod solver;
+pub mod transitions;
 pub mod validate;
 pub mod viz;

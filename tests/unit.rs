@@ -14,5 +14,6 @@ mod unit {
     mod scene;
     mod solvers;
     mod sphere;
+    mod surface;
     mod threads;
 }

@@ -21,6 +21,11 @@ pub struct RunArgs {
     /// Continue from the newest checkpoint in the output folder.
     #[arg(long)]
     resume: bool,
+    /// Write the codim-1/2 linear system of step STEP (1-based) as MatrixMarket into
+    /// OUT/system-STEP/ (matrix.mtx, rhs.mtx, solution.mtx, layout.json): the coupled system
+    /// of SPEC §7 eq. 24, or the film-only matrix with one right-hand side per component.
+    #[arg(long, value_name = "STEP")]
+    dump_system: Option<u64>,
 }
 
 /// Load a scene from a file, or the built-in `name` when it matches one of `codim scenes`.
@@ -51,6 +56,21 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     let name = scene.name.clone();
     let spf = scene.steps_per_frame();
     let mut sim = Simulation::new(scene)?;
+    if let Some(k) = a.dump_system {
+        if !sim.scene.has(codim::scene::Effect::SurfaceTension) {
+            anyhow::bail!(
+                "--dump-system: scene `{name}` does not enable surface-tension, so it has no coupled system (its pressure solve is the plain projection)"
+            );
+        }
+        if k == 0 || k > sim.scene.total_steps() as u64 {
+            anyhow::bail!(
+                "--dump-system {k}: the scene has steps 1…{}",
+                sim.scene.total_steps()
+            );
+        }
+        sim.dump_step = Some(k);
+        sim.dump_dir = a.out.join(format!("system-{k}"));
+    }
     let g = sim.grid.n;
     let tty = std::io::stderr().is_terminal();
     eprintln!(
@@ -98,6 +118,13 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     .with_context(|| format!("running scene `{name}`"))?;
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let Some(k) = a.dump_system {
+        if sim.dump_dir.join("layout.json").exists() {
+            eprintln!("step {k}'s system written to {}", sim.dump_dir.display());
+        } else {
+            eprintln!("warning: step {k} was not run (stopped earlier or resumed past it); no system written");
+        }
     }
     if let Some(s) = summary.resumed_from {
         eprintln!("resumed from step {s}");

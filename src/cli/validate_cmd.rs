@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
-use codim::validate::sphere_diffusion;
+use codim::validate::{droplet, sphere_diffusion};
 
 #[derive(Args)]
 pub struct ValidateArgs {
@@ -16,6 +16,64 @@ pub struct ValidateArgs {
 enum Which {
     /// Diffusion of cos φ on the unit sphere (SPEC §11), against e^{−2t} cos φ.
     SphereDiffusion(SphereArgs),
+    /// A droplet at rest in zero gravity: interior pressure against 2σ/R, spurious speed.
+    YoungLaplace(DropletArgs),
+    /// A droplet with an l = 2 perturbation: oscillation period against Rayleigh's.
+    RayleighOscillation(DropletArgs),
+}
+
+#[derive(Args)]
+struct DropletArgs {
+    /// Droplet radius R (m).
+    #[arg(long, default_value_t = 0.0128)]
+    radius: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Cells across the domain (edge 4R).
+    #[arg(long, default_value_t = 32)]
+    resolution: usize,
+    /// Particles per cell edge (2, 3 or 4).
+    #[arg(long, default_value_t = 3)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 0.003)]
+    dt: f64,
+    /// Simulated time (s); default 0.15 for young-laplace, 0.9 (1.5 periods) for rayleigh-oscillation.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// l = 2 perturbation amplitude ε (rayleigh-oscillation).
+    #[arg(long, default_value_t = 0.05)]
+    epsilon: f64,
+    /// Relative tolerance of the coupled solve.
+    #[arg(long, default_value_t = 1e-9)]
+    tolerance: f64,
+    /// Particle-grid transfer: flip, apic or pic.
+    #[arg(long, default_value = "flip")]
+    transfer: String,
+    /// Volume-correction stiffness κ (0 = off).
+    #[arg(long, default_value_t = 1.0)]
+    volume_correction: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+}
+
+impl DropletArgs {
+    fn params(&self, default_duration: f64) -> droplet::DropletParams {
+        droplet::DropletParams {
+            radius: self.radius,
+            sigma: self.sigma,
+            resolution: self.resolution,
+            sampling: self.sampling,
+            dt: self.dt,
+            duration: self.duration.unwrap_or(default_duration),
+            epsilon: self.epsilon,
+            tolerance: self.tolerance,
+            transfer: self.transfer.clone(),
+            volume_correction: self.volume_correction,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -57,6 +115,59 @@ struct SphereArgs {
 
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
+        Which::YoungLaplace(d) => {
+            let r = droplet::young_laplace(&d.params(0.15))?;
+            if d.json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "young-laplace: R = {} m, σ = {} N/m, {} cells across, sampling {}, Δt = {} s, {} steps, {} particles",
+                    r.params.radius, r.params.sigma, r.params.resolution, r.params.sampling, r.params.dt, r.steps, r.particles
+                );
+                println!(
+                    "  pressure inside {:.4} Pa, 2σ/R = {:.4} Pa, error {:+.2}%",
+                    r.measured_pa,
+                    r.expected_pa,
+                    100.0 * r.relative_error
+                );
+                println!(
+                    "  largest spurious speed {:.3e} m/s over the run, {:.3e} m/s at the end",
+                    r.max_spurious_speed, r.final_max_speed
+                );
+                println!("  {:.3} s per step", r.seconds_per_step);
+            }
+            Ok(())
+        }
+        Which::RayleighOscillation(d) => {
+            let r = droplet::rayleigh(&d.params(0.9))?;
+            if d.json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let p = &r.params;
+                println!(
+                    "rayleigh-oscillation: R = {} m, σ = {} N/m, ε = {}, {} cells across, sampling {}, Δt = {} s, {} particles",
+                    p.radius, p.sigma, p.epsilon, p.resolution, p.sampling, p.dt, r.particles
+                );
+                match (r.measured_period, r.relative_error) {
+                    (Some(t), Some(e)) => println!(
+                        "  period {:.4} s, exact {:.4} s, error {:+.2}%",
+                        t,
+                        r.expected_period,
+                        100.0 * e
+                    ),
+                    _ => println!(
+                        "  no full period seen in {} s (exact period {:.4} s): run longer",
+                        p.duration, r.expected_period
+                    ),
+                }
+                if let Some(l) = r.amplitude_loss_per_period {
+                    println!("  amplitude lost per period {:.1}%", 100.0 * l);
+                }
+                println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
+                println!("  {:.3} s per step", r.seconds_per_step);
+            }
+            Ok(())
+        }
         Which::SphereDiffusion(s) => {
             let p = sphere_diffusion::Params {
                 particles: s.particles,

@@ -1,5 +1,6 @@
-//! Forces on codim-1 and codim-2 particles (SPEC §6, paper §6 and App. D). So far: the control
-//! areas `S` that surface tension (eq. 14–17), rim and bud tension need ([`area`]). The
-//! semi-implicit surface tension and the coupling are issue 6's remaining work.
+//! Forces on codim-1 and codim-2 particles (SPEC §6, paper §6 and App. D): the control areas
+//! `S` ([`area`]) and the semi-implicit surface tension, rim and bud tension and MLS
+//! viscosity ([`surface_tension`]).
 
 pub mod area;
+pub mod surface_tension;

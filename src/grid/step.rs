@@ -1,7 +1,8 @@
 //! One time step for codim-0 particles on the MAC grid (SPEC §5 steps 4, 5, 7, 8 and 1 for
 //! the volume alone): particles→grid, gravity, free-surface projection, velocity extrapolation,
 //! grid→particles, then RK2 advection through the grid velocity in CFL-limited substeps.
-//! Viscosity and the codim-1/2 coupling slot in between gravity and projection (not yet).
+//! Grid viscosity runs between gravity and projection; with codim-1/2 particles the
+//! projection is the monolithic coupled solve ([`step_coupled`]).
 
 use super::mac::MacGrid;
 use super::projection::{cell_fill, faces, project_with_target, CellLabel, Domain, SolidPhi};
@@ -90,6 +91,28 @@ pub fn step(
     params: &FluidParams,
     solid_phi: Option<SolidPhi<'_>>,
 ) -> Result<StepReport, SolveError> {
+    step_coupled(grid, backend, x, u, m, dt, params, solid_phi, None)
+}
+
+/// [`step`] with the codim-1/2 particles coupled in (SPEC §7): the projection becomes the
+/// monolithic solve of [`crate::coupling::solve_coupled`] through `coupled_solver`, which also
+/// sets `coupling.u` to `uⁿ⁺¹`. `x`, `u`, `m` are the codim-0 particles only; the codim-1/2
+/// particles are advected by the caller. `None` is exactly [`step`].
+///
+/// # Errors
+/// As [`step`]; both solves come before any particle moves.
+#[allow(clippy::too_many_arguments)]
+pub fn step_coupled(
+    grid: &mut MacGrid,
+    backend: &mut dyn FluidBackend,
+    x: &mut [Vector3<f64>],
+    u: &mut [Vector3<f64>],
+    m: &[f64],
+    dt: f64,
+    params: &FluidParams,
+    solid_phi: Option<SolidPhi<'_>>,
+    coupling: Option<(&mut crate::coupling::Coupling<'_>, &str)>,
+) -> Result<StepReport, SolveError> {
     let clock = std::time::Instant::now();
     backend.p2g(grid, x, u, m);
     let mut transfer_seconds = clock.elapsed().as_secs_f64();
@@ -115,15 +138,27 @@ pub fn step(
         viscosity_seconds = cv.elapsed().as_secs_f64();
     }
     let target = params.volume_correction.map(|kappa| {
-        volume_target(
+        let mut fill = cell_fill(grid, x, m, params.density);
+        if let Some((c, _)) = &coupling {
+            // A volume's skin is part of its volume (films carry little mass).
+            let skin = cell_fill(grid, c.x, &c.surface.mass, params.density);
+            fill.iter_mut().zip(skin).for_each(|(f, s)| *f += s);
+        }
+        volume_target(grid, &dom, &fill, kappa, dt)
+    });
+    let info = match coupling {
+        None => project_with_target(grid, &dom, target.as_deref(), &params.solver, params.tol)?,
+        Some((c, coupled_solver)) => crate::coupling::solve_coupled(
             grid,
             &dom,
-            &cell_fill(grid, x, m, params.density),
-            kappa,
+            target.as_deref(),
+            c,
+            params.density,
             dt,
-        )
-    });
-    let info = project_with_target(grid, &dom, target.as_deref(), &params.solver, params.tol)?;
+            coupled_solver,
+            params.tol,
+        )?,
+    };
     extrapolate(grid, &dom);
     let projection_seconds = clock.elapsed().as_secs_f64() - viscosity_seconds;
     let clock = std::time::Instant::now();
@@ -133,24 +168,7 @@ pub fn step(
     // RK2 (midpoint) advection through the grid velocity, CFL-limited.
     let umax = u.iter().map(|v| v.norm()).fold(0.0, f64::max);
     let substeps = ((umax * dt / (params.max_cfl * grid.dx)).ceil() as usize).max(1);
-    let h = dt / substeps as f64;
-    let lo = grid.origin + Vector3::repeat(0.5 * grid.dx);
-    let hi = grid.origin
-        + Vector3::new(grid.n[0] as f64, grid.n[1] as f64, grid.n[2] as f64) * grid.dx
-        - Vector3::repeat(0.5 * grid.dx);
-    let g: &MacGrid = grid;
-    // Each particle moves on its own: parallel, and the same for any thread count.
-    x.par_iter_mut().for_each(|xp| {
-        for _ in 0..substeps {
-            let v1 = velocity_at(g, xp);
-            let mid = *xp + 0.5 * h * v1;
-            let v2 = velocity_at(g, &mid);
-            *xp = (*xp + h * v2).sup(&lo).inf(&hi);
-            if let Some(phi) = solid_phi {
-                push_out_of_solid(phi, xp, g.dx);
-            }
-        }
-    });
+    advect(grid, x, dt, substeps, solid_phi);
     let advection_seconds = clock.elapsed().as_secs_f64();
     Ok(StepReport {
         solver_iterations: info.iterations,
@@ -164,6 +182,34 @@ pub fn step(
         viscosity_seconds,
         advection_seconds,
     })
+}
+
+/// RK2 (midpoint) advection of `x` (m) through the grid velocity over `dt` (s) in `substeps`
+/// equal substeps, clamped to half a cell inside the grid and pushed out of solids.
+pub fn advect(
+    grid: &MacGrid,
+    x: &mut [Vector3<f64>],
+    dt: f64,
+    substeps: usize,
+    solid_phi: Option<SolidPhi<'_>>,
+) {
+    let h = dt / substeps.max(1) as f64;
+    let lo = grid.origin + Vector3::repeat(0.5 * grid.dx);
+    let hi = grid.origin
+        + Vector3::new(grid.n[0] as f64, grid.n[1] as f64, grid.n[2] as f64) * grid.dx
+        - Vector3::repeat(0.5 * grid.dx);
+    // Each particle moves on its own: parallel, and the same for any thread count.
+    x.par_iter_mut().for_each(|xp| {
+        for _ in 0..substeps.max(1) {
+            let v1 = velocity_at(grid, xp);
+            let mid = *xp + 0.5 * h * v1;
+            let v2 = velocity_at(grid, &mid);
+            *xp = (*xp + h * v2).sup(&lo).inf(&hi);
+            if let Some(phi) = solid_phi {
+                push_out_of_solid(phi, xp, grid.dx);
+            }
+        }
+    });
 }
 
 /// The volume correction's divergence target (1/s) per cell: `κ (r_c − 1)/Δt` where the

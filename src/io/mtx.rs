@@ -289,3 +289,24 @@ pub fn write_vector(path: &Path, v: &[f64]) -> std::io::Result<()> {
     }
     super::atomic_write(path, &b)
 }
+
+/// Write a dense `rows × cols` array (`data` in column-major order, as MatrixMarket's
+/// `array` format stores it), atomically.
+///
+/// # Errors
+/// I/O errors; `InvalidInput` when `data` is not `rows · cols` long.
+pub fn write_array(path: &Path, rows: usize, cols: usize, data: &[f64]) -> std::io::Result<()> {
+    if data.len() != rows * cols {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{} values for a {rows} × {cols} array", data.len()),
+        ));
+    }
+    let mut b = Vec::new();
+    writeln!(b, "%%MatrixMarket matrix array real general")?;
+    writeln!(b, "{rows} {cols}")?;
+    for x in data {
+        writeln!(b, "{x:e}")?;
+    }
+    super::atomic_write(path, &b)
+}

@@ -154,11 +154,13 @@ impl Effect {
     /// `None` when the physics exists; otherwise what it waits for.
     pub fn missing(self) -> Option<&'static str> {
         match self {
-            Effect::Gravity | Effect::Viscosity | Effect::Solids => None,
-            Effect::SurfaceTension | Effect::RimTension | Effect::BudTension => {
-                Some("surface tension and the monolithic coupling (issue 6)")
-            }
-            Effect::Transitions => Some("codimension transitions (SPEC §8)"),
+            Effect::Gravity
+            | Effect::Viscosity
+            | Effect::Solids
+            | Effect::SurfaceTension
+            | Effect::RimTension
+            | Effect::BudTension
+            | Effect::Transitions => None,
             Effect::Reseeding => Some("reseeding (SPEC §9)"),
             Effect::Wind => Some("wind drag on films"),
         }
@@ -193,6 +195,10 @@ pub struct Numerics {
     /// MLS polynomial basis for codim-1/2 operators: `linear`, `quadratic`, `cubic`, `quartic`.
     #[serde(default = "default_mls_basis")]
     pub mls_basis: String,
+    /// Solver of the non-symmetric codim-1/2 systems (the monolithic coupling, the film-only
+    /// surface-tension solve, MLS viscosity). Default `bicgstab-ilu0`, the paper's.
+    #[serde(default = "default_coupled_solver")]
+    pub coupled_solver: String,
 }
 
 impl Default for Numerics {
@@ -206,6 +212,7 @@ impl Default for Numerics {
             volume_correction: default_volume_correction(),
             sampling: default_sampling(),
             mls_basis: default_mls_basis(),
+            coupled_solver: default_coupled_solver(),
         }
     }
 }
@@ -363,17 +370,12 @@ impl Emitter {
         }
     }
 
-    /// `None` when this emitter's particles can be simulated now; otherwise what it needs.
+    /// `None` when this emitter's particles can be simulated now, otherwise what it needs.
+    /// Every emitter's particles can be simulated now (films and rings by the film-only
+    /// surface-tension solve); what the paper scenes still wait for (transitions, reseeding,
+    /// wind) is named by their effects.
     pub fn missing(&self) -> Option<&'static str> {
-        match self {
-            Emitter::DiscMembrane { .. }
-            | Emitter::SphereMembrane { .. }
-            | Emitter::CylinderMembrane { .. }
-            | Emitter::Ring { .. } => {
-                Some("thin films and filaments (codim-1/2 dynamics, issue 6)")
-            }
-            _ => None,
-        }
+        None
     }
 }
 
@@ -427,6 +429,10 @@ fn default_volume_correction() -> f64 {
 fn default_sampling() -> usize {
     3
 }
+fn default_coupled_solver() -> String {
+    "bicgstab-ilu0".into()
+}
+
 fn default_mls_basis() -> String {
     "quadratic".into()
 }

@@ -420,6 +420,16 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
             ),
         ));
     }
+    if !crate::solver::SOLVER_NAMES.contains(&n.coupled_solver.as_str()) {
+        return Err(bad(
+            vec![Key("numerics"), Key("coupled_solver")],
+            format!(
+                "`{}` is not a solver; choose one of {} (not a cg-* one: the system is not symmetric)",
+                n.coupled_solver,
+                crate::solver::SOLVER_NAMES.join(", ")
+            ),
+        ));
+    }
     const BASES: [&str; 4] = ["linear", "quadratic", "cubic", "quartic"];
     if !BASES.contains(&n.mls_basis.as_str()) {
         return Err(bad(
@@ -639,6 +649,22 @@ impl Scene {
             .filter_map(|e| e.missing())
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
+        // Of SPEC §8 only the volume↔skin rules (0 → 1, 1 → 0) exist: films, rings, jets
+        // and rim or bud tension need the sheet-edge and filament ones.
+        let sheets = self.emitters.iter().any(|e| {
+            matches!(
+                e,
+                Emitter::DiscMembrane { .. }
+                    | Emitter::SphereMembrane { .. }
+                    | Emitter::CylinderMembrane { .. }
+                    | Emitter::Ring { .. }
+                    | Emitter::Jet { .. }
+            )
+        }) || self.has(Effect::RimTension)
+            || self.has(Effect::BudTension);
+        if self.has(Effect::Transitions) && sheets {
+            v.push("sheet-edge and filament transitions 1 → 2, 2 → 3 (SPEC §8)");
+        }
         v.sort_unstable();
         v.dedup();
         v

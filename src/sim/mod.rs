@@ -9,9 +9,13 @@
 pub mod checkpoint;
 pub mod output;
 
+use crate::coupling::Coupling;
+use crate::forces::surface_tension::{self, SurfaceParams};
 use crate::grid::projection::{volume_estimate, SolidPhi};
-use crate::grid::step::{step, FluidParams};
+use crate::grid::step::{step, step_coupled, FluidParams};
 use crate::grid::{FluidBackend, MacGrid, TransferKind};
+use crate::mls::BasisKind;
+use crate::particles::Codim;
 use crate::particles::Particles;
 use crate::scene::{emit, grid_of, Effect, Emitter, Scene, SceneError, Transfer};
 use nalgebra::Vector3;
@@ -32,6 +36,16 @@ pub enum RunError {
         time: f64,
         /// The solver's error.
         source: crate::solver::SolveError,
+    },
+    /// The codim-1/2 forces could not be built or solved (the step is not taken).
+    #[error("step {step} (t = {time:.4} s): {source}")]
+    Surface {
+        /// Step index.
+        step: u64,
+        /// Simulated time (s).
+        time: f64,
+        /// The cause.
+        source: surface_tension::SurfaceError,
     },
     /// The state became non-finite (the step is not written).
     #[error("step {step} (t = {time:.4} s) produced a non-finite particle state; try a smaller time.dt or numerics.max_cfl")]
@@ -57,6 +71,45 @@ pub enum RunError {
         /// What is wrong.
         msg: String,
     },
+}
+
+/// Keep a transfer's per-particle state (APIC's affine matrices, 9 values per codim-0
+/// particle in order) with its particles when transitions change which are codim 0: a
+/// particle that became volume starts with zeros.
+fn remap_transfer_state(backend: &mut dyn FluidBackend, was_volume: &[bool], codim: &[Codim]) {
+    let st = backend.state();
+    let before = was_volume.iter().filter(|v| **v).count();
+    if st.is_empty() || before == 0 || !st.len().is_multiple_of(before) {
+        return;
+    }
+    let k = st.len() / before;
+    let mut per = vec![None; codim.len()];
+    let mut j = 0;
+    for (i, v) in was_volume.iter().enumerate() {
+        if *v {
+            per[i] = Some(&st[j * k..(j + 1) * k]);
+            j += 1;
+        }
+    }
+    let mut next = Vec::with_capacity(st.len());
+    for (i, c) in codim.iter().enumerate() {
+        if *c == Codim::Volume {
+            match per[i] {
+                Some(v) => next.extend_from_slice(v),
+                None => next.extend(std::iter::repeat_n(0.0, k)),
+            }
+        }
+    }
+    // A state of the right shape is always accepted; nothing to report otherwise.
+    let _ = backend.set_state(&next);
+}
+
+fn surface_fail(step: u64, dt: f64, e: surface_tension::SurfaceError) -> RunError {
+    RunError::Surface {
+        step: step + 1,
+        time: (step + 1) as f64 * dt,
+        source: e,
+    }
 }
 
 /// What one step did, as written to `stats.jsonl`.
@@ -85,6 +138,8 @@ pub struct StepStats {
     pub surface_tension: EffectStats,
     /// MLS point clouds built this step (zero when no MLS effect is enabled).
     pub mls_builds: u64,
+    /// Codimension transitions this step (zero when transitions are off).
+    pub transitions: crate::transitions::TransitionReport,
     /// Advection substeps.
     pub substeps: usize,
 }
@@ -102,6 +157,9 @@ pub struct Wall {
     pub viscosity: f64,
     /// Advection.
     pub advection: f64,
+    /// Codim-1/2 forces: MLS operators, control areas, MLS viscosity (0 when surface tension
+    /// is off). The coupled solve itself is in `projection`.
+    pub surface: f64,
     /// The whole step.
     pub total: f64,
 }
@@ -151,8 +209,15 @@ pub struct Simulation {
     pub spacing: f64,
     /// Steps taken, frames written, particles.
     pub state: State,
+    /// Write the coupled system of this step (1-based) into `dump_dir` (`--dump-system`).
+    pub dump_step: Option<u64>,
+    /// Where `dump_step`'s system goes.
+    pub dump_dir: std::path::PathBuf,
+    /// Pressure per cell (Pa) of the last coupled solve (empty without surface tension).
+    pub last_pressure: Vec<f64>,
     backend: Box<dyn FluidBackend>,
     params: FluidParams,
+    surface: Option<SurfaceParams>,
 }
 
 impl Simulation {
@@ -196,7 +261,25 @@ impl Simulation {
             density: f.density,
             volume_correction: (n.volume_correction > 0.0).then_some(n.volume_correction),
         };
+        let basis = match n.mls_basis.as_str() {
+            "linear" => BasisKind::Linear,
+            "cubic" => BasisKind::Cubic,
+            "quartic" => BasisKind::Quartic,
+            _ => BasisKind::Quadratic,
+        };
+        let surface = scene.has(Effect::SurfaceTension).then(|| SurfaceParams {
+            sigma: f.surface_tension.unwrap_or(0.0), // required by validation when enabled
+            h: g.dx,
+            dt: scene.time.dt,
+            basis,
+            rim_tension: scene.has(Effect::RimTension),
+            bud_tension: scene.has(Effect::BudTension),
+        });
         let mut sim = Self {
+            dump_step: None,
+            dump_dir: std::path::PathBuf::from("system"),
+            last_pressure: Vec::new(),
+            surface,
             backend: transfer.backend(),
             grid,
             spacing,
@@ -219,7 +302,14 @@ impl Simulation {
                 | Emitter::Ellipsoid { velocity, .. } => Vector3::from_column_slice(velocity),
                 _ => Vector3::zeros(),
             };
-            sim.add(&samples, u);
+            let (thickness, fixed) = match &e {
+                Emitter::DiscMembrane { thickness, .. }
+                | Emitter::SphereMembrane { thickness, .. }
+                | Emitter::CylinderMembrane { thickness, .. } => (Some(*thickness), false),
+                Emitter::Ring { .. } => (None, true),
+                _ => (None, false),
+            };
+            sim.add_with(&samples, u, thickness, fixed);
         }
         Ok(sim)
     }
@@ -234,6 +324,16 @@ impl Simulation {
     }
 
     fn add(&mut self, samples: &[emit::Sample], u: Vector3<f64>) {
+        self.add_with(samples, u, None, false);
+    }
+
+    fn add_with(
+        &mut self,
+        samples: &[emit::Sample],
+        u: Vector3<f64>,
+        thickness: Option<f64>,
+        fixed: bool,
+    ) {
         let solids = self.solids_enabled().then_some(&self.scene.solids);
         let kept: Vec<emit::Sample> = samples
             .iter()
@@ -246,8 +346,8 @@ impl Simulation {
             u,
             self.scene.fluid.density,
             self.spacing,
-            None,
-            false,
+            thickness,
+            fixed,
         );
     }
 
@@ -307,21 +407,179 @@ impl Simulation {
         let phi_fn = |x: &Vector3<f64>| emit::solid_distance(solids, x);
         let phi: Option<SolidPhi<'_>> = self.solids_enabled().then_some(&phi_fn);
         let p = &mut self.state.particles;
-        let report = step(
-            &mut self.grid,
-            self.backend.as_mut(),
-            &mut p.x,
-            &mut p.u,
-            &p.m,
-            dt,
-            &self.params,
-            phi,
-        )
-        .map_err(|e| RunError::Solve {
-            step: self.state.step + 1,
-            time: (self.state.step + 1) as f64 * dt,
+        let mut surface_stats = EffectStats::default();
+        let mut transitions = crate::transitions::TransitionReport::default();
+        let mut surface_seconds = 0.0;
+        let fail = |step: u64, e| RunError::Solve {
+            step: step + 1,
+            time: (step + 1) as f64 * dt,
             source: e,
-        })?;
+        };
+        let report = if let Some(sp) = &self.surface {
+            let cs = std::time::Instant::now();
+            if self.scene.has(Effect::Transitions) {
+                let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+                transitions = crate::transitions::volume_transitions(p, sp.h, &self.grid);
+                if transitions.to_sheet + transitions.to_volume > 0 {
+                    remap_transfer_state(self.backend.as_mut(), &was, &p.codim);
+                }
+            }
+            let n = &self.scene.numerics;
+            let (solver, tol) = (n.coupled_solver.as_str(), n.tolerance);
+            // Body forces on the particles the grid does not carry.
+            if let Some(g) = self.params.gravity {
+                for (u, c) in p.u.iter_mut().zip(&p.codim) {
+                    if *c != Codim::Volume {
+                        *u += g * dt;
+                    }
+                }
+            }
+            for (i, c) in p.codim.iter().enumerate() {
+                if p.fixed[i] && *c != Codim::Volume {
+                    p.u[i] = Vector3::zeros();
+                }
+            }
+            if let Some(nu) = self.params.viscosity {
+                let it = surface_tension::apply_viscosity(
+                    p,
+                    nu * self.params.density,
+                    self.params.density,
+                    sp.h,
+                    sp.basis,
+                    dt,
+                    solver,
+                    tol,
+                )
+                .map_err(|e| surface_fail(self.state.step, dt, e))?;
+                surface_stats.iterations += it;
+            }
+            let sys =
+                surface_tension::build(p, sp).map_err(|e| surface_fail(self.state.step, dt, e))?;
+            for (k, &i) in sys.rows.iter().enumerate() {
+                p.area[i] = sys.areas[k].surface;
+            }
+            let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| p.x[i]).collect();
+            let mut us: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| p.u[i]).collect();
+            surface_seconds += cs.elapsed().as_secs_f64();
+            let vol: Vec<usize> = (0..p.len())
+                .filter(|&i| p.codim[i] == Codim::Volume)
+                .collect();
+            let mut moved = vec![false; sys.rows.len()];
+            let report = if vol.is_empty() {
+                let c = std::time::Instant::now();
+                let u_star = (self.dump_step == Some(self.state.step + 1)).then(|| us.clone());
+                let infos = surface_tension::solve_film(&sys, &mut us, dt, solver, tol)
+                    .map_err(|e| fail(self.state.step, e))?;
+                if let Some(u0) = u_star {
+                    surface_tension::write_film_system(&self.dump_dir, &sys, &u0, &us, dt)
+                        .map_err(|e| RunError::Io {
+                            path: self.dump_dir.display().to_string(),
+                            source: e,
+                        })?;
+                }
+                let it: usize = infos.iter().map(|i| i.iterations).sum();
+                surface_stats.iterations += it;
+                crate::grid::step::StepReport {
+                    solver_iterations: it,
+                    solver_residual: infos.iter().map(|i| i.residual).fold(0.0, f64::max),
+                    projection_seconds: c.elapsed().as_secs_f64(),
+                    substeps: 1,
+                    ..Default::default()
+                }
+            } else {
+                let mut xv: Vec<Vector3<f64>> = vol.iter().map(|&i| p.x[i]).collect();
+                let mut uv: Vec<Vector3<f64>> = vol.iter().map(|&i| p.u[i]).collect();
+                let mv: Vec<f64> = vol.iter().map(|&i| p.m[i]).collect();
+                let mut coupling = Coupling::new(&sys, &xs, &mut us);
+                coupling.keep_system = self.dump_step == Some(self.state.step + 1);
+                let r = step_coupled(
+                    &mut self.grid,
+                    self.backend.as_mut(),
+                    &mut xv,
+                    &mut uv,
+                    &mv,
+                    dt,
+                    &self.params,
+                    phi,
+                    Some((&mut coupling, solver)),
+                )
+                .map_err(|e| fail(self.state.step, e))?;
+                if let Some(k) = coupling.kept.take() {
+                    k.write(&self.dump_dir).map_err(|e| RunError::Io {
+                        path: self.dump_dir.display().to_string(),
+                        source: e,
+                    })?;
+                }
+                self.last_pressure = std::mem::take(&mut coupling.pressure);
+                // A volume's skin (codim 1 without film thickness) held by constraint faces
+                // moves with the grid like the codim-0 particles: its own velocity unknowns
+                // outnumber the constraint faces (each face fixes only a weighted mean), so
+                // the solve leaves it a zero-mean jitter of the order of its free
+                // acceleration (measured: median 0.026 m/s after one step of a resting
+                // droplet). The surface tension it carries has reached the grid through λ.
+                let coupled = std::mem::take(&mut coupling.coupled);
+                drop(coupling);
+                let skin: Vec<usize> = (0..sys.rows.len())
+                    .filter(|&k| {
+                        let i = sys.rows[k];
+                        coupled[k]
+                            && p.codim[i] == Codim::Sheet
+                            && p.thickness[i] == 0.0
+                            && !p.fixed[i]
+                    })
+                    .collect();
+                let mut xk: Vec<Vector3<f64>> = skin.iter().map(|&k| xs[k]).collect();
+                for (j, &k) in skin.iter().enumerate() {
+                    us[k] = crate::grid::step::velocity_at(&self.grid, &xk[j]);
+                }
+                crate::grid::step::advect(&self.grid, &mut xk, dt, r.substeps, phi);
+                for (j, &k) in skin.iter().enumerate() {
+                    p.x[sys.rows[k]] = xk[j];
+                    moved[k] = true;
+                }
+                surface_stats.iterations += r.solver_iterations;
+                for (k, &i) in vol.iter().enumerate() {
+                    p.x[i] = xv[k];
+                    p.u[i] = uv[k];
+                }
+                r
+            };
+            surface_stats.calls = 1;
+            // Advance the codim-1/2 particles with uⁿ⁺¹ (fixed ones stay), codim 3 ballistically.
+            let lo = self.grid.origin;
+            let hi = self.grid.origin
+                + Vector3::new(
+                    self.grid.n[0] as f64,
+                    self.grid.n[1] as f64,
+                    self.grid.n[2] as f64,
+                ) * self.grid.dx;
+            for (k, &i) in sys.rows.iter().enumerate() {
+                p.u[i] = us[k];
+                if !p.fixed[i] && !moved[k] {
+                    p.x[i] = (p.x[i] + dt * us[k]).sup(&lo).inf(&hi);
+                }
+            }
+            for i in 0..p.len() {
+                if p.codim[i] == Codim::Droplet {
+                    p.x[i] = (p.x[i] + dt * p.u[i]).sup(&lo).inf(&hi);
+                }
+            }
+            surface_stats.seconds = surface_seconds + report.projection_seconds;
+            report
+        } else {
+            step(
+                &mut self.grid,
+                self.backend.as_mut(),
+                &mut p.x,
+                &mut p.u,
+                &p.m,
+                dt,
+                &self.params,
+                phi,
+            )
+            .map_err(|e| fail(self.state.step, e))?
+        };
+        let p = &self.state.particles;
         if !p
             .x
             .iter()
@@ -353,6 +611,7 @@ impl Simulation {
                 projection: report.projection_seconds,
                 viscosity: report.viscosity_seconds,
                 advection: report.advection_seconds,
+                surface: surface_seconds,
                 total: clock.elapsed().as_secs_f64(),
             },
             pressure: SolverStats {
@@ -364,7 +623,8 @@ impl Simulation {
                 iterations: report.viscosity_iterations,
                 seconds: report.viscosity_seconds,
             },
-            surface_tension: EffectStats::default(),
+            surface_tension: surface_stats,
+            transitions,
             mls_builds: crate::mls::builds_on_this_thread() - builds0,
             substeps: report.substeps,
         };

@@ -210,12 +210,12 @@ fn bad_scene_files_exit_non_zero_and_write_nothing() {
     }
     // A scene that needs physics not built yet names it.
     let o = codim()
-        .args(["run", "scenes/droplet-collision.toml", "--out"])
+        .args(["run", "scenes/blowing-bubble.toml", "--out"])
         .arg(dir.path().join("out-dc"))
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("surface tension"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("reseeding"));
     assert!(!dir.path().join("out-dc").exists());
     // A missing file.
     let o = codim()

@@ -55,17 +55,23 @@ fn line_of(text: &str, needle: &str) -> usize {
 
 #[test]
 fn every_builtin_scene_parses_and_says_whether_it_can_run() {
-    let runnable = ["default.toml", "dam-break.toml", "viscous-drop.toml"];
+    let runnable = [
+        "default.toml",
+        "dam-break.toml",
+        "viscous-drop.toml",
+        "droplet-collision.toml",
+        "droplet-on-plane.toml",
+    ];
     for (file, text) in scene::BUILTIN {
         let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
         let missing = s.missing_physics();
         if runnable.contains(&file) {
             assert!(missing.is_empty(), "{file} should run: {missing:?}");
         } else {
-            assert!(!missing.is_empty(), "{file} needs surface tension at least");
+            assert!(!missing.is_empty(), "{file} needs reseeding at least");
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
-                    assert!(needs.contains("surface tension"), "{file}: {needs}")
+                    assert!(needs.contains("reseeding"), "{file}: {needs}")
                 }
                 Ok(_) => panic!("{file} must not run yet"),
                 Err(e) => panic!("{file}: {e}"),

@@ -1,0 +1,405 @@
+//! Semi-implicit surface tension and implicit MLS viscosity on codim-1/2 particles
+//! (SPEC §6; paper eqs. 13–17 and App. D).
+//!
+//! With the joint MLS Laplacian `L` over the codim-1/2 particles (SPEC §4, §3.2.4), control
+//! areas `S` ([`super::area`]) and masses `M`:
+//! - surface tension (eq. 14) `f = σ S ∇²x`, semi-implicit (eq. 15–17):
+//!   `(M − L̄) uⁿ⁺¹ = Δt f̄ + M u**` with `f̄ = σ S L xⁿ` (N) and `L̄ = σ Δt² S L` (kg);
+//! - explicit rim tension on codim-2 particles at a sheet's edge, `σ S_r / r_p = 2σ l_p` (N)
+//!   along `b2` into the sheet, and bud tension at a filament's end, `σ S_b / r_p = σ π r_p`
+//!   (N) along the tangent into the filament, both added to `f̄(2)`;
+//! - viscosity (eq. 13): `(M − μ Δt V L) u** = M u*` with `V = m/ρ` (m³).
+//!
+//! `L` acts on every velocity component alike, so one scalar matrix serves all three.
+//! The operator is built on the codim-1/2 particles alone (a volume's codim-0 particles never
+//! enter a codim-1/2 stencil: their cross factor is 0), so a [`SurfaceSystem`] is indexed by
+//! position in that subset, `rows[i]` giving the global particle index.
+//!
+//! Cross factors (SPEC §4): in the surface-tension operator codim-2 neighbours count fully in a
+//! codim-1 fit (`w12 = 1`) and codim-1 neighbours not at all in a codim-2 fit (`w21 = 0`, rim
+//! tension already accounts for the sheet); in the viscosity operator `w21 = 0.25`, the
+//! paper's value for diffusion.
+
+use super::area::{bud_area, control_areas, Areas};
+use crate::mls::{
+    BasisKind, Cloud, Cubic, JointOperator, Linear, LocalOperatorExt, MlsError, OperatorConfig,
+    Quadratic, Quartic, StencilSet,
+};
+use crate::neighbors::SearchKind;
+use crate::particles::{Codim, Particles};
+use crate::solver::{by_name, relative_residual, CsrMatrix, Params, SolveError, SolveInfo};
+use nalgebra::Vector3;
+
+/// Why a surface step cannot be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum SurfaceError {
+    /// The MLS operator could not be built.
+    #[error("MLS operator on the codim-1/2 particles: {0}")]
+    Mls(#[from] MlsError),
+    /// A linear solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// A parameter is out of range.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Options of the codim-1/2 forces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceParams {
+    /// Surface tension coefficient σ (N/m).
+    pub sigma: f64,
+    /// MLS support radius `h` (m); the scenes use `h = Δx`.
+    pub h: f64,
+    /// Time step Δt (s).
+    pub dt: f64,
+    /// MLS basis (default quadratic, the paper's).
+    pub basis: BasisKind,
+    /// Add rim tension on codim-2 particles next to codim-1 ones.
+    pub rim_tension: bool,
+    /// Add bud tension on filament ends.
+    pub bud_tension: bool,
+}
+
+/// The codim-1/2 part of one step: `L̄`, `f̄` and masses over the codim-1/2 subset.
+#[derive(Debug, Clone)]
+pub struct SurfaceSystem {
+    /// Global particle index of each subset entry (ascending).
+    pub rows: Vec<usize>,
+    /// `L̄ = σ Δt² S L` (kg), square over the subset; rows of fixed particles are empty.
+    pub lbar: CsrMatrix,
+    /// `f̄ = σ S L x` plus rim and bud tension (N), per subset entry (0 for fixed ones).
+    pub fbar: Vec<Vector3<f64>>,
+    /// Masses (kg).
+    pub mass: Vec<f64>,
+    /// Fixed (boundary) particles: their velocity is kept.
+    pub fixed: Vec<bool>,
+    /// Control areas.
+    pub areas: Vec<Areas>,
+    /// Mean-curvature vectors `L x` (1/m).
+    pub curvature: Vec<Vector3<f64>>,
+}
+
+/// The codim-1/2 subset of `p`: global indices, ascending.
+pub fn surface_indices(p: &Particles) -> Vec<usize> {
+    (0..p.len())
+        .filter(|&i| matches!(p.codim[i], Codim::Sheet | Codim::Filament))
+        .collect()
+}
+
+/// Subset copy of the fields an operator needs.
+struct Subset {
+    x: Vec<Vector3<f64>>,
+    codim: Vec<Codim>,
+    fixed: Vec<bool>,
+}
+
+fn subset(p: &Particles, rows: &[usize]) -> Subset {
+    Subset {
+        x: rows.iter().map(|&i| p.x[i]).collect(),
+        codim: rows.iter().map(|&i| p.codim[i]).collect(),
+        fixed: rows.iter().map(|&i| p.fixed[i]).collect(),
+    }
+}
+
+/// Build the joint operator's stencils over a subset with cross factors `w12`, `w21`.
+fn joint_stencils(
+    s: &Subset,
+    h: f64,
+    basis: BasisKind,
+    w12: f64,
+    w21: f64,
+) -> Result<StencilSet, MlsError> {
+    let cloud = Cloud::from_parts(&s.x, &s.codim, &s.fixed, h, SearchKind::CellGrid)?;
+    let cfg = OperatorConfig::paper();
+    match basis {
+        BasisKind::Linear => JointOperator::<Linear>::new(cfg, w12, w21).build(&cloud),
+        BasisKind::Quadratic => JointOperator::<Quadratic>::new(cfg, w12, w21).build(&cloud),
+        BasisKind::Cubic => JointOperator::<Cubic>::new(cfg, w12, w21).build(&cloud),
+        BasisKind::Quartic => JointOperator::<Quartic>::new(cfg, w12, w21).build(&cloud),
+    }
+}
+
+/// `diag(scale) · L` as a CSR matrix over the subset.
+fn scaled_laplacian(st: &StencilSet, scale: &[f64]) -> Result<CsrMatrix, SolveError> {
+    let mut trip = Vec::new();
+    for (i, s) in st.stencils.iter().enumerate() {
+        for (&j, &w) in s.neighbors.iter().zip(&s.lap) {
+            if w != 0.0 {
+                trip.push((i, j, scale[i] * w));
+            }
+        }
+    }
+    CsrMatrix::from_triplets(st.rows.len(), st.rows.len(), &trip)
+}
+
+/// Build `L̄`, `f̄`, areas and masses for the codim-1/2 particles of `p` at positions `xⁿ`.
+/// Updates nothing in `p` (the caller stores areas and normals if it wants them).
+///
+/// # Errors
+/// [`SurfaceError::Invalid`] for σ < 0, non-finite or non-positive `h` or Δt;
+/// [`SurfaceError::Mls`] when the operator cannot be built (e.g. a non-finite position).
+pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, SurfaceError> {
+    if !(params.sigma.is_finite() && params.sigma >= 0.0) {
+        return Err(SurfaceError::Invalid(format!(
+            "surface tension σ = {} N/m must be finite and ≥ 0",
+            params.sigma
+        )));
+    }
+    if !(params.dt.is_finite() && params.dt > 0.0) {
+        return Err(SurfaceError::Invalid(format!(
+            "time step Δt = {} s must be finite and > 0",
+            params.dt
+        )));
+    }
+    let rows = surface_indices(p);
+    let s = subset(p, &rows);
+    let st = joint_stencils(&s, params.h, params.basis, 1.0, 0.0)?;
+    let n = rows.len();
+    let curvature = st.mean_curvature_vectors(&s.x);
+    // Rim: a codim-2 particle with a codim-1 neighbour within h.
+    let cloud_nb = crate::neighbors::CellGrid::new(&s.x, params.h);
+    let mut rim = vec![false; p.len()];
+    let mut rim_dir = vec![Vector3::zeros(); n];
+    let mut bud_dir = vec![Vector3::zeros(); n];
+    {
+        use crate::neighbors::NeighborSearch;
+        let mut nb = Vec::new();
+        for i in 0..n {
+            if s.codim[i] != Codim::Filament || s.fixed[i] {
+                continue;
+            }
+            nb.clear();
+            cloud_nb.within(&s.x[i], params.h, &mut nb);
+            let t = st.stencils[i].direction;
+            let sheet: Vec<usize> = nb
+                .iter()
+                .copied()
+                .filter(|&j| s.codim[j] == Codim::Sheet)
+                .collect();
+            if !sheet.is_empty() {
+                rim[rows[i]] = true;
+                let c = sheet.iter().map(|&j| s.x[j]).sum::<Vector3<f64>>() / sheet.len() as f64;
+                let d = c - s.x[i];
+                let d = d - t * t.dot(&d);
+                if d.norm() > 0.0 {
+                    rim_dir[i] = d.normalize();
+                }
+            } else if t.norm() > 0.0 {
+                // Bud: every codim-2 neighbour on one side along the tangent.
+                let side: Vec<f64> = nb
+                    .iter()
+                    .filter(|&&j| j != i && s.codim[j] == Codim::Filament)
+                    .map(|&j| (s.x[j] - s.x[i]).dot(&t))
+                    .collect();
+                if !side.is_empty()
+                    && (side.iter().all(|v| *v > 0.0) || side.iter().all(|v| *v < 0.0))
+                {
+                    bud_dir[i] = if side[0] > 0.0 { t } else { -t };
+                }
+            }
+        }
+    }
+    let areas_all = control_areas(p, params.h, &rim);
+    let areas: Vec<Areas> = rows.iter().map(|&i| areas_all[i]).collect();
+    let sigma = params.sigma;
+    let fbar: Vec<Vector3<f64>> = (0..n)
+        .map(|i| {
+            if s.fixed[i] {
+                return Vector3::zeros();
+            }
+            let mut f = sigma * areas[i].surface * curvature[i];
+            if params.rim_tension && areas[i].rim > 0.0 {
+                f += sigma * areas[i].rim / p.r[rows[i]].max(f64::MIN_POSITIVE) * rim_dir[i];
+            }
+            if params.bud_tension && bud_dir[i] != Vector3::zeros() {
+                let r = p.r[rows[i]];
+                f += sigma * bud_area(r) / r.max(f64::MIN_POSITIVE) * bud_dir[i];
+            }
+            f
+        })
+        .collect();
+    let scale: Vec<f64> = (0..n)
+        .map(|i| {
+            if s.fixed[i] {
+                0.0
+            } else {
+                sigma * params.dt * params.dt * areas[i].surface
+            }
+        })
+        .collect();
+    let lbar = scaled_laplacian(&st, &scale)?;
+    Ok(SurfaceSystem {
+        mass: rows.iter().map(|&i| p.m[i]).collect(),
+        fixed: s.fixed,
+        rows,
+        lbar,
+        fbar,
+        areas,
+        curvature,
+    })
+}
+
+/// The film-only solve (no volume, SPEC §7's reduced form): `(M − L̄) uⁿ⁺¹ = Δt f̄ + M u**`
+/// for each component, through `solver` (a [`by_name`] name; `bicgstab-ilu0` is the paper's)
+/// to relative tolerance `tol`. `u` holds `u**` on entry (subset order) and `uⁿ⁺¹` on
+/// return; fixed particles keep theirs. Returns the three solves' infos.
+///
+/// # Errors
+/// [`SolveError`] from a component solve (then `u` is unchanged).
+pub fn solve_film(
+    sys: &SurfaceSystem,
+    u: &mut [Vector3<f64>],
+    dt: f64,
+    solver: &str,
+    tol: f64,
+) -> Result<[SolveInfo; 3], SolveError> {
+    let a = film_matrix(sys)?;
+    let n = sys.rows.len();
+    let mut s = by_name(
+        solver,
+        Params {
+            tol,
+            ..Params::default()
+        },
+    )?;
+    let mut out: [Vec<f64>; 3] = Default::default();
+    let mut infos: [SolveInfo; 3] = Default::default();
+    let t0 = std::time::Instant::now();
+    s.setup(&a)?;
+    let setup = t0.elapsed().as_secs_f64();
+    for c in 0..3 {
+        let b: Vec<f64> = (0..n)
+            .map(|i| {
+                if sys.fixed[i] {
+                    u[i][c]
+                } else {
+                    dt * sys.fbar[i][c] + sys.mass[i] * u[i][c]
+                }
+            })
+            .collect();
+        // The current velocity is the initial guess.
+        let mut x: Vec<f64> = u.iter().map(|v| v[c]).collect();
+        let t1 = std::time::Instant::now();
+        let mut info = s.solve_prepared(&a, &b, &mut x)?;
+        info.solve_seconds = t1.elapsed().as_secs_f64();
+        info.setup_seconds = if c == 0 { setup } else { 0.0 };
+        info.residual = relative_residual(&a, &b, &x);
+        out[c] = x;
+        infos[c] = info;
+    }
+    for (i, v) in u.iter_mut().enumerate() {
+        *v = Vector3::new(out[0][i], out[1][i], out[2][i]);
+    }
+    Ok(infos)
+}
+
+/// `M − L̄` (kg) over the subset; a fixed particle's row is the identity.
+pub fn film_matrix(sys: &SurfaceSystem) -> Result<CsrMatrix, SolveError> {
+    let n = sys.rows.len();
+    let mut trip = Vec::with_capacity(sys.lbar.nnz() + n);
+    for i in 0..n {
+        if sys.fixed[i] {
+            trip.push((i, i, 1.0));
+            continue;
+        }
+        trip.push((i, i, sys.mass[i]));
+        let (cols, vals) = sys.lbar.row(i);
+        for (&j, &v) in cols.iter().zip(vals) {
+            trip.push((i, j as usize, -v));
+        }
+    }
+    CsrMatrix::from_triplets(n, n, &trip)
+}
+
+/// Implicit MLS viscosity on the codim-1/2 particles of `p` (eq. 13):
+/// `(M − μ Δt V L) u** = M u*` per component, with dynamic viscosity `mu` (Pa·s), rest
+/// density `density` (kg/m³, `V = m/ρ`), over `dt` (s), joint operator with `w21 = 0.25`.
+/// Updates `p.u` of those particles in place; returns the three solves' iterations.
+///
+/// # Errors
+/// [`SurfaceError`] when the operator or a solve fails (then `p.u` is unchanged).
+#[allow(clippy::too_many_arguments)]
+pub fn apply_viscosity(
+    p: &mut Particles,
+    mu: f64,
+    density: f64,
+    h: f64,
+    basis: BasisKind,
+    dt: f64,
+    solver: &str,
+    tol: f64,
+) -> Result<usize, SurfaceError> {
+    let rows = surface_indices(p);
+    if rows.is_empty() || mu == 0.0 {
+        return Ok(0);
+    }
+    let s = subset(p, &rows);
+    let st = joint_stencils(&s, h, basis, 1.0, 0.25)?;
+    let scale: Vec<f64> = rows
+        .iter()
+        .zip(&s.fixed)
+        .map(|(&i, &f)| if f { 0.0 } else { mu * dt * p.m[i] / density })
+        .collect();
+    let vl = scaled_laplacian(&st, &scale)?;
+    let sys = SurfaceSystem {
+        mass: rows.iter().map(|&i| p.m[i]).collect(),
+        fixed: s.fixed,
+        fbar: vec![Vector3::zeros(); rows.len()],
+        areas: Vec::new(),
+        curvature: Vec::new(),
+        lbar: vl,
+        rows,
+    };
+    let mut u: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| p.u[i]).collect();
+    let infos = solve_film(&sys, &mut u, dt, solver, tol)?;
+    for (k, &i) in sys.rows.iter().enumerate() {
+        p.u[i] = u[k];
+    }
+    Ok(infos.iter().map(|i| i.iterations).sum())
+}
+
+/// Write the film-only system into `dir`: `matrix.mtx` (`M − L̄`, kg), `rhs.mtx` (n × 3 in
+/// column order x, y, z: `Δt f̄ + M u**`, kg·m/s), `solution.mtx` (`uⁿ⁺¹`, same layout) and
+/// `layout.json`.
+///
+/// # Errors
+/// I/O errors, or a matrix that cannot be assembled.
+pub fn write_film_system(
+    dir: &std::path::Path,
+    sys: &SurfaceSystem,
+    u_star: &[Vector3<f64>],
+    u_new: &[Vector3<f64>],
+    dt: f64,
+) -> std::io::Result<()> {
+    let a = film_matrix(sys).map_err(std::io::Error::other)?;
+    std::fs::create_dir_all(dir)?;
+    crate::io::mtx::write_matrix(&dir.join("matrix.mtx"), &a.to_sprs())?;
+    let n = sys.rows.len();
+    let mut rhs = Vec::with_capacity(3 * n);
+    let mut sol = Vec::with_capacity(3 * n);
+    for c in 0..3 {
+        for i in 0..n {
+            rhs.push(if sys.fixed[i] {
+                u_star[i][c]
+            } else {
+                dt * sys.fbar[i][c] + sys.mass[i] * u_star[i][c]
+            });
+            sol.push(u_new[i][c]);
+        }
+    }
+    crate::io::mtx::write_array(&dir.join("rhs.mtx"), n, 3, &rhs)?;
+    crate::io::mtx::write_array(&dir.join("solution.mtx"), n, 3, &sol)?;
+    let layout = serde_json::json!({
+        "rows": n,
+        "right_hand_sides": "rhs.mtx and solution.mtx are n x 3 arrays, one column per velocity component (x, y, z); the same matrix serves all three",
+        "symmetric": false,
+        "solve_with": "bicgstab-ilu0",
+    });
+    crate::io::atomic_write(
+        &dir.join("layout.json"),
+        serde_json::to_string_pretty(&layout)
+            .unwrap_or_default()
+            .as_bytes(),
+    )
+}

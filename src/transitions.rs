@@ -1,0 +1,155 @@
+//! Codimension transitions between a volume and its skin (SPEC §8, paper §8 and Fig. 13):
+//! the two rules that keep a volume's codim-1 skin on its surface.
+//!
+//! Two opposite spherical cones of radius `h` at a particle, along `±b3` of its weighted-PCA
+//! frame (SPEC §2; for a particle on a surface `b3` is the normal):
+//! - **0 → 1**, cones of half-angle π/3: exactly one cone holds codim-0 or codim-1 particles
+//!   (rule (a)): the particle is exposed, e.g. where the skin has opened, and becomes skin;
+//! - **1 → 0**, cones of half-angle π/4: both cones hold codim-0 particles: the skin particle
+//!   is buried, e.g. where two droplets have merged, and becomes volume.
+//!
+//! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) and the sheet-edge
+//! and filament rules 1 → 2 and 2 → 3 are not here yet.
+//!
+//! Masses need no change: a volume particle and a skin particle both carry `ρ s³`
+//! (SPEC §10). Only codim-0 particles next to a cell without codim-0 particles (the surface
+//! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
+
+use crate::grid::MacGrid;
+use crate::mls::frame::pca_frame;
+use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::particles::{Codim, Particles};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// What [`volume_transitions`] changed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct TransitionReport {
+    /// Codim-0 particles that became skin.
+    pub to_sheet: usize,
+    /// Skin particles that became volume.
+    pub to_volume: usize,
+}
+
+/// Do the cones of half-angle `angle` along `±axis` at `x_p` hold a particle passing `keep`?
+/// Returns (along +axis, along −axis).
+fn cones(
+    p: &Particles,
+    i: usize,
+    nb: &[usize],
+    axis: &Vector3<f64>,
+    angle: f64,
+    keep: impl Fn(Codim) -> bool,
+) -> (bool, bool) {
+    let c = angle.cos();
+    let (mut up, mut down) = (false, false);
+    for &j in nb {
+        if j == i || !keep(p.codim[j]) {
+            continue;
+        }
+        let d = p.x[j] - p.x[i];
+        let n = d.norm();
+        if !(n > 0.0) {
+            continue;
+        }
+        let cosang = d.dot(axis) / n;
+        up |= cosang >= c;
+        down |= cosang <= -c;
+        if up && down {
+            break;
+        }
+    }
+    (up, down)
+}
+
+/// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
+/// volume and skin particles of `p` (films, `thickness > 0`, and fixed particles are left
+/// alone). Both rules look at the state before either is applied. `grid` gives the cells for
+/// the surface-band test. New skin particles get the outward normal; buried ones lose theirs.
+pub fn volume_transitions(p: &mut Particles, h: f64, grid: &MacGrid) -> TransitionReport {
+    let n = grid.n;
+    let cell_of = |x: &Vector3<f64>| -> Option<[usize; 3]> {
+        let s = (x - grid.origin) / grid.dx;
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            if !(s[a] >= 0.0) || s[a] as usize >= n[a] {
+                return None;
+            }
+            c[a] = s[a] as usize;
+        }
+        Some(c)
+    };
+    let mut occupied = vec![false; n[0] * n[1] * n[2]];
+    for (x, c) in p.x.iter().zip(&p.codim) {
+        if *c == Codim::Volume {
+            if let Some(q) = cell_of(x) {
+                occupied[grid.cell_index(q[0], q[1], q[2])] = true;
+            }
+        }
+    }
+    let near_empty = |x: &Vector3<f64>| -> bool {
+        let Some(q) = cell_of(x) else { return true };
+        for dk in -1i64..=1 {
+            for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let r = [q[0] as i64 + di, q[1] as i64 + dj, q[2] as i64 + dk];
+                    if (0..3).any(|a| r[a] < 0 || r[a] >= n[a] as i64) {
+                        return true;
+                    }
+                    if !occupied[grid.cell_index(r[0] as usize, r[1] as usize, r[2] as usize)] {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    };
+    let member = |i: usize| {
+        !p.fixed[i] && p.thickness[i] == 0.0 && matches!(p.codim[i], Codim::Volume | Codim::Sheet)
+    };
+    let candidates: Vec<usize> = (0..p.len())
+        .filter(|&i| member(i) && (p.codim[i] == Codim::Sheet || near_empty(&p.x[i])))
+        .collect();
+    if candidates.is_empty() {
+        return TransitionReport::default();
+    }
+    let search = CellGrid::new(&p.x, h);
+    let pr: &Particles = p;
+    let changes: Vec<(usize, Codim, Vector3<f64>)> = candidates
+        .par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
+            nb.clear();
+            search.within(&pr.x[i], h, nb);
+            nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
+            let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
+            let b3: Vector3<f64> = frame.axes.column(2).into();
+            match pr.codim[i] {
+                Codim::Volume => {
+                    let (up, down) = cones(pr, i, nb, &b3, std::f64::consts::FRAC_PI_3, |c| {
+                        matches!(c, Codim::Volume | Codim::Sheet)
+                    });
+                    (up != down).then(|| (i, Codim::Sheet, if up { -b3 } else { b3 }))
+                }
+                _ => {
+                    let (up, down) = cones(pr, i, nb, &b3, std::f64::consts::FRAC_PI_4, |c| {
+                        c == Codim::Volume
+                    });
+                    (up && down).then(|| (i, Codim::Volume, Vector3::zeros()))
+                }
+            }
+        })
+        .flatten()
+        .collect();
+    let mut r = TransitionReport::default();
+    for (i, c, normal) in changes {
+        p.codim[i] = c;
+        p.normal[i] = normal;
+        if c == Codim::Sheet {
+            r.to_sheet += 1;
+        } else {
+            p.area[i] = 0.0;
+            r.to_volume += 1;
+        }
+    }
+    r
+}

@@ -1,0 +1,377 @@
+//! Droplet validations of surface tension with the monolithic coupling (issue 6; SPEC §6–7):
+//!
+//! - **Young–Laplace**: a droplet of radius `R` at rest in zero gravity; the pressure inside
+//!   is `Δp = 2σ/R` (Pa). We report the mean pressure over the fluid cells within `R/2` of the
+//!   centre, its relative error, and the largest spurious speed (m/s) over the run.
+//! - **Rayleigh oscillation**: the same droplet with a small `l = 2` perturbation (the
+//!   sphere's samples stretched into an ellipsoid of semi-axes `R(1 + ε)` along x and
+//!   `R(1 − ε/2)` across, volume-preserving to first order; [`DropletParams::simulation`]) oscillates with period `T = 2π / √(l(l−1)(l+2) σ/(ρR³)) = 2π/√(8σ/(ρR³))`
+//!   (Rayleigh 1879; 0.587 s for `R = 0.0128 m`, `σ = 0.03 N/m`, `ρ = 1000 kg/m³`). The
+//!   deformation signal is `d(t) = ⟨x²⟩ − (⟨y²⟩ + ⟨z²⟩)/2` over all particles about their
+//!   centre of mass; the period is the mean spacing of its up-crossings of its mean, times
+//!   one (an `l = 2` mode's second moment oscillates at the mode's own frequency), and the
+//!   amplitude lost per period comes from successive maxima.
+//!
+//! Both build a scene file (so they exercise exactly what `codim run` runs) with a cubic
+//! domain of edge `4R` (the droplet two radii from each wall).
+
+use crate::scene::{self, Scene, SceneError};
+use crate::sim::{RunError, Simulation};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Parameters of a droplet validation.
+#[derive(Debug, Clone, Serialize)]
+pub struct DropletParams {
+    /// Droplet radius `R` (m). Default 0.0128 (the paper's droplet).
+    pub radius: f64,
+    /// σ (N/m). Default 0.03.
+    pub sigma: f64,
+    /// Cells across the domain (edge `4R`). Default 32 (`R` = 8 cells).
+    pub resolution: usize,
+    /// Particles per cell edge (2, 3, 4). Default 3.
+    pub sampling: usize,
+    /// Δt (s). Default 0.003 (the droplet-on-plane scene's).
+    pub dt: f64,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// `l = 2` perturbation ε (0 = a sphere). Default 0.05.
+    pub epsilon: f64,
+    /// Relative tolerance of the coupled solve. Default 1e-9.
+    pub tolerance: f64,
+    /// Transfer (`flip`, `apic`, `pic`). Default `flip`.
+    pub transfer: String,
+    /// Volume-correction stiffness κ (0 = off). Default 1.
+    pub volume_correction: f64,
+}
+
+impl Default for DropletParams {
+    fn default() -> Self {
+        Self {
+            radius: 0.0128,
+            sigma: 0.03,
+            resolution: 32,
+            sampling: 3,
+            dt: 0.003,
+            duration: 0.9,
+            epsilon: 0.05,
+            tolerance: 1e-9,
+            transfer: "flip".into(),
+            volume_correction: 1.0,
+        }
+    }
+}
+
+impl DropletParams {
+    /// The scene these parameters describe.
+    ///
+    /// # Errors
+    /// [`SceneError`] when a parameter is out of the scene format's range.
+    pub fn scene(&self) -> Result<Scene, SceneError> {
+        let r = self.radius;
+        let l = 4.0 * r;
+        let c = 2.0 * r;
+        let text = format!(
+            r#"name = "droplet-validation"
+effects = ["surface-tension", "transitions"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [{l}, {l}, {l}]
+resolution = {res}
+[time]
+dt = {dt}
+duration = {dur}
+frame_rate = {fr}
+[fluid]
+surface_tension = {sigma}
+[numerics]
+sampling = {smp}
+tolerance = {tol}
+transfer = "{tr}"
+volume_correction = {vc}
+[[emitter]]
+kind = "sphere"
+center = [{c}, {c}, {c}]
+radius = {r}
+"#,
+            res = self.resolution,
+            dt = self.dt,
+            dur = self.duration,
+            fr = 1.0 / self.dt,
+            sigma = self.sigma,
+            smp = self.sampling,
+            tol = self.tolerance,
+            tr = self.transfer,
+            vc = self.volume_correction,
+        );
+        scene::parse(&text, "droplet-validation")
+    }
+
+    /// A simulation of the scene with the `l = 2` perturbation applied: the sphere's
+    /// particles (concentric shells, so the skin is smooth) mapped by
+    /// `x ↦ c + diag(1 + ε, 1 − ε/2, 1 − ε/2)(x − c)`, an ellipsoid of semi-axes `R(1 + ε)`,
+    /// `R(1 − ε/2)`, `R(1 − ε/2)` (volume `(1 + ε)(1 − ε/2)²` of the sphere's: −0.19% at
+    /// ε = 0.05). A lattice-sampled ellipsoid would have a staircase skin instead.
+    ///
+    /// # Errors
+    /// As [`DropletParams::scene`] and [`Simulation::new`].
+    pub fn simulation(&self) -> Result<Simulation, RunError> {
+        let mut sim = Simulation::new(self.scene()?)?;
+        let c = Vector3::repeat(2.0 * self.radius);
+        let stretch = Vector3::new(
+            1.0 + self.epsilon,
+            1.0 - 0.5 * self.epsilon,
+            1.0 - 0.5 * self.epsilon,
+        );
+        let p = &mut sim.state.particles;
+        for (x, n) in p.x.iter_mut().zip(p.normal.iter_mut()) {
+            *x = c + (*x - c).component_mul(&stretch);
+            if n.norm() > 0.0 {
+                *n = n.component_div(&stretch).normalize();
+            }
+        }
+        Ok(sim)
+    }
+
+    /// The exact Rayleigh period `2π/√(8σ/(ρR³))` (s) at ρ = 1000 kg/m³.
+    pub fn rayleigh_period(&self) -> f64 {
+        std::f64::consts::TAU / (8.0 * self.sigma / (1000.0 * self.radius.powi(3))).sqrt()
+    }
+}
+
+/// Young–Laplace result.
+#[derive(Debug, Clone, Serialize)]
+pub struct YoungLaplace {
+    /// Parameters used.
+    pub params: DropletParams,
+    /// `2σ/R` (Pa).
+    pub expected_pa: f64,
+    /// Mean pressure of the fluid cells within `R/2` of the centre at the last step (Pa).
+    pub measured_pa: f64,
+    /// `(measured − expected)/expected`.
+    pub relative_error: f64,
+    /// Largest particle speed over the run (m/s): spurious currents, with the start-up
+    /// transient.
+    pub max_spurious_speed: f64,
+    /// Largest particle speed at the last step (m/s).
+    pub final_max_speed: f64,
+    /// Particles (all codims).
+    pub particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Mean wall seconds per step.
+    pub seconds_per_step: f64,
+}
+
+/// Rayleigh-oscillation result.
+#[derive(Debug, Clone, Serialize)]
+pub struct Rayleigh {
+    /// Parameters used.
+    pub params: DropletParams,
+    /// `2π/√(8σ/(ρR³))` (s).
+    pub expected_period: f64,
+    /// Measured period (s), `None` if fewer than two up-crossings were seen.
+    pub measured_period: Option<f64>,
+    /// `(measured − expected)/expected`.
+    pub relative_error: Option<f64>,
+    /// Fraction of the amplitude lost per period (from successive maxima of `d`).
+    pub amplitude_loss_per_period: Option<f64>,
+    /// Relative volume change at the end (half-full estimate).
+    pub volume_drift: f64,
+    /// `(t, d(t))` samples (s, m²).
+    pub signal: Vec<(f64, f64)>,
+    /// Particles.
+    pub particles: usize,
+    /// Mean wall seconds per step.
+    pub seconds_per_step: f64,
+}
+
+/// `⟨x²⟩ − (⟨y²⟩ + ⟨z²⟩)/2` about the centre of mass (m²).
+pub fn deformation(x: &[Vector3<f64>], m: &[f64]) -> f64 {
+    let mt: f64 = m.iter().sum();
+    let c = x.iter().zip(m).map(|(p, w)| p * *w).sum::<Vector3<f64>>() / mt;
+    let mut s = Vector3::zeros();
+    for (p, w) in x.iter().zip(m) {
+        let d = p - c;
+        s += d.component_mul(&d) * *w;
+    }
+    s /= mt;
+    s.x - 0.5 * (s.y + s.z)
+}
+
+/// Run the Young–Laplace check (ε is ignored: a sphere).
+///
+/// # Errors
+/// [`RunError`] when the scene is invalid or a step fails.
+pub fn young_laplace(p: &DropletParams) -> Result<YoungLaplace, RunError> {
+    let mut q = p.clone();
+    q.epsilon = 0.0;
+    let mut sim = q.simulation()?;
+    let steps = q.scene()?.total_steps() as u64;
+    let clock = std::time::Instant::now();
+    let mut vmax: f64 = 0.0;
+    let mut vlast = 0.0;
+    for _ in 0..steps {
+        sim.step()?;
+        let v = sim
+            .state
+            .particles
+            .u
+            .iter()
+            .map(|u| u.norm())
+            .fold(0.0, f64::max);
+        vmax = vmax.max(v);
+        vlast = v;
+    }
+    let g = &sim.grid;
+    let centre = Vector3::repeat(2.0 * q.radius);
+    let (mut sum, mut count) = (0.0, 0usize);
+    for k in 0..g.n[2] {
+        for j in 0..g.n[1] {
+            for i in 0..g.n[0] {
+                let x =
+                    g.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * g.dx;
+                let c = g.cell_index(i, j, k);
+                if (x - centre).norm() < 0.5 * q.radius
+                    && sim.last_pressure.get(c).is_some_and(|v| *v != 0.0)
+                {
+                    sum += sim.last_pressure[c];
+                    count += 1;
+                }
+            }
+        }
+    }
+    let expected = 2.0 * q.sigma / q.radius;
+    let measured = if count > 0 { sum / count as f64 } else { 0.0 };
+    Ok(YoungLaplace {
+        expected_pa: expected,
+        measured_pa: measured,
+        relative_error: (measured - expected) / expected,
+        max_spurious_speed: vmax,
+        final_max_speed: vlast,
+        particles: sim.state.particles.len(),
+        steps,
+        seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
+        params: q,
+    })
+}
+
+/// Run the Rayleigh-oscillation check.
+///
+/// # Errors
+/// [`RunError`] when the scene is invalid or a step fails.
+pub fn rayleigh(p: &DropletParams) -> Result<Rayleigh, RunError> {
+    let scene = p.scene()?;
+    let steps = scene.total_steps();
+    let mut sim = p.simulation()?;
+    let vol0 = volume(&sim);
+    let clock = std::time::Instant::now();
+    let mut signal = vec![(
+        0.0,
+        deformation(&sim.state.particles.x, &sim.state.particles.m),
+    )];
+    for _ in 0..steps {
+        sim.step()?;
+        let s = &sim.state.particles;
+        signal.push((sim.time(), deformation(&s.x, &s.m)));
+    }
+    let seconds_per_step = clock.elapsed().as_secs_f64() / steps.max(1) as f64;
+    let (period, loss) = analyse(&signal);
+    let expected = p.rayleigh_period();
+    Ok(Rayleigh {
+        params: p.clone(),
+        expected_period: expected,
+        measured_period: period,
+        relative_error: period.map(|t| (t - expected) / expected),
+        amplitude_loss_per_period: loss,
+        volume_drift: (volume(&sim) - vol0) / vol0,
+        signal,
+        particles: sim.state.particles.len(),
+        seconds_per_step,
+    })
+}
+
+fn volume(sim: &Simulation) -> f64 {
+    let p = &sim.state.particles;
+    crate::grid::projection::volume_estimate(&sim.grid, &p.x, &p.m, sim.scene.fluid.density)
+        .half_full
+}
+
+/// Fit `d(t) ≈ e^{−γt}(a cos ωt + b sin ωt) + c + e t` (a damped oscillation over a linear
+/// drift) by least squares: a grid search over `ω` (around the signal's own crossings, 0.2 … 5×
+/// the rate of one cycle per duration) and `γ ≥ 0`, linear least squares for `a, b, c, e`, then
+/// a golden-section refinement of `ω`. Returns the period `2π/ω` and the amplitude lost per
+/// period `1 − e^{−2πγ/ω}`, or `None`s when the signal is too short or flat.
+pub fn analyse(signal: &[(f64, f64)]) -> (Option<f64>, Option<f64>) {
+    if signal.len() < 8 {
+        return (None, None);
+    }
+    let t_end = signal[signal.len() - 1].0 - signal[0].0;
+    if !(t_end > 0.0) {
+        return (None, None);
+    }
+    let resid = |w: f64, g: f64| -> f64 {
+        // Normal equations of the 4-parameter linear fit.
+        let mut ata = nalgebra::Matrix4::<f64>::zeros();
+        let mut atb = nalgebra::Vector4::<f64>::zeros();
+        for &(t, d) in signal {
+            let e = (-g * t).exp();
+            let row = nalgebra::Vector4::new(e * (w * t).cos(), e * (w * t).sin(), 1.0, t / t_end);
+            ata += row * row.transpose();
+            atb += row * d;
+        }
+        let Some(coef) = ata.lu().solve(&atb) else {
+            return f64::INFINITY;
+        };
+        signal
+            .iter()
+            .map(|&(t, d)| {
+                let e = (-g * t).exp();
+                let f = coef[0] * e * (w * t).cos()
+                    + coef[1] * e * (w * t).sin()
+                    + coef[2]
+                    + coef[3] * t / t_end;
+                (d - f) * (d - f)
+            })
+            .sum()
+    };
+    let w0 = std::f64::consts::TAU / t_end;
+    let (mut best, mut bw, mut bg) = (f64::INFINITY, 0.0, 0.0);
+    for i in 0..200 {
+        let w = w0 * (0.2 + 4.8 * i as f64 / 199.0);
+        for j in 0..40 {
+            let g = w * 0.5 * j as f64 / 39.0;
+            let r = resid(w, g);
+            if r < best {
+                (best, bw, bg) = (r, w, g);
+            }
+        }
+    }
+    if !best.is_finite() || bw == 0.0 {
+        return (None, None);
+    }
+    // Refine ω and γ locally (coordinate golden sections).
+    let step = w0 * 4.8 / 199.0;
+    for _ in 0..3 {
+        bw = golden(|w| resid(w, bg), bw - step, bw + step);
+        bg = golden(|g| resid(bw, g), (bg - 0.02 * bw).max(0.0), bg + 0.02 * bw);
+    }
+    (
+        Some(std::f64::consts::TAU / bw),
+        Some(1.0 - (-std::f64::consts::TAU * bg / bw).exp()),
+    )
+}
+
+fn golden(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..40 {
+        let c = b - r * (b - a);
+        let d = a + r * (b - a);
+        if f(c) < f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    0.5 * (a + b)
+}

@@ -1,0 +1,554 @@
+//! Surface tension, rim/bud tension and the monolithic coupling (issue 6): against analytic
+//! answers (semi-implicit collapse of a spherical film, Young–Laplace, rim and bud force
+//! magnitudes), conservation (momentum through the coupling) and the dumped system.
+
+use codim::coupling::{solve_coupled, Coupling};
+use codim::forces::surface_tension::{self, SurfaceParams};
+use codim::grid::projection::Domain;
+use codim::grid::MacGrid;
+use codim::mls::BasisKind;
+use codim::particles::{Codim, ParticleInit, Particles};
+use codim::scene;
+use codim::sim::Simulation;
+use codim::validate::droplet::{self, DropletParams};
+use nalgebra::Vector3;
+
+fn film_scene(radius: f64, sigma: f64, thickness: f64, dt: f64) -> String {
+    let l = 2.0 * radius;
+    format!(
+        r#"name = "film"
+effects = ["surface-tension"]
+[domain]
+min = [{m}, {m}, {m}]
+max = [{l}, {l}, {l}]
+cell_size = 0.002
+[time]
+dt = {dt}
+duration = {dt}
+[fluid]
+surface_tension = {sigma}
+[numerics]
+sampling = 3
+[[emitter]]
+kind = "sphere-membrane"
+center = [0.0, 0.0, 0.0]
+radius = {radius}
+thickness = {thickness}
+"#,
+        m = -l
+    )
+}
+
+/// A closed spherical film at rest collapses under its two-sided tension. With exact
+/// curvature `−2/R n` and exact areas the semi-implicit step (eq. 17) gives every particle the
+/// radial velocity `u_r = −2σSΔt/R / (m + 2σΔt²S/R²)`, `S = 2 s_p` (doubled), `m = ρτ s_p`,
+/// i.e. `u_r = −4σΔt / (R (ρτ + 4σΔt²/R²))` independent of the particle's area.
+#[test]
+fn spherical_film_collapses_at_the_semi_implicit_rate() {
+    let (r, sigma, tau) = (0.02, 0.01, 1e-4);
+    for dt in [0.002, 0.02] {
+        let sc = scene::parse(&film_scene(r, sigma, tau, dt), "film").expect("scene");
+        let mut sim = Simulation::new(sc).expect("runnable");
+        let x0 = sim.state.particles.x.clone();
+        sim.step().expect("step");
+        let p = &sim.state.particles;
+        let ur: Vec<f64> =
+            p.u.iter()
+                .zip(&x0)
+                .map(|(u, x)| u.dot(&x.normalize()))
+                .collect();
+        let mean = ur.iter().sum::<f64>() / ur.len() as f64;
+        let exact = -4.0 * sigma * dt / (r * (1000.0 * tau + 4.0 * sigma * dt * dt / (r * r)));
+        let tangential =
+            p.u.iter()
+                .zip(&x0)
+                .map(|(u, x)| (u - x.normalize() * u.dot(&x.normalize())).norm())
+                .fold(0.0, f64::max);
+        println!(
+            "dt {dt}: {} particles, mean u_r {mean:.5e}, exact {exact:.5e}, max tangential {tangential:.2e}",
+            ur.len()
+        );
+        assert!(
+            ((mean - exact) / exact).abs() < 0.02,
+            "mean radial velocity {mean} vs {exact}"
+        );
+        let spread = ur.iter().map(|v| (v - mean).abs()).fold(0.0, f64::max);
+        assert!(
+            spread < 0.1 * exact.abs(),
+            "radial velocities spread {spread}"
+        );
+        assert!(tangential < 0.05 * exact.abs(), "tangential {tangential}");
+    }
+}
+
+/// A straight filament along x, `n` particles spaced `s`, radius `r`.
+fn filament(n: usize, s: f64, r: f64) -> Particles {
+    let mut p = Particles::new();
+    for i in 0..n {
+        p.push(ParticleInit {
+            x: Vector3::new(i as f64 * s, 0.0, 0.0),
+            u: Vector3::zeros(),
+            m: 1e-6,
+            r,
+            codim: Codim::Filament,
+        });
+    }
+    p
+}
+
+/// Bud tension pulls each end of a straight filament inwards with `σ S_b / r = σ π r` (N);
+/// the straight interior feels no curvature force.
+#[test]
+fn bud_tension_pulls_filament_ends_inwards() {
+    let (s, r, sigma) = (1e-3, 2e-4, 0.05);
+    let p = filament(20, s, r);
+    let params = SurfaceParams {
+        sigma,
+        h: 3.0 * s,
+        dt: 1e-3,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: true,
+    };
+    let sys = surface_tension::build(&p, &params).expect("build");
+    let f = &sys.fbar;
+    let bud = sigma * std::f64::consts::PI * r;
+    assert!((f[0].x - bud).abs() < 1e-9 * bud, "first end {:?}", f[0]);
+    assert!((f[19].x + bud).abs() < 1e-9 * bud, "last end {:?}", f[19]);
+    for fi in &f[3..17] {
+        assert!(fi.norm() < 1e-6 * bud, "interior force {fi:?}");
+    }
+    let off = SurfaceParams {
+        bud_tension: false,
+        ..params
+    };
+    let sys = surface_tension::build(&p, &off).expect("build");
+    assert!(
+        sys.fbar[0].norm() < 1e-3 * bud,
+        "without bud tension: {:?}",
+        sys.fbar[0]
+    );
+}
+
+/// Rim tension on a flat sheet's straight edge: each rim particle is pulled into the sheet
+/// (−y here) with `σ S_r / r = 2σ l_p` (N), `l_p` its tube length (= the spacing).
+#[test]
+fn rim_tension_pulls_the_edge_into_the_sheet() {
+    let (s, r, sigma) = (1e-3, 2e-4, 0.05);
+    let mut p = Particles::new();
+    // Sheet in the plane z = 0 for y < 0, rim along y = 0.
+    for i in 0..30 {
+        for j in 1..8 {
+            p.push(ParticleInit {
+                x: Vector3::new(i as f64 * s, -(j as f64) * s, 0.0),
+                u: Vector3::zeros(),
+                m: 1e-7,
+                r,
+                codim: Codim::Sheet,
+            });
+        }
+        p.push(ParticleInit {
+            x: Vector3::new(i as f64 * s, 0.0, 0.0),
+            u: Vector3::zeros(),
+            m: 1e-7,
+            r,
+            codim: Codim::Filament,
+        });
+    }
+    let params = SurfaceParams {
+        sigma,
+        h: 2.5 * s,
+        dt: 1e-3,
+        basis: BasisKind::Quadratic,
+        rim_tension: true,
+        bud_tension: false,
+    };
+    let sys = surface_tension::build(&p, &params).expect("build");
+    let expect = 2.0 * sigma * s;
+    let mut checked = 0;
+    for (k, &i) in sys.rows.iter().enumerate() {
+        let x = p.x[i].x;
+        if p.codim[i] == Codim::Filament && x > 3.0 * s && x < 26.0 * s {
+            let f = sys.fbar[k];
+            assert!(
+                (f.y + expect).abs() < 0.02 * expect && f.x.abs() < 0.02 * expect,
+                "rim force {f:?}, expected −{expect} along y"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 15);
+}
+
+/// The coupled solve is equal and opposite: the grid's momentum change plus the particles'
+/// equals the applied impulse `Δt Σ f̄ + Σ L̄ u` (pressure forces telescope to zero around a
+/// droplet that touches no wall), to the solver's tolerance.
+#[test]
+fn coupled_solve_conserves_momentum() {
+    let p = DropletParams {
+        resolution: 16,
+        epsilon: 0.0,
+        duration: 0.003,
+        ..DropletParams::default()
+    };
+    let sc = p.scene().expect("scene");
+    let sim = Simulation::new(sc).expect("sim");
+    let parts = &sim.state.particles;
+    let sp = SurfaceParams {
+        sigma: 0.03,
+        h: sim.grid.dx,
+        dt: p.dt,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: false,
+    };
+    let sys = surface_tension::build(parts, &sp).expect("build");
+    let vol: Vec<Vector3<f64>> = (0..parts.len())
+        .filter(|&i| parts.codim[i] == Codim::Volume)
+        .map(|i| parts.x[i])
+        .collect();
+    let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| parts.x[i]).collect();
+    // A non-trivial u** and v**: a swirl, so every block of the system is exercised.
+    let swirl =
+        |x: &Vector3<f64>| Vector3::new(-(x.y - 0.0256), x.x - 0.0256, 0.3 * (x.x - 0.0256));
+    let mut us: Vec<Vector3<f64>> = xs.iter().map(swirl).collect();
+    let u0 = us.clone();
+    let mut grid = MacGrid::new(sim.grid.n, sim.grid.dx, sim.grid.origin);
+    let dom = Domain::new(&grid, &vol, None);
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = grid.face_index(a, i, j, k);
+                    grid.u[a][f] = swirl(&grid.face_position(a, i, j, k))[a];
+                }
+            }
+        }
+    }
+    let v0 = grid.u.clone();
+    let mut c = Coupling::new(&sys, &xs, &mut us);
+    solve_coupled(
+        &mut grid,
+        &dom,
+        None,
+        &mut c,
+        1000.0,
+        p.dt,
+        "bicgstab-ilu0",
+        1e-12,
+    )
+    .expect("solve");
+    assert!(c.constraint_faces > 100);
+    let mf = 1000.0 * grid.dx.powi(3);
+    let mut dp = Vector3::zeros();
+    for a in 0..3 {
+        for (v, w) in grid.u[a].iter().zip(&v0[a]) {
+            dp[a] += mf * (v - w);
+        }
+    }
+    let mut lu = Vector3::zeros();
+    for k in 0..sys.rows.len() {
+        let (cols, vals) = sys.lbar.row(k);
+        for (&q, &w) in cols.iter().zip(vals) {
+            lu += w * us[q as usize];
+        }
+    }
+    let mut ext = lu;
+    for k in 0..sys.rows.len() {
+        dp += sys.mass[k] * (us[k] - u0[k]);
+        ext += p.dt * sys.fbar[k];
+    }
+    let scale: f64 = sys.fbar.iter().map(|f| f.norm()).sum::<f64>() * p.dt;
+    println!("Δmomentum {dp:?}, impulse {ext:?}, scale {scale:.3e}");
+    assert!((dp - ext).norm() < 1e-6 * scale, "{dp:?} vs {ext:?}");
+}
+
+/// Young–Laplace: a resting droplet's interior pressure is 2σ/R within 3%, and the spurious
+/// currents at the end stay below half the capillary velocity scale √(σ/(ρR)) ≈ 0.048 m/s
+/// (measured 0.013 m/s at this resolution: see docs/validation.md).
+#[test]
+fn young_laplace_pressure_within_3_percent() {
+    let p = DropletParams {
+        resolution: 24,
+        duration: 0.3,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let r = droplet::young_laplace(&p).expect("run");
+    println!(
+        "pressure {:.4} Pa vs {:.4} Pa ({:+.2}%), spurious speed max {:.3e}, final {:.3e} m/s",
+        r.measured_pa,
+        r.expected_pa,
+        100.0 * r.relative_error,
+        r.max_spurious_speed,
+        r.final_max_speed
+    );
+    assert!(r.relative_error.abs() < 0.03, "{r:?}");
+    assert!(r.final_max_speed < 0.5 * (0.03f64 / (1000.0 * 0.0128)).sqrt());
+}
+
+/// On a droplet's skin (concentric-shell sampling) the surface-tension force per unit area is
+/// the Young–Laplace traction `−2σ/R n` everywhere, poles included: normal part within 5% in
+/// every band of polar angle, tangential part below 5% of it.
+#[test]
+fn skin_traction_is_uniform_over_the_sphere() {
+    let p = DropletParams {
+        resolution: 24,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let sim = p.simulation().expect("sim");
+    let parts = &sim.state.particles;
+    let sp = SurfaceParams {
+        sigma: p.sigma,
+        h: sim.grid.dx,
+        dt: p.dt,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: false,
+    };
+    let sys = surface_tension::build(parts, &sp).expect("build");
+    let c = Vector3::repeat(2.0 * p.radius);
+    let mut bands = [(0.0, 0.0, 0.0, 0usize); 6];
+    for k in 0..sys.rows.len() {
+        let d = parts.x[sys.rows[k]] - c;
+        let n = d.normalize();
+        let expect = 2.0 * p.sigma / d.norm();
+        let t = sys.fbar[k] / sys.areas[k].surface;
+        let b = ((n.z.acos() / std::f64::consts::PI) * 6.0).min(5.0) as usize;
+        bands[b].0 += -t.dot(&n) / expect;
+        bands[b].1 += (t - n * t.dot(&n)).norm() / expect;
+        bands[b].2 += sys.areas[k].surface;
+        bands[b].3 += 1;
+    }
+    for (b, (nrm, tan, area, count)) in bands.iter().enumerate() {
+        let (nrm, tan) = (nrm / *count as f64, tan / *count as f64);
+        println!("band {b}: {count} particles, normal traction / (2σ/R) {nrm:.4}, tangential {tan:.4}, area {area:.4e}");
+        assert!(
+            (nrm - 1.0).abs() < 0.05 && tan < 0.05,
+            "band {b}: {nrm} {tan}"
+        );
+    }
+}
+
+/// The period estimator recovers a known damped oscillation over a drift.
+#[test]
+fn period_fit_recovers_a_damped_drifting_oscillation() {
+    let (t0, gamma) = (0.587, 0.8);
+    let w = std::f64::consts::TAU / t0;
+    let signal: Vec<(f64, f64)> = (0..=300)
+        .map(|i| {
+            let t = i as f64 * 0.003;
+            (
+                t,
+                5e-6 * (-gamma * t).exp() * (w * t + 0.3).cos() - 2e-6 * t + 1e-7,
+            )
+        })
+        .collect();
+    let (period, loss) = droplet::analyse(&signal);
+    let period = period.expect("period");
+    let loss = loss.expect("loss");
+    let exact_loss = 1.0 - (-gamma * t0).exp();
+    assert!((period - t0).abs() < 1e-4 * t0, "period {period}");
+    assert!(
+        (loss - exact_loss).abs() < 1e-3,
+        "loss {loss} vs {exact_loss}"
+    );
+}
+
+fn finite(sim: &Simulation) -> bool {
+    let p = &sim.state.particles;
+    p.x.iter()
+        .chain(&p.u)
+        .all(|v| v.iter().all(|c| c.is_finite()))
+}
+
+/// Run a droplet validation for its duration; return (final pressure error, final max speed).
+fn hard_droplet(p: &DropletParams) -> (f64, f64) {
+    let r = droplet::young_laplace(p).expect("the step is stable, so no error is expected");
+    println!(
+        "σ {} Δt {} res {}: pressure {:.4} vs {:.4} Pa ({:+.2}%), max speed {:.3e}, final {:.3e}",
+        p.sigma,
+        p.dt,
+        p.resolution,
+        r.measured_pa,
+        r.expected_pa,
+        100.0 * r.relative_error,
+        r.max_spurious_speed,
+        r.final_max_speed
+    );
+    assert!(r.measured_pa.is_finite() && r.max_spurious_speed.is_finite());
+    (r.relative_error, r.final_max_speed)
+}
+
+/// σ × 100 (3 N/m) at the paper's Δt: the capillary step limit √(ρΔx³/(2πσ)) = 3.7e-4 s is
+/// exceeded 8×, yet the semi-implicit step stays bounded: pressure within 5% of 2σ/R and the
+/// largest speed below the capillary scale √(σ/(ρR)) = 0.48 m/s after 30 steps.
+#[test]
+fn hundredfold_surface_tension_stays_bounded() {
+    let p = DropletParams {
+        resolution: 16,
+        sigma: 3.0,
+        duration: 0.09,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let (err, speed) = hard_droplet(&p);
+    assert!(err.abs() < 0.05, "pressure error {err}");
+    assert!(speed < (3.0f64 / (1000.0 * 0.0128)).sqrt(), "speed {speed}");
+}
+
+/// Δt × 4 (0.012 s) for 30 steps: bounded, pressure within 5%.
+#[test]
+fn fourfold_time_step_stays_bounded() {
+    let p = DropletParams {
+        resolution: 16,
+        dt: 0.012,
+        duration: 0.36,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let (err, speed) = hard_droplet(&p);
+    assert!(err.abs() < 0.05, "pressure error {err}");
+    assert!(
+        speed < 0.2 * (0.03f64 / (1000.0 * 0.0128)).sqrt(),
+        "speed {speed}"
+    );
+}
+
+/// A droplet only two cells across (R = Δx): few constraint faces, a coarse skin. It must
+/// stay finite; its volume is not asked to be right.
+#[test]
+fn droplet_two_cells_across_stays_finite() {
+    let p = DropletParams {
+        resolution: 4,
+        duration: 0.09,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let mut sim = p.simulation().expect("sim");
+    for _ in 0..30 {
+        match sim.step() {
+            Ok(st) => assert!(st.kinetic_energy.is_finite()),
+            Err(e) => panic!("a typed error is allowed only with a reason: {e}"),
+        }
+        assert!(finite(&sim));
+    }
+    let vmax = sim
+        .state
+        .particles
+        .u
+        .iter()
+        .map(|u| u.norm())
+        .fold(0.0, f64::max);
+    println!("two-cell droplet: max speed after 30 steps {vmax:.3e} m/s");
+    assert!(vmax < 0.5, "speed {vmax}");
+}
+
+/// Coincident skin particles (every tenth one duplicated at the same place): areas, curvature
+/// and the coupled step stay finite.
+#[test]
+fn coincident_skin_particles_stay_finite() {
+    let p = DropletParams {
+        resolution: 16,
+        duration: 0.015,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let mut sim = p.simulation().expect("sim");
+    let parts = &mut sim.state.particles;
+    let skin: Vec<usize> = (0..parts.len())
+        .filter(|&i| parts.codim[i] == Codim::Sheet)
+        .step_by(10)
+        .collect();
+    for &i in &skin {
+        parts.push(ParticleInit {
+            x: parts.x[i],
+            u: parts.u[i],
+            m: parts.m[i],
+            r: parts.r[i],
+            codim: Codim::Sheet,
+        });
+    }
+    let sp = SurfaceParams {
+        sigma: p.sigma,
+        h: sim.grid.dx,
+        dt: p.dt,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: false,
+    };
+    let sys = surface_tension::build(&sim.state.particles, &sp).expect("build");
+    assert!(sys.fbar.iter().all(|f| f.iter().all(|c| c.is_finite())));
+    assert!(sys
+        .areas
+        .iter()
+        .all(|a| a.surface.is_finite() && a.surface >= 0.0));
+    for _ in 0..5 {
+        sim.step().expect("step");
+        assert!(finite(&sim));
+    }
+}
+
+/// `codim run --dump-system STEP` writes the coupled system of that step; read back, the
+/// solution solves it (relative residual at the solver's tolerance) and the blocks add up.
+#[test]
+fn dump_system_writes_a_solvable_matrix_market_system() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = DropletParams {
+        resolution: 12,
+        duration: 0.009,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let sc = p.scene().expect("scene");
+    let file = dir.path().join("drop.toml");
+    std::fs::write(&file, toml::to_string(&sc).expect("serialise")).expect("write");
+    let out = dir.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_codim"))
+        .args(["run", file.to_str().unwrap_or_default(), "--out"])
+        .arg(&out)
+        .args(["--dump-system", "2"])
+        .output()
+        .expect("run codim");
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let sys = out.join("system-2");
+    let a = codim::io::mtx::read_matrix(&sys.join("matrix.mtx")).expect("matrix");
+    let b = codim::io::mtx::read_vector(&sys.join("rhs.mtx")).expect("rhs");
+    let x = codim::io::mtx::read_vector(&sys.join("solution.mtx")).expect("solution");
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sys.join("layout.json")).expect("layout"))
+            .expect("json");
+    let blocks = layout["blocks"].as_array().expect("blocks");
+    let total: u64 = blocks.iter().map(|b| b["len"].as_u64().unwrap_or(0)).sum();
+    assert_eq!(total as usize, a.rows());
+    assert_eq!(a.rows(), b.len());
+    assert!(blocks.iter().all(|b| b["len"].as_u64().unwrap_or(0) > 0));
+    let mut r = b.clone();
+    for (&v, (i, j)) in a.iter() {
+        r[i] -= v * x[j];
+    }
+    let rel =
+        r.iter().map(|v| v * v).sum::<f64>().sqrt() / b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    println!(
+        "dumped {} × {} ({} nonzeros), residual {rel:.2e}",
+        a.rows(),
+        a.cols(),
+        a.nnz()
+    );
+    assert!(rel < 1e-8, "residual {rel}");
+    // A scene without surface tension has no coupled system: a clear error, nothing run.
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_codim"))
+        .args(["run", "dam-break", "--out"])
+        .arg(dir.path().join("none"))
+        .args(["--dump-system", "1"])
+        .output()
+        .expect("run codim");
+    assert!(!st.status.success());
+    assert!(String::from_utf8_lossy(&st.stderr).contains("surface-tension"));
+}
