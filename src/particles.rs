@@ -125,6 +125,21 @@ impl Particles {
         }
     }
 
+    /// The particles `rows` (indices into `self`), in that order, as a new set.
+    pub fn select(&self, rows: &[usize]) -> Self {
+        Self {
+            x: rows.iter().map(|&i| self.x[i]).collect(),
+            u: rows.iter().map(|&i| self.u[i]).collect(),
+            m: rows.iter().map(|&i| self.m[i]).collect(),
+            r: rows.iter().map(|&i| self.r[i]).collect(),
+            area: rows.iter().map(|&i| self.area[i]).collect(),
+            codim: rows.iter().map(|&i| self.codim[i]).collect(),
+            normal: rows.iter().map(|&i| self.normal[i]).collect(),
+            thickness: rows.iter().map(|&i| self.thickness[i]).collect(),
+            fixed: rows.iter().map(|&i| self.fixed[i]).collect(),
+        }
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.x.len()

@@ -20,6 +20,21 @@ enum Which {
     YoungLaplace(DropletArgs),
     /// A droplet with an l = 2 perturbation: oscillation period against Rayleigh's.
     RayleighOscillation(DropletArgs),
+    /// The paper's droplet-collision scene: mass, merging, final shape against a sphere.
+    DropletCollision(CollisionArgs),
+}
+
+#[derive(Args)]
+struct CollisionArgs {
+    /// Cells across the domain (the paper's 64).
+    #[arg(long, default_value_t = 32)]
+    resolution: usize,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 2.0)]
+    duration: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -57,6 +72,10 @@ struct DropletArgs {
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Also draw the deformation signal beside the exact period into this PNG
+    /// (rayleigh-oscillation).
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
 }
 
 impl DropletArgs {
@@ -115,6 +134,28 @@ struct SphereArgs {
 
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
+        Which::DropletCollision(c) => {
+            let r = droplet::collision(c.resolution, c.duration)?;
+            if c.json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "droplet-collision: {} cells across, {} s, {} particles, {:.3} s per step",
+                    r.resolution, r.duration, r.particles, r.seconds_per_step
+                );
+                println!("  mass change {:.3e} (relative)", r.mass_change);
+                println!("  pieces at the end: {}", r.pieces);
+                println!(
+                    "  end shape: second-moment anisotropy {:.2}%, skin radius spread {:.2}%",
+                    100.0 * r.anisotropy,
+                    100.0 * r.skin_radius_spread
+                );
+                for (t, a, s) in &r.history {
+                    println!("    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%", 100.0 * a, 100.0 * s);
+                }
+            }
+            Ok(())
+        }
         Which::YoungLaplace(d) => {
             let r = droplet::young_laplace(&d.params(0.15))?;
             if d.json {
@@ -140,6 +181,33 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         }
         Which::RayleighOscillation(d) => {
             let r = droplet::rayleigh(&d.params(0.9))?;
+            if let Some(png) = &d.plot {
+                let d0 = r.signal.first().map_or(0.0, |s| s.1);
+                let w = std::f64::consts::TAU / r.expected_period;
+                let exact: Vec<(f64, f64)> = r
+                    .signal
+                    .iter()
+                    .map(|&(t, _)| (t, d0 * (w * t).cos()))
+                    .collect();
+                codim::viz::plot::plot_lines(
+                    png,
+                    &format!(
+                        "Rayleigh l = 2 oscillation: {} cells across, sampling {}, dt {} s",
+                        r.params.resolution, r.params.sampling, r.params.dt
+                    ),
+                    "time (s)",
+                    "d = <x²> − (<y²> + <z²>)/2 (m²)",
+                    &[
+                        ("simulated", r.signal.clone(), codim::viz::plot::RGBColor(200, 60, 40)),
+                        (
+                            "undamped, exact period 2π/√(8σ/ρR³)",
+                            exact,
+                            codim::viz::plot::RGBColor(40, 90, 200),
+                        ),
+                    ],
+                )
+                .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+            }
             if d.json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {

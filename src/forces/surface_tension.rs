@@ -159,7 +159,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     let curvature = st.mean_curvature_vectors(&s.x);
     // Rim: a codim-2 particle with a codim-1 neighbour within h.
     let cloud_nb = crate::neighbors::CellGrid::new(&s.x, params.h);
-    let mut rim = vec![false; p.len()];
+    let mut rim = vec![false; n];
     let mut rim_dir = vec![Vector3::zeros(); n];
     let mut bud_dir = vec![Vector3::zeros(); n];
     {
@@ -178,7 +178,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
                 .filter(|&j| s.codim[j] == Codim::Sheet)
                 .collect();
             if !sheet.is_empty() {
-                rim[rows[i]] = true;
+                rim[i] = true;
                 let c = sheet.iter().map(|&j| s.x[j]).sum::<Vector3<f64>>() / sheet.len() as f64;
                 let d = c - s.x[i];
                 let d = d - t * t.dot(&d);
@@ -200,8 +200,9 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
             }
         }
     }
-    let areas_all = control_areas(p, params.h, &rim);
-    let areas: Vec<Areas> = rows.iter().map(|&i| areas_all[i]).collect();
+    // Areas need only the codim-1/2 particles (a volume's codim-0 ones would crowd every
+    // neighbourhood query: 27.5k skin among 221k particles in the droplet collision).
+    let areas = control_areas(&p.select(&rows), params.h, &rim);
     let sigma = params.sigma;
     let fbar: Vec<Vector3<f64>> = (0..n)
         .map(|i| {

@@ -375,3 +375,129 @@ fn golden(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     }
     0.5 * (a + b)
 }
+
+/// Droplet-collision result (the paper's scene, possibly at a coarser grid).
+#[derive(Debug, Clone, Serialize)]
+pub struct Collision {
+    /// Cells across the domain.
+    pub resolution: usize,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Particles.
+    pub particles: usize,
+    /// `(Σm_end − Σm_start)/Σm_start` (no particle is created or removed: 0 exactly).
+    pub mass_change: f64,
+    /// Number of connected pieces at the end (particles closer than `2s` joined): 1 when the
+    /// cubes merged.
+    pub pieces: usize,
+    /// Anisotropy of the end shape: `max_i |λ_i / mean(λ) − 1|` over the eigenvalues of the
+    /// second-moment tensor of all particles (0 for a ball; 0.2 for the initial pair of cubes
+    /// is typical).
+    pub anisotropy: f64,
+    /// Spread of the skin's distance from the centre of mass at the end, std/mean (0 for a
+    /// sphere).
+    pub skin_radius_spread: f64,
+    /// `(anisotropy, skin spread)` samples over time `(t, a, s)`.
+    pub history: Vec<(f64, f64, f64)>,
+    /// Mean wall seconds per step.
+    pub seconds_per_step: f64,
+}
+
+fn shape(p: &crate::particles::Particles) -> (f64, f64) {
+    let mt: f64 = p.m.iter().sum();
+    let c = p.x.iter().zip(&p.m).map(|(x, m)| x * *m).sum::<Vector3<f64>>() / mt;
+    let mut t = nalgebra::Matrix3::zeros();
+    for (x, m) in p.x.iter().zip(&p.m) {
+        let d = x - c;
+        t += *m * d * d.transpose();
+    }
+    let ev = t.symmetric_eigenvalues();
+    let mean = ev.mean();
+    let aniso = ev.iter().map(|l| (l / mean - 1.0).abs()).fold(0.0, f64::max);
+    let r: Vec<f64> = (0..p.len())
+        .filter(|&i| p.codim[i] == crate::particles::Codim::Sheet)
+        .map(|i| (p.x[i] - c).norm())
+        .collect();
+    let spread = if r.is_empty() {
+        0.0
+    } else {
+        let m = r.iter().sum::<f64>() / r.len() as f64;
+        (r.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / r.len() as f64).sqrt() / m
+    };
+    (aniso, spread)
+}
+
+/// Connected pieces of `x` with links shorter than `link` (m).
+fn pieces(x: &[Vector3<f64>], link: f64) -> usize {
+    use crate::neighbors::{CellGrid, NeighborSearch};
+    let g = CellGrid::new(x, link);
+    let mut seen = vec![false; x.len()];
+    let mut count = 0;
+    let mut stack = Vec::new();
+    let mut nb = Vec::new();
+    for s in 0..x.len() {
+        if seen[s] {
+            continue;
+        }
+        count += 1;
+        seen[s] = true;
+        stack.push(s);
+        while let Some(i) = stack.pop() {
+            nb.clear();
+            g.within(&x[i], link, &mut nb);
+            for &j in &nb {
+                if !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    count
+}
+
+/// Run the built-in droplet-collision scene with `resolution` cells across (the paper's 64)
+/// for `duration` seconds.
+///
+/// # Errors
+/// [`RunError`] when the scene is invalid or a step fails.
+pub fn collision(resolution: usize, duration: f64) -> Result<Collision, RunError> {
+    let text = scene::BUILTIN
+        .iter()
+        .find(|(f, _)| *f == "droplet-collision.toml")
+        .map(|(_, t)| *t)
+        .ok_or_else(|| SceneError::Io {
+            path: "droplet-collision.toml".into(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "not built in"),
+        })?;
+    let mut sc = scene::parse(text, "<built-in droplet-collision.toml>")?;
+    sc.domain.resolution = Some(resolution);
+    sc.domain.cell_size = None;
+    sc.time.duration = duration;
+    let mut sim = Simulation::new(sc)?;
+    let m0: f64 = sim.state.particles.m.iter().sum();
+    let steps = sim.scene.total_steps();
+    let every = (steps / 40).max(1);
+    let clock = std::time::Instant::now();
+    let mut history = Vec::new();
+    for k in 0..steps {
+        sim.step()?;
+        if k % every == 0 || k + 1 == steps {
+            let (a, s) = shape(&sim.state.particles);
+            history.push((sim.time(), a, s));
+        }
+    }
+    let p = &sim.state.particles;
+    let (anisotropy, skin_radius_spread) = shape(p);
+    Ok(Collision {
+        resolution,
+        duration,
+        particles: p.len(),
+        mass_change: (p.m.iter().sum::<f64>() - m0) / m0,
+        pieces: pieces(&p.x, 2.0 * sim.spacing),
+        anisotropy,
+        skin_radius_spread,
+        history,
+        seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
+    })
+}

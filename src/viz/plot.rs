@@ -2,6 +2,7 @@
 //! codimension against simulated time.
 
 use plotters::prelude::*;
+pub use plotters::style::RGBColor;
 use std::path::Path;
 
 /// The series read from `stats.jsonl`.
@@ -157,4 +158,58 @@ pub fn plot(series: &Series, out: &Path, title: &str) -> Result<(), String> {
     draw(&panels[2], "particles per codimension", "count", &lines)?;
     root.present().map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// A line series for [`plot_lines`]: name, `(x, y)` points, colour.
+pub type Line<'a> = (&'a str, Vec<(f64, f64)>, RGBColor);
+
+/// One panel of line series (e.g. a validation's signal beside its exact answer) into a PNG.
+///
+/// # Errors
+/// A message from the drawing backend, or no points.
+pub fn plot_lines(
+    out: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    lines: &[Line<'_>],
+) -> Result<(), String> {
+    let xs: Vec<f64> = lines.iter().flat_map(|l| l.1.iter().map(|p| p.0)).collect();
+    let ys: Vec<f64> = lines.iter().flat_map(|l| l.1.iter().map(|p| p.1)).collect();
+    if xs.is_empty() {
+        return Err("nothing to plot".into());
+    }
+    let (x0, x1) = range(&xs);
+    let (y0, y1) = range(&ys);
+    let root = BitMapBackend::new(out, (1000, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (name, pts, colour) in lines {
+        let c = *colour;
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
 }

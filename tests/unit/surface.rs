@@ -552,3 +552,57 @@ fn dump_system_writes_a_solvable_matrix_market_system() {
     assert!(!st.status.success());
     assert!(String::from_utf8_lossy(&st.stderr).contains("surface-tension"));
 }
+
+/// On an ellipsoidal droplet skin (semi-axes `R(1 + ε)`, `R(1 − ε/2)`, ε = 0.2) the MLS
+/// mean curvature follows the exact one: the slope of a least-squares line of MLS against
+/// exact curvature is 1 within 5%, so the restoring force of an `l = 2` mode is not weakened.
+#[test]
+fn skin_curvature_follows_an_ellipsoid() {
+    let eps = 0.2;
+    let p = DropletParams {
+        resolution: 24,
+        epsilon: eps,
+        ..DropletParams::default()
+    };
+    let sim = p.simulation().expect("sim");
+    let parts = &sim.state.particles;
+    let sp = SurfaceParams {
+        sigma: p.sigma,
+        h: sim.grid.dx,
+        dt: p.dt,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: false,
+    };
+    let sys = surface_tension::build(parts, &sp).expect("build");
+    let c = Vector3::repeat(2.0 * p.radius);
+    // The skin shell's radius (outermost shell of the sphere emitter), stretched.
+    let r0 = sys
+        .rows
+        .iter()
+        .map(|&i| {
+            let d = parts.x[i] - c;
+            let q = Vector3::new(d.x / (1.0 + eps), d.y / (1.0 - 0.5 * eps), d.z / (1.0 - 0.5 * eps));
+            q.norm()
+        })
+        .sum::<f64>()
+        / sys.rows.len() as f64;
+    let ax = Vector3::new(r0 * (1.0 + eps), r0 * (1.0 - 0.5 * eps), r0 * (1.0 - 0.5 * eps));
+    let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (k, &i) in sys.rows.iter().enumerate() {
+        let d = parts.x[i] - c;
+        let g = Vector3::new(2.0 * d.x / (ax.x * ax.x), 2.0 * d.y / (ax.y * ax.y), 2.0 * d.z / (ax.z * ax.z));
+        let hd = Vector3::new(2.0 / (ax.x * ax.x), 2.0 / (ax.y * ax.y), 2.0 / (ax.z * ax.z));
+        let gn = g.norm();
+        let exact = (gn * gn * hd.sum() - g.component_mul(&g).dot(&hd)) / gn.powi(3);
+        let mls = -sys.curvature[k].dot(&(g / gn));
+        sx += exact;
+        sy += mls;
+        sxx += exact * exact;
+        sxy += exact * mls;
+        n += 1.0;
+    }
+    let slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    println!("MLS vs exact mean curvature: slope {slope:.4}, means {:.3} vs {:.3}", sy / n, sx / n);
+    assert!((slope - 1.0).abs() < 0.05, "slope {slope}");
+}
