@@ -25,28 +25,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let res = if short { vec![8] } else { vec![16, 24, 32] };
     println!("## Young–Laplace (0.3 s at rest; pressure within R/2 of the centre)\n");
-    println!("| cells across | R / Δx | particles | pressure error | final max speed (m/s) | s/step |");
-    println!("|---|---|---|---|---|---|");
-    for &r in &res {
+    println!("| cells across | R / Δx | free surface | particles | pressure error | final max speed (m/s) | s/step |");
+    println!("|---|---|---|---|---|---|---|");
+    for (&r, ghost) in res.iter().flat_map(|r| [(r, true), (r, false)]) {
         let p = DropletParams {
             resolution: r,
             epsilon: 0.0,
             duration: if short { 0.03 } else { 0.3 },
+            ghost_fluid: ghost,
             ..base.clone()
         };
         let y = droplet::young_laplace(&p)?;
         println!(
-            "| {r} | {:.0} | {} | {:+.2}% | {:.2e} | {:.3} |",
+            "| {r} | {:.0} | {} | {} | {:+.2}% | {:.2e} | {:.3} |",
             r as f64 / 4.0,
+            if ghost { "ghost fluid" } else { "cell" },
             y.particles,
             100.0 * y.relative_error,
             y.final_max_speed,
             y.seconds_per_step
         );
     }
-    println!("\n## Rayleigh oscillation ({} s; exact period {:.4} s)\n", base.duration, base.rayleigh_period());
-    println!("| cells across | Δt (s) | tolerance | transfer | particles | period | period error | amplitude lost / period | volume drift | s/step |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "\n## Rayleigh oscillation ({} s; exact period {:.4} s)\n",
+        base.duration,
+        base.rayleigh_period()
+    );
+    println!("| cells across | Δt (s) | tolerance | transfer | free surface | particles | period | period error | amplitude lost / period | volume drift | s/step |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     // 32 cells across costs 0.7 s/step here (300 steps): run it alone with
     // `codim validate rayleigh-oscillation --resolution 32`.
     let mut cases: Vec<DropletParams> = res
@@ -70,10 +76,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cases.push(at(&|p| p.dt = 0.006));
     cases.push(at(&|p| p.tolerance = 1e-6));
     cases.push(at(&|p| p.transfer = "apic".into()));
+    cases.push(at(&|p| p.ghost_fluid = false));
     for p in &cases {
-        let r = droplet::rayleigh(p)?;
+        let fs = if p.ghost_fluid { "ghost fluid" } else { "cell" };
+        let r = match droplet::rayleigh(p) {
+            Ok(r) => r,
+            Err(e) => {
+                println!(
+                    "| {} | {} | {:.0e} | {} | {fs} | – | stopped: {e} | | | | |",
+                    p.resolution, p.dt, p.tolerance, p.transfer
+                );
+                continue;
+            }
+        };
         println!(
-            "| {} | {} | {:.0e} | {} | {} | {} | {} | {} | {:+.2}% | {:.3} |",
+            "| {} | {} | {:.0e} | {} | {fs} | {} | {} | {} | {} | {:+.2}% | {:.3} |",
             p.resolution,
             p.dt,
             p.tolerance,

@@ -27,7 +27,7 @@
 use crate::forces::surface_tension::SurfaceSystem;
 use crate::grid::projection::{divergence, CellLabel, Domain};
 use crate::grid::MacGrid;
-use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError, SolveInfo};
+use crate::solver::{CsrMatrix, SolveError, SolveInfo};
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -49,6 +49,12 @@ pub struct Coupling<'a> {
     pub pressure: Vec<f64>,
     /// Per subset particle: does any constraint face take part of its velocity?
     pub coupled: Vec<bool>,
+    /// Outward unit normals of a volume's skin (subset order; zero for others). When given,
+    /// faces between a fluid and an air cell place the free surface where the skin is
+    /// (ghost-fluid, Gibou et al. 2002): their pressure gradient is `1/θ` times steeper and
+    /// their mass `θ ρ Δx³`, `θ = φ_c / (φ_c − φ_a)` from the skin's signed distance `φ`
+    /// (clamped to [0.1, 1]).
+    pub skin_normals: Option<&'a [Vector3<f64>]>,
 }
 
 impl<'a> Coupling<'a> {
@@ -67,6 +73,7 @@ impl<'a> Coupling<'a> {
             constraint_faces: 0,
             pressure: Vec::new(),
             coupled: Vec::new(),
+            skin_normals: None,
         }
     }
 }
@@ -205,6 +212,15 @@ pub fn solve_coupled(
             e.1 /= sum;
         }
     }
+    // Ghost-fluid fractions on fluid–air faces (1 elsewhere, or without skin normals).
+    let mut ghost: [Vec<f64>; 3] = [
+        vec![1.0; grid.u[0].len()],
+        vec![1.0; grid.u[1].len()],
+        vec![1.0; grid.u[2].len()],
+    ];
+    if let Some(normals) = c.skin_normals {
+        ghost_fractions(grid, dom, c.x, normals, &mut ghost);
+    }
     let n = nc + nv + nf;
     let (qo, uo, mo) = (0, nc, nc + nv);
     let mut trip: Vec<(usize, usize, f64)> =
@@ -235,7 +251,8 @@ pub fn solve_coupled(
                         if t == 0.0 {
                             continue;
                         }
-                        diag += t / dx;
+                        let gdx = ghost[a][f] * dx;
+                        diag += t / gdx;
                         let nb = if up {
                             (idx[a] + 1 < nn[a]).then(|| {
                                 let mut q = idx;
@@ -251,7 +268,7 @@ pub fn solve_coupled(
                         };
                         if let Some(nb) = nb {
                             if cell_unknown[nb] != usize::MAX {
-                                trip.push((qo + row, qo + cell_unknown[nb], -t / dx));
+                                trip.push((qo + row, qo + cell_unknown[nb], -t / gdx));
                             }
                         }
                         let l = face_unknown[a][f];
@@ -265,7 +282,7 @@ pub fn solve_coupled(
         }
     }
     // Particle rows.
-    let mf = density * dx * dx * dx;
+    let mf0 = density * dx * dx * dx;
     let mut jt: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ns];
     for (l, row) in jrows.iter().enumerate() {
         for &(p, w) in row {
@@ -288,8 +305,9 @@ pub fn solve_coupled(
                 trip.push((r, uo + 3 * q as usize + a, v / m));
             }
             for &(l, w) in &jt[p] {
-                if faces[l].0 == a {
-                    trip.push((r, mo + l, -mf / m * w));
+                let (fa, ff) = faces[l];
+                if fa == a {
+                    trip.push((r, mo + l, -mf0 * ghost[fa][ff] / m * w));
                 }
             }
             rhs[r] = -dt * sys.fbar[p][a] / m - c.u[p][a];
@@ -299,11 +317,12 @@ pub fn solve_coupled(
     for (l, &(a, f)) in faces.iter().enumerate() {
         let r = mo + l;
         let (lo, hi) = grid.face_cells(a, face_ijk(grid, a, f));
+        let gdx = ghost[a][f] * dx;
         if let Some(hi) = hi.filter(|&h| cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + cell_unknown[hi], -1.0 / dx));
+            trip.push((r, qo + cell_unknown[hi], -1.0 / gdx));
         }
         if let Some(lo) = lo.filter(|&h| cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + cell_unknown[lo], 1.0 / dx));
+            trip.push((r, qo + cell_unknown[lo], 1.0 / gdx));
         }
         trip.push((r, r, 1.0));
         for &(p, w) in &jrows[l] {
@@ -312,20 +331,15 @@ pub fn solve_coupled(
         rhs[r] = -grid.u[a][f];
     }
     let matrix = CsrMatrix::from_triplets(n, n, &trip)?;
-    let mut s = by_name(
-        solver,
-        Params {
-            tol,
-            ..Params::default()
-        },
-    )?;
     let mut sol = vec![0.0; n];
     for p in 0..ns {
         for a in 0..3 {
             sol[uo + 3 * p + a] = c.u[p][a];
         }
     }
-    let info = s.solve_with_guess(&matrix, &rhs, &mut sol)?;
+    // A stagnating BiCGSTAB falls back to the direct LU (measured: at 24 cells across,
+    // BiCGSTAB-ILU(0) to 1e-6 stagnated at step 240 of a Rayleigh run).
+    let info = crate::solver::solve_with_fallback(solver, tol, &matrix, &rhs, &mut sol)?;
     // Apply: v = v** − G q + μ.
     let qv = |cell: Option<usize>| {
         cell.and_then(|cc| (cell_unknown[cc] != usize::MAX).then(|| sol[qo + cell_unknown[cc]]))
@@ -341,7 +355,7 @@ pub fn solve_coupled(
                         continue;
                     }
                     let (lo, hi) = grid.face_cells(a, [i, j, k]);
-                    grid.u[a][f] -= (qv(hi) - qv(lo)) / dx;
+                    grid.u[a][f] -= (qv(hi) - qv(lo)) / (ghost[a][f] * dx);
                     let l = face_unknown[a][f];
                     if l != usize::MAX {
                         grid.u[a][f] += sol[mo + l];
@@ -375,4 +389,76 @@ pub fn solve_coupled(
         });
     }
     Ok(info)
+}
+
+/// Ghost-fluid fractions `θ` of the faces between a fluid and an air cell, from the skin's
+/// signed distance `φ(x) = (x − x_p)·n_p` to the nearest skin particle `p` within `1.5 Δx`
+/// (m, > 0 outside the liquid). Faces without a skin particle near both cell centres keep 1.
+fn ghost_fractions(
+    grid: &MacGrid,
+    dom: &Domain,
+    xs: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    ghost: &mut [Vec<f64>; 3],
+) {
+    use crate::neighbors::{CellGrid, NeighborSearch};
+    let skin: Vec<usize> = (0..xs.len())
+        .filter(|&i| normals[i] != Vector3::zeros())
+        .collect();
+    if skin.is_empty() {
+        return;
+    }
+    let pts: Vec<Vector3<f64>> = skin.iter().map(|&i| xs[i]).collect();
+    let search = CellGrid::new(&pts, grid.dx);
+    let radius = 1.5 * grid.dx;
+    let mut nb = Vec::new();
+    let mut phi = |x: &Vector3<f64>| -> Option<f64> {
+        nb.clear();
+        search.within(x, radius, &mut nb);
+        let k = nb.iter().copied().min_by(|&a, &b| {
+            (pts[a] - x)
+                .norm_squared()
+                .total_cmp(&(pts[b] - x).norm_squared())
+        })?;
+        Some((x - pts[k]).dot(&normals[skin[k]]))
+    };
+    let centre = |cell: usize| {
+        let n = grid.n;
+        let (i, j, k) = (cell % n[0], (cell / n[0]) % n[1], cell / (n[0] * n[1]));
+        grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
+    };
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = grid.face_index(a, i, j, k);
+                    if dom.theta[a][f] == 0.0 {
+                        continue;
+                    }
+                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
+                    let (Some(lo), Some(hi)) = (lo, hi) else {
+                        continue;
+                    };
+                    let (fl, al) = (dom.label[lo], dom.label[hi]);
+                    let (liquid, air) = match (fl, al) {
+                        (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
+                        (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
+                        _ => continue,
+                    };
+                    let (Some(pl), Some(pa)) = (phi(&centre(liquid)), phi(&centre(air))) else {
+                        continue;
+                    };
+                    let t = if pl < 0.0 && pa > 0.0 {
+                        pl / (pl - pa)
+                    } else if pl >= 0.0 {
+                        0.0
+                    } else {
+                        1.0
+                    };
+                    ghost[a][f] = t.clamp(0.1, 1.0);
+                }
+            }
+        }
+    }
 }

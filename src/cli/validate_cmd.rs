@@ -22,6 +22,24 @@ enum Which {
     RayleighOscillation(DropletArgs),
     /// The paper's droplet-collision scene: mass, merging, final shape against a sphere.
     DropletCollision(CollisionArgs),
+    /// The paper's droplet-on-plane scene at one or more viscosities: height and spread.
+    DropletOnPlane(PlaneArgs),
+}
+
+#[derive(Args)]
+struct PlaneArgs {
+    /// Dynamic viscosities μ (Pa·s); the paper's are 1e-5, 5e-5, 2.5e-4.
+    #[arg(long, value_delimiter = ',', default_values_t = [1e-5, 5e-5, 2.5e-4])]
+    viscosity: Vec<f64>,
+    /// Cells across the domain (the paper's 64).
+    #[arg(long, default_value_t = 24)]
+    resolution: usize,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 0.3)]
+    duration: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -69,6 +87,9 @@ struct DropletArgs {
     /// Volume-correction stiffness κ (0 = off).
     #[arg(long, default_value_t = 1.0)]
     volume_correction: f64,
+    /// Put the free surface at the first air cell's centre instead of at the skin.
+    #[arg(long)]
+    cell_free_surface: bool,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -91,6 +112,7 @@ impl DropletArgs {
             tolerance: self.tolerance,
             transfer: self.transfer.clone(),
             volume_correction: self.volume_correction,
+            ghost_fluid: !self.cell_free_surface,
         }
     }
 }
@@ -134,6 +156,24 @@ struct SphereArgs {
 
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
+        Which::DropletOnPlane(a) => {
+            let mut all = Vec::new();
+            for &mu in &a.viscosity {
+                all.push(droplet::on_plane(mu, a.resolution, a.duration)?);
+            }
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&all)?);
+            } else {
+                for r in &all {
+                    let last = r.history.last().copied().unwrap_or_default();
+                    println!(
+                        "droplet-on-plane μ = {:.1e} Pa·s: {} cells across, {} particles, {:.3} s/step; at {:.3} s height {:.2} mm, contact spread {:.2} mm; mass change {:.1e}",
+                        r.viscosity, r.resolution, r.particles, r.seconds_per_step, last.0, 1e3 * last.1, 1e3 * last.2, r.mass_change
+                    );
+                }
+            }
+            Ok(())
+        }
         Which::DropletCollision(c) => {
             let r = droplet::collision(c.resolution, c.duration)?;
             if c.json {
@@ -151,7 +191,11 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                     100.0 * r.skin_radius_spread
                 );
                 for (t, a, s) in &r.history {
-                    println!("    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%", 100.0 * a, 100.0 * s);
+                    println!(
+                        "    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%",
+                        100.0 * a,
+                        100.0 * s
+                    );
                 }
             }
             Ok(())
@@ -198,7 +242,11 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                     "time (s)",
                     "d = <x²> − (<y²> + <z²>)/2 (m²)",
                     &[
-                        ("simulated", r.signal.clone(), codim::viz::plot::RGBColor(200, 60, 40)),
+                        (
+                            "simulated",
+                            r.signal.clone(),
+                            codim::viz::plot::RGBColor(200, 60, 40),
+                        ),
                         (
                             "undamped, exact period 2π/√(8σ/ρR³)",
                             exact,

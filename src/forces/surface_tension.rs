@@ -27,7 +27,7 @@ use crate::mls::{
 };
 use crate::neighbors::SearchKind;
 use crate::particles::{Codim, Particles};
-use crate::solver::{by_name, relative_residual, CsrMatrix, Params, SolveError, SolveInfo};
+use crate::solver::{CsrMatrix, SolveError, SolveInfo};
 use nalgebra::Vector3;
 
 /// Why a surface step cannot be taken.
@@ -78,6 +78,8 @@ pub struct SurfaceSystem {
     pub areas: Vec<Areas>,
     /// Mean-curvature vectors `L x` (1/m).
     pub curvature: Vec<Vector3<f64>>,
+    /// Fitted unit normals (codim 1) or tangents (codim 2), sign as the MLS frame's.
+    pub directions: Vec<Vector3<f64>>,
 }
 
 /// The codim-1/2 subset of `p`: global indices, ascending.
@@ -238,6 +240,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
         fbar,
         areas,
         curvature,
+        directions: st.directions(),
     })
 }
 
@@ -257,18 +260,8 @@ pub fn solve_film(
 ) -> Result<[SolveInfo; 3], SolveError> {
     let a = film_matrix(sys)?;
     let n = sys.rows.len();
-    let mut s = by_name(
-        solver,
-        Params {
-            tol,
-            ..Params::default()
-        },
-    )?;
     let mut out: [Vec<f64>; 3] = Default::default();
     let mut infos: [SolveInfo; 3] = Default::default();
-    let t0 = std::time::Instant::now();
-    s.setup(&a)?;
-    let setup = t0.elapsed().as_secs_f64();
     for c in 0..3 {
         let b: Vec<f64> = (0..n)
             .map(|i| {
@@ -279,15 +272,11 @@ pub fn solve_film(
                 }
             })
             .collect();
-        // The current velocity is the initial guess.
+        // The current velocity is the initial guess; a stagnating iterative solve falls
+        // back to the direct LU.
         let mut x: Vec<f64> = u.iter().map(|v| v[c]).collect();
-        let t1 = std::time::Instant::now();
-        let mut info = s.solve_prepared(&a, &b, &mut x)?;
-        info.solve_seconds = t1.elapsed().as_secs_f64();
-        info.setup_seconds = if c == 0 { setup } else { 0.0 };
-        info.residual = relative_residual(&a, &b, &x);
+        infos[c] = crate::solver::solve_with_fallback(solver, tol, &a, &b, &mut x)?;
         out[c] = x;
-        infos[c] = info;
     }
     for (i, v) in u.iter_mut().enumerate() {
         *v = Vector3::new(out[0][i], out[1][i], out[2][i]);
@@ -349,6 +338,7 @@ pub fn apply_viscosity(
         fbar: vec![Vector3::zeros(); rows.len()],
         areas: Vec::new(),
         curvature: Vec::new(),
+        directions: Vec::new(),
         lbar: vl,
         rows,
     };

@@ -199,6 +199,21 @@ pub struct Numerics {
     /// surface-tension solve, MLS viscosity). Default `bicgstab-ilu0`, the paper's.
     #[serde(default = "default_coupled_solver")]
     pub coupled_solver: String,
+    /// Where the coupled solve puts a volume's free surface: `ghost-fluid` (at the skin,
+    /// Gibou et al. 2002) or `cell` (at the first air cell's centre). Default `ghost-fluid`.
+    #[serde(default)]
+    pub free_surface: FreeSurface,
+}
+
+/// Free-surface treatment of the coupled pressure solve (see `docs/validation.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FreeSurface {
+    /// The pressure's zero at the skin (fractional gradient on fluid–air faces).
+    #[default]
+    GhostFluid,
+    /// The pressure's zero at the first air cell's centre.
+    Cell,
 }
 
 impl Default for Numerics {
@@ -213,6 +228,7 @@ impl Default for Numerics {
             sampling: default_sampling(),
             mls_basis: default_mls_basis(),
             coupled_solver: default_coupled_solver(),
+            free_surface: FreeSurface::default(),
         }
     }
 }

@@ -28,7 +28,7 @@ pub enum RunError {
     #[error(transparent)]
     Scene(#[from] SceneError),
     /// A linear solve failed (the step is not taken; the last frame and checkpoint stand).
-    #[error("step {step} (t = {time:.4} s) failed: {source}")]
+    #[error("step {step} (t = {time:.4} s) failed")]
     Solve {
         /// Step index.
         step: u64,
@@ -38,7 +38,7 @@ pub enum RunError {
         source: crate::solver::SolveError,
     },
     /// The codim-1/2 forces could not be built or solved (the step is not taken).
-    #[error("step {step} (t = {time:.4} s): {source}")]
+    #[error("step {step} (t = {time:.4} s): the codim-1/2 forces")]
     Surface {
         /// Step index.
         step: u64,
@@ -56,7 +56,7 @@ pub enum RunError {
         time: f64,
     },
     /// Output could not be written.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         /// The file or folder.
         path: String,
@@ -457,6 +457,11 @@ impl Simulation {
                 surface_tension::build(p, sp).map_err(|e| surface_fail(self.state.step, dt, e))?;
             for (k, &i) in sys.rows.iter().enumerate() {
                 p.area[i] = sys.areas[k].surface;
+                // Keep the normal's sign (outward for a volume's skin), take the fit's line.
+                let d = sys.directions[k];
+                if d != Vector3::zeros() {
+                    p.normal[i] = if d.dot(&p.normal[i]) < 0.0 { -d } else { d };
+                }
             }
             let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| p.x[i]).collect();
             let mut us: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| p.u[i]).collect();
@@ -490,7 +495,22 @@ impl Simulation {
                 let mut xv: Vec<Vector3<f64>> = vol.iter().map(|&i| p.x[i]).collect();
                 let mut uv: Vec<Vector3<f64>> = vol.iter().map(|&i| p.u[i]).collect();
                 let mv: Vec<f64> = vol.iter().map(|&i| p.m[i]).collect();
+                let skin_normals: Vec<Vector3<f64>> = sys
+                    .rows
+                    .iter()
+                    .map(|&i| {
+                        if p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 {
+                            p.normal[i]
+                        } else {
+                            Vector3::zeros()
+                        }
+                    })
+                    .collect();
                 let mut coupling = Coupling::new(&sys, &xs, &mut us);
+                if self.scene.numerics.free_surface == crate::scene::format::FreeSurface::GhostFluid
+                {
+                    coupling.skin_normals = Some(&skin_normals);
+                }
                 coupling.keep_system = self.dump_step == Some(self.state.step + 1);
                 let r = step_coupled(
                     &mut self.grid,

@@ -255,3 +255,43 @@ pub fn by_name(name: &str, params: Params) -> Result<Box<dyn LinearSolver>, Solv
         _ => Err(unknown()),
     }
 }
+
+/// Solve `a x = b` from the guess in `x` with the solver named `name` (see [`by_name`]) to
+/// relative tolerance `tol`; if that iterative solver breaks down, stagnates or runs out of
+/// iterations, solve again with the direct sparse LU (`direct`) from the same guess. The
+/// returned [`SolveInfo::solver`] then reads `"NAME → direct (fallback)"`. This is the
+/// documented fallback of the non-symmetric codim-1/2 systems.
+///
+/// # Errors
+/// The first solver's error when it is not one of those three, or the direct solve's error.
+pub fn solve_with_fallback(
+    name: &str,
+    tol: f64,
+    a: &CsrMatrix,
+    b: &[f64],
+    x: &mut [f64],
+) -> Result<SolveInfo, SolveError> {
+    let guess = x.to_vec();
+    let mut s = by_name(
+        name,
+        Params {
+            tol,
+            ..Params::default()
+        },
+    )?;
+    match s.solve_with_guess(a, b, x) {
+        Ok(info) => Ok(info),
+        Err(
+            SolveError::Stagnation { .. }
+            | SolveError::NotConverged { .. }
+            | SolveError::Breakdown { .. },
+        ) if !name.starts_with("direct") => {
+            x.copy_from_slice(&guess);
+            let mut d = by_name("direct", Params::default())?;
+            let mut info = d.solve_with_guess(a, b, x)?;
+            info.solver = format!("{name} → direct (fallback)");
+            Ok(info)
+        }
+        Err(e) => Err(e),
+    }
+}

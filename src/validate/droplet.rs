@@ -43,6 +43,8 @@ pub struct DropletParams {
     pub transfer: String,
     /// Volume-correction stiffness κ (0 = off). Default 1.
     pub volume_correction: f64,
+    /// Free surface at the skin (ghost fluid, default) or at the first air cell (`false`).
+    pub ghost_fluid: bool,
 }
 
 impl Default for DropletParams {
@@ -58,6 +60,7 @@ impl Default for DropletParams {
             tolerance: 1e-9,
             transfer: "flip".into(),
             volume_correction: 1.0,
+            ghost_fluid: true,
         }
     }
 }
@@ -89,6 +92,7 @@ sampling = {smp}
 tolerance = {tol}
 transfer = "{tr}"
 volume_correction = {vc}
+free_surface = "{fs}"
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -103,6 +107,11 @@ radius = {r}
             tol = self.tolerance,
             tr = self.transfer,
             vc = self.volume_correction,
+            fs = if self.ghost_fluid {
+                "ghost-fluid"
+            } else {
+                "cell"
+            },
         );
         scene::parse(&text, "droplet-validation")
     }
@@ -405,7 +414,12 @@ pub struct Collision {
 
 fn shape(p: &crate::particles::Particles) -> (f64, f64) {
     let mt: f64 = p.m.iter().sum();
-    let c = p.x.iter().zip(&p.m).map(|(x, m)| x * *m).sum::<Vector3<f64>>() / mt;
+    let c =
+        p.x.iter()
+            .zip(&p.m)
+            .map(|(x, m)| x * *m)
+            .sum::<Vector3<f64>>()
+            / mt;
     let mut t = nalgebra::Matrix3::zeros();
     for (x, m) in p.x.iter().zip(&p.m) {
         let d = x - c;
@@ -413,7 +427,10 @@ fn shape(p: &crate::particles::Particles) -> (f64, f64) {
     }
     let ev = t.symmetric_eigenvalues();
     let mean = ev.mean();
-    let aniso = ev.iter().map(|l| (l / mean - 1.0).abs()).fold(0.0, f64::max);
+    let aniso = ev
+        .iter()
+        .map(|l| (l / mean - 1.0).abs())
+        .fold(0.0, f64::max);
     let r: Vec<f64> = (0..p.len())
         .filter(|&i| p.codim[i] == crate::particles::Codim::Sheet)
         .map(|i| (p.x[i] - c).norm())
@@ -497,6 +514,87 @@ pub fn collision(resolution: usize, duration: f64) -> Result<Collision, RunError
         pieces: pieces(&p.x, 2.0 * sim.spacing),
         anisotropy,
         skin_radius_spread,
+        history,
+        seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
+    })
+}
+
+/// Droplet-on-plane result (the paper's scene at a chosen grid, viscosity and duration).
+#[derive(Debug, Clone, Serialize)]
+pub struct OnPlane {
+    /// Dynamic viscosity μ (Pa·s).
+    pub viscosity: f64,
+    /// Cells across the domain.
+    pub resolution: usize,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Particles.
+    pub particles: usize,
+    /// Relative mass change (0: no particle is created or removed).
+    pub mass_change: f64,
+    /// `(t, height, spread)` samples: the droplet's top above the plane and the largest
+    /// horizontal distance from its axis of particles within `Δx` of the plane (m).
+    pub history: Vec<(f64, f64, f64)>,
+    /// Mean wall seconds per step.
+    pub seconds_per_step: f64,
+}
+
+/// Run the built-in droplet-on-plane scene with viscosity `mu` (Pa·s), `resolution` cells
+/// across (the paper's 64) for `duration` seconds.
+///
+/// # Errors
+/// [`RunError`] when the scene is invalid or a step fails.
+pub fn on_plane(mu: f64, resolution: usize, duration: f64) -> Result<OnPlane, RunError> {
+    let text = scene::BUILTIN
+        .iter()
+        .find(|(f, _)| *f == "droplet-on-plane.toml")
+        .map(|(_, t)| *t)
+        .ok_or_else(|| SceneError::Io {
+            path: "droplet-on-plane.toml".into(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "not built in"),
+        })?;
+    let mut sc = scene::parse(text, "<built-in droplet-on-plane.toml>")?;
+    sc.domain.resolution = Some(resolution);
+    sc.domain.cell_size = None;
+    sc.time.duration = duration;
+    sc.fluid.viscosity = Some(mu);
+    let plane_z = match sc.solids.first() {
+        Some(crate::scene::Solid::Plane { point, .. }) => point[2],
+        _ => 0.0,
+    };
+    let axis = match sc.emitters.first() {
+        Some(crate::scene::Emitter::Sphere { center, .. }) => {
+            Vector3::new(center[0], center[1], 0.0)
+        }
+        _ => Vector3::zeros(),
+    };
+    let mut sim = Simulation::new(sc)?;
+    let m0: f64 = sim.state.particles.m.iter().sum();
+    let steps = sim.scene.total_steps();
+    let every = (steps / 30).max(1);
+    let dx = sim.grid.dx;
+    let clock = std::time::Instant::now();
+    let mut history = Vec::new();
+    for k in 0..steps {
+        sim.step()?;
+        if k % every == 0 || k + 1 == steps {
+            let p = &sim.state.particles;
+            let top = p.x.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max) - plane_z;
+            let spread =
+                p.x.iter()
+                    .filter(|x| x.z - plane_z < dx)
+                    .map(|x| (Vector3::new(x.x, x.y, 0.0) - axis).norm())
+                    .fold(0.0, f64::max);
+            history.push((sim.time(), top, spread));
+        }
+    }
+    let p = &sim.state.particles;
+    Ok(OnPlane {
+        viscosity: mu,
+        resolution,
+        duration,
+        particles: p.len(),
+        mass_change: (p.m.iter().sum::<f64>() - m0) / m0,
         history,
         seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
     })
