@@ -155,6 +155,19 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
         )));
     }
     let rows = surface_indices(p);
+    if rows.is_empty() {
+        // Nothing carries surface tension (e.g. every skin particle became volume).
+        return Ok(SurfaceSystem {
+            rows,
+            lbar: CsrMatrix::from_triplets(0, 0, &[])?,
+            fbar: Vec::new(),
+            mass: Vec::new(),
+            fixed: Vec::new(),
+            areas: Vec::new(),
+            curvature: Vec::new(),
+            directions: Vec::new(),
+        });
+    }
     let s = subset(p, &rows);
     let st = joint_stencils(&s, params.h, params.basis, 1.0, 0.0)?;
     let n = rows.len();
@@ -258,6 +271,9 @@ pub fn solve_film(
     solver: &str,
     tol: f64,
 ) -> Result<[SolveInfo; 3], SolveError> {
+    if sys.rows.is_empty() {
+        return Ok(Default::default());
+    }
     let a = film_matrix(sys)?;
     let n = sys.rows.len();
     let mut out: [Vec<f64>; 3] = Default::default();

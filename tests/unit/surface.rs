@@ -753,3 +753,30 @@ fn mls_viscosity_damps_a_shear_wave_at_the_backward_euler_rate() {
     assert!(worst < 0.02, "{worst}");
     assert!(p.u.iter().all(|u| u.x.abs() < 1e-9 && u.y.abs() < 1e-9));
 }
+
+/// With no codim-1/2 particle (all volume) the surface system is empty, not an error, and
+/// the film solve does nothing.
+#[test]
+fn no_surface_particles_give_an_empty_system() {
+    let mut p = Particles::new();
+    for i in 0..10 {
+        p.push(ParticleInit::at(
+            Vector3::new(i as f64 * 1e-3, 0.0, 0.0),
+            Codim::Volume,
+        ));
+    }
+    let sp = SurfaceParams {
+        sigma: 0.03,
+        h: 3e-3,
+        dt: 1e-3,
+        basis: BasisKind::Quadratic,
+        rim_tension: true,
+        bud_tension: true,
+    };
+    let sys = surface_tension::build(&p, &sp).expect("empty system");
+    assert!(sys.rows.is_empty() && sys.fbar.is_empty());
+    let mut u: Vec<Vector3<f64>> = Vec::new();
+    let infos =
+        surface_tension::solve_film(&sys, &mut u, 1e-3, "bicgstab-ilu0", 1e-9).expect("no-op");
+    assert!(infos.iter().all(|i| i.iterations == 0));
+}
