@@ -13,6 +13,18 @@ use codim::sim::Simulation;
 use codim::validate::droplet::{self, DropletParams};
 use nalgebra::Vector3;
 
+/// Surface-tension options with the quadratic basis and no rim or bud tension.
+fn params(sigma: f64, h: f64, dt: f64) -> SurfaceParams {
+    SurfaceParams {
+        sigma,
+        h,
+        dt,
+        basis: BasisKind::Quadratic,
+        rim_tension: false,
+        bud_tension: false,
+    }
+}
+
 fn film_scene(radius: f64, sigma: f64, thickness: f64, dt: f64) -> String {
     let l = 2.0 * radius;
     format!(
@@ -194,14 +206,7 @@ fn coupled_solve_conserves_momentum() {
     let sc = p.scene().expect("scene");
     let sim = Simulation::new(sc).expect("sim");
     let parts = &sim.state.particles;
-    let sp = SurfaceParams {
-        sigma: 0.03,
-        h: sim.grid.dx,
-        dt: p.dt,
-        basis: BasisKind::Quadratic,
-        rim_tension: false,
-        bud_tension: false,
-    };
+    let sp = params(0.03, sim.grid.dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let vol: Vec<Vector3<f64>> = (0..parts.len())
         .filter(|&i| parts.codim[i] == Codim::Volume)
@@ -328,14 +333,7 @@ fn skin_traction_is_uniform_over_the_sphere() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = SurfaceParams {
-        sigma: p.sigma,
-        h: sim.grid.dx,
-        dt: p.dt,
-        basis: BasisKind::Quadratic,
-        rim_tension: false,
-        bud_tension: false,
-    };
+    let sp = params(p.sigma, sim.grid.dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let c = Vector3::repeat(2.0 * p.radius);
     let mut bands = [(0.0, 0.0, 0.0, 0usize); 6];
@@ -500,14 +498,7 @@ fn coincident_skin_particles_stay_finite() {
             codim: Codim::Sheet,
         });
     }
-    let sp = SurfaceParams {
-        sigma: p.sigma,
-        h: sim.grid.dx,
-        dt: p.dt,
-        basis: BasisKind::Quadratic,
-        rim_tension: false,
-        bud_tension: false,
-    };
+    let sp = params(p.sigma, sim.grid.dx, p.dt);
     let sys = surface_tension::build(&sim.state.particles, &sp).expect("build");
     assert!(sys.fbar.iter().all(|f| f.iter().all(|c| c.is_finite())));
     assert!(sys
@@ -595,14 +586,7 @@ fn skin_curvature_follows_an_ellipsoid() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = SurfaceParams {
-        sigma: p.sigma,
-        h: sim.grid.dx,
-        dt: p.dt,
-        basis: BasisKind::Quadratic,
-        rim_tension: false,
-        bud_tension: false,
-    };
+    let sp = params(p.sigma, sim.grid.dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let c = Vector3::repeat(2.0 * p.radius);
     // The skin shell's radius (outermost shell of the sphere emitter), stretched.
@@ -667,14 +651,7 @@ fn coupled_solve_falls_back_to_direct_lu() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = SurfaceParams {
-        sigma: p.sigma,
-        h: sim.grid.dx,
-        dt: p.dt,
-        basis: BasisKind::Quadratic,
-        rim_tension: false,
-        bud_tension: false,
-    };
+    let sp = params(p.sigma, sim.grid.dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let vol: Vec<Vector3<f64>> = (0..parts.len())
         .filter(|&i| parts.codim[i] == Codim::Volume)
