@@ -113,14 +113,9 @@ impl CoupledSystem {
                 {"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.cells + self.velocities, "len": self.faces},
             ],
             "symmetric": false,
-            "solve_with": "bicgstab-ilu0",
+            "solved_with": "numerics.coupled_solver (default bicgstab-ilu0)",
         });
-        crate::io::atomic_write(
-            &dir.join("layout.json"),
-            serde_json::to_string_pretty(&layout)
-                .unwrap_or_default()
-                .as_bytes(),
-        )
+        crate::io::write_json(&dir.join("layout.json"), &layout)
     }
 }
 

@@ -173,11 +173,13 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     let n = rows.len();
     let curvature = st.mean_curvature_vectors(&s.x);
     // Rim: a codim-2 particle with a codim-1 neighbour within h.
-    let cloud_nb = crate::neighbors::CellGrid::new(&s.x, params.h);
     let mut rim = vec![false; n];
     let mut rim_dir = vec![Vector3::zeros(); n];
     let mut bud_dir = vec![Vector3::zeros(); n];
-    {
+    // Rims and buds exist only where there are filaments: no second neighbour index otherwise
+    // (a droplet's skin is all codim 1).
+    if s.codim.contains(&Codim::Filament) {
+        let cloud_nb = crate::neighbors::CellGrid::new(&s.x, params.h);
         use crate::neighbors::NeighborSearch;
         let mut nb = Vec::new();
         for i in 0..n {
@@ -401,12 +403,7 @@ pub fn write_film_system(
         "rows": n,
         "right_hand_sides": "rhs.mtx and solution.mtx are n x 3 arrays, one column per velocity component (x, y, z); the same matrix serves all three",
         "symmetric": false,
-        "solve_with": "bicgstab-ilu0",
+        "solved_with": "numerics.coupled_solver (default bicgstab-ilu0)",
     });
-    crate::io::atomic_write(
-        &dir.join("layout.json"),
-        serde_json::to_string_pretty(&layout)
-            .unwrap_or_default()
-            .as_bytes(),
-    )
+    crate::io::write_json(&dir.join("layout.json"), &layout)
 }

@@ -34,3 +34,12 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
     res
 }
+
+/// Write `value` as pretty JSON to `path`, atomically (the `layout.json` of dumped systems).
+///
+/// # Errors
+/// I/O errors.
+pub fn write_json(path: &std::path::Path, value: &serde_json::Value) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    atomic_write(path, text.as_bytes())
+}
