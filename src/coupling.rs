@@ -55,6 +55,10 @@ pub struct Coupling<'a> {
     /// their mass `θ ρ Δx³`, `θ = φ_c / (φ_c − φ_a)` from the skin's signed distance `φ`
     /// (clamped to [0.1, 1]).
     pub skin_normals: Option<&'a [Vector3<f64>]>,
+    /// Set by [`crate::grid::step::step_coupled`]: the grid velocity's change through the
+    /// solve, `vⁿ⁺¹ − v**` per face (m/s), extrapolated like the velocity, for the skin's FLIP
+    /// update.
+    pub grid_change: Option<[Vec<f64>; 3]>,
 }
 
 impl<'a> Coupling<'a> {
@@ -74,6 +78,7 @@ impl<'a> Coupling<'a> {
             pressure: Vec::new(),
             coupled: Vec::new(),
             skin_normals: None,
+            grid_change: None,
         }
     }
 }

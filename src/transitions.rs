@@ -11,10 +11,18 @@
 //! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) and the sheet-edge
 //! and filament rules 1 → 2 and 2 → 3 are not here yet.
 //!
+//! A solid counts as filled: a cone whose axis enters a solid (the solid distance `φ < 0` at
+//! `h/2` or `h` along it) holds codim-0 "particles". Without this a volume resting on a wall
+//! grows a skin against the wall (measured: a droplet landing on a plane at 16 cells across
+//! turned 850 volume particles per step into skin, and the coupled solve of the skin squeezed
+//! between volume and wall fell back to the direct LU for 14 s in one step). The paper is
+//! silent on solids here (SPEC §8).
+//!
 //! Masses need no change: a volume particle and a skin particle both carry `ρ s³`
 //! (SPEC §10). Only codim-0 particles next to a cell without codim-0 particles (the surface
 //! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
 
+use crate::grid::projection::SolidPhi;
 use crate::grid::MacGrid;
 use crate::mls::frame::pca_frame;
 use crate::neighbors::{CellGrid, NeighborSearch};
@@ -31,8 +39,10 @@ pub struct TransitionReport {
     pub to_volume: usize,
 }
 
-/// Do the cones of half-angle `angle` along `±axis` at `x_p` hold a particle passing `keep`?
-/// Returns (along +axis, along −axis).
+/// Do the cones of half-angle `angle` along `±axis` at `x_p` hold a particle passing `keep`
+/// (or enter a solid, `solid`: `φ < 0` at `h/2` or `h` along the axis)? Returns (along +axis,
+/// along −axis).
+#[allow(clippy::too_many_arguments)]
 fn cones(
     p: &Particles,
     i: usize,
@@ -40,9 +50,16 @@ fn cones(
     axis: &Vector3<f64>,
     angle: f64,
     keep: impl Fn(Codim) -> bool,
+    solid: Option<SolidPhi<'_>>,
+    h: f64,
 ) -> (bool, bool) {
     let c = angle.cos();
-    let (mut up, mut down) = (false, false);
+    let inside = |s: f64| {
+        solid.is_some_and(|phi| {
+            phi(&(p.x[i] + axis * (0.5 * s * h))) < 0.0 || phi(&(p.x[i] + axis * (s * h))) < 0.0
+        })
+    };
+    let (mut up, mut down) = (inside(1.0), inside(-1.0));
     for &j in nb {
         if j == i || !keep(p.codim[j]) {
             continue;
@@ -65,8 +82,14 @@ fn cones(
 /// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
 /// volume and skin particles of `p` (films, `thickness > 0`, and fixed particles are left
 /// alone). Both rules look at the state before either is applied. `grid` gives the cells for
-/// the surface-band test. New skin particles get the outward normal; buried ones lose theirs.
-pub fn volume_transitions(p: &mut Particles, h: f64, grid: &MacGrid) -> TransitionReport {
+/// the surface-band test; `solid` the solids' signed distance (m, > 0 outside), which count as
+/// filled. New skin particles get the outward normal; buried ones lose theirs.
+pub fn volume_transitions(
+    p: &mut Particles,
+    h: f64,
+    grid: &MacGrid,
+    solid: Option<SolidPhi<'_>>,
+) -> TransitionReport {
     let n = grid.n;
     let cell_of = |x: &Vector3<f64>| -> Option<[usize; 3]> {
         let s = (x - grid.origin) / grid.dx;
@@ -125,15 +148,29 @@ pub fn volume_transitions(p: &mut Particles, h: f64, grid: &MacGrid) -> Transiti
             let b3: Vector3<f64> = frame.axes.column(2).into();
             match pr.codim[i] {
                 Codim::Volume => {
-                    let (up, down) = cones(pr, i, nb, &b3, std::f64::consts::FRAC_PI_3, |c| {
-                        matches!(c, Codim::Volume | Codim::Sheet)
-                    });
+                    let (up, down) = cones(
+                        pr,
+                        i,
+                        nb,
+                        &b3,
+                        std::f64::consts::FRAC_PI_3,
+                        |c| matches!(c, Codim::Volume | Codim::Sheet),
+                        solid,
+                        h,
+                    );
                     (up != down).then(|| (i, Codim::Sheet, if up { -b3 } else { b3 }))
                 }
                 _ => {
-                    let (up, down) = cones(pr, i, nb, &b3, std::f64::consts::FRAC_PI_4, |c| {
-                        c == Codim::Volume
-                    });
+                    let (up, down) = cones(
+                        pr,
+                        i,
+                        nb,
+                        &b3,
+                        std::f64::consts::FRAC_PI_4,
+                        |c| c == Codim::Volume,
+                        solid,
+                        h,
+                    );
                     (up && down).then(|| (i, Codim::Volume, Vector3::zeros()))
                 }
             }

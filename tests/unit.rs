@@ -16,4 +16,5 @@ mod unit {
     mod sphere;
     mod surface;
     mod threads;
+    mod transitions;
 }

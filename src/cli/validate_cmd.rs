@@ -40,6 +40,9 @@ struct PlaneArgs {
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
 }
 
 #[derive(Args)]
@@ -53,6 +56,9 @@ struct CollisionArgs {
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
 }
 
 #[derive(Args)]
@@ -90,9 +96,15 @@ struct DropletArgs {
     /// Put the free surface at the first air cell's centre instead of at the skin.
     #[arg(long)]
     cell_free_surface: bool,
+    /// PIC share of the skin's velocity update with FLIP (numerics.skin_pic_ratio).
+    #[arg(long, default_value_t = 1.0)]
+    skin_pic_ratio: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
     /// Also draw the deformation signal beside the exact period into this PNG
     /// (rayleigh-oscillation).
     #[arg(long)]
@@ -113,6 +125,7 @@ impl DropletArgs {
             transfer: self.transfer.clone(),
             volume_correction: self.volume_correction,
             ghost_fluid: !self.cell_free_surface,
+            skin_pic_ratio: self.skin_pic_ratio,
         }
     }
 }
@@ -154,13 +167,88 @@ struct SphereArgs {
     json: bool,
 }
 
+/// Per-step observer of a validation run: a progress bar on a terminal, and each step's
+/// statistics appended to `stats` (one JSON object per line) when given.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    path: Option<std::path::PathBuf>,
+    error: Option<std::io::Error>,
+}
+
+impl Progress {
+    fn new(stats: Option<&std::path::Path>) -> Result<Self> {
+        use std::io::IsTerminal;
+        let out = match stats {
+            Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p).map_err(
+                |e| anyhow::anyhow!("cannot create the stats file {}: {e}", p.display()),
+            )?)),
+            None => None,
+        };
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(0);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40.cyan/blue} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Ok(Self {
+            bar,
+            out,
+            path: stats.map(|p| p.to_path_buf()),
+            error: None,
+        })
+    }
+
+    fn step(&mut self, st: &codim::sim::StepStats, steps: u64) {
+        if let Some(b) = &self.bar {
+            b.set_length(steps);
+            b.set_position(st.step);
+            b.set_message(format!("{:.2} s/step", st.wall.total));
+        }
+        if let (Some(w), None) = (&mut self.out, &self.error) {
+            use std::io::Write;
+            let line = serde_json::to_string(st).map_err(std::io::Error::other);
+            if let Err(e) = line.and_then(|l| writeln!(w, "{l}")) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn finish(mut self) -> Result<()> {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+        if let Some(w) = &mut self.out {
+            use std::io::Write;
+            if let Err(e) = w.flush() {
+                self.error.get_or_insert(e);
+            }
+        }
+        match (self.error, &self.path) {
+            (Some(e), Some(p)) => Err(anyhow::anyhow!("writing {}: {e}", p.display())),
+            _ => Ok(()),
+        }
+    }
+}
+
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
         Which::DropletOnPlane(a) => {
             let mut all = Vec::new();
+            let mut pr = Progress::new(a.stats.as_deref())?;
             for &mu in &a.viscosity {
-                all.push(droplet::on_plane(mu, a.resolution, a.duration)?);
+                all.push(droplet::on_plane_observed(
+                    mu,
+                    a.resolution,
+                    a.duration,
+                    &mut |st, n| pr.step(st, n),
+                )?);
             }
+            pr.finish()?;
             if a.json {
                 println!("{}", serde_json::to_string_pretty(&all)?);
             } else {
@@ -175,7 +263,10 @@ pub fn run(a: ValidateArgs) -> Result<()> {
             Ok(())
         }
         Which::DropletCollision(c) => {
-            let r = droplet::collision(c.resolution, c.duration)?;
+            let mut pr = Progress::new(c.stats.as_deref())?;
+            let r =
+                droplet::collision_observed(c.resolution, c.duration, &mut |st, n| pr.step(st, n))?;
+            pr.finish()?;
             if c.json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -201,7 +292,9 @@ pub fn run(a: ValidateArgs) -> Result<()> {
             Ok(())
         }
         Which::YoungLaplace(d) => {
-            let r = droplet::young_laplace(&d.params(0.15))?;
+            let mut pr = Progress::new(d.stats.as_deref())?;
+            let r = droplet::young_laplace_observed(&d.params(0.15), &mut |st, n| pr.step(st, n))?;
+            pr.finish()?;
             if d.json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -224,7 +317,9 @@ pub fn run(a: ValidateArgs) -> Result<()> {
             Ok(())
         }
         Which::RayleighOscillation(d) => {
-            let r = droplet::rayleigh(&d.params(0.9))?;
+            let mut pr = Progress::new(d.stats.as_deref())?;
+            let r = droplet::rayleigh_observed(&d.params(0.9), &mut |st, n| pr.step(st, n))?;
+            pr.finish()?;
             if let Some(png) = &d.plot {
                 let d0 = r.signal.first().map_or(0.0, |s| s.1);
                 let w = std::f64::consts::TAU / r.expected_period;

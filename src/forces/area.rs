@@ -3,7 +3,9 @@
 //! - **Codim 1**: a local Voronoi area. The neighbours within `h` are projected onto the
 //!   particle's tangent plane (weighted-PCA frame, SPEC §2), and the particle's Voronoi cell
 //!   among them is cut from a square of side `2h` by the bisector of each neighbour; `S` is
-//!   that polygon's area. A free film (`thickness > 0`, not the skin of a volume) has tension
+//!   that polygon's area; the square's half-side is the mean distance to the four nearest
+//!   neighbours (at most `h`, see [`voronoi_bound`]), so an open edge's cell stays the size of
+//!   its neighbours' instead of reaching out to `h`. A free film (`thickness > 0`, not the skin of a volume) has tension
 //!   on both sides: its area is doubled.
 //! - **Codim 2**: a tube of radius `r_p` and length `l_p`, the mean distance to the particle's
 //!   two closest neighbours of codim 2 (`= s` on a uniformly sampled filament): `S = 2π r_p l_p`.
@@ -108,7 +110,7 @@ pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
                     let mut s = if planar.is_empty() {
                         std::f64::consts::PI * r * r
                     } else {
-                        voronoi_cell_area(&planar, h)
+                        voronoi_cell_area(&planar, voronoi_bound(&planar, h))
                     };
                     if p.thickness[i] > 0.0 {
                         s *= 2.0;
@@ -150,6 +152,27 @@ pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
             }
         })
         .collect()
+}
+
+/// Half-side (m) of the square that bounds a codim-1 Voronoi cell: the mean tangent-plane
+/// distance to the particle's (up to) four nearest neighbours, at most `h`. Inside a sheet
+/// the cell (half-width about half the spacing) lies well within it, so the bound changes
+/// nothing; at a sheet's open edge (a skin ending on a wall, a film without its rim) the
+/// cell would otherwise reach out to `h` on the open side, up to 30 times the area of an
+/// inner particle at 4 particles per `h` (measured: such areas made `M − L̄` indefinite
+/// at a droplet's contact line and the coupled solve needed thousands of iterations).
+pub fn voronoi_bound(planar: &[Vector2<f64>], h: f64) -> f64 {
+    let mut d: Vec<f64> = planar
+        .iter()
+        .map(|q| q.norm())
+        .filter(|d| *d > 0.0)
+        .collect();
+    if d.is_empty() {
+        return h;
+    }
+    d.sort_by(f64::total_cmp);
+    let k = d.len().min(4);
+    (d[..k].iter().sum::<f64>() / k as f64).min(h)
 }
 
 /// Bud-tension area `S_b = π r_p²` (m²) of a filament end of radius `r_p` (m).

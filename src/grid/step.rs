@@ -147,19 +147,29 @@ pub fn step_coupled(
         volume_target(grid, &dom, &fill, kappa, dt)
     });
     let info = match coupling {
-        None => project_with_target(grid, &dom, target.as_deref(), &params.solver, params.tol)?,
-        Some((c, coupled_solver)) => crate::coupling::solve_coupled(
-            grid,
-            &dom,
-            target.as_deref(),
-            c,
-            params.density,
-            dt,
-            coupled_solver,
-            params.tol,
-        )?,
+        None => {
+            let info =
+                project_with_target(grid, &dom, target.as_deref(), &params.solver, params.tol)?;
+            extrapolate(grid, &dom);
+            info
+        }
+        Some((c, coupled_solver)) => {
+            let before = grid.u.clone();
+            let info = crate::coupling::solve_coupled(
+                grid,
+                &dom,
+                target.as_deref(),
+                c,
+                params.density,
+                dt,
+                coupled_solver,
+                params.tol,
+            )?;
+            extrapolate(grid, &dom);
+            c.grid_change = Some(velocity_change(grid, &dom, &before));
+            info
+        }
     };
-    extrapolate(grid, &dom);
     let projection_seconds = clock.elapsed().as_secs_f64() - viscosity_seconds;
     let clock = std::time::Instant::now();
     backend.g2p(grid, x, u);
@@ -290,11 +300,33 @@ fn push_out_of_solid(phi: SolidPhi<'_>, x: &mut Vector3<f64>, dx: f64) {
 
 /// Trilinear grid velocity at `x` (0 outside).
 pub fn velocity_at(grid: &MacGrid, x: &Vector3<f64>) -> Vector3<f64> {
+    field_at(grid, &grid.u, x)
+}
+
+/// Trilinear interpolation of a face field shaped like `grid.u` at `x` (0 outside the grid).
+pub fn field_at(grid: &MacGrid, field: &[Vec<f64>; 3], x: &Vector3<f64>) -> Vector3<f64> {
     Vector3::from_fn(|a, _| {
         grid.stencil(a, x).map_or(0.0, |st| {
-            (0..8).map(|s| st.w[s] * grid.u[a][st.idx[s]]).sum()
+            (0..8).map(|s| st.w[s] * field[a][st.idx[s]]).sum()
         })
     })
+}
+
+/// The change of the face velocities made by the projection, `vⁿ⁺¹ − v**` (m/s), known on
+/// the faces next to a fluid cell and extrapolated from there like the velocity itself, so
+/// that a particle outside the fluid cells (a skin) can take a FLIP update from it.
+fn velocity_change(grid: &mut MacGrid, dom: &Domain, before: &[Vec<f64>; 3]) -> [Vec<f64>; 3] {
+    let mut delta: [Vec<f64>; 3] = std::array::from_fn(|a| {
+        grid.u[a]
+            .iter()
+            .zip(&before[a])
+            .map(|(n, o)| n - o)
+            .collect()
+    });
+    std::mem::swap(&mut grid.u, &mut delta);
+    extrapolate(grid, dom);
+    std::mem::swap(&mut grid.u, &mut delta);
+    delta
 }
 
 /// Faces adjacent to a fluid cell are known; every other open face takes the mean of its

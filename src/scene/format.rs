@@ -177,6 +177,12 @@ pub struct Numerics {
     /// PIC share of the FLIP blend, in [0, 1] (used when `transfer = "flip"`).
     #[serde(default = "default_flip_pic_ratio")]
     pub flip_pic_ratio: f64,
+    /// PIC share of a volume's skin velocity update, in [0, 1]: the skin moves with the grid
+    /// and takes `r vⁿ⁺¹(x) + (1 − r)(u** + Δv(x))` (FLIP from the solve's change `Δv`) when
+    /// `transfer = "flip"`; pure PIC (`r = 1`) otherwise. Default 1: at 0.05 a Rayleigh
+    /// droplet's energy grew 35-fold in 60 steps (docs/accuracy/surface-tension.md).
+    #[serde(default = "default_skin_pic_ratio")]
+    pub skin_pic_ratio: f64,
     /// Linear solver name (see `codim solve --help`).
     #[serde(default = "default_solver")]
     pub solver: String,
@@ -221,6 +227,7 @@ impl Default for Numerics {
         Self {
             transfer: default_transfer(),
             flip_pic_ratio: default_flip_pic_ratio(),
+            skin_pic_ratio: default_skin_pic_ratio(),
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),
@@ -429,6 +436,9 @@ fn default_transfer() -> Transfer {
 }
 fn default_flip_pic_ratio() -> f64 {
     0.05
+}
+fn default_skin_pic_ratio() -> f64 {
+    1.0
 }
 fn default_solver() -> String {
     "cg-mic0".into()

@@ -380,6 +380,13 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
         1.0,
         false,
     )?;
+    check_range(
+        vec![Key("numerics"), Key("skin_pic_ratio")],
+        n.skin_pic_ratio,
+        0.0,
+        1.0,
+        false,
+    )?;
     if !crate::solver::SOLVER_NAMES.contains(&n.solver.as_str()) {
         return Err(bad(
             vec![Key("numerics"), Key("solver")],

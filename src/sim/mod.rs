@@ -419,7 +419,7 @@ impl Simulation {
             let cs = std::time::Instant::now();
             if self.scene.has(Effect::Transitions) {
                 let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
-                transitions = crate::transitions::volume_transitions(p, sp.h, &self.grid);
+                transitions = crate::transitions::volume_transitions(p, sp.h, &self.grid, phi);
                 if transitions.to_sheet + transitions.to_volume > 0 {
                     remap_transfer_state(self.backend.as_mut(), &was, &p.codim);
                 }
@@ -538,6 +538,7 @@ impl Simulation {
                 // acceleration (measured: median 0.026 m/s after one step of a resting
                 // droplet). The surface tension it carries has reached the grid through λ.
                 let coupled = std::mem::take(&mut coupling.coupled);
+                let change = coupling.grid_change.take();
                 drop(coupling);
                 let skin: Vec<usize> = (0..sys.rows.len())
                     .filter(|&k| {
@@ -548,9 +549,23 @@ impl Simulation {
                             && !p.fixed[i]
                     })
                     .collect();
+                // Its velocity: PIC, or with FLIP `numerics.skin_pic_ratio` of PIC and the rest
+                // `u** + Δv` (the grid's change through the solve); see that field's docs.
+                let pic_ratio = match self.scene.numerics.transfer {
+                    Transfer::Flip => self.scene.numerics.skin_pic_ratio,
+                    _ => 1.0,
+                };
                 let mut xk: Vec<Vector3<f64>> = skin.iter().map(|&k| xs[k]).collect();
                 for (j, &k) in skin.iter().enumerate() {
-                    us[k] = crate::grid::step::velocity_at(&self.grid, &xk[j]);
+                    let pic = crate::grid::step::velocity_at(&self.grid, &xk[j]);
+                    us[k] = match (&change, pic_ratio < 1.0) {
+                        (Some(dv), true) => {
+                            let flip = p.u[sys.rows[k]]
+                                + crate::grid::step::field_at(&self.grid, dv, &xk[j]);
+                            pic_ratio * pic + (1.0 - pic_ratio) * flip
+                        }
+                        _ => pic,
+                    };
                 }
                 crate::grid::step::advect(&self.grid, &mut xk, dt, r.substeps, phi);
                 for (j, &k) in skin.iter().enumerate() {

@@ -16,9 +16,13 @@
 //! domain of edge `4R` (the droplet two radii from each wall).
 
 use crate::scene::{self, Scene, SceneError};
-use crate::sim::{RunError, Simulation};
+use crate::sim::{RunError, Simulation, StepStats};
 use nalgebra::Vector3;
 use serde::Serialize;
+
+/// Called after every step of a validation run with that step's statistics and the number of
+/// steps the run takes (for a progress bar or a `stats.jsonl`).
+pub type Observer<'a> = &'a mut dyn FnMut(&StepStats, u64);
 
 /// Parameters of a droplet validation.
 #[derive(Debug, Clone, Serialize)]
@@ -45,6 +49,9 @@ pub struct DropletParams {
     pub volume_correction: f64,
     /// Free surface at the skin (ghost fluid, default) or at the first air cell (`false`).
     pub ghost_fluid: bool,
+    /// PIC share of the skin's velocity update with FLIP (`numerics.skin_pic_ratio`).
+    /// Default 1.
+    pub skin_pic_ratio: f64,
 }
 
 impl Default for DropletParams {
@@ -61,6 +68,7 @@ impl Default for DropletParams {
             transfer: "flip".into(),
             volume_correction: 1.0,
             ghost_fluid: true,
+            skin_pic_ratio: 1.0,
         }
     }
 }
@@ -93,6 +101,7 @@ tolerance = {tol}
 transfer = "{tr}"
 volume_correction = {vc}
 free_surface = "{fs}"
+skin_pic_ratio = {spr}
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -107,6 +116,7 @@ radius = {r}
             tol = self.tolerance,
             tr = self.transfer,
             vc = self.volume_correction,
+            spr = self.skin_pic_ratio,
             fs = if self.ghost_fluid {
                 "ghost-fluid"
             } else {
@@ -213,6 +223,17 @@ pub fn deformation(x: &[Vector3<f64>], m: &[f64]) -> f64 {
 /// # Errors
 /// [`RunError`] when the scene is invalid or a step fails.
 pub fn young_laplace(p: &DropletParams) -> Result<YoungLaplace, RunError> {
+    young_laplace_observed(p, &mut |_, _| {})
+}
+
+/// [`young_laplace`], calling `obs` after every step with its statistics and the step count.
+///
+/// # Errors
+/// As [`young_laplace`].
+pub fn young_laplace_observed(
+    p: &DropletParams,
+    obs: Observer<'_>,
+) -> Result<YoungLaplace, RunError> {
     let mut q = p.clone();
     q.epsilon = 0.0;
     let mut sim = q.simulation()?;
@@ -221,7 +242,8 @@ pub fn young_laplace(p: &DropletParams) -> Result<YoungLaplace, RunError> {
     let mut vmax: f64 = 0.0;
     let mut vlast = 0.0;
     for _ in 0..steps {
-        sim.step()?;
+        let st = sim.step()?;
+        obs(&st, steps);
         let v = sim
             .state
             .particles
@@ -270,6 +292,14 @@ pub fn young_laplace(p: &DropletParams) -> Result<YoungLaplace, RunError> {
 /// # Errors
 /// [`RunError`] when the scene is invalid or a step fails.
 pub fn rayleigh(p: &DropletParams) -> Result<Rayleigh, RunError> {
+    rayleigh_observed(p, &mut |_, _| {})
+}
+
+/// [`rayleigh`], calling `obs` after every step with its statistics and the step count.
+///
+/// # Errors
+/// As [`rayleigh`].
+pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleigh, RunError> {
     let scene = p.scene()?;
     let steps = scene.total_steps();
     let mut sim = p.simulation()?;
@@ -280,7 +310,8 @@ pub fn rayleigh(p: &DropletParams) -> Result<Rayleigh, RunError> {
         deformation(&sim.state.particles.x, &sim.state.particles.m),
     )];
     for _ in 0..steps {
-        sim.step()?;
+        let st = sim.step()?;
+        obs(&st, steps as u64);
         let s = &sim.state.particles;
         signal.push((sim.time(), deformation(&s.x, &s.m)));
     }
@@ -479,6 +510,18 @@ fn pieces(x: &[Vector3<f64>], link: f64) -> usize {
 /// # Errors
 /// [`RunError`] when the scene is invalid or a step fails.
 pub fn collision(resolution: usize, duration: f64) -> Result<Collision, RunError> {
+    collision_observed(resolution, duration, &mut |_, _| {})
+}
+
+/// [`collision`], calling `obs` after every step with its statistics and the step count.
+///
+/// # Errors
+/// As [`collision`].
+pub fn collision_observed(
+    resolution: usize,
+    duration: f64,
+    obs: Observer<'_>,
+) -> Result<Collision, RunError> {
     let text = scene::BUILTIN
         .iter()
         .find(|(f, _)| *f == "droplet-collision.toml")
@@ -498,7 +541,8 @@ pub fn collision(resolution: usize, duration: f64) -> Result<Collision, RunError
     let clock = std::time::Instant::now();
     let mut history = Vec::new();
     for k in 0..steps {
-        sim.step()?;
+        let st = sim.step()?;
+        obs(&st, steps as u64);
         if k % every == 0 || k + 1 == steps {
             let (a, s) = shape(&sim.state.particles);
             history.push((sim.time(), a, s));
@@ -545,6 +589,19 @@ pub struct OnPlane {
 /// # Errors
 /// [`RunError`] when the scene is invalid or a step fails.
 pub fn on_plane(mu: f64, resolution: usize, duration: f64) -> Result<OnPlane, RunError> {
+    on_plane_observed(mu, resolution, duration, &mut |_, _| {})
+}
+
+/// [`on_plane`], calling `obs` after every step with its statistics and the step count.
+///
+/// # Errors
+/// As [`on_plane`].
+pub fn on_plane_observed(
+    mu: f64,
+    resolution: usize,
+    duration: f64,
+    obs: Observer<'_>,
+) -> Result<OnPlane, RunError> {
     let text = scene::BUILTIN
         .iter()
         .find(|(f, _)| *f == "droplet-on-plane.toml")
@@ -576,7 +633,8 @@ pub fn on_plane(mu: f64, resolution: usize, duration: f64) -> Result<OnPlane, Ru
     let clock = std::time::Instant::now();
     let mut history = Vec::new();
     for k in 0..steps {
-        sim.step()?;
+        let st = sim.step()?;
+        obs(&st, steps as u64);
         if k % every == 0 || k + 1 == steps {
             let p = &sim.state.particles;
             let top = p.x.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max) - plane_z;

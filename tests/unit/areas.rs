@@ -136,3 +136,31 @@ proptest! {
         prop_assert!((got - est).abs() < 0.03, "clipped {} vs counted {}", got, est);
     }
 }
+
+#[test]
+fn an_open_edge_keeps_a_cell_the_size_of_its_neighbours() {
+    // A half-plane of a square lattice (spacing s) with h = 4 s, as a skin ending on a wall
+    // sees it: cut only by a square of side 2h, the edge particle's Voronoi cell would reach
+    // out to h on the open side, (0.5 + 4) s² = 4.5 s². Bounded at the mean distance of its
+    // four nearest neighbours ((3 + √2)/4 s), it is (0.5 + 1.10) s² = 1.60 s².
+    let s = 0.01;
+    let mut pts = Vec::new();
+    for j in -10i32..=10 {
+        for i in 0i32..=10 {
+            pts.push(Vector3::new(i as f64, j as f64, 0.0) * s);
+        }
+    }
+    let p = sheet(&pts, 0.5 * s, 0.0);
+    let a = control_areas(&p, 4.0 * s, &vec![false; p.len()]);
+    let at = |i: i32, j: i32| a[((j + 10) * 11 + i) as usize].surface;
+    let d = (3.0 + 2f64.sqrt()) / 4.0;
+    let edge = at(0, 0);
+    assert!(
+        (edge - (0.5 + d) * s * s).abs() < 1e-12,
+        "edge cell {edge:.4e}, expected {:.4e}",
+        (0.5 + d) * s * s
+    );
+    // One row in, the cell is the lattice's again.
+    assert!((at(1, 0) - s * s).abs() < 1e-12, "{}", at(1, 0));
+    assert!((at(5, 3) - s * s).abs() < 1e-12, "{}", at(5, 3));
+}
