@@ -77,24 +77,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cases.push(at(&|p| p.tolerance = 1e-6));
     cases.push(at(&|p| p.transfer = "apic".into()));
     cases.push(at(&|p| p.ghost_fluid = false));
+    cases.push(at(&|p| p.skin_pic_ratio = 0.5));
     for p in &cases {
         let fs = if p.ghost_fluid { "ghost fluid" } else { "cell" };
+        let transfer = if p.skin_pic_ratio < 1.0 {
+            format!("{}, skin PIC {}", p.transfer, p.skin_pic_ratio)
+        } else {
+            p.transfer.clone()
+        };
         let r = match droplet::rayleigh(p) {
             Ok(r) => r,
             Err(e) => {
                 println!(
-                    "| {} | {} | {:.0e} | {} | {fs} | – | stopped: {e} | | | | |",
-                    p.resolution, p.dt, p.tolerance, p.transfer
+                    "| {} | {} | {:.0e} | {transfer} | {fs} | – | stopped: {e} | | | | |",
+                    p.resolution, p.dt, p.tolerance
                 );
                 continue;
             }
         };
         println!(
-            "| {} | {} | {:.0e} | {} | {fs} | {} | {} | {} | {} | {:+.2}% | {:.3} |",
+            "| {} | {} | {:.0e} | {transfer} | {fs} | {} | {} | {} | {} | {:+.2}% | {:.3} |",
             p.resolution,
             p.dt,
             p.tolerance,
-            p.transfer,
             r.particles,
             r.measured_period.map_or("–".into(), |t| format!("{t:.4}")),
             pct(r.relative_error),

@@ -212,7 +212,8 @@ impl Progress {
         if let (Some(w), None) = (&mut self.out, &self.error) {
             use std::io::Write;
             let line = serde_json::to_string(st).map_err(std::io::Error::other);
-            if let Err(e) = line.and_then(|l| writeln!(w, "{l}")) {
+            // Flushed every step, so a long or interrupted run can be watched and kept.
+            if let Err(e) = line.and_then(|l| writeln!(w, "{l}").and_then(|_| w.flush())) {
                 self.error = Some(e);
             }
         }

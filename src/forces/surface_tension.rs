@@ -80,6 +80,9 @@ pub struct SurfaceSystem {
     pub curvature: Vec<Vector3<f64>>,
     /// Fitted unit normals (codim 1) or tangents (codim 2), sign as the MLS frame's.
     pub directions: Vec<Vector3<f64>>,
+    /// Particles whose Laplacian row has a non-negative centre weight (no diffusion
+    /// stencil): they get no `σ S L x` and an empty `L̄` row this step.
+    pub non_diffusive: usize,
 }
 
 /// The codim-1/2 subset of `p`: global indices, ascending.
@@ -123,12 +126,28 @@ fn joint_stencils(
 }
 
 /// `diag(scale) · L` as a CSR matrix over the subset.
+/// Per stencil: is the Laplacian's centre weight negative (a diffusion stencil)?
+fn diffusive_rows(st: &StencilSet) -> Vec<bool> {
+    st.stencils
+        .iter()
+        .enumerate()
+        .map(|(i, sc)| {
+            sc.neighbors
+                .iter()
+                .zip(&sc.lap)
+                .find(|(&j, _)| j == i)
+                .is_some_and(|(_, &w)| w < 0.0)
+        })
+        .collect()
+}
+
 fn scaled_laplacian(st: &StencilSet, scale: &[f64]) -> Result<CsrMatrix, SolveError> {
     let mut trip = Vec::new();
     for (i, s) in st.stencils.iter().enumerate() {
         for (&j, &w) in s.neighbors.iter().zip(&s.lap) {
-            if w != 0.0 {
-                trip.push((i, j, scale[i] * w));
+            let v = scale[i] * w;
+            if v != 0.0 {
+                trip.push((i, j, v));
             }
         }
     }
@@ -166,6 +185,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
             areas: Vec::new(),
             curvature: Vec::new(),
             directions: Vec::new(),
+            non_diffusive: 0,
         });
     }
     let s = subset(p, &rows);
@@ -221,12 +241,24 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     // neighbourhood query: 27.5k skin among 221k particles in the droplet collision).
     let areas = control_areas(&p.select(&rows), params.h, &rim);
     let sigma = params.sigma;
+    // A Laplacian row whose centre weight is not negative is no diffusion stencil (a
+    // degenerate fit: two skins meeting where droplets merge, a sharp corner). Its implicit
+    // row would make `M − L̄` indefinite; such a particle gets no σ S L x tension this step.
+    // Measured on the droplet collision's step 25 at 64³ (86,726 unknowns): 62 such particles
+    // of 25,792 made BiCGSTAB-ILU(0) stagnate (relative residual 1.3 after 1,528 iterations;
+    // the LU fallback took 150 s); without their rows it converged in 90 iterations (5 s).
+    let diffusive = diffusive_rows(&st);
+    let non_diffusive = (0..n).filter(|&i| !s.fixed[i] && !diffusive[i]).count();
     let fbar: Vec<Vector3<f64>> = (0..n)
         .map(|i| {
             if s.fixed[i] {
                 return Vector3::zeros();
             }
-            let mut f = sigma * areas[i].surface * curvature[i];
+            let mut f = if diffusive[i] {
+                sigma * areas[i].surface * curvature[i]
+            } else {
+                Vector3::zeros()
+            };
             if params.rim_tension && areas[i].rim > 0.0 {
                 f += sigma * areas[i].rim / p.r[rows[i]].max(f64::MIN_POSITIVE) * rim_dir[i];
             }
@@ -239,7 +271,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
         .collect();
     let scale: Vec<f64> = (0..n)
         .map(|i| {
-            if s.fixed[i] {
+            if s.fixed[i] || !diffusive[i] {
                 0.0
             } else {
                 sigma * params.dt * params.dt * areas[i].surface
@@ -256,6 +288,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
         areas,
         curvature,
         directions: st.directions(),
+        non_diffusive,
     })
 }
 
@@ -344,10 +377,19 @@ pub fn apply_viscosity(
     }
     let s = subset(p, &rows);
     let st = joint_stencils(&s, h, basis, 1.0, 0.25)?;
+    // As for surface tension: a row that is no diffusion stencil gets no viscosity.
+    let diffusive = diffusive_rows(&st);
     let scale: Vec<f64> = rows
         .iter()
         .zip(&s.fixed)
-        .map(|(&i, &f)| if f { 0.0 } else { mu * dt * p.m[i] / density })
+        .zip(&diffusive)
+        .map(|((&i, &f), &d)| {
+            if f || !d {
+                0.0
+            } else {
+                mu * dt * p.m[i] / density
+            }
+        })
         .collect();
     let vl = scaled_laplacian(&st, &scale)?;
     let sys = SurfaceSystem {
@@ -357,6 +399,7 @@ pub fn apply_viscosity(
         areas: Vec::new(),
         curvature: Vec::new(),
         directions: Vec::new(),
+        non_diffusive: 0,
         lbar: vl,
         rows,
     };

@@ -57,6 +57,8 @@ pub struct StepReport {
     pub solver_iterations: usize,
     /// Final relative residual of the pressure solve (0 when there was nothing to solve).
     pub solver_residual: f64,
+    /// The solver that answered ([`crate::solver::SolveInfo::solver`]).
+    pub solver_name: String,
     /// Viscosity solves run (3 per step when enabled, 0 otherwise).
     pub viscosity_solves: usize,
     /// Viscosity solver iterations, all components.
@@ -183,6 +185,7 @@ pub fn step_coupled(
     Ok(StepReport {
         solver_iterations: info.iterations,
         solver_residual: info.residual,
+        solver_name: info.solver.clone(),
         viscosity_solves,
         viscosity_iterations,
         substeps,

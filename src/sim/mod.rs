@@ -140,6 +140,10 @@ pub struct StepStats {
     pub mls_builds: u64,
     /// Codimension transitions this step (zero when transitions are off).
     pub transitions: crate::transitions::TransitionReport,
+    /// Codim-1/2 particles whose MLS Laplacian row had a non-negative centre weight this step
+    /// (no diffusion stencil): they got no surface tension (see
+    /// [`surface_tension::SurfaceSystem::non_diffusive`]). Zero without surface tension.
+    pub non_diffusive: usize,
     /// Advection substeps.
     pub substeps: usize,
 }
@@ -171,6 +175,9 @@ pub struct SolverStats {
     pub iterations: usize,
     /// Final relative residual.
     pub residual: f64,
+    /// The solver that answered: the configured one, or `"NAME → direct (fallback)"` when
+    /// the iterative solve failed and the direct LU took over (empty when nothing was solved).
+    pub solver: String,
 }
 
 /// Calls and time of one optional effect.
@@ -410,6 +417,7 @@ impl Simulation {
         let mut surface_stats = EffectStats::default();
         let mut transitions = crate::transitions::TransitionReport::default();
         let mut surface_seconds = 0.0;
+        let mut non_diffusive = 0;
         let fail = |step: u64, e| RunError::Solve {
             step: step + 1,
             time: (step + 1) as f64 * dt,
@@ -455,6 +463,7 @@ impl Simulation {
             }
             let sys =
                 surface_tension::build(p, sp).map_err(|e| surface_fail(self.state.step, dt, e))?;
+            non_diffusive = sys.non_diffusive;
             for (k, &i) in sys.rows.iter().enumerate() {
                 p.area[i] = sys.areas[k].surface;
                 // Keep the normal's sign (outward for a volume's skin), take the fit's line.
@@ -487,6 +496,12 @@ impl Simulation {
                 crate::grid::step::StepReport {
                     solver_iterations: it,
                     solver_residual: infos.iter().map(|i| i.residual).fold(0.0, f64::max),
+                    solver_name: infos
+                        .iter()
+                        .map(|i| i.solver.clone())
+                        .find(|s| s.contains("fallback"))
+                        .or_else(|| infos.first().map(|i| i.solver.clone()))
+                        .unwrap_or_default(),
                     projection_seconds: c.elapsed().as_secs_f64(),
                     substeps: 1,
                     ..Default::default()
@@ -537,16 +552,19 @@ impl Simulation {
                 // the solve leaves it a zero-mean jitter of the order of its free
                 // acceleration (measured: median 0.026 m/s after one step of a resting
                 // droplet). The surface tension it carries has reached the grid through λ.
-                let coupled = std::mem::take(&mut coupling.coupled);
+                // So does every other skin particle, even one no constraint face holds this
+                // step: moving those with their own solved velocity let a droplet spread on a
+                // plane (32³) gain energy after it had come to rest (1e-6 J → 70 J in 200
+                // steps), and so did keeping it only for skin more than a cell from any fluid
+                // cell (1e3 J by step 342). A skin fragment far from the volume therefore
+                // moves with the extrapolated grid velocity, which is 0 four cells out: it
+                // stops rather than flies off (a skin-only droplet would need the 2 → 3 rule).
                 let change = coupling.grid_change.take();
                 drop(coupling);
                 let skin: Vec<usize> = (0..sys.rows.len())
                     .filter(|&k| {
                         let i = sys.rows[k];
-                        coupled[k]
-                            && p.codim[i] == Codim::Sheet
-                            && p.thickness[i] == 0.0
-                            && !p.fixed[i]
+                        p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i]
                     })
                     .collect();
                 // Its velocity: PIC, or with FLIP `numerics.skin_pic_ratio` of PIC and the rest
@@ -652,6 +670,7 @@ impl Simulation {
             pressure: SolverStats {
                 iterations: report.solver_iterations,
                 residual: report.solver_residual,
+                solver: report.solver_name.clone(),
             },
             viscosity: EffectStats {
                 calls: report.viscosity_solves,
@@ -660,6 +679,7 @@ impl Simulation {
             },
             surface_tension: surface_stats,
             transitions,
+            non_diffusive,
             mls_builds: crate::mls::builds_on_this_thread() - builds0,
             substeps: report.substeps,
         };

@@ -257,8 +257,8 @@ pub fn by_name(name: &str, params: Params) -> Result<Box<dyn LinearSolver>, Solv
 }
 
 /// Solve `a x = b` from the guess in `x` with the solver named `name` (see [`by_name`]) to
-/// relative tolerance `tol`; if that iterative solver breaks down, stagnates or runs out of
-/// iterations, solve again with the direct sparse LU (`direct`) from the same guess. The
+/// relative tolerance `tol`; if that iterative solver breaks down, stagnates, runs out of
+/// iterations or overflows inside its iteration, solve again with the direct sparse LU (`direct`) from the same guess. The
 /// returned [`SolveInfo::solver`] then reads `"NAME → direct (fallback)"`. This is the
 /// documented fallback of the non-symmetric codim-1/2 systems.
 ///
@@ -286,6 +286,18 @@ pub fn solve_with_fallback(
             | SolveError::NotConverged { .. }
             | SolveError::Breakdown { .. },
         ) if !name.starts_with("direct") => {
+            x.copy_from_slice(&guess);
+            let mut d = by_name("direct", Params::default())?;
+            let mut info = d.solve_with_guess(a, b, x)?;
+            info.solver = format!("{name} → direct (fallback)");
+            Ok(info)
+        }
+        // The input was checked finite, so a non-finite iterate is an overflow inside the
+        // iteration (an ILU(0) pivot near zero): numerical, like a breakdown (seen once, at
+        // step 419 of a droplet spread on a plane at 32³).
+        Err(SolveError::NonFinite(what))
+            if what.ends_with("iteration") && !name.starts_with("direct") =>
+        {
             x.copy_from_slice(&guess);
             let mut d = by_name("direct", Params::default())?;
             let mut info = d.solve_with_guess(a, b, x)?;

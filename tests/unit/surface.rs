@@ -757,3 +757,92 @@ fn no_surface_particles_give_an_empty_system() {
         surface_tension::solve_film(&sys, &mut u, 1e-3, "bicgstab-ilu0", 1e-9).expect("no-op");
     assert!(infos.iter().all(|i| i.iterations == 0));
 }
+
+/// The droplet-on-plane scene, coarse (32 cells across: R = 2.9 Δx), for 0.6 s: the drop
+/// lands at about 0.04 s and spreads into a film a cell or two thick. (At 24 cells, R = 2.2 Δx,
+/// most of the volume turns into skin and the film never comes to rest: too coarse to ask.)
+/// Before solids counted as filled in the transitions and open skin edges had bounded areas,
+/// the impact took hundreds to thousands of iterations per step; before every skin particle
+/// moved with the grid, the spread drop regained energy after coming to rest (1e-6 J → 70 J).
+/// Asserted: mass exact, kinetic energy after 0.3 s stays below the peak at impact (the film
+/// is not pumped), and the drop ends lower and wider than it started.
+#[test]
+fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
+    let mut ke: Vec<(f64, f64)> = Vec::new();
+    let r = droplet::on_plane_observed(5e-5, 32, 0.6, &mut |st, _| {
+        ke.push((st.time, st.kinetic_energy));
+    })
+    .expect("the run completes");
+    assert_eq!(r.mass_change, 0.0);
+    let peak = ke
+        .iter()
+        .filter(|(t, _)| *t < 0.1)
+        .map(|e| e.1)
+        .fold(0.0, f64::max);
+    let late = ke
+        .iter()
+        .filter(|(t, _)| *t > 0.3)
+        .map(|e| e.1)
+        .fold(0.0, f64::max);
+    println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.3 s {late:.3e} J");
+    assert!(peak > 0.0 && late < peak, "peak {peak:e}, late {late:e}");
+    let (first, last) = (r.history[0], r.history[r.history.len() - 1]);
+    println!(
+        "height {:.4} → {:.4} m, spread {:.4} → {:.4} m",
+        first.1, last.1, first.2, last.2
+    );
+    assert!(last.1 < first.1 && last.2 > 0.0128, "{first:?} → {last:?}");
+}
+
+/// Two skins meeting, as where droplets merge: two square lattices (spacing `s`, `h = 4 s`)
+/// a quarter of `h` apart, one jittered. Some MLS Laplacian rows there are no diffusion
+/// stencil (centre weight ≥ 0); such a row would make `M − L̄` indefinite (a merge step at 64³
+/// stagnated BiCGSTAB and cost a 150 s LU). Asserted: those particles are counted and get an
+/// empty `L̄` row and no tension, and every `L̄` row left has a negative diagonal.
+#[test]
+fn rows_that_are_no_diffusion_stencil_get_no_implicit_tension() {
+    let s = 0.0005;
+    let h = 4.0 * s;
+    let mut p = Particles::new();
+    let mut seed = 12345u64;
+    let mut jitter = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.6 * s
+    };
+    for layer in 0..2 {
+        for j in 0..24 {
+            for i in 0..24 {
+                let mut x = Vector3::new(i as f64 * s, j as f64 * s, layer as f64 * 0.25 * h);
+                if layer == 1 {
+                    x += Vector3::new(jitter(), jitter(), 0.3 * jitter());
+                }
+                p.push(ParticleInit {
+                    m: 1000.0 * s * s * s,
+                    r: 0.5 * s,
+                    ..ParticleInit::at(x, Codim::Sheet)
+                });
+            }
+        }
+    }
+    let sys = surface_tension::build(&p, &params(0.03, h, 0.005)).expect("build");
+    let diag = sys.lbar.diagonal();
+    let empty = (0..sys.rows.len())
+        .filter(|&i| sys.lbar.row(i).0.is_empty())
+        .count();
+    println!(
+        "{} of {} rows are no diffusion stencil",
+        sys.non_diffusive,
+        sys.rows.len()
+    );
+    assert!(sys.non_diffusive > 0, "the geometry should produce some");
+    assert_eq!(empty, sys.non_diffusive);
+    for (i, d) in diag.iter().enumerate() {
+        if sys.lbar.row(i).0.is_empty() {
+            assert_eq!(sys.fbar[i], Vector3::zeros());
+        } else {
+            assert!(*d < 0.0, "row {i}: diagonal {d}");
+        }
+    }
+}
