@@ -293,11 +293,12 @@ fn young_laplace_pressure_within_3_percent() {
     assert!(r.final_max_speed < 0.5 * (0.03f64 / (1000.0 * 0.0128)).sqrt());
 }
 
-/// Rayleigh oscillation at R = 6 cells: the period is within 5% of 2π/√(8σ/(ρR³)) with the
-/// free surface at the skin (measured +3.3%; at the first air cell's centre it is +17…25%,
+/// Rayleigh oscillation at R = 6 cells: the period is within 3% of 2π/√(8σ/(ρR³)) with the
+/// free surface at the skin (measured +2.06%; +3.3% before open-edge areas were bounded and
+/// non-diffusive rows dropped; at the first air cell's centre it was +17…25%,
 /// docs/validation.md), and the volume stays within 2%.
 #[test]
-fn rayleigh_period_within_5_percent_at_six_cells_per_radius() {
+fn rayleigh_period_within_3_percent_at_six_cells_per_radius() {
     let p = DropletParams {
         resolution: 24,
         duration: 0.9,
@@ -313,7 +314,7 @@ fn rayleigh_period_within_5_percent_at_six_cells_per_radius() {
         r.amplitude_loss_per_period,
         100.0 * r.volume_drift
     );
-    assert!(err.abs() < 0.05, "period error {err}");
+    assert!(err.abs() < 0.03, "period error {err}");
     assert!(
         r.volume_drift.abs() < 0.02,
         "volume drift {}",
