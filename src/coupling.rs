@@ -59,6 +59,9 @@ pub struct Coupling<'a> {
     /// solve, `vⁿ⁺¹ − v**` per face (m/s), extrapolated like the velocity, for the skin's FLIP
     /// update.
     pub grid_change: Option<[Vec<f64>; 3]>,
+    /// Ask for [`Coupling::grid_change`] (a copy of the grid velocity and one more
+    /// extrapolation per step; off by default).
+    pub want_grid_change: bool,
 }
 
 impl<'a> Coupling<'a> {
@@ -79,6 +82,7 @@ impl<'a> Coupling<'a> {
             coupled: Vec::new(),
             skin_normals: None,
             grid_change: None,
+            want_grid_change: false,
         }
     }
 }

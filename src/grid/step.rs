@@ -156,7 +156,8 @@ pub fn step_coupled(
             info
         }
         Some((c, coupled_solver)) => {
-            let before = grid.u.clone();
+            // Only a FLIP skin needs the change (`Coupling::want_grid_change`).
+            let before = c.want_grid_change.then(|| grid.u.clone());
             let info = crate::coupling::solve_coupled(
                 grid,
                 &dom,
@@ -168,7 +169,7 @@ pub fn step_coupled(
                 params.tol,
             )?;
             extrapolate(grid, &dom);
-            c.grid_change = Some(velocity_change(grid, &dom, &before));
+            c.grid_change = before.map(|b| velocity_change(grid, &dom, &b));
             info
         }
     };

@@ -527,6 +527,8 @@ impl Simulation {
                     coupling.skin_normals = Some(&skin_normals);
                 }
                 coupling.keep_system = self.dump_step == Some(self.state.step + 1);
+                coupling.want_grid_change = self.scene.numerics.transfer == Transfer::Flip
+                    && self.scene.numerics.skin_pic_ratio < 1.0;
                 let r = step_coupled(
                     &mut self.grid,
                     self.backend.as_mut(),
