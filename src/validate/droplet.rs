@@ -522,18 +522,7 @@ pub fn collision_observed(
     duration: f64,
     obs: Observer<'_>,
 ) -> Result<Collision, RunError> {
-    let text = scene::BUILTIN
-        .iter()
-        .find(|(f, _)| *f == "droplet-collision.toml")
-        .map(|(_, t)| *t)
-        .ok_or_else(|| SceneError::Io {
-            path: "droplet-collision.toml".into(),
-            source: std::io::Error::new(std::io::ErrorKind::NotFound, "not built in"),
-        })?;
-    let mut sc = scene::parse(text, "<built-in droplet-collision.toml>")?;
-    sc.domain.resolution = Some(resolution);
-    sc.domain.cell_size = None;
-    sc.time.duration = duration;
+    let sc = builtin_at("droplet-collision.toml", resolution, duration)?;
     let mut sim = Simulation::new(sc)?;
     let m0: f64 = sim.state.particles.m.iter().sum();
     let steps = sim.scene.total_steps();
@@ -561,6 +550,23 @@ pub fn collision_observed(
         history,
         seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
     })
+}
+
+/// The built-in scene `file` with `resolution` cells across and `duration` seconds.
+fn builtin_at(file: &str, resolution: usize, duration: f64) -> Result<Scene, SceneError> {
+    let text = scene::BUILTIN
+        .iter()
+        .find(|(f, _)| *f == file)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| SceneError::Io {
+            path: file.into(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "not built in"),
+        })?;
+    let mut sc = scene::parse(text, &format!("<built-in {file}>"))?;
+    sc.domain.resolution = Some(resolution);
+    sc.domain.cell_size = None;
+    sc.time.duration = duration;
+    Ok(sc)
 }
 
 /// Droplet-on-plane result (the paper's scene at a chosen grid, viscosity and duration).
@@ -602,18 +608,7 @@ pub fn on_plane_observed(
     duration: f64,
     obs: Observer<'_>,
 ) -> Result<OnPlane, RunError> {
-    let text = scene::BUILTIN
-        .iter()
-        .find(|(f, _)| *f == "droplet-on-plane.toml")
-        .map(|(_, t)| *t)
-        .ok_or_else(|| SceneError::Io {
-            path: "droplet-on-plane.toml".into(),
-            source: std::io::Error::new(std::io::ErrorKind::NotFound, "not built in"),
-        })?;
-    let mut sc = scene::parse(text, "<built-in droplet-on-plane.toml>")?;
-    sc.domain.resolution = Some(resolution);
-    sc.domain.cell_size = None;
-    sc.time.duration = duration;
+    let mut sc = builtin_at("droplet-on-plane.toml", resolution, duration)?;
     sc.fluid.viscosity = Some(mu);
     let plane_z = match sc.solids.first() {
         Some(crate::scene::Solid::Plane { point, .. }) => point[2],
