@@ -47,8 +47,6 @@ pub struct Coupling<'a> {
     pub constraint_faces: usize,
     /// Pressure `p = ρ q / Δt` (Pa) per grid cell after the solve (0 outside fluid cells).
     pub pressure: Vec<f64>,
-    /// Per subset particle: does any constraint face take part of its velocity?
-    pub coupled: Vec<bool>,
     /// Outward unit normals of a volume's skin (subset order; zero for others). When given,
     /// faces between a fluid and an air cell place the free surface where the skin is
     /// (ghost-fluid, Gibou et al. 2002): their pressure gradient is `1/θ` times steeper and
@@ -79,7 +77,6 @@ impl<'a> Coupling<'a> {
             kept: None,
             constraint_faces: 0,
             pressure: Vec::new(),
-            coupled: Vec::new(),
             skin_normals: None,
             grid_change: None,
             want_grid_change: false,
@@ -371,7 +368,6 @@ pub fn solve_coupled(
     for p in 0..ns {
         c.u[p] = Vector3::new(sol[uo + 3 * p], sol[uo + 3 * p + 1], sol[uo + 3 * p + 2]);
     }
-    c.coupled = jt.iter().map(|e| !e.is_empty()).collect();
     c.pressure = cell_unknown
         .iter()
         .map(|&k| {
