@@ -43,6 +43,10 @@ struct PlaneArgs {
     /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
     #[arg(long)]
     stats: Option<std::path::PathBuf>,
+    /// Also draw each viscosity's contact spread and height over time, beside the reference
+    /// maximal spread, into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
 }
 
 #[derive(Args)]
@@ -236,6 +240,60 @@ impl Progress {
     }
 }
 
+/// Spread and height (mm) over time for each viscosity, beside the reference maximal spread.
+fn plot_on_plane(png: &std::path::Path, all: &[droplet::OnPlane]) -> Result<()> {
+    use codim::viz::plot::RGBColor;
+    let palette = [
+        RGBColor(200, 60, 40),
+        RGBColor(40, 90, 200),
+        RGBColor(40, 150, 60),
+        RGBColor(150, 60, 170),
+    ];
+    let names: Vec<(String, String)> = all
+        .iter()
+        .map(|r| {
+            let mu = 1e3 * r.viscosity;
+            (
+                format!("spread, μ = {mu} mPa·s"),
+                format!("height, μ = {mu} mPa·s"),
+            )
+        })
+        .collect();
+    let mut lines = Vec::new();
+    for (k, r) in all.iter().enumerate() {
+        let c = palette[k % palette.len()];
+        let spread = r.history.iter().map(|h| (h.0, 1e3 * h.2)).collect();
+        let height = r.history.iter().map(|h| (h.0, 1e3 * h.1)).collect();
+        lines.push((names[k].0.as_str(), spread, c));
+        let light = RGBColor(c.0 / 2 + 127, c.1 / 2 + 127, c.2 / 2 + 127);
+        lines.push((names[k].1.as_str(), height, light));
+    }
+    if let Some(r) = all.first() {
+        let t1 = r.history.last().map_or(r.duration, |h| h.0);
+        let s = 1e3 * r.spread_reference;
+        lines.push((
+            "0.9 We^1/4 R (largest spread, Clanet et al. 2004)",
+            vec![(0.0, s), (t1, s)],
+            RGBColor(0, 0, 0),
+        ));
+        let h = 1e3 * r.puddle_height;
+        lines.push((
+            "√(2σ/ρg) (90° puddle height)",
+            vec![(0.0, h), (t1, h)],
+            RGBColor(120, 120, 120),
+        ));
+    }
+    let res = all.first().map_or(0, |r| r.resolution);
+    codim::viz::plot::plot_lines(
+        png,
+        &format!("Droplet on plane, {res} cells across"),
+        "time (s)",
+        "mm",
+        &lines,
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))
+}
+
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
         Which::DropletOnPlane(a) => {
@@ -250,6 +308,9 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                 )?);
             }
             pr.finish()?;
+            if let Some(png) = &a.plot {
+                plot_on_plane(png, &all)?;
+            }
             if a.json {
                 println!("{}", serde_json::to_string_pretty(&all)?);
             } else {
@@ -258,6 +319,10 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                     println!(
                         "droplet-on-plane μ = {:.1e} Pa·s: {} cells across, {} particles, {:.3} s/step; at {:.3} s height {:.2} mm, contact spread {:.2} mm; mass change {:.1e}",
                         r.viscosity, r.resolution, r.particles, r.seconds_per_step, last.0, 1e3 * last.1, 1e3 * last.2, r.mass_change
+                    );
+                    println!(
+                        "  impact {:.3} m/s (We {:.0}, Re {:.1e}); largest spread {:.1} mm against 0.9 We^1/4 R = {:.1} mm (Clanet et al. 2004); 90° puddle height {:.2} mm; {} volume + {} skin particles at the end",
+                        r.impact_speed, r.weber, r.reynolds, 1e3 * r.max_spread, 1e3 * r.spread_reference, 1e3 * r.puddle_height, r.volume_and_skin_end[0], r.volume_and_skin_end[1]
                     );
                 }
             }

@@ -580,8 +580,26 @@ pub struct OnPlane {
     pub duration: f64,
     /// Particles.
     pub particles: usize,
+    /// Codim-0 and codim-1 particles at the end (the volume left and its skin).
+    pub volume_and_skin_end: [usize; 2],
     /// Relative mass change (0: no particle is created or removed).
     pub mass_change: f64,
+    /// Free-fall impact speed `V = √(2 g H)` (m/s), `H` the gap between the drop's bottom and
+    /// the plane at the start.
+    pub impact_speed: f64,
+    /// Impact Weber number `We = ρ V² D / σ` (`D = 2R`).
+    pub weber: f64,
+    /// Impact Reynolds number `Re = ρ V D / μ`.
+    pub reynolds: f64,
+    /// The largest contact spread seen (m).
+    pub max_spread: f64,
+    /// Reference maximal spread radius (m) of an inviscid drop, `0.9 We^{1/4} R` (Clanet et
+    /// al. 2004, J. Fluid Mech. 517, valid for `We Re^{-4/5} < 1`): an empirical fit to
+    /// experiments (scatter about 10%), not an exact answer.
+    pub spread_reference: f64,
+    /// Height (m) of a wide puddle at rest with a 90° contact angle, `√(2σ/(ρ g))`: the
+    /// scale the drop settles towards under gravity (the method has no contact-angle model).
+    pub puddle_height: f64,
     /// `(t, height, spread)` samples: the droplet's top above the plane and the largest
     /// horizontal distance from its axis of particles within `Δx` of the plane (m).
     pub history: Vec<(f64, f64, f64)>,
@@ -614,16 +632,22 @@ pub fn on_plane_observed(
         Some(crate::scene::Solid::Plane { point, .. }) => point[2],
         _ => 0.0,
     };
-    let axis = match sc.emitters.first() {
-        Some(crate::scene::Emitter::Sphere { center, .. }) => {
-            Vector3::new(center[0], center[1], 0.0)
-        }
-        _ => Vector3::zeros(),
+    let (axis, bottom, radius) = match sc.emitters.first() {
+        Some(crate::scene::Emitter::Sphere { center, radius, .. }) => (
+            Vector3::new(center[0], center[1], 0.0),
+            center[2] - radius,
+            *radius,
+        ),
+        _ => (Vector3::zeros(), plane_z, 0.0),
     };
+    let (rho, sigma) = (sc.fluid.density, sc.fluid.surface_tension.unwrap_or(0.0));
+    let g = Vector3::from(sc.fluid.gravity).norm();
+    let speed = (2.0 * g * (bottom - plane_z).max(0.0)).sqrt();
+    let weber = rho * speed * speed * 2.0 * radius / sigma.max(f64::MIN_POSITIVE);
     let mut sim = Simulation::new(sc)?;
     let m0: f64 = sim.state.particles.m.iter().sum();
     let steps = sim.scene.total_steps();
-    let every = (steps / 30).max(1);
+    let every = (steps / 100).max(1);
     let dx = sim.grid.dx;
     let clock = std::time::Instant::now();
     let mut history = Vec::new();
@@ -642,12 +666,23 @@ pub fn on_plane_observed(
         }
     }
     let p = &sim.state.particles;
+    let count = |c: crate::particles::Codim| p.codim.iter().filter(|&&k| k == c).count();
     Ok(OnPlane {
         viscosity: mu,
         resolution,
         duration,
         particles: p.len(),
+        volume_and_skin_end: [
+            count(crate::particles::Codim::Volume),
+            count(crate::particles::Codim::Sheet),
+        ],
         mass_change: (p.m.iter().sum::<f64>() - m0) / m0,
+        impact_speed: speed,
+        weber,
+        reynolds: rho * speed * 2.0 * radius / mu.max(f64::MIN_POSITIVE),
+        max_spread: history.iter().map(|h| h.2).fold(0.0, f64::max),
+        spread_reference: 0.9 * weber.powf(0.25) * radius,
+        puddle_height: (2.0 * sigma / (rho * g.max(f64::MIN_POSITIVE))).sqrt(),
         history,
         seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
     })

@@ -194,7 +194,14 @@ pub fn plot_lines(
         .configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylabel)
-        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .y_label_formatter(&|v| {
+            // Plain numbers where the axis spans ordinary magnitudes, exponents otherwise.
+            if (1.0..1e4).contains(&y0.abs().max(y1.abs())) {
+                format!("{v:.1}")
+            } else {
+                format!("{v:.2e}")
+            }
+        })
         .draw()
         .map_err(|e| e.to_string())?;
     for (name, pts, colour) in lines {

@@ -770,11 +770,33 @@ fn no_surface_particles_give_an_empty_system() {
 #[test]
 fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
     let mut ke: Vec<(f64, f64)> = Vec::new();
+    let mut mass = 0.0;
     let r = droplet::on_plane_observed(5e-5, 32, 0.6, &mut |st, _| {
         ke.push((st.time, st.kinetic_energy));
+        mass = st.mass;
     })
     .expect("the run completes");
     assert_eq!(r.mass_change, 0.0);
+    // Free fall before contact: kinetic energy ½ M (g t)² (energy conservation; FLIP, the
+    // projection and the skin's coupling must neither lose nor add it), checked from 0.015 s
+    // (before that the resting drop's spurious currents, about 3e-6 J, are a large share) up
+    // to 0.8 of the contact time √(2H/g).
+    let g = 9.81;
+    let t_contact = r.impact_speed / g;
+    assert!(
+        (0.03..0.06).contains(&t_contact),
+        "contact at {t_contact} s"
+    );
+    for &(t, e) in ke
+        .iter()
+        .filter(|(t, _)| *t > 0.015 && *t < 0.8 * t_contact)
+    {
+        let exact = 0.5 * mass * (g * t) * (g * t);
+        assert!(
+            (e / exact - 1.0).abs() < 0.05,
+            "free fall at {t:.3} s: kinetic energy {e:.3e} J, exact {exact:.3e} J"
+        );
+    }
     let peak = ke
         .iter()
         .filter(|(t, _)| *t < 0.1)
