@@ -20,7 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let threads = rayon::current_num_threads();
     println!("Measured with `cargo run --release --example surface_study` on {threads} threads.\n");
     let base = DropletParams {
-        duration: if short { 0.06 } else { 0.9 },
+        duration: if short { 0.06 } else { 1.8 },
         ..DropletParams::default()
     };
     let res = if short { vec![8] } else { vec![16, 24, 32] };
@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| cells across | Δt (s) | tolerance | transfer | free surface | particles | period | period error | amplitude lost / period | volume drift | s/step |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    // 32 cells across costs 0.7 s/step here (300 steps): run it alone with
+    // 32 cells across costs 0.7 s/step here (600 steps): run it alone with
     // `codim validate rayleigh-oscillation --resolution 32`.
     let mut cases: Vec<DropletParams> = res
         .iter()

@@ -82,7 +82,7 @@ struct DropletArgs {
     /// Time step (s).
     #[arg(long, default_value_t = 0.003)]
     dt: f64,
-    /// Simulated time (s); default 0.15 for young-laplace, 0.9 (1.5 periods) for rayleigh-oscillation.
+    /// Simulated time (s); default 0.15 for young-laplace, 1.8 (three exact periods) for rayleigh-oscillation.
     #[arg(long)]
     duration: Option<f64>,
     /// l = 2 perturbation amplitude ε (rayleigh-oscillation).
@@ -384,7 +384,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         }
         Which::RayleighOscillation(d) => {
             let mut pr = Progress::new(d.stats.as_deref())?;
-            let r = droplet::rayleigh_observed(&d.params(0.9), &mut |st, n| pr.step(st, n))?;
+            let r = droplet::rayleigh_observed(&d.params(1.8), &mut |st, n| pr.step(st, n))?;
             pr.finish()?;
             if let Some(png) = &d.plot {
                 let d0 = r.signal.first().map_or(0.0, |s| s.1);

@@ -59,6 +59,8 @@ pub struct SurfaceParams {
     pub rim_tension: bool,
     /// Add bud tension on filament ends.
     pub bud_tension: bool,
+    /// Add the line tension `σ l_p` on a volume skin's open edge ([`skin_edges`]).
+    pub skin_edge_tension: bool,
 }
 
 /// The codim-1/2 part of one step: `L̄`, `f̄` and masses over the codim-1/2 subset.
@@ -83,6 +85,8 @@ pub struct SurfaceSystem {
     /// Particles whose Laplacian row has a non-negative centre weight (no diffusion
     /// stencil): they get no `σ S L x` and an empty `L̄` row this step.
     pub non_diffusive: usize,
+    /// Skin particles on an open edge that got the edge tension `σ l_p` ([`skin_edges`]).
+    pub skin_edges: usize,
 }
 
 /// The codim-1/2 subset of `p`: global indices, ascending.
@@ -186,6 +190,7 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
             curvature: Vec::new(),
             directions: Vec::new(),
             non_diffusive: 0,
+            skin_edges: 0,
         });
     }
     let s = subset(p, &rows);
@@ -248,6 +253,11 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     // of 25,792 made BiCGSTAB-ILU(0) stagnate (relative residual 1.3 after 1,528 iterations;
     // the LU fallback took 150 s); without their rows it converged in 90 iterations (5 s).
     let diffusive = diffusive_rows(&st);
+    let edges = if params.skin_edge_tension {
+        skin_edges(p, &rows, &s, &st, sigma)
+    } else {
+        vec![None; n]
+    };
     let non_diffusive = (0..n).filter(|&i| !s.fixed[i] && !diffusive[i]).count();
     let fbar: Vec<Vector3<f64>> = (0..n)
         .map(|i| {
@@ -261,6 +271,9 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
             };
             if params.rim_tension && areas[i].rim > 0.0 {
                 f += sigma * areas[i].rim / p.r[rows[i]].max(f64::MIN_POSITIVE) * rim_dir[i];
+            }
+            if let Some(e) = edges[i] {
+                f += e;
             }
             if params.bud_tension && bud_dir[i] != Vector3::zeros() {
                 let r = p.r[rows[i]];
@@ -289,7 +302,72 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
         curvature,
         directions: st.directions(),
         non_diffusive,
+        skin_edges: edges.iter().filter(|e| e.is_some()).count(),
     })
+}
+
+/// Open edges of a volume's skin (codim 1, `thickness = 0`, not fixed) and the line tension on
+/// them, per subset entry: `Some(f)` (N) with `f = σ l_p ĉ` at an edge, `None` elsewhere.
+///
+/// A surface's tension on a patch is `σ ∮ ν dl` over its boundary, which equals
+/// `σ ∫ ∇²x dA` over the patch: inside a skin the MLS Laplacian carries all of it, but at an
+/// open edge (a skin ending on a wall, a drop's spreading lamella) the boundary term, a line
+/// force `σ` per unit length pulling the edge back into the skin, has no smooth part for a
+/// one-sided fit to see. SPEC §6 puts it on codim-2 rim particles (`2σ l_p`, two sides); a
+/// volume's skin has one side, so `σ l_p`. Measured on the droplet-on-plane scene: without it
+/// the lamella spread at its impact speed until it was one particle thick
+/// (docs/validation.md).
+///
+/// The edge test is SPEC §8's 1 → 2 rule: cones of half-angle π/6 along `±b2`, an edge when
+/// exactly one holds codim-1/2 neighbours (within `h`, the stencil's). `b2` is the tangent-plane
+/// direction of the neighbours' mean offset `ĉ` (for a half-disc of neighbours the PCA `b2`,
+/// with its sign: into the skin). A wall does not fill a cone here: a skin that ends on a wall
+/// has an edge there. `l_p` is the mean distance to the two nearest codim-1/2 neighbours.
+fn skin_edges(
+    p: &Particles,
+    rows: &[usize],
+    s: &Subset,
+    st: &StencilSet,
+    sigma: f64,
+) -> Vec<Option<Vector3<f64>>> {
+    let cos_cone = (std::f64::consts::PI / 6.0).cos();
+    (0..rows.len())
+        .map(|i| {
+            let g = rows[i];
+            if s.codim[i] != Codim::Sheet || s.fixed[i] || p.thickness[g] != 0.0 {
+                return None;
+            }
+            let n = st.stencils[i].direction;
+            if !(n.norm() > 0.0) {
+                return None;
+            }
+            let offsets: Vec<Vector3<f64>> = st.stencils[i]
+                .neighbors
+                .iter()
+                .filter(|&&j| j != i && matches!(s.codim[j], Codim::Sheet | Codim::Filament))
+                .map(|&j| s.x[j] - s.x[i])
+                .filter(|d| d.norm() > 0.0)
+                .collect();
+            if offsets.len() < 2 {
+                return None;
+            }
+            let mean = offsets.iter().sum::<Vector3<f64>>() / offsets.len() as f64;
+            let c = mean - n * n.dot(&mean);
+            if !(c.norm() > 0.0) {
+                return None;
+            }
+            let c = c.normalize();
+            let inward = offsets.iter().any(|d| d.dot(&c) >= cos_cone * d.norm());
+            let outward = offsets.iter().any(|d| -d.dot(&c) >= cos_cone * d.norm());
+            if !(inward && !outward) {
+                return None;
+            }
+            let mut dist: Vec<f64> = offsets.iter().map(|d| d.norm()).collect();
+            dist.sort_by(f64::total_cmp);
+            let l = 0.5 * (dist[0] + dist[1]);
+            Some(sigma * l * c)
+        })
+        .collect()
 }
 
 /// The film-only solve (no volume, SPEC §7's reduced form): `(M − L̄) uⁿ⁺¹ = Δt f̄ + M u**`
@@ -400,6 +478,7 @@ pub fn apply_viscosity(
         curvature: Vec::new(),
         directions: Vec::new(),
         non_diffusive: 0,
+        skin_edges: 0,
         lbar: vl,
         rows,
     };

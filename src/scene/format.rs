@@ -183,6 +183,12 @@ pub struct Numerics {
     /// droplet's energy grew 35-fold in 60 steps (docs/accuracy/surface-tension.md).
     #[serde(default = "default_skin_pic_ratio")]
     pub skin_pic_ratio: f64,
+    /// Line tension `σ l_p` on a volume skin's open edge (a skin ending on a wall, the
+    /// spreading lamella of a drop), along the skin's inward conormal: the boundary part of
+    /// `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (SPEC §6 gives it to codim-2 rims,
+    /// `2σ l_p` for a two-sided film). Default on; off only to measure what it does.
+    #[serde(default = "default_true")]
+    pub skin_edge_tension: bool,
     /// Linear solver name (see `codim solve --help`).
     #[serde(default = "default_solver")]
     pub solver: String,
@@ -228,6 +234,7 @@ impl Default for Numerics {
             transfer: default_transfer(),
             flip_pic_ratio: default_flip_pic_ratio(),
             skin_pic_ratio: default_skin_pic_ratio(),
+            skin_edge_tension: true,
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),
@@ -439,6 +446,9 @@ fn default_flip_pic_ratio() -> f64 {
 }
 fn default_skin_pic_ratio() -> f64 {
     1.0
+}
+fn default_true() -> bool {
+    true
 }
 fn default_solver() -> String {
     "cg-mic0".into()

@@ -144,6 +144,9 @@ pub struct StepStats {
     /// (no diffusion stencil): they got no surface tension (see
     /// [`surface_tension::SurfaceSystem::non_diffusive`]). Zero without surface tension.
     pub non_diffusive: usize,
+    /// Skin particles on an open edge that got the edge tension this step (see
+    /// [`surface_tension::SurfaceSystem::skin_edges`]).
+    pub skin_edges: usize,
     /// Advection substeps.
     pub substeps: usize,
 }
@@ -281,6 +284,7 @@ impl Simulation {
             basis,
             rim_tension: scene.has(Effect::RimTension),
             bud_tension: scene.has(Effect::BudTension),
+            skin_edge_tension: n.skin_edge_tension,
         });
         let mut sim = Self {
             dump_step: None,
@@ -418,6 +422,7 @@ impl Simulation {
         let mut transitions = crate::transitions::TransitionReport::default();
         let mut surface_seconds = 0.0;
         let mut non_diffusive = 0;
+        let mut skin_edges = 0;
         let fail = |step: u64, e| RunError::Solve {
             step: step + 1,
             time: (step + 1) as f64 * dt,
@@ -464,6 +469,7 @@ impl Simulation {
             let sys =
                 surface_tension::build(p, sp).map_err(|e| surface_fail(self.state.step, dt, e))?;
             non_diffusive = sys.non_diffusive;
+            skin_edges = sys.skin_edges;
             for (k, &i) in sys.rows.iter().enumerate() {
                 p.area[i] = sys.areas[k].surface;
                 // Keep the normal's sign (outward for a volume's skin), take the fit's line.
@@ -682,6 +688,7 @@ impl Simulation {
             surface_tension: surface_stats,
             transitions,
             non_diffusive,
+            skin_edges,
             mls_builds: crate::mls::builds_on_this_thread() - builds0,
             substeps: report.substeps,
         };

@@ -37,7 +37,8 @@ pub struct DropletParams {
     pub sampling: usize,
     /// Δt (s). Default 0.003 (the droplet-on-plane scene's).
     pub dt: f64,
-    /// Simulated time (s).
+    /// Simulated time (s). Default 1.8 (three exact periods of the default droplet: over 1.5
+    /// periods the fitted period was up to 3.5 points off the three-period fit).
     pub duration: f64,
     /// `l = 2` perturbation ε (0 = a sphere). Default 0.05.
     pub epsilon: f64,
@@ -62,7 +63,7 @@ impl Default for DropletParams {
             resolution: 32,
             sampling: 3,
             dt: 0.003,
-            duration: 0.9,
+            duration: 1.8,
             epsilon: 0.05,
             tolerance: 1e-9,
             transfer: "flip".into(),

@@ -22,6 +22,7 @@ fn params(sigma: f64, h: f64, dt: f64) -> SurfaceParams {
         basis: BasisKind::Quadratic,
         rim_tension: false,
         bud_tension: false,
+        skin_edge_tension: false,
     }
 }
 
@@ -121,6 +122,7 @@ fn bud_tension_pulls_filament_ends_inwards() {
         basis: BasisKind::Quadratic,
         rim_tension: false,
         bud_tension: true,
+        skin_edge_tension: false,
     };
     let sys = surface_tension::build(&p, &params).expect("build");
     let f = &sys.fbar;
@@ -132,6 +134,7 @@ fn bud_tension_pulls_filament_ends_inwards() {
     }
     let off = SurfaceParams {
         bud_tension: false,
+        skin_edge_tension: false,
         ..params
     };
     let sys = surface_tension::build(&p, &off).expect("build");
@@ -174,6 +177,7 @@ fn rim_tension_pulls_the_edge_into_the_sheet() {
         basis: BasisKind::Quadratic,
         rim_tension: true,
         bud_tension: false,
+        skin_edge_tension: false,
     };
     let sys = surface_tension::build(&p, &params).expect("build");
     let expect = 2.0 * sigma * s;
@@ -190,6 +194,77 @@ fn rim_tension_pulls_the_edge_into_the_sheet() {
         }
     }
     assert!(checked > 15);
+}
+
+/// A volume skin's open edge is pulled back into the skin with σ per unit length (the
+/// boundary term of `σ ∫ ∇²x dA` a one-sided MLS fit misses): on a flat square lattice
+/// (spacing `s`, `h = 2.5 s`) the edge tension adds `σ s` along the inward conormal to every
+/// particle of the two long edges, within 2%, and nothing to any particle off the boundary;
+/// a closed droplet skin (the Rayleigh droplet at 24 cells) has no edge at all.
+#[test]
+fn a_skins_open_edge_is_pulled_back_with_sigma_per_unit_length() {
+    let (s, sigma) = (1e-3, 0.05);
+    let mut p = Particles::new();
+    let (nx, ny) = (30, 12);
+    for i in 0..nx {
+        for j in 0..ny {
+            p.push(ParticleInit {
+                x: Vector3::new(i as f64 * s, j as f64 * s, 0.0),
+                u: Vector3::zeros(),
+                m: 1e-7,
+                r: 2e-4,
+                codim: Codim::Sheet,
+            });
+        }
+    }
+    let off = params(sigma, 2.5 * s, 1e-3);
+    let on = SurfaceParams {
+        skin_edge_tension: true,
+        ..off.clone()
+    };
+    let (a, b) = (
+        surface_tension::build(&p, &off).expect("build"),
+        surface_tension::build(&p, &on).expect("build"),
+    );
+    assert_eq!(a.skin_edges, 0);
+    let expect = sigma * s;
+    let mut long_edges = 0;
+    for (k, &i) in b.rows.iter().enumerate() {
+        let d = b.fbar[k] - a.fbar[k];
+        let (ix, iy) = (
+            (p.x[i].x / s).round() as usize,
+            (p.x[i].y / s).round() as usize,
+        );
+        let boundary = ix == 0 || iy == 0 || ix == nx - 1 || iy == ny - 1;
+        if !boundary {
+            assert!(d.norm() == 0.0, "inner particle ({ix}, {iy}) got {d:?}");
+        } else if (2..nx - 2).contains(&ix) {
+            let inward = if iy == 0 { 1.0 } else { -1.0 };
+            assert!(
+                (d.y - inward * expect).abs() < 0.02 * expect
+                    && d.x.abs() < 0.02 * expect
+                    && d.z.abs() < 0.02 * expect,
+                "edge particle ({ix}, {iy}): {d:?}, expected {} along y",
+                inward * expect
+            );
+            long_edges += 1;
+        }
+    }
+    assert_eq!(long_edges, 2 * (nx - 4));
+    assert!(b.skin_edges >= 2 * (nx + ny) - 4, "{} edges", b.skin_edges);
+
+    let d = DropletParams {
+        resolution: 24,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let sim = d.simulation().expect("sim");
+    let sp = SurfaceParams {
+        skin_edge_tension: true,
+        ..params(d.sigma, sim.grid.dx, d.dt)
+    };
+    let sys = surface_tension::build(&sim.state.particles, &sp).expect("build");
+    assert_eq!(sys.skin_edges, 0, "a closed skin has no open edge");
 }
 
 /// The coupled solve is equal and opposite: the grid's momentum change plus the particles'
@@ -293,15 +368,16 @@ fn young_laplace_pressure_within_3_percent() {
     assert!(r.final_max_speed < 0.5 * (0.03f64 / (1000.0 * 0.0128)).sqrt());
 }
 
-/// Rayleigh oscillation at R = 6 cells: the period is within 3% of 2π/√(8σ/(ρR³)) with the
-/// free surface at the skin (measured +2.06%; +3.3% before open-edge areas were bounded and
-/// non-diffusive rows dropped; at the first air cell's centre it was +17…25%,
+/// Rayleigh oscillation at R = 6 cells: the period, fitted over three exact periods (1.8 s),
+/// is within 3% of 2π/√(8σ/(ρR³)) with the free surface at the skin (measured +0.33%; over
+/// 1.5 periods +2.06%, and at 8 cells per radius −4.9% over 1.5 periods against −1.45% over
+/// three: the short window was too noisy; at the first air cell's centre it was +17…25%,
 /// docs/validation.md), and the volume stays within 2%.
 #[test]
 fn rayleigh_period_within_3_percent_at_six_cells_per_radius() {
     let p = DropletParams {
         resolution: 24,
-        duration: 0.9,
+        duration: 1.8,
         ..DropletParams::default()
     };
     let r = droplet::rayleigh(&p).expect("run");
@@ -750,6 +826,7 @@ fn no_surface_particles_give_an_empty_system() {
         basis: BasisKind::Quadratic,
         rim_tension: true,
         bud_tension: true,
+        skin_edge_tension: false,
     };
     let sys = surface_tension::build(&p, &sp).expect("empty system");
     assert!(sys.rows.is_empty() && sys.fbar.is_empty());
