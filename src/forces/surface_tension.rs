@@ -359,7 +359,7 @@ fn skin_edges(
             let c = c.normalize();
             let inward = offsets.iter().any(|d| d.dot(&c) >= cos_cone * d.norm());
             let outward = offsets.iter().any(|d| -d.dot(&c) >= cos_cone * d.norm());
-            if !(inward && !outward) {
+            if !inward || outward {
                 return None;
             }
             let mut dist: Vec<f64> = offsets.iter().map(|d| d.norm()).collect();
