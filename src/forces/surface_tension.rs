@@ -59,7 +59,8 @@ pub struct SurfaceParams {
     pub rim_tension: bool,
     /// Add bud tension on filament ends.
     pub bud_tension: bool,
-    /// Add the line tension `σ l_p` on a volume skin's open edge ([`skin_edges`]).
+    /// Add the line tension `σ l_p` on a volume skin's open edge at a solid (a contact line;
+    /// [`skin_edges`], through [`build_with_solid`]).
     pub skin_edge_tension: bool,
 }
 
@@ -85,7 +86,7 @@ pub struct SurfaceSystem {
     /// Particles whose Laplacian row has a non-negative centre weight (no diffusion
     /// stencil): they get no `σ S L x` and an empty `L̄` row this step.
     pub non_diffusive: usize,
-    /// Skin particles on an open edge that got the edge tension `σ l_p` ([`skin_edges`]).
+    /// Skin particles on a contact line that got the edge tension `σ l_p` ([`skin_edges`]).
     pub skin_edges: usize,
 }
 
@@ -165,6 +166,20 @@ fn scaled_laplacian(st: &StencilSet, scale: &[f64]) -> Result<CsrMatrix, SolveEr
 /// [`SurfaceError::Invalid`] for σ < 0, non-finite or non-positive `h` or Δt;
 /// [`SurfaceError::Mls`] when the operator cannot be built (e.g. a non-finite position).
 pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, SurfaceError> {
+    build_with_solid(p, params, None)
+}
+
+/// [`build`] in a scene with solids (`solid`: the signed distance, m, negative inside): a
+/// volume skin's open edge within `h` of a solid (a contact line) gets the edge tension
+/// `σ l_p` when [`SurfaceParams::skin_edge_tension`] is set ([`skin_edges`]).
+///
+/// # Errors
+/// As [`build`].
+pub fn build_with_solid(
+    p: &Particles,
+    params: &SurfaceParams,
+    solid: Option<crate::grid::projection::SolidPhi<'_>>,
+) -> Result<SurfaceSystem, SurfaceError> {
     if !(params.sigma.is_finite() && params.sigma >= 0.0) {
         return Err(SurfaceError::Invalid(format!(
             "surface tension σ = {} N/m must be finite and ≥ 0",
@@ -253,10 +268,11 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     // of 25,792 made BiCGSTAB-ILU(0) stagnate (relative residual 1.3 after 1,528 iterations;
     // the LU fallback took 150 s); without their rows it converged in 90 iterations (5 s).
     let diffusive = diffusive_rows(&st);
-    let edges = if params.skin_edge_tension {
-        skin_edges(p, &rows, &s, &st, sigma)
-    } else {
-        vec![None; n]
+    let edges = match solid {
+        Some(phi) if params.skin_edge_tension => {
+            skin_edges(p, &rows, &s, &st, sigma, phi, params.h)
+        }
+        _ => vec![None; n],
     };
     let non_diffusive = (0..n).filter(|&i| !s.fixed[i] && !diffusive[i]).count();
     let fbar: Vec<Vector3<f64>> = (0..n)
@@ -306,17 +322,21 @@ pub fn build(p: &Particles, params: &SurfaceParams) -> Result<SurfaceSystem, Sur
     })
 }
 
-/// Open edges of a volume's skin (codim 1, `thickness = 0`, not fixed) and the line tension on
-/// them, per subset entry: `Some(f)` (N) with `f = σ l_p ĉ` at an edge, `None` elsewhere.
+/// Contact lines of a volume's skin (codim 1, `thickness = 0`, not fixed, on an open edge
+/// within `h` of a solid) and the line tension on them, per subset entry: `Some(f)` (N) with
+/// `f = σ l_p ĉ` there, `None` elsewhere.
 ///
 /// A surface's tension on a patch is `σ ∮ ν dl` over its boundary, which equals
-/// `σ ∫ ∇²x dA` over the patch: inside a skin the MLS Laplacian carries all of it, but at an
-/// open edge (a skin ending on a wall, a drop's spreading lamella) the boundary term, a line
-/// force `σ` per unit length pulling the edge back into the skin, has no smooth part for a
-/// one-sided fit to see. SPEC §6 puts it on codim-2 rim particles (`2σ l_p`, two sides); a
-/// volume's skin has one side, so `σ l_p`. Measured on the droplet-on-plane scene: without it
-/// the lamella spread at its impact speed until it was one particle thick
-/// (docs/validation.md).
+/// `σ ∫ ∇²x dA` over the patch: inside a skin the MLS Laplacian carries all of it, but where
+/// the liquid's surface ends (a skin ending on a wall: a drop's contact line, its spreading
+/// lamella's rim) the boundary term, a line force `σ` per unit length pulling the edge back
+/// into the skin, has no smooth part for a one-sided fit to see. SPEC §6 puts it on codim-2
+/// rim particles (`2σ l_p`, two sides); a volume's skin has one side, so `σ l_p`. Only edges
+/// near a solid get it: elsewhere a gap in a volume's skin is a sampling hole over liquid that
+/// the 0 → 1 rule refills, not an end of the surface, and pulling its edge back would widen
+/// it (measured: an oscillating droplet grew up to 32 such edges a step and its period moved
+/// by 2.7 points). Measured on the droplet-on-plane scene: without it the lamella spread
+/// faster and further (docs/validation.md).
 ///
 /// The edge test is SPEC §8's 1 → 2 rule: cones of half-angle π/6 along `±b2`, an edge when
 /// exactly one holds codim-1/2 neighbours (within `h`, the stencil's). `b2` is the tangent-plane
@@ -329,12 +349,18 @@ fn skin_edges(
     s: &Subset,
     st: &StencilSet,
     sigma: f64,
+    solid: crate::grid::projection::SolidPhi<'_>,
+    h: f64,
 ) -> Vec<Option<Vector3<f64>>> {
     let cos_cone = (std::f64::consts::PI / 6.0).cos();
     (0..rows.len())
         .map(|i| {
             let g = rows[i];
-            if s.codim[i] != Codim::Sheet || s.fixed[i] || p.thickness[g] != 0.0 {
+            if s.codim[i] != Codim::Sheet
+                || s.fixed[i]
+                || p.thickness[g] != 0.0
+                || !(solid(&s.x[i]) < h)
+            {
                 return None;
             }
             let n = st.stencils[i].direction;

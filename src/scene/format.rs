@@ -183,10 +183,10 @@ pub struct Numerics {
     /// droplet's energy grew 35-fold in 60 steps (docs/accuracy/surface-tension.md).
     #[serde(default = "default_skin_pic_ratio")]
     pub skin_pic_ratio: f64,
-    /// Line tension `σ l_p` on a volume skin's open edge (a skin ending on a wall, the
-    /// spreading lamella of a drop), along the skin's inward conormal: the boundary part of
-    /// `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (SPEC §6 gives it to codim-2 rims,
-    /// `2σ l_p` for a two-sided film). Default on; off only to measure what it does.
+    /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
+    /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
+    /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (SPEC §6 gives it to
+    /// codim-2 rims, `2σ l_p` for a two-sided film). Default on; off only to measure it.
     #[serde(default = "default_true")]
     pub skin_edge_tension: bool,
     /// Linear solver name (see `codim solve --help`).

@@ -466,8 +466,8 @@ impl Simulation {
                 .map_err(|e| surface_fail(self.state.step, dt, e))?;
                 surface_stats.iterations += it;
             }
-            let sys =
-                surface_tension::build(p, sp).map_err(|e| surface_fail(self.state.step, dt, e))?;
+            let sys = surface_tension::build_with_solid(p, sp, phi)
+                .map_err(|e| surface_fail(self.state.step, dt, e))?;
             non_diffusive = sys.non_diffusive;
             skin_edges = sys.skin_edges;
             for (k, &i) in sys.rows.iter().enumerate() {

@@ -196,13 +196,15 @@ fn rim_tension_pulls_the_edge_into_the_sheet() {
     assert!(checked > 15);
 }
 
-/// A volume skin's open edge is pulled back into the skin with σ per unit length (the
+/// A volume skin's contact line is pulled back into the skin with σ per unit length (the
 /// boundary term of `σ ∫ ∇²x dA` a one-sided MLS fit misses): on a flat square lattice
-/// (spacing `s`, `h = 2.5 s`) the edge tension adds `σ s` along the inward conormal to every
-/// particle of the two long edges, within 2%, and nothing to any particle off the boundary;
-/// a closed droplet skin (the Rayleigh droplet at 24 cells) has no edge at all.
+/// (spacing `s`, `h = 2.5 s`) lying `s` above a wall the edge tension adds `σ s` along the
+/// inward conormal to every particle of the two long edges, within 2%, and nothing to any
+/// particle off the boundary; without a solid nothing is added (a gap in a volume's skin away
+/// from walls is not an end of the surface); and a closed droplet skin has no edge at all,
+/// even with every particle counted as next to a solid.
 #[test]
-fn a_skins_open_edge_is_pulled_back_with_sigma_per_unit_length() {
+fn a_skins_contact_line_is_pulled_back_with_sigma_per_unit_length() {
     let (s, sigma) = (1e-3, 0.05);
     let mut p = Particles::new();
     let (nx, ny) = (30, 12);
@@ -222,11 +224,15 @@ fn a_skins_open_edge_is_pulled_back_with_sigma_per_unit_length() {
         skin_edge_tension: true,
         ..off.clone()
     };
+    let wall = |x: &Vector3<f64>| x.z + s;
     let (a, b) = (
-        surface_tension::build(&p, &off).expect("build"),
-        surface_tension::build(&p, &on).expect("build"),
+        surface_tension::build_with_solid(&p, &off, Some(&wall)).expect("build"),
+        surface_tension::build_with_solid(&p, &on, Some(&wall)).expect("build"),
     );
     assert_eq!(a.skin_edges, 0);
+    let no_solid = surface_tension::build(&p, &on).expect("build");
+    assert_eq!(no_solid.skin_edges, 0);
+    assert_eq!(no_solid.fbar, a.fbar);
     let expect = sigma * s;
     let mut long_edges = 0;
     for (k, &i) in b.rows.iter().enumerate() {
@@ -263,7 +269,9 @@ fn a_skins_open_edge_is_pulled_back_with_sigma_per_unit_length() {
         skin_edge_tension: true,
         ..params(d.sigma, sim.grid.dx, d.dt)
     };
-    let sys = surface_tension::build(&sim.state.particles, &sp).expect("build");
+    let everywhere = |_: &Vector3<f64>| 0.0;
+    let sys = surface_tension::build_with_solid(&sim.state.particles, &sp, Some(&everywhere))
+        .expect("build");
     assert_eq!(sys.skin_edges, 0, "a closed skin has no open edge");
 }
 
