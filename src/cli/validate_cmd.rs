@@ -347,6 +347,17 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                     100.0 * r.anisotropy,
                     100.0 * r.skin_radius_spread
                 );
+                match r.mean_anisotropy_last_period {
+                    Some(a) => println!(
+                        "  anisotropy of the second moment averaged over the last {:.3} s (the merged drop's Rayleigh period): {:.2}%",
+                        r.merged_period,
+                        100.0 * a
+                    ),
+                    None => println!(
+                        "  (run shorter than the merged drop's Rayleigh period {:.3} s: no averaged shape)",
+                        r.merged_period
+                    ),
+                }
                 for (t, a, s) in &r.history {
                     println!(
                         "    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%",

@@ -440,11 +440,20 @@ pub struct Collision {
     pub skin_radius_spread: f64,
     /// `(anisotropy, skin spread)` samples over time `(t, a, s)`.
     pub history: Vec<(f64, f64, f64)>,
+    /// Rayleigh `l = 2` period of the merged drop, `2π √(ρR³/(8σ))` (s), `R` from its mass.
+    pub merged_period: f64,
+    /// Anisotropy of the second-moment tensor averaged over every step of the last
+    /// [`Collision::merged_period`]: the shape the drop oscillates about (0 for a sphere,
+    /// whatever the amplitude of a linear oscillation about it); `None` when the run is
+    /// shorter than one period. With μ = 0 nothing damps the oscillation physically, so this
+    /// is the measure of where the drop settles; `anisotropy` is the instantaneous one.
+    pub mean_anisotropy_last_period: Option<f64>,
     /// Mean wall seconds per step.
     pub seconds_per_step: f64,
 }
 
-fn shape(p: &crate::particles::Particles) -> (f64, f64) {
+/// Mass-weighted second-moment tensor of all particles about their centre of mass (kg·m²).
+fn second_moment(p: &crate::particles::Particles) -> nalgebra::Matrix3<f64> {
     let mt: f64 = p.m.iter().sum();
     let c =
         p.x.iter()
@@ -457,12 +466,27 @@ fn shape(p: &crate::particles::Particles) -> (f64, f64) {
         let d = x - c;
         t += *m * d * d.transpose();
     }
+    t
+}
+
+/// `max_i |λ_i / mean(λ) − 1|` over a symmetric tensor's eigenvalues.
+fn tensor_anisotropy(t: &nalgebra::Matrix3<f64>) -> f64 {
     let ev = t.symmetric_eigenvalues();
     let mean = ev.mean();
-    let aniso = ev
-        .iter()
+    ev.iter()
         .map(|l| (l / mean - 1.0).abs())
-        .fold(0.0, f64::max);
+        .fold(0.0, f64::max)
+}
+
+fn shape(p: &crate::particles::Particles) -> (f64, f64) {
+    let mt: f64 = p.m.iter().sum();
+    let c =
+        p.x.iter()
+            .zip(&p.m)
+            .map(|(x, m)| x * *m)
+            .sum::<Vector3<f64>>()
+            / mt;
+    let aniso = tensor_anisotropy(&second_moment(p));
     let r: Vec<f64> = (0..p.len())
         .filter(|&i| p.codim[i] == crate::particles::Codim::Sheet)
         .map(|i| (p.x[i] - c).norm())
@@ -524,18 +548,28 @@ pub fn collision_observed(
     obs: Observer<'_>,
 ) -> Result<Collision, RunError> {
     let sc = builtin_at("droplet-collision.toml", resolution, duration)?;
+    let (rho, sigma) = (sc.fluid.density, sc.fluid.surface_tension.unwrap_or(0.0));
     let mut sim = Simulation::new(sc)?;
     let m0: f64 = sim.state.particles.m.iter().sum();
+    let radius = (3.0 * m0 / (4.0 * std::f64::consts::PI * rho)).cbrt();
+    let merged_period = std::f64::consts::TAU
+        * (rho * radius.powi(3) / (8.0 * sigma.max(f64::MIN_POSITIVE))).sqrt();
     let steps = sim.scene.total_steps();
+    let t_end = steps as f64 * sim.scene.time.dt;
     let every = (steps / 40).max(1);
     let clock = std::time::Instant::now();
     let mut history = Vec::new();
+    let (mut mean_t, mut mean_n) = (nalgebra::Matrix3::<f64>::zeros(), 0usize);
     for k in 0..steps {
         let st = sim.step()?;
         obs(&st, steps as u64);
         if k % every == 0 || k + 1 == steps {
             let (a, s) = shape(&sim.state.particles);
             history.push((sim.time(), a, s));
+        }
+        if t_end >= merged_period && sim.time() > t_end - merged_period + 1e-12 {
+            mean_t += second_moment(&sim.state.particles);
+            mean_n += 1;
         }
     }
     let p = &sim.state.particles;
@@ -549,6 +583,9 @@ pub fn collision_observed(
         anisotropy,
         skin_radius_spread,
         history,
+        merged_period,
+        mean_anisotropy_last_period: (mean_n > 0)
+            .then(|| tensor_anisotropy(&(mean_t / mean_n as f64))),
         seconds_per_step: clock.elapsed().as_secs_f64() / steps.max(1) as f64,
     })
 }
