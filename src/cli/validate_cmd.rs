@@ -54,8 +54,9 @@ struct CollisionArgs {
     /// Cells across the domain (the paper's 64).
     #[arg(long, default_value_t = 32)]
     resolution: usize,
-    /// Simulated time (s).
-    #[arg(long, default_value_t = 2.0)]
+    /// Simulated time (s). Default 6: at 32³ the merged drop's skin stays within 2% rms of a
+    /// sphere from about 4.5 s on (docs/validation.md); at 2 s it is still 5.7%.
+    #[arg(long, default_value_t = 6.0)]
     duration: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
@@ -346,6 +347,14 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                     "  end shape: second-moment anisotropy {:.2}%, skin radius spread {:.2}%",
                     100.0 * r.anisotropy,
                     100.0 * r.skin_radius_spread
+                );
+                println!(
+                    "  within 2% of a sphere (skin radius spread ≤ 2%): {}",
+                    if r.skin_radius_spread <= 0.02 {
+                        "yes"
+                    } else {
+                        "no"
+                    }
                 );
                 match r.mean_anisotropy_last_period {
                     Some(a) => println!(
