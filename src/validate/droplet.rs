@@ -452,15 +452,19 @@ pub struct Collision {
     pub seconds_per_step: f64,
 }
 
+/// Centre of mass of all particles (m).
+fn centre_of_mass(p: &crate::particles::Particles) -> Vector3<f64> {
+    let mt: f64 = p.m.iter().sum();
+    p.x.iter()
+        .zip(&p.m)
+        .map(|(x, m)| x * *m)
+        .sum::<Vector3<f64>>()
+        / mt
+}
+
 /// Mass-weighted second-moment tensor of all particles about their centre of mass (kg·m²).
 fn second_moment(p: &crate::particles::Particles) -> nalgebra::Matrix3<f64> {
-    let mt: f64 = p.m.iter().sum();
-    let c =
-        p.x.iter()
-            .zip(&p.m)
-            .map(|(x, m)| x * *m)
-            .sum::<Vector3<f64>>()
-            / mt;
+    let c = centre_of_mass(p);
     let mut t = nalgebra::Matrix3::zeros();
     for (x, m) in p.x.iter().zip(&p.m) {
         let d = x - c;
@@ -479,13 +483,7 @@ fn tensor_anisotropy(t: &nalgebra::Matrix3<f64>) -> f64 {
 }
 
 fn shape(p: &crate::particles::Particles) -> (f64, f64) {
-    let mt: f64 = p.m.iter().sum();
-    let c =
-        p.x.iter()
-            .zip(&p.m)
-            .map(|(x, m)| x * *m)
-            .sum::<Vector3<f64>>()
-            / mt;
+    let c = centre_of_mass(p);
     let aniso = tensor_anisotropy(&second_moment(p));
     let r: Vec<f64> = (0..p.len())
         .filter(|&i| p.codim[i] == crate::particles::Codim::Sheet)
