@@ -902,6 +902,40 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
     assert!(last.1 < first.1 && last.2 > 0.0128, "{first:?} → {last:?}");
 }
 
+/// The droplet on the plane with σ × 100 (3 N/m) at 16 cells across, through impact
+/// (0.15 s): every position stays finite, no particle is lost, and the kinetic energy never
+/// exceeds the energy there is to release, the fall onto the plane `M g (z_c − z_plane)` plus
+/// all of the initial surface energy `σ 4πR²` (an upper bound: a blow-up breaks it).
+#[test]
+fn a_droplet_on_a_plane_at_hundredfold_tension_stays_bounded() {
+    let text = include_str!("../../scenes/droplet-on-plane.toml")
+        .replace("surface_tension = 0.03", "surface_tension = 3.0")
+        .replace("resolution = 64", "resolution = 16")
+        .replace("duration = 1.5", "duration = 0.15");
+    let sc = scene::parse(&text, "plane-sigma-100").expect("scene");
+    let mut sim = Simulation::new(sc).expect("runnable");
+    let (n0, m0): (usize, f64) = (
+        sim.state.particles.len(),
+        sim.state.particles.m.iter().sum(),
+    );
+    let (r, zc, zp) = (0.0128, 0.0316, 0.01);
+    let bound = m0 * 9.81 * (zc - zp) + 3.0 * 4.0 * std::f64::consts::PI * r * r;
+    let mut peak: f64 = 0.0;
+    for _ in 0..sim.scene.total_steps() {
+        let st = sim.step().expect("the step is stable");
+        peak = peak.max(st.kinetic_energy);
+        assert!(finite(&sim), "non-finite state at t = {}", st.time);
+    }
+    println!("kinetic energy peak {peak:.3e} J, bound {bound:.3e} J");
+    assert!(
+        peak > 0.0 && peak < bound,
+        "peak {peak:e} J, bound {bound:e} J"
+    );
+    assert_eq!(sim.state.particles.len(), n0);
+    let m1: f64 = sim.state.particles.m.iter().sum();
+    assert!((m1 - m0).abs() <= 1e-12 * m0);
+}
+
 /// Two skins meeting, as where droplets merge: two square lattices (spacing `s`, `h = 4 s`)
 /// a quarter of `h` apart, one jittered. Some MLS Laplacian rows there are no diffusion
 /// stencil (centre weight ≥ 0); such a row would make `M − L̄` indefinite (a merge step at 64³
