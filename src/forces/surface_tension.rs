@@ -367,30 +367,43 @@ fn skin_edges(
             if !(n.norm() > 0.0) {
                 return None;
             }
-            let offsets: Vec<Vector3<f64>> = st.stencils[i]
-                .neighbors
-                .iter()
-                .filter(|&&j| j != i && matches!(s.codim[j], Codim::Sheet | Codim::Filament))
-                .map(|&j| s.x[j] - s.x[i])
-                .filter(|d| d.norm() > 0.0)
-                .collect();
-            if offsets.len() < 2 {
+            // The subset holds codim-1/2 particles only, so every stencil neighbour counts.
+            let offsets = || {
+                st.stencils[i]
+                    .neighbors
+                    .iter()
+                    .filter(move |&&j| j != i)
+                    .map(|&j| s.x[j] - s.x[i])
+                    .filter(|d| d.norm() > 0.0)
+            };
+            let (sum, count) =
+                offsets().fold((Vector3::zeros(), 0usize), |(a, k), d| (a + d, k + 1));
+            if count < 2 {
                 return None;
             }
-            let mean = offsets.iter().sum::<Vector3<f64>>() / offsets.len() as f64;
+            let mean = sum / count as f64;
             let c = mean - n * n.dot(&mean);
             if !(c.norm() > 0.0) {
                 return None;
             }
             let c = c.normalize();
-            let inward = offsets.iter().any(|d| d.dot(&c) >= cos_cone * d.norm());
-            let outward = offsets.iter().any(|d| -d.dot(&c) >= cos_cone * d.norm());
+            // One more pass: the two cones and the two nearest distances.
+            let (mut inward, mut outward) = (false, false);
+            let (mut d1, mut d2) = (f64::INFINITY, f64::INFINITY);
+            for d in offsets() {
+                let (along, len) = (d.dot(&c), d.norm());
+                inward |= along >= cos_cone * len;
+                outward |= -along >= cos_cone * len;
+                if len < d1 {
+                    (d1, d2) = (len, d1);
+                } else if len < d2 {
+                    d2 = len;
+                }
+            }
             if !inward || outward {
                 return None;
             }
-            let mut dist: Vec<f64> = offsets.iter().map(|d| d.norm()).collect();
-            dist.sort_by(f64::total_cmp);
-            let l = 0.5 * (dist[0] + dist[1]);
+            let l = 0.5 * (d1 + d2);
             Some(sigma * l * c)
         })
         .collect()

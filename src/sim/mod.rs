@@ -144,7 +144,8 @@ pub struct StepStats {
     /// (no diffusion stencil): they got no surface tension (see
     /// [`surface_tension::SurfaceSystem::non_diffusive`]). Zero without surface tension.
     pub non_diffusive: usize,
-    /// Skin particles on an open edge that got the edge tension this step (see
+    /// Skin particles on a contact line (an open skin edge within `h` of a solid) that got the
+    /// edge tension this step (see
     /// [`surface_tension::SurfaceSystem::skin_edges`]).
     pub skin_edges: usize,
     /// Advection substeps.

@@ -155,8 +155,14 @@ radius = {r}
 
     /// The exact Rayleigh period `2π/√(8σ/(ρR³))` (s) at ρ = 1000 kg/m³.
     pub fn rayleigh_period(&self) -> f64 {
-        std::f64::consts::TAU / (8.0 * self.sigma / (1000.0 * self.radius.powi(3))).sqrt()
+        rayleigh_period(1000.0, self.sigma, self.radius)
     }
+}
+
+/// Rayleigh's `l = 2` period `2π √(ρR³/(8σ))` (s) of a drop of density `rho` (kg/m³),
+/// tension `sigma` (N/m) and radius `r` (m).
+pub fn rayleigh_period(rho: f64, sigma: f64, r: f64) -> f64 {
+    std::f64::consts::TAU * (rho * r.powi(3) / (8.0 * sigma.max(f64::MIN_POSITIVE))).sqrt()
 }
 
 /// Young–Laplace result.
@@ -550,8 +556,7 @@ pub fn collision_observed(
     let mut sim = Simulation::new(sc)?;
     let m0: f64 = sim.state.particles.m.iter().sum();
     let radius = (3.0 * m0 / (4.0 * std::f64::consts::PI * rho)).cbrt();
-    let merged_period = std::f64::consts::TAU
-        * (rho * radius.powi(3) / (8.0 * sigma.max(f64::MIN_POSITIVE))).sqrt();
+    let merged_period = rayleigh_period(rho, sigma, radius);
     let steps = sim.scene.total_steps();
     let t_end = steps as f64 * sim.scene.time.dt;
     let every = (steps / 40).max(1);
