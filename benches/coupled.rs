@@ -20,7 +20,7 @@ fn bench(c: &mut Criterion) {
     let mut sim = Simulation::new(sc).expect("runnable");
     eprintln!(
         "droplet collision: grid {:?}, particles per codim {:?}",
-        sim.grid.n,
+        sim.lattice().n,
         sim.state.particles.count_by_codim()
     );
     let report = |st: &codim::sim::StepStats| {

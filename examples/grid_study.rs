@@ -10,9 +10,9 @@
 //! cargo run --release --example grid_study -- --short
 //! ```
 
-use codim::grid::projection::volume_estimate;
 use codim::grid::step::{step, FluidParams};
-use codim::grid::{Apic, Flip, FluidBackend, MacGrid, Pic};
+use codim::grid::volume::volume_estimate;
+use codim::grid::{Apic, Flip, GridTransfer, MacGrid, Pic};
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -65,7 +65,7 @@ fn main() {
         gravity: None,
         ..FluidParams::default()
     };
-    let backends: Vec<(&str, Box<dyn FluidBackend>)> = vec![
+    let backends: Vec<(&str, Box<dyn GridTransfer>)> = vec![
         ("PIC", Box::new(Pic)),
         ("FLIP 0.95", Box::new(Flip { pic_ratio: 0.05 })),
         ("FLIP 0.99", Box::new(Flip { pic_ratio: 0.01 })),
@@ -150,8 +150,15 @@ fn viscosity(short: bool) {
     println!("|---|---:|---:|---:|");
     let sizes: Vec<usize> = if short { vec![8] } else { vec![8, 16, 32, 48] };
     for nc in sizes {
-        let r = codim::validate::shear_mode::run(nc, 0.05, 0.01, 50, "cg-mic0", 1e-12)
-            .expect("viscosity");
+        let r = codim::validate::shear_mode::run(
+            nc,
+            0.05,
+            0.01,
+            50,
+            codim::solver::SolverSpec::CG_MIC0,
+            1e-12,
+        )
+        .expect("viscosity");
         println!(
             "| {nc}³ | {} | {:+.2}% | {:.1} |",
             (nc - 1) * nc * nc,
@@ -227,7 +234,7 @@ fn dam_break_sampled(
         t[3] += r.viscosity_seconds;
         t[4] += r.advection_seconds;
         if s % 10 == 9 || s + 1 == steps {
-            let v = volume_estimate(&g, &x, &m, rho).half_full / v0 - 1.0;
+            let v = volume_estimate(&g.lattice(), &x, &m, rho).half_full / v0 - 1.0;
             lo = lo.min(v);
             hi = hi.max(v);
         }

@@ -26,6 +26,7 @@ pub mod sampling;
 pub mod scene;
 pub mod sim;
 pub mod solver;
+pub mod step;
 pub mod transitions;
 pub mod validate;
 pub mod viz;

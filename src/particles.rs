@@ -140,6 +140,20 @@ impl Particles {
         }
     }
 
+    /// Make `self` a copy of `other`, reusing `self`'s allocations (a snapshot kept every
+    /// step costs no allocation once warm).
+    pub fn copy_from(&mut self, other: &Particles) {
+        self.x.clone_from(&other.x);
+        self.u.clone_from(&other.u);
+        self.m.clone_from(&other.m);
+        self.r.clone_from(&other.r);
+        self.area.clone_from(&other.area);
+        self.codim.clone_from(&other.codim);
+        self.normal.clone_from(&other.normal);
+        self.thickness.clone_from(&other.thickness);
+        self.fixed.clone_from(&other.fixed);
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.x.len()
@@ -162,6 +176,14 @@ impl Particles {
         self.thickness.push(0.0);
         self.fixed.push(false);
         self.x.len() - 1
+    }
+
+    /// Indices of the codim-1 and codim-2 particles (sheets and filaments: the particles the
+    /// MLS surface forces act on), in storage order.
+    pub fn surface_indices(&self) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| matches!(self.codim[i], Codim::Sheet | Codim::Filament))
+            .collect()
     }
 
     /// Indices of the particles of codimension `c`, in storage order.

@@ -23,7 +23,7 @@
 //! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
 
 use crate::grid::projection::SolidPhi;
-use crate::grid::MacGrid;
+use crate::grid::Lattice;
 use crate::mls::frame::pca_frame;
 use crate::neighbors::{CellGrid, NeighborSearch};
 use crate::particles::{Codim, Particles};
@@ -87,7 +87,7 @@ fn cones(
 pub fn volume_transitions(
     p: &mut Particles,
     h: f64,
-    grid: &MacGrid,
+    grid: &Lattice,
     solid: Option<SolidPhi<'_>>,
 ) -> TransitionReport {
     let n = grid.n;

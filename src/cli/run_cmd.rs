@@ -71,14 +71,15 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
         sim.dump_step = Some(k);
         sim.dump_dir = a.out.join(format!("system-{k}"));
     }
-    let g = sim.grid.n;
+    let lat = sim.lattice();
+    let g = lat.n;
     let tty = std::io::stderr().is_terminal();
     eprintln!(
         "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s, a frame every {spf} steps, output {}",
         g[0],
         g[1],
         g[2],
-        sim.grid.dx,
+        lat.dx,
         sim.state.particles.len(),
         sim.scene.time.dt,
         a.out.display()

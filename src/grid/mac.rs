@@ -4,6 +4,49 @@
 
 use nalgebra::Vector3;
 
+/// The cells of a grid without its fields: `n` cells of edge `dx` (m) from `origin`. What a
+/// particle-side stage needs to bin particles (the transitions' surface band, volume
+/// estimates) whatever the volume backend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lattice {
+    /// Cells per axis.
+    pub n: [usize; 3],
+    /// Cell edge (m).
+    pub dx: f64,
+    /// Position of the lower corner (m).
+    pub origin: Vector3<f64>,
+}
+
+impl Lattice {
+    /// Flat index of cell `(i, j, k)`, `i + nx (j + ny k)`.
+    pub fn cell_index(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.n[0] * (j + self.n[1] * k)
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    /// The cell holding `x`, `None` outside the grid (or for a non-finite `x`).
+    pub fn cell_of(&self, x: &Vector3<f64>) -> Option<[usize; 3]> {
+        let s = (x - self.origin) / self.dx;
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            if !(s[a] >= 0.0) || s[a] as usize >= self.n[a] {
+                return None;
+            }
+            c[a] = s[a] as usize;
+        }
+        Some(c)
+    }
+
+    /// The upper corner (m).
+    pub fn upper(&self) -> Vector3<f64> {
+        self.origin + Vector3::new(self.n[0] as f64, self.n[1] as f64, self.n[2] as f64) * self.dx
+    }
+}
+
 /// Face velocities and the masses transferred to them.
 #[derive(Debug, Clone)]
 pub struct MacGrid {
@@ -80,6 +123,15 @@ impl MacGrid {
     /// Flat index of cell `(i, j, k)`.
     pub fn cell_index(&self, i: usize, j: usize, k: usize) -> usize {
         i + self.n[0] * (j + self.n[1] * k)
+    }
+
+    /// The cells without the fields.
+    pub fn lattice(&self) -> Lattice {
+        Lattice {
+            n: self.n,
+            dx: self.dx,
+            origin: self.origin,
+        }
     }
 
     /// The cells on the low and the high side of face `idx` of component `a` (`None` beyond

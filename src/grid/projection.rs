@@ -16,7 +16,7 @@
 //! constraint faces and impulse unknowns as extra rows and columns of the same system.
 
 use super::mac::MacGrid;
-use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError, SolveInfo};
+use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError, SolveInfo};
 use nalgebra::Vector3;
 
 /// A solid signed distance `φ(x)` (m), positive outside the solid.
@@ -51,119 +51,145 @@ impl Domain {
         particles: &[Vector3<f64>],
         solid_phi: Option<SolidPhi<'_>>,
     ) -> Self {
-        let n = grid.n;
-        let cell = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
-        let mut label = vec![CellLabel::Air; n[0] * n[1] * n[2]];
-        for x in particles {
-            let s = (x - grid.origin) / grid.dx;
-            if s.iter().all(|v| *v >= 0.0)
-                && (s.x as usize) < n[0]
-                && (s.y as usize) < n[1]
-                && (s.z as usize) < n[2]
-            {
-                label[cell(s.x as usize, s.y as usize, s.z as usize)] = CellLabel::Fluid;
-            }
-        }
-        // φ at the grid nodes, once: each face's fraction needs its four corners.
-        let nodes = [n[0] + 1, n[1] + 1, n[2] + 1];
-        let node = |i: usize, j: usize, k: usize| i + nodes[0] * (j + nodes[1] * k);
-        let node_phi: Option<Vec<f64>> = solid_phi.map(|phi| {
-            let mut v = vec![0.0; nodes.iter().product()];
-            for k in 0..nodes[2] {
-                for j in 0..nodes[1] {
-                    for i in 0..nodes[0] {
-                        let x = grid.origin + Vector3::new(i as f64, j as f64, k as f64) * grid.dx;
-                        v[node(i, j, k)] = phi(&x);
-                    }
-                }
-            }
-            v
-        });
-        let mut theta = [
-            vec![0.0; grid.u[0].len()],
-            vec![0.0; grid.u[1].len()],
-            vec![0.0; grid.u[2].len()],
-        ];
-        for a in 0..3 {
-            let d = grid.face_dims(a);
-            let (b, c) = ((a + 1) % 3, (a + 2) % 3);
-            for k in 0..d[2] {
-                for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let idx = [i, j, k];
-                        // Faces on the outer boundary are walls.
-                        if idx[a] == 0 || idx[a] == n[a] {
-                            continue;
-                        }
-                        let f = grid.face_index(a, i, j, k);
-                        theta[a][f] = match &node_phi {
-                            None => 1.0,
-                            Some(v) => {
-                                let corner = |ob: usize, oc: usize| {
-                                    let mut q = idx;
-                                    q[b] += ob;
-                                    q[c] += oc;
-                                    v[node(q[0], q[1], q[2])]
-                                };
-                                1.0 - square_fraction_inside([
-                                    corner(0, 0),
-                                    corner(1, 0),
-                                    corner(0, 1),
-                                    corner(1, 1),
-                                ])
-                            }
-                        };
-                    }
-                }
-            }
-        }
+        let mut label = occupied_cells(grid, particles);
+        let node_phi = solid_phi.map(|phi| phi_at_nodes(grid, phi));
+        let theta = face_fractions(grid, node_phi.as_deref());
         if let Some(phi) = solid_phi {
-            // A cell whose centre is inside the solid: fluid if an open face joins it to a
-            // fluid cell (Batty's extrapolation of the liquid into the solid — its pressure
-            // is an unknown, so a particle-free cut cell under the fluid is not a hole),
-            // solid otherwise.
-            let fluid = label.clone();
-            for k in 0..n[2] {
-                for j in 0..n[1] {
-                    for i in 0..n[0] {
-                        let c = cell(i, j, k);
-                        let x = grid.origin
-                            + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5)
-                                * grid.dx;
-                        let closed = faces(grid, i, j, k)
-                            .iter()
-                            .all(|&(a, lo, hi)| theta[a][lo] == 0.0 && theta[a][hi] == 0.0);
-                        if closed {
-                            label[c] = CellLabel::Solid;
-                        } else if fluid[c] != CellLabel::Fluid && phi(&x) < 0.0 {
-                            let idx = [i, j, k];
-                            let joined = faces(grid, i, j, k).iter().any(|&(a, lo, hi)| {
-                                let side = |f: usize, up: bool| {
-                                    if theta[a][f] == 0.0 {
-                                        return false;
-                                    }
-                                    let mut q = idx;
-                                    if up {
-                                        q[a] += 1;
-                                    } else {
-                                        q[a] -= 1;
-                                    }
-                                    fluid[cell(q[0], q[1], q[2])] == CellLabel::Fluid
-                                };
-                                (idx[a] > 0 && side(lo, false))
-                                    || (idx[a] + 1 < n[a] && side(hi, true))
-                            });
-                            label[c] = if joined {
-                                CellLabel::Fluid
-                            } else {
-                                CellLabel::Solid
-                            };
-                        }
-                    }
-                }
-            }
+            relabel_solid_cells(grid, phi, &theta, &mut label);
         }
         Self { label, theta }
+    }
+}
+
+/// Fluid where a particle is, air elsewhere.
+fn occupied_cells(grid: &MacGrid, particles: &[Vector3<f64>]) -> Vec<CellLabel> {
+    let n = grid.n;
+    let mut label = vec![CellLabel::Air; n[0] * n[1] * n[2]];
+    for x in particles {
+        let s = (x - grid.origin) / grid.dx;
+        if s.iter().all(|v| *v >= 0.0)
+            && (s.x as usize) < n[0]
+            && (s.y as usize) < n[1]
+            && (s.z as usize) < n[2]
+        {
+            label[grid.cell_index(s.x as usize, s.y as usize, s.z as usize)] = CellLabel::Fluid;
+        }
+    }
+    label
+}
+
+/// `φ` at the grid nodes, `i + (nx + 1)(j + (ny + 1) k)`: each face's fraction needs its four
+/// corners.
+fn phi_at_nodes(grid: &MacGrid, phi: SolidPhi<'_>) -> Vec<f64> {
+    let n = grid.n;
+    let nodes = [n[0] + 1, n[1] + 1, n[2] + 1];
+    let mut v = vec![0.0; nodes.iter().product()];
+    for k in 0..nodes[2] {
+        for j in 0..nodes[1] {
+            for i in 0..nodes[0] {
+                let x = grid.origin + Vector3::new(i as f64, j as f64, k as f64) * grid.dx;
+                v[i + nodes[0] * (j + nodes[1] * k)] = phi(&x);
+            }
+        }
+    }
+    v
+}
+
+/// Open fraction of every face: 0 on the grid's outer walls, `1 − (part inside a solid)` from
+/// the node values `node_phi` (1 without solids).
+fn face_fractions(grid: &MacGrid, node_phi: Option<&[f64]>) -> [Vec<f64>; 3] {
+    let n = grid.n;
+    let nodes = [n[0] + 1, n[1] + 1, n[2] + 1];
+    let node = |q: [usize; 3]| q[0] + nodes[0] * (q[1] + nodes[1] * q[2]);
+    let mut theta = [
+        vec![0.0; grid.u[0].len()],
+        vec![0.0; grid.u[1].len()],
+        vec![0.0; grid.u[2].len()],
+    ];
+    for (a, th) in theta.iter_mut().enumerate() {
+        let d = grid.face_dims(a);
+        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let idx = [i, j, k];
+                    // Faces on the outer boundary are walls.
+                    if idx[a] == 0 || idx[a] == n[a] {
+                        continue;
+                    }
+                    let f = grid.face_index(a, i, j, k);
+                    th[f] = match node_phi {
+                        None => 1.0,
+                        Some(v) => {
+                            let corner = |ob: usize, oc: usize| {
+                                let mut q = idx;
+                                q[b] += ob;
+                                q[c] += oc;
+                                v[node(q)]
+                            };
+                            1.0 - square_fraction_inside([
+                                corner(0, 0),
+                                corner(1, 0),
+                                corner(0, 1),
+                                corner(1, 1),
+                            ])
+                        }
+                    };
+                }
+            }
+        }
+    }
+    theta
+}
+
+/// A cell with no open face is solid. A cell whose centre is inside the solid is fluid if an
+/// open face joins it to a fluid cell (Batty's extrapolation of the liquid into the solid: its
+/// pressure is an unknown, so a particle-free cut cell under the fluid is not a hole), solid
+/// otherwise.
+fn relabel_solid_cells(
+    grid: &MacGrid,
+    phi: SolidPhi<'_>,
+    theta: &[Vec<f64>; 3],
+    label: &mut [CellLabel],
+) {
+    let n = grid.n;
+    let fluid = label.to_vec();
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let c = grid.cell_index(i, j, k);
+                let x = grid.origin
+                    + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx;
+                let closed = faces(grid, i, j, k)
+                    .iter()
+                    .all(|&(a, lo, hi)| theta[a][lo] == 0.0 && theta[a][hi] == 0.0);
+                if closed {
+                    label[c] = CellLabel::Solid;
+                } else if fluid[c] != CellLabel::Fluid && phi(&x) < 0.0 {
+                    let idx = [i, j, k];
+                    let joined = faces(grid, i, j, k).iter().any(|&(a, lo, hi)| {
+                        let side = |f: usize, up: bool| {
+                            if theta[a][f] == 0.0 {
+                                return false;
+                            }
+                            let mut q = idx;
+                            if up {
+                                q[a] += 1;
+                            } else {
+                                q[a] -= 1;
+                            }
+                            fluid[grid.cell_index(q[0], q[1], q[2])] == CellLabel::Fluid
+                        };
+                        (idx[a] > 0 && side(lo, false)) || (idx[a] + 1 < n[a] && side(hi, true))
+                    });
+                    label[c] = if joined {
+                        CellLabel::Fluid
+                    } else {
+                        CellLabel::Solid
+                    };
+                }
+            }
+        }
     }
 }
 
@@ -248,8 +274,33 @@ pub fn divergence(grid: &MacGrid, dom: &Domain) -> Vec<f64> {
     div
 }
 
-/// Project `grid.u` to be divergence-free in fluid cells, solving with `solver` (a name for
-/// [`crate::solver::by_name`], e.g. `cg-mic0`) to relative tolerance `tol`.
+/// Unknown index per cell: the fluid cells numbered in storage order, `usize::MAX` elsewhere;
+/// and their number.
+pub fn number_fluid_cells(dom: &Domain) -> (Vec<usize>, usize) {
+    let mut unknown = vec![usize::MAX; dom.label.len()];
+    let mut count = 0;
+    for (c, l) in dom.label.iter().enumerate() {
+        if *l == CellLabel::Fluid {
+            unknown[c] = count;
+            count += 1;
+        }
+    }
+    (unknown, count)
+}
+
+/// Solid faces (`θ = 0`) take the solid's velocity, 0.
+pub fn zero_solid_faces(grid: &mut MacGrid, dom: &Domain) {
+    for a in 0..3 {
+        for (u, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
+            if t == 0.0 {
+                *u = 0.0;
+            }
+        }
+    }
+}
+
+/// Project `grid.u` to be divergence-free in fluid cells, solving with `solver` (`cg-mic0`
+/// is the default of scenes: the matrix is SPD).
 ///
 /// # Errors
 /// [`SolveError`] from the linear solve (for instance a closed container with no air, whose
@@ -257,10 +308,9 @@ pub fn divergence(grid: &MacGrid, dom: &Domain) -> Vec<f64> {
 pub fn project(
     grid: &mut MacGrid,
     dom: &Domain,
-    solver: &str,
-    tol: f64,
+    solver: &mut dyn LinearSolver,
 ) -> Result<SolveInfo, SolveError> {
-    project_with_target(grid, dom, None, solver, tol)
+    project_with_target(grid, dom, None, solver)
 }
 
 /// [`project`] towards a prescribed divergence: after the solve `div_c = target_c` (1/s) in
@@ -273,30 +323,29 @@ pub fn project_with_target(
     grid: &mut MacGrid,
     dom: &Domain,
     target: Option<&[f64]>,
-    solver: &str,
-    tol: f64,
+    solver: &mut dyn LinearSolver,
 ) -> Result<SolveInfo, SolveError> {
-    let n = grid.n;
-    let cell = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
-    let mut unknown = vec![usize::MAX; dom.label.len()];
-    let mut count = 0;
-    for (c, l) in dom.label.iter().enumerate() {
-        if *l == CellLabel::Fluid {
-            unknown[c] = count;
-            count += 1;
-        }
-    }
-    // Solid faces take the solid velocity.
-    for a in 0..3 {
-        for (u, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
-            if t == 0.0 {
-                *u = 0.0;
-            }
-        }
-    }
+    let (unknown, count) = number_fluid_cells(dom);
+    zero_solid_faces(grid, dom);
     if count == 0 {
         return Ok(SolveInfo::default());
     }
+    let (a, rhs) = pressure_system(grid, dom, target, &unknown, count)?;
+    let (p, info) = solver.solve(&a, &rhs)?;
+    apply_pressure(grid, dom, &unknown, &p);
+    Ok(info)
+}
+
+/// The pressure matrix `Σ_f θ_f (p̄_c − p̄_n)/Δx²` (1/m², SPD) and right-hand side
+/// `t_c − div_c` (1/s) over the fluid cells numbered by `unknown`.
+fn pressure_system(
+    grid: &MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    unknown: &[usize],
+    count: usize,
+) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
+    let n = grid.n;
     let div = divergence(grid, dom);
     let inv_dx2 = 1.0 / (grid.dx * grid.dx);
     let mut trip = Vec::with_capacity(count * 7);
@@ -304,45 +353,14 @@ pub fn project_with_target(
     for k in 0..n[2] {
         for j in 0..n[1] {
             for i in 0..n[0] {
-                let c = cell(i, j, k);
-                let Some(row) = (unknown[c] != usize::MAX).then_some(unknown[c]) else {
+                let c = grid.cell_index(i, j, k);
+                let row = unknown[c];
+                if row == usize::MAX {
                     continue;
-                };
+                }
                 rhs[row] = target.map_or(0.0, |t| t[c]) - div[c];
                 let mut diag = 0.0;
-                let nbrs = [
-                    (
-                        0,
-                        grid.face_index(0, i, j, k),
-                        i.checked_sub(1).map(|i| cell(i, j, k)),
-                    ),
-                    (
-                        0,
-                        grid.face_index(0, i + 1, j, k),
-                        (i + 1 < n[0]).then(|| cell(i + 1, j, k)),
-                    ),
-                    (
-                        1,
-                        grid.face_index(1, i, j, k),
-                        j.checked_sub(1).map(|j| cell(i, j, k)),
-                    ),
-                    (
-                        1,
-                        grid.face_index(1, i, j + 1, k),
-                        (j + 1 < n[1]).then(|| cell(i, j + 1, k)),
-                    ),
-                    (
-                        2,
-                        grid.face_index(2, i, j, k),
-                        k.checked_sub(1).map(|k| cell(i, j, k)),
-                    ),
-                    (
-                        2,
-                        grid.face_index(2, i, j, k + 1),
-                        (k + 1 < n[2]).then(|| cell(i, j, k + 1)),
-                    ),
-                ];
-                for (a, f, nb) in nbrs {
+                for (a, f, nb) in cell_neighbours(grid, [i, j, k]) {
                     let t = dom.theta[a][f];
                     if t == 0.0 {
                         continue;
@@ -358,16 +376,50 @@ pub fn project_with_target(
             }
         }
     }
-    let a = CsrMatrix::from_triplets(count, count, &trip)?;
-    let mut s = by_name(
-        solver,
-        Params {
-            tol,
-            ..Params::default()
-        },
-    )?;
-    let (p, info) = s.solve(&a, &rhs)?;
-    // u_f −= (p̄_hi − p̄_lo)/dx on open faces between a fluid cell and a fluid or air cell.
+    Ok((CsrMatrix::from_triplets(count, count, &trip)?, rhs))
+}
+
+/// The six faces of cell `idx` with the cell across each (`None` beyond the grid), in the
+/// order −x, +x, −y, +y, −z, +z: `(component, face, neighbour)`.
+pub fn cell_neighbours(grid: &MacGrid, idx: [usize; 3]) -> [(usize, usize, Option<usize>); 6] {
+    let n = grid.n;
+    let [i, j, k] = idx;
+    [
+        (
+            0,
+            grid.face_index(0, i, j, k),
+            i.checked_sub(1).map(|i| grid.cell_index(i, j, k)),
+        ),
+        (
+            0,
+            grid.face_index(0, i + 1, j, k),
+            (i + 1 < n[0]).then(|| grid.cell_index(i + 1, j, k)),
+        ),
+        (
+            1,
+            grid.face_index(1, i, j, k),
+            j.checked_sub(1).map(|j| grid.cell_index(i, j, k)),
+        ),
+        (
+            1,
+            grid.face_index(1, i, j + 1, k),
+            (j + 1 < n[1]).then(|| grid.cell_index(i, j + 1, k)),
+        ),
+        (
+            2,
+            grid.face_index(2, i, j, k),
+            k.checked_sub(1).map(|k| grid.cell_index(i, j, k)),
+        ),
+        (
+            2,
+            grid.face_index(2, i, j, k + 1),
+            (k + 1 < n[2]).then(|| grid.cell_index(i, j, k + 1)),
+        ),
+    ]
+}
+
+/// `u_f −= (p̄_hi − p̄_lo)/Δx` on open faces next to a fluid cell (air cells hold `p̄ = 0`).
+fn apply_pressure(grid: &mut MacGrid, dom: &Domain, unknown: &[usize], p: &[f64]) {
     let pval = |c: Option<usize>| {
         c.and_then(|c| (unknown[c] != usize::MAX).then(|| p[unknown[c]]))
             .unwrap_or(0.0)
@@ -388,67 +440,5 @@ pub fn project_with_target(
                 }
             }
         }
-    }
-    Ok(info)
-}
-
-/// Particle volume per cell relative to the cell's volume, `r_c = Σ_p V_p w_cp / Δx³`, with
-/// `V_p = m_p / ρ` (m³) and trilinear weights `w_cp` on cell centres (a stencil reaching past
-/// the grid is clamped to the boundary cells, so `Σ_c r_c Δx³ = Σ_p V_p` exactly). `r_c = 1`
-/// is a cell at rest density; `r_c > 1` a compressed one.
-pub fn cell_fill(grid: &MacGrid, x: &[Vector3<f64>], m: &[f64], density: f64) -> Vec<f64> {
-    let n = grid.n;
-    let mut r = vec![0.0; n[0] * n[1] * n[2]];
-    let inv = 1.0 / (density * grid.dx.powi(3));
-    for (p, mp) in x.iter().zip(m) {
-        let s = (p - grid.origin) / grid.dx - Vector3::repeat(0.5);
-        if !s.iter().all(|v| v.is_finite()) {
-            continue;
-        }
-        let mut base = [0isize; 3];
-        let mut f = [0.0; 3];
-        for a in 0..3 {
-            let fl = s[a].floor();
-            base[a] = fl as isize;
-            f[a] = s[a] - fl;
-        }
-        for c in 0..8 {
-            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
-            let mut w = mp * inv;
-            let mut idx = [0usize; 3];
-            for a in 0..3 {
-                w *= if o[a] == 1 { f[a] } else { 1.0 - f[a] };
-                idx[a] = (base[a] + o[a] as isize).clamp(0, n[a] as isize - 1) as usize;
-            }
-            r[grid.cell_index(idx[0], idx[1], idx[2])] += w;
-        }
-    }
-    r
-}
-
-/// Fluid volume estimates (m³) from [`cell_fill`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VolumeEstimate {
-    /// `Σ_c min(r_c, 1) Δx³`: the volume the particles fill at rest density, less what
-    /// compression has lost (blind to gaps).
-    pub filled: f64,
-    /// `Δx³ · #{c : r_c ≥ ½}`: the volume inside the half-full iso-surface of the fill, which
-    /// shrinks under compression and grows when gaps open; stray spray particles (each a small
-    /// fraction of a cell) do not count, unlike a count of cells holding a particle.
-    pub half_full: f64,
-}
-
-/// Both [`VolumeEstimate`]s for particles `x` (m) of mass `m` (kg) at rest density `density`.
-pub fn volume_estimate(
-    grid: &MacGrid,
-    x: &[Vector3<f64>],
-    m: &[f64],
-    density: f64,
-) -> VolumeEstimate {
-    let fill = cell_fill(grid, x, m, density);
-    let cv = grid.dx.powi(3);
-    VolumeEstimate {
-        filled: fill.iter().map(|r| r.min(1.0)).sum::<f64>() * cv,
-        half_full: fill.iter().filter(|r| **r >= 0.5).count() as f64 * cv,
     }
 }

@@ -32,8 +32,8 @@ pub enum TransferKind {
 }
 
 impl TransferKind {
-    /// The backend this setting names (APIC starts with zero affine vectors).
-    pub fn backend(&self) -> Box<dyn FluidBackend> {
+    /// The transfer this setting names (APIC starts with zero affine vectors).
+    pub fn transfer(&self) -> Box<dyn GridTransfer> {
         match *self {
             Self::Pic => Box::new(Pic),
             Self::Flip { pic_ratio } => Box::new(Flip { pic_ratio }),
@@ -42,8 +42,10 @@ impl TransferKind {
     }
 }
 
-/// Particle↔grid velocity transfers for codim-0 particles.
-pub trait FluidBackend: Send {
+/// Particle↔grid velocity transfers for codim-0 particles (paper Alg. 1 steps 5 and 8): the
+/// part of the volume backend a user swaps to try another transfer ([`super::MacBackend`] is
+/// generic over it).
+pub trait GridTransfer: Send {
     /// Rasterise particle velocities `u` (m/s) with masses `m` (kg) at `x` (m) onto the faces;
     /// faces with no mass get velocity 0. Particles outside the grid's interior are skipped.
     fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]);
@@ -57,7 +59,7 @@ pub trait FluidBackend: Send {
     fn state(&self) -> Vec<f64> {
         Vec::new()
     }
-    /// Restore what [`FluidBackend::state`] returned.
+    /// Restore what [`GridTransfer::state`] returned.
     ///
     /// # Errors
     /// A message when `s` does not fit this transfer.
@@ -128,7 +130,7 @@ fn gather(grid: &MacGrid, x: &Vector3<f64>, field: &[Vec<f64>; 3]) -> Option<Vec
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Pic;
 
-impl FluidBackend for Pic {
+impl GridTransfer for Pic {
     fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
         scatter(grid, x, u, m, None);
     }
@@ -151,7 +153,7 @@ pub struct Flip {
     pub pic_ratio: f64,
 }
 
-impl FluidBackend for Flip {
+impl GridTransfer for Flip {
     fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
         scatter(grid, x, u, m, None);
     }
@@ -174,7 +176,7 @@ impl FluidBackend for Flip {
 #[derive(Debug, Clone, Default)]
 pub struct Apic {
     /// `C_p` per particle (1/s); row `a` is `c_{p,a}`. Resized to the particle count by
-    /// [`FluidBackend::g2p`]; zero for new particles.
+    /// [`GridTransfer::g2p`]; zero for new particles.
     pub c: Vec<Matrix3<f64>>,
 }
 
@@ -208,7 +210,7 @@ impl Apic {
     }
 }
 
-impl FluidBackend for Apic {
+impl GridTransfer for Apic {
     fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
         self.c.resize(x.len(), Matrix3::zeros());
         scatter(grid, x, u, m, Some(&self.c));
@@ -250,5 +252,41 @@ impl FluidBackend for Apic {
             .map(|v| Matrix3::from_fn(|r, c| v[3 * r + c]))
             .collect();
         Ok(())
+    }
+}
+
+impl<T: GridTransfer + ?Sized> GridTransfer for Box<T> {
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+        (**self).p2g(grid, x, u, m);
+    }
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+        (**self).g2p(grid, x, u);
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn state(&self) -> Vec<f64> {
+        (**self).state()
+    }
+    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
+        (**self).set_state(s)
+    }
+}
+
+impl<T: GridTransfer + ?Sized> GridTransfer for &mut T {
+    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+        (**self).p2g(grid, x, u, m);
+    }
+    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+        (**self).g2p(grid, x, u);
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn state(&self) -> Vec<f64> {
+        (**self).state()
+    }
+    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
+        (**self).set_state(s)
     }
 }

@@ -10,10 +10,11 @@
 
 use super::mac::MacGrid;
 use super::projection::Domain;
-use crate::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SolveError};
+use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 
-/// Apply implicit viscosity with kinematic viscosity `nu` (m²/s) over `dt` (s); returns the
-/// total solver iterations over the three components.
+/// Apply implicit viscosity with kinematic viscosity `nu` (m²/s) over `dt` (s), component `a`
+/// solved by `solvers[a]` (one per component: their patterns differ, so each keeps its own
+/// analysis across steps); returns the total solver iterations over the three components.
 ///
 /// # Errors
 /// [`SolveError`] from a component solve.
@@ -22,8 +23,7 @@ pub fn apply_viscosity(
     dom: &Domain,
     nu: f64,
     dt: f64,
-    solver: &str,
-    tol: f64,
+    solvers: &mut [Box<dyn LinearSolver>; 3],
 ) -> Result<usize, SolveError> {
     let c = nu * dt / (grid.dx * grid.dx);
     let mut iterations = 0;
@@ -80,14 +80,7 @@ pub fn apply_viscosity(
             rhs.push(grid.u[a][f]);
         }
         let m = CsrMatrix::from_triplets(faces.len(), faces.len(), &trip)?;
-        let mut s = by_name(
-            solver,
-            Params {
-                tol,
-                ..Params::default()
-            },
-        )?;
-        let (x, info) = s.solve(&m, &rhs)?;
+        let (x, info) = solvers[a].solve(&m, &rhs)?;
         iterations += info.iterations;
         for (row, idx) in faces.iter().enumerate() {
             let f = grid.face_index(a, idx[0], idx[1], idx[2]);

@@ -2,6 +2,8 @@
 //! kg, N/m, Pa·s. `docs/scene-format.md` documents every field; the defaults live here, in
 //! the `default_*` functions, and nowhere else.
 
+use crate::mls::BasisKind;
+use crate::solver::SolverSpec;
 use serde::{Deserialize, Serialize};
 
 /// A whole scene.
@@ -189,9 +191,10 @@ pub struct Numerics {
     /// codim-2 rims, `2σ l_p` for a two-sided film). Default on; off only to measure it.
     #[serde(default = "default_true")]
     pub skin_edge_tension: bool,
-    /// Linear solver name (see `codim solve --help`).
+    /// Solver of the SPD grid systems (projection, grid viscosity), by name (see
+    /// `codim solve --help`). Default `cg-mic0`.
     #[serde(default = "default_solver")]
-    pub solver: String,
+    pub solver: SolverSpec,
     /// Relative tolerance of every linear solve, in (0, 0.1].
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
@@ -205,12 +208,12 @@ pub struct Numerics {
     #[serde(default = "default_sampling")]
     pub sampling: usize,
     /// MLS polynomial basis for codim-1/2 operators: `linear`, `quadratic`, `cubic`, `quartic`.
-    #[serde(default = "default_mls_basis")]
-    pub mls_basis: String,
+    #[serde(default)]
+    pub mls_basis: BasisKind,
     /// Solver of the non-symmetric codim-1/2 systems (the monolithic coupling, the film-only
     /// surface-tension solve, MLS viscosity). Default `bicgstab-ilu0`, the paper's.
     #[serde(default = "default_coupled_solver")]
-    pub coupled_solver: String,
+    pub coupled_solver: SolverSpec,
     /// Where the coupled solve puts a volume's free surface: `ghost-fluid` (at the skin,
     /// Gibou et al. 2002) or `cell` (at the first air cell's centre). Default `ghost-fluid`.
     #[serde(default)]
@@ -240,7 +243,7 @@ impl Default for Numerics {
             max_cfl: default_max_cfl(),
             volume_correction: default_volume_correction(),
             sampling: default_sampling(),
-            mls_basis: default_mls_basis(),
+            mls_basis: BasisKind::default(),
             coupled_solver: default_coupled_solver(),
             free_surface: FreeSurface::default(),
         }
@@ -450,8 +453,8 @@ fn default_skin_pic_ratio() -> f64 {
 fn default_true() -> bool {
     true
 }
-fn default_solver() -> String {
-    "cg-mic0".into()
+fn default_solver() -> SolverSpec {
+    SolverSpec::CG_MIC0
 }
 fn default_tolerance() -> f64 {
     1e-8
@@ -465,12 +468,8 @@ fn default_volume_correction() -> f64 {
 fn default_sampling() -> usize {
     3
 }
-fn default_coupled_solver() -> String {
-    "bicgstab-ilu0".into()
-}
-
-fn default_mls_basis() -> String {
-    "quadratic".into()
+fn default_coupled_solver() -> SolverSpec {
+    SolverSpec::BICGSTAB_ILU0
 }
 fn default_checkpoint_every() -> usize {
     10

@@ -261,11 +261,32 @@ pub const MAX_CELLS: usize = 1 << 27;
 
 /// Check every field; the first problem found is returned with its path.
 fn validate(s: &Scene) -> Result<(), Invalid> {
-    use Seg::{Index, Key};
     if s.name.trim().is_empty() {
-        return Err(bad(vec![Key("name")], "must not be empty"));
+        return Err(bad(vec![Seg::Key("name")], "must not be empty"));
     }
-    let d = &s.domain;
+    validate_domain(&s.domain)?;
+    validate_time(&s.time)?;
+    validate_fluid(&s.fluid)?;
+    validate_effects(s)?;
+    validate_numerics(&s.numerics)?;
+    if s.emitters.is_empty() {
+        return Err(bad(
+            vec![Seg::Key("emitter")],
+            "the scene is empty: add at least one [[emitter]]",
+        ));
+    }
+    for (i, e) in s.emitters.iter().enumerate() {
+        validate_emitter(i, e, &s.domain)?;
+    }
+    for (i, so) in s.solids.iter().enumerate() {
+        validate_solid(i, so)?;
+    }
+    Ok(())
+}
+
+/// `[domain]`: finite corners, exactly one of `cell_size` and `resolution`, a grid that fits.
+fn validate_domain(d: &Domain) -> Result<(), Invalid> {
+    use Seg::Key;
     for (k, v) in [("min", &d.min), ("max", &d.max)] {
         if !finite3(v) {
             return Err(bad(vec![Key("domain"), Key(k)], "must be finite"));
@@ -308,7 +329,12 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
             ),
         ));
     }
-    let t = &s.time;
+    Ok(())
+}
+
+/// `[time]`: positive step, duration and frame rate; a step no longer than the run.
+fn validate_time(t: &Time) -> Result<(), Invalid> {
+    use Seg::Key;
     check_positive(vec![Key("time"), Key("dt")], t.dt, "s")?;
     check_positive(vec![Key("time"), Key("duration")], t.duration, "s")?;
     check_positive(vec![Key("time"), Key("frame_rate")], t.frame_rate, "1/s")?;
@@ -318,7 +344,12 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
             format!("{} s is longer than `time.duration` {} s", t.dt, t.duration),
         ));
     }
-    let f = &s.fluid;
+    Ok(())
+}
+
+/// `[fluid]`: positive constants where given, finite gravity.
+fn validate_fluid(f: &Fluid) -> Result<(), Invalid> {
+    use Seg::Key;
     check_positive(vec![Key("fluid"), Key("density")], f.density, "kg/m³")?;
     if let Some(v) = f.surface_tension {
         check_positive(vec![Key("fluid"), Key("surface_tension")], v, "N/m")?;
@@ -329,6 +360,13 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     if !finite3(&f.gravity) {
         return Err(bad(vec![Key("fluid"), Key("gravity")], "must be finite"));
     }
+    Ok(())
+}
+
+/// `effects`: no duplicates, and every constant an effect needs is given.
+fn validate_effects(s: &Scene) -> Result<(), Invalid> {
+    use Seg::Key;
+    let f = &s.fluid;
     for (i, e) in s.effects.iter().enumerate() {
         if s.effects[..i].contains(e) {
             return Err(bad(
@@ -355,16 +393,11 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
             "is required (Pa·s, > 0) when `viscosity` is enabled",
         ));
     }
-    if has(Effect::Wind) {
-        match &f.wind {
-            Some(w) if finite3(w) => {}
-            _ => {
-                return Err(bad(
-                    vec![Key("fluid"), Key("wind")],
-                    "is required (m/s, finite) when `wind` is enabled",
-                ))
-            }
-        }
+    if has(Effect::Wind) && !f.wind.as_ref().is_some_and(finite3) {
+        return Err(bad(
+            vec![Key("fluid"), Key("wind")],
+            "is required (m/s, finite) when `wind` is enabled",
+        ));
     }
     if !s.solids.is_empty() && !has(Effect::Solids) {
         return Err(bad(
@@ -372,47 +405,20 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
             "must list `solids` when the scene has [[solid]] tables (or remove them)",
         ));
     }
-    let n = &s.numerics;
+    Ok(())
+}
+
+/// `[numerics]`: ratios in [0, 1], tolerance and CFL in range, sampling 2–4, and a coupled
+/// solver that does not need symmetry (solver and basis names are checked when parsed).
+fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
+    use Seg::Key;
+    let key = |k: &'static str| vec![Key("numerics"), Key(k)];
+    check_range(key("flip_pic_ratio"), n.flip_pic_ratio, 0.0, 1.0, false)?;
+    check_range(key("skin_pic_ratio"), n.skin_pic_ratio, 0.0, 1.0, false)?;
+    check_range(key("tolerance"), n.tolerance, 0.0, 0.1, true)?;
+    check_range(key("max_cfl"), n.max_cfl, 0.0, 10.0, true)?;
     check_range(
-        vec![Key("numerics"), Key("flip_pic_ratio")],
-        n.flip_pic_ratio,
-        0.0,
-        1.0,
-        false,
-    )?;
-    check_range(
-        vec![Key("numerics"), Key("skin_pic_ratio")],
-        n.skin_pic_ratio,
-        0.0,
-        1.0,
-        false,
-    )?;
-    if !crate::solver::SOLVER_NAMES.contains(&n.solver.as_str()) {
-        return Err(bad(
-            vec![Key("numerics"), Key("solver")],
-            format!(
-                "`{}` is not a solver; choose one of {}",
-                n.solver,
-                crate::solver::SOLVER_NAMES.join(", ")
-            ),
-        ));
-    }
-    check_range(
-        vec![Key("numerics"), Key("tolerance")],
-        n.tolerance,
-        0.0,
-        0.1,
-        true,
-    )?;
-    check_range(
-        vec![Key("numerics"), Key("max_cfl")],
-        n.max_cfl,
-        0.0,
-        10.0,
-        true,
-    )?;
-    check_range(
-        vec![Key("numerics"), Key("volume_correction")],
+        key("volume_correction"),
         n.volume_correction,
         0.0,
         1.0,
@@ -420,199 +426,184 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     )?;
     if !(2..=4).contains(&n.sampling) {
         return Err(bad(
-            vec![Key("numerics"), Key("sampling")],
+            key("sampling"),
             format!(
                 "is {}; allowed 2, 3 or 4 particles per cell edge",
                 n.sampling
             ),
         ));
     }
-    if !crate::solver::SOLVER_NAMES.contains(&n.coupled_solver.as_str()) {
+    let symmetric_only = matches!(
+        n.coupled_solver,
+        crate::solver::SolverSpec::DirectCholesky
+            | crate::solver::SolverSpec::Krylov {
+                method: crate::solver::Krylov::Cg,
+                ..
+            }
+    );
+    if symmetric_only {
         return Err(bad(
-            vec![Key("numerics"), Key("coupled_solver")],
+            key("coupled_solver"),
             format!(
-                "`{}` is not a solver; choose one of {} (not a cg-* one: the system is not symmetric)",
-                n.coupled_solver,
-                crate::solver::SOLVER_NAMES.join(", ")
+                "`{}` needs a symmetric matrix and the coupled system is not symmetric; choose a bicgstab-*, gmres-* or direct one",
+                n.coupled_solver
             ),
         ));
     }
-    const BASES: [&str; 4] = ["linear", "quadratic", "cubic", "quartic"];
-    if !BASES.contains(&n.mls_basis.as_str()) {
-        return Err(bad(
-            vec![Key("numerics"), Key("mls_basis")],
-            format!("`{}` is not one of {}", n.mls_basis, BASES.join(", ")),
-        ));
-    }
-    if s.emitters.is_empty() {
-        return Err(bad(
-            vec![Key("emitter")],
-            "the scene is empty: add at least one [[emitter]]",
-        ));
-    }
-    let inside =
-        |lo: Vector3<f64>, hi: Vector3<f64>| (0..3).all(|a| lo[a] >= d.min[a] && hi[a] <= d.max[a]);
-    for (i, e) in s.emitters.iter().enumerate() {
-        let p = |k: &'static str| vec![Key("emitter"), Index(i), Key(k)];
-        match e {
-            Emitter::Box { min, max, velocity } => {
-                if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+    Ok(())
+}
+
+/// One `[[emitter]]`: its own fields, and its extent inside the domain.
+fn validate_emitter(i: usize, e: &Emitter, d: &Domain) -> Result<(), Invalid> {
+    use Seg::{Index, Key};
+    let p = |k: &'static str| vec![Key("emitter"), Index(i), Key(k)];
+    let finite = |k: &'static str, v: &[f64; 3]| {
+        if finite3(v) {
+            Ok(())
+        } else {
+            Err(bad(p(k), "must be finite"))
+        }
+    };
+    match e {
+        Emitter::Box { min, max, velocity } => {
+            if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+                return Err(bad(
+                    p("max"),
+                    "must be finite and exceed `min` on every axis",
+                ));
+            }
+            finite("velocity", velocity)?;
+        }
+        Emitter::Sphere {
+            center,
+            radius,
+            velocity,
+        } => {
+            finite("center", center)?;
+            check_positive(p("radius"), *radius, "m")?;
+            finite("velocity", velocity)?;
+        }
+        Emitter::Ellipsoid {
+            center,
+            radii,
+            velocity,
+        } => {
+            finite("center", center)?;
+            if !radii.iter().all(|r| r.is_finite() && *r > 0.0) {
+                return Err(bad(p("radii"), "must all be finite and > 0 (m)"));
+            }
+            finite("velocity", velocity)?;
+        }
+        Emitter::Jet {
+            center,
+            direction,
+            radius,
+            speed,
+            start,
+            stop,
+        } => {
+            finite("center", center)?;
+            check_vector(p("direction"), direction)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("speed"), *speed, "m/s")?;
+            if !(start.is_finite() && *start >= 0.0) {
+                return Err(bad(p("start"), format!("is {start}; it must be ≥ 0 (s)")));
+            }
+            if let Some(stop) = stop {
+                if !(stop.is_finite() && stop > start) {
                     return Err(bad(
-                        p("max"),
-                        "must be finite and exceed `min` on every axis",
+                        p("stop"),
+                        format!("is {stop}; it must be finite and after `start` {start} s"),
                     ));
-                }
-                if !finite3(velocity) {
-                    return Err(bad(p("velocity"), "must be finite"));
-                }
-            }
-            Emitter::Sphere {
-                center,
-                radius,
-                velocity,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_positive(p("radius"), *radius, "m")?;
-                if !finite3(velocity) {
-                    return Err(bad(p("velocity"), "must be finite"));
-                }
-            }
-            Emitter::Ellipsoid {
-                center,
-                radii,
-                velocity,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                if !radii.iter().all(|r| r.is_finite() && *r > 0.0) {
-                    return Err(bad(p("radii"), "must all be finite and > 0 (m)"));
-                }
-                if !finite3(velocity) {
-                    return Err(bad(p("velocity"), "must be finite"));
-                }
-            }
-            Emitter::Jet {
-                center,
-                direction,
-                radius,
-                speed,
-                start,
-                stop,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_vector(p("direction"), direction)?;
-                check_positive(p("radius"), *radius, "m")?;
-                check_positive(p("speed"), *speed, "m/s")?;
-                if !(start.is_finite() && *start >= 0.0) {
-                    return Err(bad(p("start"), format!("is {start}; it must be ≥ 0 (s)")));
-                }
-                if let Some(stop) = stop {
-                    if !(stop.is_finite() && stop > start) {
-                        return Err(bad(
-                            p("stop"),
-                            format!("is {stop}; it must be finite and after `start` {start} s"),
-                        ));
-                    }
-                }
-            }
-            Emitter::DiscMembrane {
-                center,
-                normal,
-                radius,
-                thickness,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_vector(p("normal"), normal)?;
-                check_positive(p("radius"), *radius, "m")?;
-                check_positive(p("thickness"), *thickness, "m")?;
-            }
-            Emitter::SphereMembrane {
-                center,
-                radius,
-                thickness,
-                hole_radius,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_positive(p("radius"), *radius, "m")?;
-                check_positive(p("thickness"), *thickness, "m")?;
-                if !(hole_radius.is_finite() && *hole_radius >= 0.0 && hole_radius < radius) {
-                    return Err(bad(
-                        p("hole_radius"),
-                        format!("is {hole_radius}; allowed range [0, radius {radius})"),
-                    ));
-                }
-            }
-            Emitter::CylinderMembrane {
-                center,
-                axis,
-                radius,
-                length,
-                thickness,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_vector(p("axis"), axis)?;
-                check_positive(p("radius"), *radius, "m")?;
-                check_positive(p("length"), *length, "m")?;
-                check_positive(p("thickness"), *thickness, "m")?;
-            }
-            Emitter::Ring {
-                center,
-                normal,
-                radius,
-                velocity,
-            } => {
-                if !finite3(center) {
-                    return Err(bad(p("center"), "must be finite"));
-                }
-                check_vector(p("normal"), normal)?;
-                check_positive(p("radius"), *radius, "m")?;
-                if !finite3(velocity) {
-                    return Err(bad(p("velocity"), "must be finite"));
                 }
             }
         }
-        let (lo, hi) = emit::bounds(e);
-        if !inside(lo, hi) {
-            return Err(bad(
-                vec![Key("emitter"), Index(i)],
-                format!(
-                    "({}) reaches from {:?} to {:?}, outside the domain {:?}…{:?}",
-                    e.kind(),
-                    lo.as_slice(),
-                    hi.as_slice(),
-                    d.min,
-                    d.max
-                ),
-            ));
+        Emitter::DiscMembrane {
+            center,
+            normal,
+            radius,
+            thickness,
+        } => {
+            finite("center", center)?;
+            check_vector(p("normal"), normal)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("thickness"), *thickness, "m")?;
+        }
+        Emitter::SphereMembrane {
+            center,
+            radius,
+            thickness,
+            hole_radius,
+        } => {
+            finite("center", center)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("thickness"), *thickness, "m")?;
+            if !(hole_radius.is_finite() && *hole_radius >= 0.0 && hole_radius < radius) {
+                return Err(bad(
+                    p("hole_radius"),
+                    format!("is {hole_radius}; allowed range [0, radius {radius})"),
+                ));
+            }
+        }
+        Emitter::CylinderMembrane {
+            center,
+            axis,
+            radius,
+            length,
+            thickness,
+        } => {
+            finite("center", center)?;
+            check_vector(p("axis"), axis)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("length"), *length, "m")?;
+            check_positive(p("thickness"), *thickness, "m")?;
+        }
+        Emitter::Ring {
+            center,
+            normal,
+            radius,
+            velocity,
+        } => {
+            finite("center", center)?;
+            check_vector(p("normal"), normal)?;
+            check_positive(p("radius"), *radius, "m")?;
+            finite("velocity", velocity)?;
         }
     }
-    for (i, so) in s.solids.iter().enumerate() {
-        let p = |k: &'static str| vec![Key("solid"), Index(i), Key(k)];
-        match so {
-            Solid::Plane { point, normal } => {
-                if !finite3(point) {
-                    return Err(bad(p("point"), "must be finite"));
-                }
-                check_vector(p("normal"), normal)?;
+    let (lo, hi) = emit::bounds(e);
+    if !(0..3).all(|a| lo[a] >= d.min[a] && hi[a] <= d.max[a]) {
+        return Err(bad(
+            vec![Key("emitter"), Index(i)],
+            format!(
+                "({}) reaches from {:?} to {:?}, outside the domain {:?}…{:?}",
+                e.kind(),
+                lo.as_slice(),
+                hi.as_slice(),
+                d.min,
+                d.max
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// One `[[solid]]`.
+fn validate_solid(i: usize, so: &Solid) -> Result<(), Invalid> {
+    use Seg::{Index, Key};
+    let p = |k: &'static str| vec![Key("solid"), Index(i), Key(k)];
+    match so {
+        Solid::Plane { point, normal } => {
+            if !finite3(point) {
+                return Err(bad(p("point"), "must be finite"));
             }
-            Solid::Box { min, max } => {
-                if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
-                    return Err(bad(
-                        p("max"),
-                        "must be finite and exceed `min` on every axis",
-                    ));
-                }
+            check_vector(p("normal"), normal)?;
+        }
+        Solid::Box { min, max } => {
+            if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+                return Err(bad(
+                    p("max"),
+                    "must be finite and exceed `min` on every axis",
+                ));
             }
         }
     }

@@ -7,7 +7,7 @@
 //! transpose, so no copy of the values is needed.
 
 use super::csr::CsrMatrix;
-use super::{LinearSolver, SolveError, SolveInfo};
+use super::{LinearSolver, ReuseStats, SolveError, SolveInfo};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -86,6 +86,7 @@ pub struct DirectLu {
     numeric: Option<Lu<u32, f64>>,
     /// Number of symbolic analyses done (for tests of reuse).
     pub symbolic_count: usize,
+    reuse: ReuseStats,
 }
 
 impl LinearSolver for DirectLu {
@@ -94,7 +95,8 @@ impl LinearSolver for DirectLu {
     }
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
         square(a)?;
-        if !self.pattern.as_ref().is_some_and(|p| p.matches(a)) || self.symbolic.is_none() {
+        let reused = self.pattern.as_ref().is_some_and(|p| p.matches(a)) && self.symbolic.is_some();
+        if !reused {
             let pat = Pattern::of(a)?;
             let sym = SymbolicLu::try_new(pat.symbolic()).map_err(|e| SolveError::Singular {
                 detail: format!("LU symbolic analysis failed: {e:?}"),
@@ -112,6 +114,7 @@ impl LinearSolver for DirectLu {
             detail: format!("LU factorisation failed: {e:?}"),
         })?;
         self.numeric = Some(lu);
+        self.reuse.record(reused);
         Ok(())
     }
     fn solve_prepared(
@@ -134,6 +137,15 @@ impl LinearSolver for DirectLu {
             ..SolveInfo::default()
         })
     }
+    fn reuse(&self) -> ReuseStats {
+        self.reuse
+    }
+    fn fresh(&self) -> Box<dyn LinearSolver> {
+        Box::new(Self::default())
+    }
+    fn is_direct(&self) -> bool {
+        true
+    }
 }
 
 /// Sparse Cholesky `LLᵀ` (faer, AMD ordering) for SPD matrices.
@@ -144,6 +156,7 @@ pub struct DirectCholesky {
     numeric: Option<Llt<u32, f64>>,
     /// Number of symbolic analyses done (for tests of reuse).
     pub symbolic_count: usize,
+    reuse: ReuseStats,
 }
 
 impl LinearSolver for DirectCholesky {
@@ -158,7 +171,8 @@ impl LinearSolver for DirectCholesky {
                 detail: "the matrix is not symmetric".into(),
             });
         }
-        if !self.pattern.as_ref().is_some_and(|p| p.matches(a)) || self.symbolic.is_none() {
+        let reused = self.pattern.as_ref().is_some_and(|p| p.matches(a)) && self.symbolic.is_some();
+        if !reused {
             let pat = Pattern::of(a)?;
             let sym = SymbolicLlt::try_new(pat.symbolic(), Side::Lower).map_err(|e| {
                 SolveError::Singular {
@@ -180,6 +194,7 @@ impl LinearSolver for DirectCholesky {
                 detail: format!("factorisation failed ({e:?})"),
             })?;
         self.numeric = Some(llt);
+        self.reuse.record(reused);
         Ok(())
     }
     fn solve_prepared(
@@ -201,5 +216,14 @@ impl LinearSolver for DirectCholesky {
             residual,
             ..SolveInfo::default()
         })
+    }
+    fn reuse(&self) -> ReuseStats {
+        self.reuse
+    }
+    fn fresh(&self) -> Box<dyn LinearSolver> {
+        Box::new(Self::default())
+    }
+    fn is_direct(&self) -> bool {
+        true
     }
 }

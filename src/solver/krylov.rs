@@ -17,9 +17,11 @@
 //!   non-finite `x` (on a non-finite value `x` is restored to the initial guess).
 
 use super::csr::CsrMatrix;
-use super::precond::{PermutedPreconditioner, Preconditioner, PreconditionerKind};
+use super::precond::{
+    AnyPreconditioner, Factor, PermutedPreconditioner, Preconditioner, PreconditionerKind,
+};
 use super::vector::{self, CHUNK};
-use super::{LinearOperator, LinearSolver, Params, SolveError, SolveInfo};
+use super::{LinearOperator, LinearSolver, Params, ReuseStats, SolveError, SolveInfo};
 use rayon::prelude::*;
 
 struct Monitor<'a> {
@@ -516,27 +518,54 @@ pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
 macro_rules! krylov_solver {
     ($(#[$m:meta])* $name:ident, $f:ident, $base:expr) => {
         $(#[$m])*
-        pub struct $name {
+        ///
+        /// The preconditioner is a type parameter ([`Factor`]): `Bicgstab<Ilu0>` fixes it at
+        /// compile time, the default [`AnyPreconditioner`] takes a [`PreconditionerKind`] at
+        /// run time. Kept alive across solves, the solver refactors its preconditioner in place
+        /// while the matrix pattern holds ([`LinearSolver::reuse`] counts both cases).
+        pub struct $name<P: Factor = AnyPreconditioner> {
             /// Parameters.
             pub params: Params,
-            /// Preconditioner kind.
-            pub kind: PreconditionerKind,
-            precond: Option<Box<dyn Preconditioner>>,
+            /// Options of the preconditioner (its kind for [`AnyPreconditioner`]).
+            pub options: P::Options,
+            precond: Option<P>,
             /// Level-ordered system `P A Pᵀ` and preconditioner, when the preconditioner has
             /// one (ILU/IC on a structurally symmetric pattern with wide levels).
             permuted: Option<(CsrMatrix, PermutedPreconditioner)>,
+            reuse: ReuseStats,
         }
 
-        impl $name {
-            /// With the given parameters and preconditioner.
+        impl $name<AnyPreconditioner> {
+            /// With the given parameters and a preconditioner chosen at run time.
             pub fn new(params: Params, kind: PreconditionerKind) -> Self {
-                Self { params, kind, precond: None, permuted: None }
+                Self::with_options(params, kind)
+            }
+            /// The run-time preconditioner kind.
+            pub fn kind(&self) -> PreconditionerKind {
+                self.options
             }
         }
 
-        impl LinearSolver for $name {
+        impl<P: Factor> $name<P> {
+            /// With the given parameters and preconditioner options.
+            pub fn with_options(params: Params, options: P::Options) -> Self {
+                Self { params, options, precond: None, permuted: None, reuse: ReuseStats::default() }
+            }
+            /// With the given parameters and the preconditioner's default options.
+            pub fn with_params(params: Params) -> Self {
+                Self::with_options(params, P::Options::default())
+            }
+        }
+
+        impl<P: Factor> Default for $name<P> {
+            fn default() -> Self {
+                Self::with_params(Params::default())
+            }
+        }
+
+        impl<P: Factor> LinearSolver for $name<P> {
             fn name(&self) -> String {
-                format!("{}{}", $base, self.kind.suffix())
+                format!("{}{}", $base, P::suffix(&self.options))
             }
             fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
                 if a.nrows() != a.ncols() {
@@ -549,8 +578,9 @@ macro_rules! krylov_solver {
                     None => false,
                 };
                 if !reused {
-                    self.precond = Some(self.kind.build(a)?);
+                    self.precond = Some(P::factor(a, &self.options)?);
                 }
+                self.reuse.record(reused);
                 if let Some(pp) = self.precond.as_ref().and_then(|p| p.permuted()) {
                     let ap = a.permuted(pp.order());
                     self.permuted = Some((ap, pp));
@@ -574,8 +604,14 @@ macro_rules! krylov_solver {
                     }
                     return res;
                 }
-                let p = self.precond.as_deref().expect("set up above");
+                let p = self.precond.as_ref().expect("set up above");
                 $f(a, p, b, x, &self.params, &name)
+            }
+            fn reuse(&self) -> ReuseStats {
+                self.reuse
+            }
+            fn fresh(&self) -> Box<dyn LinearSolver> {
+                Box::new(Self::with_options(self.params, self.options.clone()))
             }
         }
     };

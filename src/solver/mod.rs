@@ -8,8 +8,12 @@
 //!   which keep the symbolic analysis while the sparsity pattern is unchanged;
 //! - [`LinearSolver`] is the small core trait (set up for a matrix, solve), [`LinearSolverExt`]
 //!   the blanket extension (solve from scratch, timing, an independent residual check);
-//! - [`by_name`] builds a solver from names such as `bicgstab-ilu0`, `gmres-ilu0`, `cg-ic0`,
-//!   `direct` (used by `codim solve` and scene files).
+//! - solvers are values: `Bicgstab<Ilu0>`, `Cg<Mic0>` fix the preconditioner at compile time
+//!   ([`Factor`]); kept alive across steps, they reuse the symbolic analysis and the ILU/IC
+//!   pattern while the matrix pattern holds ([`LinearSolver::reuse`]);
+//! - [`WithFallback`] puts the direct LU behind an iterative solver;
+//! - [`SolverSpec`] is a solver named in a scene file or on the command line (`bicgstab-ilu0`,
+//!   `gmres-ilu0`, `cg-ic0`, `direct`); [`by_name`] parses and builds one.
 //!
 //! All kernels are deterministic: reductions sum fixed-size chunks in a fixed order, so the
 //! result does not depend on the number of threads.
@@ -20,19 +24,24 @@
 mod csr;
 mod direct;
 mod error;
+mod fallback;
 pub mod gallery;
 mod krylov;
 mod precond;
+mod spec;
 mod trisolve;
 pub mod vector;
 
 pub use csr::CsrMatrix;
 pub use direct::{DirectCholesky, DirectLu};
 pub use error::SolveError;
+pub use fallback::WithFallback;
 pub use krylov::{bicgstab, cg, gmres, Bicgstab, Cg, Gmres};
 pub use precond::{
-    Ic0, Identity, Ilu0, Jacobi, PermutedPreconditioner, Preconditioner, PreconditionerKind,
+    AnyPreconditioner, Factor, Ic0, Identity, Ilu0, Jacobi, Mic0, PermutedPreconditioner,
+    Preconditioner, PreconditionerKind, MIC_OMEGA,
 };
+pub use spec::{Krylov, SolverSpec, SOLVER_NAMES};
 
 use serde::Serialize;
 use sprs::CsMat;
@@ -93,6 +102,34 @@ pub struct SolveInfo {
     pub setup_seconds: f64,
     /// Seconds spent in the solve proper.
     pub solve_seconds: f64,
+    /// The direct LU answered after the configured solver failed ([`WithFallback`]).
+    pub fallback: bool,
+}
+
+/// How often a solver kept alive across solves could reuse its set-up work.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ReuseStats {
+    /// Set-ups done (numeric factorisations or preconditioner builds).
+    pub setups: u64,
+    /// Of those, the ones that kept the previous pattern's analysis (symbolic factorisation,
+    /// level schedules) and only refreshed the values.
+    pub reused: u64,
+}
+
+impl ReuseStats {
+    /// Count one set-up, `reused` if the pattern's analysis was kept.
+    pub fn record(&mut self, reused: bool) {
+        self.setups += 1;
+        self.reused += u64::from(reused);
+    }
+
+    /// The counts since `before` (for per-step reports).
+    pub fn since(&self, before: &ReuseStats) -> ReuseStats {
+        ReuseStats {
+            setups: self.setups - before.setups,
+            reused: self.reused - before.reused,
+        }
+    }
 }
 
 /// The small core trait of a linear solver.
@@ -116,6 +153,43 @@ pub trait LinearSolver: Send {
         b: &[f64],
         x: &mut [f64],
     ) -> Result<SolveInfo, SolveError>;
+    /// Set-ups done so far, and how many reused the pattern's analysis.
+    fn reuse(&self) -> ReuseStats {
+        ReuseStats::default()
+    }
+    /// A new solver with the same settings and nothing set up (one per system when a caller
+    /// solves several systems of different patterns, so each keeps its own analysis).
+    fn fresh(&self) -> Box<dyn LinearSolver>;
+    /// Does this solver factor the matrix exactly (no iteration to fail)?
+    fn is_direct(&self) -> bool {
+        false
+    }
+}
+
+impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+    fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
+        (**self).setup(a)
+    }
+    fn solve_prepared(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<SolveInfo, SolveError> {
+        (**self).solve_prepared(a, b, x)
+    }
+    fn reuse(&self) -> ReuseStats {
+        (**self).reuse()
+    }
+    fn fresh(&self) -> Box<dyn LinearSolver> {
+        (**self).fresh()
+    }
+    fn is_direct(&self) -> bool {
+        (**self).is_direct()
+    }
 }
 
 /// Extension methods for every [`LinearSolver`].
@@ -149,6 +223,26 @@ pub trait LinearSolverExt: LinearSolver {
         let mut info = self.solve_prepared(a, b, x)?;
         info.solve_seconds = t1.elapsed().as_secs_f64();
         info.setup_seconds = setup;
+        info.residual = relative_residual(a, b, x);
+        Ok(info)
+    }
+
+    /// Solve `a x = b` from the guess in `x` with the set-up already done ([`LinearSolver::setup`]
+    /// for this `a`): several right-hand sides share one set-up. The solve time is filled in
+    /// and the final residual recomputed independently of the solver.
+    ///
+    /// # Errors
+    /// As [`LinearSolver::solve_prepared`].
+    fn solve_prepared_checked(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<SolveInfo, SolveError> {
+        check_dims(a, b, x)?;
+        let t1 = Instant::now();
+        let mut info = self.solve_prepared(a, b, x)?;
+        info.solve_seconds = t1.elapsed().as_secs_f64();
         info.residual = relative_residual(a, b, x);
         Ok(info)
     }
@@ -197,113 +291,10 @@ pub(crate) fn check_dims(a: &CsrMatrix, b: &[f64], x: &[f64]) -> Result<(), Solv
     Ok(())
 }
 
-/// The solver names [`by_name`] knows.
-pub const SOLVER_NAMES: &[&str] = &[
-    "bicgstab",
-    "bicgstab-jacobi",
-    "bicgstab-ilu0",
-    "gmres",
-    "gmres-jacobi",
-    "gmres-ilu0",
-    "cg",
-    "cg-jacobi",
-    "cg-ic0",
-    "cg-mic0",
-    "direct",
-    "direct-lu",
-    "direct-cholesky",
-];
-
-/// Build a solver from its name: `KRYLOV[-PRECONDITIONER]` with KRYLOV in `bicgstab`,
-/// `gmres`, `cg` and PRECONDITIONER in `jacobi`, `ilu0`, `ic0`, `mic0` (none = identity), or
-/// `direct` (= `direct-lu`), `direct-cholesky`.
+/// Build a solver from its name (see [`SolverSpec`] for the grammar).
 ///
 /// # Errors
 /// [`SolveError::UnknownSolver`] listing the known names.
 pub fn by_name(name: &str, params: Params) -> Result<Box<dyn LinearSolver>, SolveError> {
-    let unknown = || SolveError::UnknownSolver {
-        name: name.to_string(),
-        known: SOLVER_NAMES.join(", "),
-    };
-    let (kry, pc) = match name.split_once('-') {
-        Some((k, p)) => (k, p),
-        None => (name, "none"),
-    };
-    if kry == "direct" {
-        return match pc {
-            "none" | "lu" => Ok(Box::new(DirectLu::default())),
-            "cholesky" => Ok(Box::new(DirectCholesky::default())),
-            _ => Err(unknown()),
-        };
-    }
-    let pk = match pc {
-        "none" | "identity" => PreconditionerKind::Identity,
-        "jacobi" => PreconditionerKind::Jacobi,
-        "ilu0" => PreconditionerKind::Ilu0,
-        "ic0" => PreconditionerKind::Ic0,
-        "mic0" => PreconditionerKind::Mic0,
-        _ => return Err(unknown()),
-    };
-    match kry {
-        "bicgstab" if !matches!(pk, PreconditionerKind::Ic0 | PreconditionerKind::Mic0) => {
-            Ok(Box::new(Bicgstab::new(params, pk)))
-        }
-        "gmres" if !matches!(pk, PreconditionerKind::Ic0 | PreconditionerKind::Mic0) => {
-            Ok(Box::new(Gmres::new(params, pk)))
-        }
-        "cg" if pk != PreconditionerKind::Ilu0 => Ok(Box::new(Cg::new(params, pk))),
-        _ => Err(unknown()),
-    }
-}
-
-/// Solve `a x = b` from the guess in `x` with the solver named `name` (see [`by_name`]) to
-/// relative tolerance `tol`; if that iterative solver breaks down, stagnates, runs out of
-/// iterations or overflows inside its iteration, solve again with the direct sparse LU (`direct`) from the same guess. The
-/// returned [`SolveInfo::solver`] then reads `"NAME → direct (fallback)"`. This is the
-/// documented fallback of the non-symmetric codim-1/2 systems.
-///
-/// # Errors
-/// The first solver's error when it is not one of those three, or the direct solve's error.
-pub fn solve_with_fallback(
-    name: &str,
-    tol: f64,
-    a: &CsrMatrix,
-    b: &[f64],
-    x: &mut [f64],
-) -> Result<SolveInfo, SolveError> {
-    let guess = x.to_vec();
-    let mut s = by_name(
-        name,
-        Params {
-            tol,
-            ..Params::default()
-        },
-    )?;
-    match s.solve_with_guess(a, b, x) {
-        Ok(info) => Ok(info),
-        Err(
-            SolveError::Stagnation { .. }
-            | SolveError::NotConverged { .. }
-            | SolveError::Breakdown { .. },
-        ) if !name.starts_with("direct") => {
-            x.copy_from_slice(&guess);
-            let mut d = by_name("direct", Params::default())?;
-            let mut info = d.solve_with_guess(a, b, x)?;
-            info.solver = format!("{name} → direct (fallback)");
-            Ok(info)
-        }
-        // The input was checked finite, so a non-finite iterate is an overflow inside the
-        // iteration (an ILU(0) pivot near zero): numerical, like a breakdown (seen once, at
-        // step 419 of a droplet spread on a plane at 32³).
-        Err(SolveError::NonFinite(what))
-            if what.ends_with("iteration") && !name.starts_with("direct") =>
-        {
-            x.copy_from_slice(&guess);
-            let mut d = by_name("direct", Params::default())?;
-            let mut info = d.solve_with_guess(a, b, x)?;
-            info.solver = format!("{name} → direct (fallback)");
-            Ok(info)
-        }
-        Err(e) => Err(e),
-    }
+    Ok(name.parse::<SolverSpec>()?.build(params))
 }

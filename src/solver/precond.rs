@@ -34,10 +34,142 @@ pub trait Preconditioner: Send + Sync {
     fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError>;
 }
 
+/// A preconditioner that a solver builds from a matrix: the type parameter of the Krylov
+/// solvers ([`super::Bicgstab`]`<P>`, [`super::Gmres`]`<P>`, [`super::Cg`]`<P>`). A solver kept
+/// across steps calls [`Factor::factor`] once and [`Preconditioner::refactor`] afterwards, so
+/// the pattern analysis (level schedules, fused factor layout) is reused while the matrix
+/// pattern holds.
+pub trait Factor: Preconditioner + Sized + 'static {
+    /// Options of the factorisation (`()` for most; the run-time kind for
+    /// [`AnyPreconditioner`]).
+    type Options: Clone + std::fmt::Debug + Default + Send + Sync + 'static;
+    /// Suffix in solver names (`-ilu0`; empty for the identity).
+    fn suffix(options: &Self::Options) -> &'static str;
+    /// Build the preconditioner for `a`.
+    ///
+    /// # Errors
+    /// [`SolveError::Singular`] for a zero pivot; [`SolveError::NotSpd`] for a non-positive
+    /// IC pivot or a non-symmetric matrix given to IC.
+    fn factor(a: &CsrMatrix, options: &Self::Options) -> Result<Self, SolveError>;
+}
+
+impl Factor for Identity {
+    type Options = ();
+    fn suffix(_: &()) -> &'static str {
+        ""
+    }
+    fn factor(_a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+        Ok(Identity)
+    }
+}
+
+impl Factor for Jacobi {
+    type Options = ();
+    fn suffix(_: &()) -> &'static str {
+        "-jacobi"
+    }
+    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+        Jacobi::new(a)
+    }
+}
+
+impl Factor for Ilu0 {
+    type Options = ();
+    fn suffix(_: &()) -> &'static str {
+        "-ilu0"
+    }
+    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+        Ilu0::new(a)
+    }
+}
+
+impl Factor for Ic0 {
+    type Options = ();
+    fn suffix(_: &()) -> &'static str {
+        "-ic0"
+    }
+    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+        Ic0::new(a, 0.0)
+    }
+}
+
+/// Modified incomplete Cholesky MIC(0) with ω = 0.99 (the projection's default
+/// preconditioner; see the module docs).
+#[derive(Debug)]
+pub struct Mic0(Ic0);
+
+/// MIC(0)'s diagonal compensation ω (measured in the module docs).
+pub const MIC_OMEGA: f64 = 0.99;
+
+impl Mic0 {
+    /// Factor `a` (SPD).
+    ///
+    /// # Errors
+    /// As [`Ic0::new`].
+    pub fn new(a: &CsrMatrix) -> Result<Self, SolveError> {
+        Ok(Self(Ic0::new(a, MIC_OMEGA)?))
+    }
+}
+
+impl Preconditioner for Mic0 {
+    fn permuted(&self) -> Option<PermutedPreconditioner> {
+        self.0.permuted()
+    }
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.0.apply(r, z);
+    }
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
+        self.0.refactor(a)
+    }
+}
+
+impl Factor for Mic0 {
+    type Options = ();
+    fn suffix(_: &()) -> &'static str {
+        "-mic0"
+    }
+    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+        Mic0::new(a)
+    }
+}
+
+/// A built-in preconditioner chosen at run time (scene files, `codim solve`): the
+/// [`Factor`] whose options are a [`PreconditionerKind`].
+pub struct AnyPreconditioner(Box<dyn Preconditioner>);
+
+impl Preconditioner for AnyPreconditioner {
+    fn permuted(&self) -> Option<PermutedPreconditioner> {
+        self.0.permuted()
+    }
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.0.apply(r, z);
+    }
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
+        self.0.refactor(a)
+    }
+}
+
+impl Factor for AnyPreconditioner {
+    type Options = PreconditionerKind;
+    fn suffix(kind: &PreconditionerKind) -> &'static str {
+        kind.suffix()
+    }
+    fn factor(a: &CsrMatrix, kind: &PreconditionerKind) -> Result<Self, SolveError> {
+        Ok(Self(kind.build(a)?))
+    }
+}
+
 /// Which preconditioner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub enum PreconditionerKind {
     /// `M = I`.
+    #[default]
     Identity,
     /// `M = diag(A)`.
     Jacobi,
@@ -72,7 +204,7 @@ impl PreconditionerKind {
             PreconditionerKind::Jacobi => Box::new(Jacobi::new(a)?),
             PreconditionerKind::Ilu0 => Box::new(Ilu0::new(a)?),
             PreconditionerKind::Ic0 => Box::new(Ic0::new(a, 0.0)?),
-            PreconditionerKind::Mic0 => Box::new(Ic0::new(a, 0.99)?),
+            PreconditionerKind::Mic0 => Box::new(Mic0::new(a)?),
         })
     }
 }

@@ -261,7 +261,7 @@ pub fn young_laplace_observed(
         vmax = vmax.max(v);
         vlast = v;
     }
-    let g = &sim.grid;
+    let g = sim.lattice();
     let centre = Vector3::repeat(2.0 * q.radius);
     let (mut sum, mut count) = (0.0, 0usize);
     for k in 0..g.n[2] {
@@ -340,7 +340,7 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
 
 fn volume(sim: &Simulation) -> f64 {
     let p = &sim.state.particles;
-    crate::grid::projection::volume_estimate(&sim.grid, &p.x, &p.m, sim.scene.fluid.density)
+    crate::grid::volume::volume_estimate(&sim.lattice(), &p.x, &p.m, sim.scene.fluid.density)
         .half_full
 }
 
@@ -689,7 +689,7 @@ pub fn on_plane_observed(
     let m0: f64 = sim.state.particles.m.iter().sum();
     let steps = sim.scene.total_steps();
     let every = (steps / 100).max(1);
-    let dx = sim.grid.dx;
+    let dx = sim.lattice().dx;
     let clock = std::time::Instant::now();
     let mut history = Vec::new();
     for k in 0..steps {

@@ -1,4 +1,5 @@
-//! Viscous decay of a shear mode on the MAC grid (issue 4's viscosity check): in a unit box
+//! Viscous decay of a shear mode on the MAC grid (the grid viscosity's check, paper eq. 13 for
+//! codim 0): in a unit box
 //! full of liquid with no-slip walls, `u_x = sin πx sin πy sin πz` decays under viscosity
 //! alone as `exp(−ν k² t)`, `k² = 3π²`. The measured rate is read at the face nearest the box
 //! centre.
@@ -6,7 +7,7 @@
 use crate::grid::projection::Domain;
 use crate::grid::viscosity::apply_viscosity;
 use crate::grid::MacGrid;
-use crate::solver::SolveError;
+use crate::solver::{LinearSolver, Params, SolveError, SolverSpec};
 use nalgebra::Vector3;
 
 /// What one run measured.
@@ -23,7 +24,8 @@ pub struct Report {
 }
 
 /// `steps` backward-Euler viscosity steps of `dt` (s) with `nu` (m²/s) on an `nc³` grid,
-/// solved by `solver` to relative tolerance `tol`.
+/// solved by `solver` to relative tolerance `tol` (one solver per component, kept across the
+/// steps so each reuses its pattern's analysis).
 ///
 /// # Errors
 /// [`SolveError`] from a viscosity solve.
@@ -32,9 +34,14 @@ pub fn run(
     nu: f64,
     dt: f64,
     steps: usize,
-    solver: &str,
+    solver: SolverSpec,
     tol: f64,
 ) -> Result<Report, SolveError> {
+    let params = Params {
+        tol,
+        ..Params::default()
+    };
+    let mut solvers: [Box<dyn LinearSolver>; 3] = std::array::from_fn(|_| solver.build(params));
     let pi = std::f64::consts::PI;
     let dx = 1.0 / nc as f64;
     let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
@@ -62,7 +69,7 @@ pub fn run(
     let a0 = g.u[0][probe];
     let clock = std::time::Instant::now();
     for _ in 0..steps {
-        apply_viscosity(&mut g, &dom, nu, dt, solver, tol)?;
+        apply_viscosity(&mut g, &dom, nu, dt, &mut solvers)?;
     }
     let seconds_per_solve = clock.elapsed().as_secs_f64() / steps as f64;
     Ok(Report {

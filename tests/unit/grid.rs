@@ -1,6 +1,6 @@
 //! MAC-grid transfers: conservation laws and exactness (issue 4, transfers only so far).
 
-use codim::grid::{Apic, Flip, FluidBackend, MacGrid, Pic};
+use codim::grid::{Apic, Flip, GridTransfer, MacGrid, Pic};
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 
@@ -40,7 +40,7 @@ proptest! {
     #[test]
     fn transfers_conserve_linear_momentum((x, u, m) in particles()) {
         let p0 = momentum(&u, &m);
-        let backends: Vec<Box<dyn FluidBackend>> = vec![Box::new(Pic), Box::new(Flip { pic_ratio: 0.05 }), Box::new(Apic::default())];
+        let backends: Vec<Box<dyn GridTransfer>> = vec![Box::new(Pic), Box::new(Flip { pic_ratio: 0.05 }), Box::new(Apic::default())];
         for mut b in backends {
             let mut g = grid();
             let mut v = u.clone();
@@ -111,7 +111,7 @@ fn repeated_transfers_keep_far_more_rotation_with_apic_than_pic() {
     let u0: Vec<Vector3<f64>> = x.iter().map(|p| omega.cross(p)).collect();
     let m = vec![1.0; x.len()];
     let lz = |u: &[Vector3<f64>]| -> f64 { x.iter().zip(u).map(|(p, v)| p.cross(v).z).sum() };
-    let run = |b: &mut dyn FluidBackend| {
+    let run = |b: &mut dyn GridTransfer| {
         let mut u = u0.clone();
         let mut g = grid();
         for _ in 0..20 {
@@ -190,7 +190,7 @@ fn projection_makes_fluid_cells_divergence_free() {
         let dom = Domain::new(&g, &parts, phi);
         random_velocities(&mut g, 42);
         let before = max_fluid_div(&g, &dom);
-        let info = project(&mut g, &dom, "cg-mic0", 1e-13).unwrap();
+        let info = project(&mut g, &dom, &mut cg_mic0(1e-13)).unwrap();
         let after = max_fluid_div(&g, &dom);
         println!(
             "{name}: max |div| {before:.3e} → {after:.3e} in {} iterations",
@@ -248,8 +248,8 @@ fn dam_break_particles(dx: f64) -> Vec<Vector3<f64>> {
 /// Runs the 16³ dam break for 2 s; returns the initial particle volume and the range of both
 /// volume estimates, sampled every 10 steps.
 fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, [f64; 4]) {
-    use codim::grid::projection::volume_estimate;
     use codim::grid::step::{step, FluidParams};
+    use codim::grid::volume::volume_estimate;
     let dx = 1.0 / 16.0;
     let rho = 1000.0;
     let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
@@ -269,7 +269,7 @@ fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, 
     for s in 0..120 {
         step(&mut g, &mut flip, &mut x, &mut u, &m, dt, &params, None).unwrap();
         if s % 10 == 9 {
-            let e = volume_estimate(&g, &x, &m, rho);
+            let e = volume_estimate(&g.lattice(), &x, &m, rho);
             r = [
                 r[0].min(e.filled),
                 r[1].max(e.filled),
@@ -392,7 +392,7 @@ fn a_freely_rotating_blob_keeps_far_more_angular_momentum_with_apic_than_pic() {
         gravity: None,
         ..FluidParams::default()
     };
-    let run = |b: &mut dyn FluidBackend| {
+    let run = |b: &mut dyn GridTransfer| {
         let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
         let mut x = x0.clone();
         let mut u: Vec<Vector3<f64>> = x.iter().map(|p| omega.cross(&(p - c))).collect();
@@ -471,7 +471,15 @@ fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
 fn viscous_shear_mode_decays_at_the_exact_rate() {
     // u_x = sin πx sin πy sin πz in a full unit box with no-slip walls decays as
     // exp(−ν k² t), k² = 3π² (viscosity alone, backward Euler in time), 32³, t = 1 s.
-    let r = codim::validate::shear_mode::run(32, 0.05, 0.01, 100, "cg-mic0", 1e-12).unwrap();
+    let r = codim::validate::shear_mode::run(
+        32,
+        0.05,
+        0.01,
+        100,
+        codim::solver::SolverSpec::CG_MIC0,
+        1e-12,
+    )
+    .unwrap();
     println!(
         "shear mode decay rate: measured {:.5} 1/s, exact ν k² = {:.5} 1/s",
         r.measured, r.exact
@@ -575,4 +583,12 @@ fn a_failed_pressure_solve_leaves_the_particles_untouched() {
     assert!(r.is_err(), "a 1e-300 tolerance cannot be met");
     assert_eq!(x, x0);
     assert_eq!(u, u0);
+}
+
+/// CG with MIC(0) at relative tolerance `tol`.
+fn cg_mic0(tol: f64) -> codim::solver::Cg<codim::solver::Mic0> {
+    codim::solver::Cg::with_params(codim::solver::Params {
+        tol,
+        ..codim::solver::Params::default()
+    })
 }

@@ -1,17 +1,48 @@
-//! Surface tension, rim/bud tension and the monolithic coupling (issue 6): against analytic
+//! Surface tension, rim/bud tension and the monolithic coupling (paper §6–7): against analytic
 //! answers (semi-implicit collapse of a spherical film, Young–Laplace, rim and bud force
 //! magnitudes), conservation (momentum through the coupling) and the dumped system.
 
-use codim::coupling::{solve_coupled, Coupling};
-use codim::forces::surface_tension::{self, SurfaceParams};
+use codim::coupling::{monolithic::solve_on_grid, CouplingInput};
+use codim::forces::{self as surface_tension, SurfaceParams};
 use codim::grid::projection::Domain;
 use codim::grid::MacGrid;
 use codim::mls::BasisKind;
 use codim::particles::{Codim, ParticleInit, Particles};
 use codim::scene;
 use codim::sim::Simulation;
+use codim::solver::{Bicgstab, LinearSolver, Params, PreconditionerKind, WithFallback};
 use codim::validate::droplet::{self, DropletParams};
 use nalgebra::Vector3;
+
+/// The coupled systems' default solver: BiCGSTAB-ILU(0) at `tol`, the direct LU behind it.
+fn coupled_solver(tol: f64) -> WithFallback {
+    WithFallback::new(Box::new(Bicgstab::new(
+        Params {
+            tol,
+            ..Params::default()
+        },
+        PreconditionerKind::Ilu0,
+    )) as Box<dyn LinearSolver>)
+}
+
+/// The coupled solve's input for a droplet at rest density 1000 kg/m³.
+fn input<'a>(
+    sys: &'a surface_tension::SurfaceSystem,
+    xs: &'a [Vector3<f64>],
+    us: &'a mut [Vector3<f64>],
+    dt: f64,
+) -> CouplingInput<'a> {
+    CouplingInput {
+        surface: sys,
+        x: xs,
+        u: us,
+        skin_normals: None,
+        density: 1000.0,
+        dt,
+        volume_particles: 0,
+        keep_system: false,
+    }
+}
 
 /// Surface-tension options with the quadratic basis and no rim or bud tension.
 fn params(sigma: f64, h: f64, dt: f64) -> SurfaceParams {
@@ -229,9 +260,9 @@ fn a_skins_contact_line_is_pulled_back_with_sigma_per_unit_length() {
         surface_tension::build_with_solid(&p, &off, Some(&wall)).expect("build"),
         surface_tension::build_with_solid(&p, &on, Some(&wall)).expect("build"),
     );
-    assert_eq!(a.skin_edges, 0);
+    assert_eq!(a.count(codim::forces::ContactLine::NAME), 0);
     let no_solid = surface_tension::build(&p, &on).expect("build");
-    assert_eq!(no_solid.skin_edges, 0);
+    assert_eq!(no_solid.count(codim::forces::ContactLine::NAME), 0);
     assert_eq!(no_solid.fbar, a.fbar);
     let expect = sigma * s;
     let mut long_edges = 0;
@@ -257,7 +288,11 @@ fn a_skins_contact_line_is_pulled_back_with_sigma_per_unit_length() {
         }
     }
     assert_eq!(long_edges, 2 * (nx - 4));
-    assert!(b.skin_edges >= 2 * (nx + ny) - 4, "{} edges", b.skin_edges);
+    assert!(
+        b.count(codim::forces::ContactLine::NAME) >= 2 * (nx + ny) - 4,
+        "{} edges",
+        b.count(codim::forces::ContactLine::NAME)
+    );
 
     let d = DropletParams {
         resolution: 24,
@@ -267,12 +302,16 @@ fn a_skins_contact_line_is_pulled_back_with_sigma_per_unit_length() {
     let sim = d.simulation().expect("sim");
     let sp = SurfaceParams {
         skin_edge_tension: true,
-        ..params(d.sigma, sim.grid.dx, d.dt)
+        ..params(d.sigma, sim.lattice().dx, d.dt)
     };
     let everywhere = |_: &Vector3<f64>| 0.0;
     let sys = surface_tension::build_with_solid(&sim.state.particles, &sp, Some(&everywhere))
         .expect("build");
-    assert_eq!(sys.skin_edges, 0, "a closed skin has no open edge");
+    assert_eq!(
+        sys.count(codim::forces::ContactLine::NAME),
+        0,
+        "a closed skin has no open edge"
+    );
 }
 
 /// The coupled solve is equal and opposite: the grid's momentum change plus the particles'
@@ -289,7 +328,7 @@ fn coupled_solve_conserves_momentum() {
     let sc = p.scene().expect("scene");
     let sim = Simulation::new(sc).expect("sim");
     let parts = &sim.state.particles;
-    let sp = params(0.03, sim.grid.dx, p.dt);
+    let sp = params(0.03, sim.lattice().dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let vol: Vec<Vector3<f64>> = (0..parts.len())
         .filter(|&i| parts.codim[i] == Codim::Volume)
@@ -301,7 +340,10 @@ fn coupled_solve_conserves_momentum() {
         |x: &Vector3<f64>| Vector3::new(-(x.y - 0.0256), x.x - 0.0256, 0.3 * (x.x - 0.0256));
     let mut us: Vec<Vector3<f64>> = xs.iter().map(swirl).collect();
     let u0 = us.clone();
-    let mut grid = MacGrid::new(sim.grid.n, sim.grid.dx, sim.grid.origin);
+    let mut grid = {
+        let l = sim.lattice();
+        MacGrid::new(l.n, l.dx, l.origin)
+    };
     let dom = Domain::new(&grid, &vol, None);
     for a in 0..3 {
         let d = grid.face_dims(a);
@@ -315,19 +357,15 @@ fn coupled_solve_conserves_momentum() {
         }
     }
     let v0 = grid.u.clone();
-    let mut c = Coupling::new(&sys, &xs, &mut us);
-    solve_coupled(
+    let report = solve_on_grid(
         &mut grid,
         &dom,
         None,
-        &mut c,
-        1000.0,
-        p.dt,
-        "bicgstab-ilu0",
-        1e-12,
+        input(&sys, &xs, &mut us, p.dt),
+        &mut coupled_solver(1e-12),
     )
     .expect("solve");
-    assert!(c.constraint_faces > 100);
+    assert!(report.constraint_faces > 100);
     let mf = 1000.0 * grid.dx.powi(3);
     let mut dp = Vector3::zeros();
     for a in 0..3 {
@@ -418,7 +456,7 @@ fn skin_traction_is_uniform_over_the_sphere() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = params(p.sigma, sim.grid.dx, p.dt);
+    let sp = params(p.sigma, sim.lattice().dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let c = Vector3::repeat(2.0 * p.radius);
     let mut bands = [(0.0, 0.0, 0.0, 0usize); 6];
@@ -583,7 +621,7 @@ fn coincident_skin_particles_stay_finite() {
             codim: Codim::Sheet,
         });
     }
-    let sp = params(p.sigma, sim.grid.dx, p.dt);
+    let sp = params(p.sigma, sim.lattice().dx, p.dt);
     let sys = surface_tension::build(&sim.state.particles, &sp).expect("build");
     assert!(sys.fbar.iter().all(|f| f.iter().all(|c| c.is_finite())));
     assert!(sys
@@ -671,7 +709,7 @@ fn skin_curvature_follows_an_ellipsoid() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = params(p.sigma, sim.grid.dx, p.dt);
+    let sp = params(p.sigma, sim.lattice().dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let c = Vector3::repeat(2.0 * p.radius);
     // The skin shell's radius (outermost shell of the sphere emitter), stretched.
@@ -736,7 +774,7 @@ fn coupled_solve_falls_back_to_direct_lu() {
     };
     let sim = p.simulation().expect("sim");
     let parts = &sim.state.particles;
-    let sp = params(p.sigma, sim.grid.dx, p.dt);
+    let sp = params(p.sigma, sim.lattice().dx, p.dt);
     let sys = surface_tension::build(parts, &sp).expect("build");
     let vol: Vec<Vector3<f64>> = (0..parts.len())
         .filter(|&i| parts.codim[i] == Codim::Volume)
@@ -744,25 +782,24 @@ fn coupled_solve_falls_back_to_direct_lu() {
         .collect();
     let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| parts.x[i]).collect();
     let mut us = vec![Vector3::zeros(); xs.len()];
-    let mut grid = MacGrid::new(sim.grid.n, sim.grid.dx, sim.grid.origin);
+    let mut grid = {
+        let l = sim.lattice();
+        MacGrid::new(l.n, l.dx, l.origin)
+    };
     let dom = Domain::new(&grid, &vol, None);
-    let mut c = Coupling::new(&sys, &xs, &mut us);
-    c.keep_system = true;
-    let info = solve_coupled(
-        &mut grid,
-        &dom,
-        None,
-        &mut c,
-        1000.0,
-        p.dt,
-        "bicgstab-ilu0",
-        1e-17,
-    )
-    .expect("the fallback succeeds");
+    let mut inp = input(&sys, &xs, &mut us, p.dt);
+    inp.keep_system = true;
+    let mut solver = coupled_solver(1e-17);
+    let report =
+        solve_on_grid(&mut grid, &dom, None, inp, &mut solver).expect("the fallback succeeds");
+    let info = &report.solves[0];
     println!("{}: residual {:.2e}", info.solver, info.residual);
-    assert!(info.solver.contains("direct (fallback)"), "{}", info.solver);
+    assert!(info.fallback, "{}", info.solver);
+    assert_eq!(solver.fallbacks, 1);
     assert!(info.residual < 1e-10);
-    let kept = c.kept.take().expect("kept");
+    let Some(codim::coupling::SystemDump::Coupled(kept)) = report.system else {
+        panic!("the coupled system is kept");
+    };
     assert!(kept.solution.iter().all(|v| v.is_finite()));
 }
 
@@ -790,15 +827,16 @@ fn mls_viscosity_damps_a_shear_wave_at_the_backward_euler_rate() {
     }
     let (mu, rho, dt) = (0.1, 1000.0, 0.08);
     let u0: Vec<f64> = p.u.iter().map(|u| u.z).collect();
-    let it = surface_tension::apply_viscosity(
+    let forces: Vec<Box<dyn surface_tension::Force>> =
+        vec![Box::new(surface_tension::MlsViscosity { mu, density: rho })];
+    let it = surface_tension::solve_viscous(
         &mut p,
-        mu,
-        rho,
+        &forces,
         3.0 * s,
         BasisKind::Quadratic,
         dt,
-        "bicgstab-ilu0",
-        1e-12,
+        None,
+        &mut coupled_solver(1e-12),
     )
     .expect("viscosity");
     let factor = 1.0 / (1.0 + mu / rho * dt * k * k);
@@ -839,8 +877,9 @@ fn no_surface_particles_give_an_empty_system() {
     let sys = surface_tension::build(&p, &sp).expect("empty system");
     assert!(sys.rows.is_empty() && sys.fbar.is_empty());
     let mut u: Vec<Vector3<f64>> = Vec::new();
-    let infos =
-        surface_tension::solve_film(&sys, &mut u, 1e-3, "bicgstab-ilu0", 1e-9).expect("no-op");
+    let infos = sys
+        .solve_film(&mut u, 1e-3, &mut coupled_solver(1e-9))
+        .expect("no-op");
     assert!(infos.iter().all(|i| i.iterations == 0));
 }
 

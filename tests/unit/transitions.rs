@@ -54,7 +54,7 @@ fn a_volume_resting_on_a_wall_grows_no_skin_against_it() {
     let bottom = bottom_inner(&free, s, h);
     assert!(bottom.len() > 50, "{} bottom particles", bottom.len());
     // Without the solid the bottom is an open surface: it becomes skin.
-    let r_free = volume_transitions(&mut free, h, &grid, None);
+    let r_free = volume_transitions(&mut free, h, &grid.lattice(), None);
     let exposed = bottom
         .iter()
         .filter(|&&i| free.codim[i] == Codim::Sheet)
@@ -62,7 +62,7 @@ fn a_volume_resting_on_a_wall_grows_no_skin_against_it() {
     assert_eq!(exposed, bottom.len(), "{r_free:?}");
     // With the wall the bottom stays volume, while the top still becomes skin.
     let (mut wall, ..) = block_on_a_plane();
-    let r_wall = volume_transitions(&mut wall, h, &grid, Some(&plane));
+    let r_wall = volume_transitions(&mut wall, h, &grid.lattice(), Some(&plane));
     let exposed = bottom
         .iter()
         .filter(|&&i| wall.codim[i] == Codim::Sheet)
@@ -85,8 +85,8 @@ fn a_skin_pressed_between_volume_and_wall_becomes_volume() {
         p.normal[i] = Vector3::new(0.0, 0.0, -1.0);
     }
     let mut free = p.clone();
-    volume_transitions(&mut free, h, &grid, None);
+    volume_transitions(&mut free, h, &grid.lattice(), None);
     assert!(bottom.iter().all(|&i| free.codim[i] == Codim::Sheet));
-    volume_transitions(&mut p, h, &grid, Some(&plane));
+    volume_transitions(&mut p, h, &grid.lattice(), Some(&plane));
     assert!(bottom.iter().all(|&i| p.codim[i] == Codim::Volume));
 }

@@ -1,0 +1,79 @@
+//! Ghost-fluid fractions for the coupled solve (Gibou et al. 2002): faces between a fluid and
+//! an air cell place the free surface where a volume's skin is, so their pressure gradient is
+//! `1/θ` times steeper and their mass `θ ρ Δx³`.
+
+use crate::grid::projection::{CellLabel, Domain};
+use crate::grid::MacGrid;
+use crate::neighbors::{CellGrid, NeighborSearch};
+use nalgebra::Vector3;
+
+/// Ghost-fluid fractions `θ` of the faces between a fluid and an air cell, from the skin's
+/// signed distance `φ(x) = (x − x_p)·n_p` to the nearest skin particle `p` within `1.5 Δx`
+/// (m, > 0 outside the liquid). Faces without a skin particle near both cell centres keep 1.
+pub(crate) fn ghost_fractions(
+    grid: &MacGrid,
+    dom: &Domain,
+    xs: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    ghost: &mut [Vec<f64>; 3],
+) {
+    let skin: Vec<usize> = (0..xs.len())
+        .filter(|&i| normals[i] != Vector3::zeros())
+        .collect();
+    if skin.is_empty() {
+        return;
+    }
+    let pts: Vec<Vector3<f64>> = skin.iter().map(|&i| xs[i]).collect();
+    let search = CellGrid::new(&pts, grid.dx);
+    let radius = 1.5 * grid.dx;
+    let mut nb = Vec::new();
+    let mut phi = |x: &Vector3<f64>| -> Option<f64> {
+        nb.clear();
+        search.within(x, radius, &mut nb);
+        let k = nb.iter().copied().min_by(|&a, &b| {
+            (pts[a] - x)
+                .norm_squared()
+                .total_cmp(&(pts[b] - x).norm_squared())
+        })?;
+        Some((x - pts[k]).dot(&normals[skin[k]]))
+    };
+    let centre = |cell: usize| {
+        let n = grid.n;
+        let (i, j, k) = (cell % n[0], (cell / n[0]) % n[1], cell / (n[0] * n[1]));
+        grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
+    };
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = grid.face_index(a, i, j, k);
+                    if dom.theta[a][f] == 0.0 {
+                        continue;
+                    }
+                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
+                    let (Some(lo), Some(hi)) = (lo, hi) else {
+                        continue;
+                    };
+                    let (fl, al) = (dom.label[lo], dom.label[hi]);
+                    let (liquid, air) = match (fl, al) {
+                        (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
+                        (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
+                        _ => continue,
+                    };
+                    let (Some(pl), Some(pa)) = (phi(&centre(liquid)), phi(&centre(air))) else {
+                        continue;
+                    };
+                    let t = if pl < 0.0 && pa > 0.0 {
+                        pl / (pl - pa)
+                    } else if pl >= 0.0 {
+                        0.0
+                    } else {
+                        1.0
+                    };
+                    ghost[a][f] = t.clamp(0.1, 1.0);
+                }
+            }
+        }
+    }
+}

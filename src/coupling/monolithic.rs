@@ -1,0 +1,502 @@
+//! The monolithic coupling of surface tension with incompressibility (paper §7,
+//! eqs. 18–24; Wang et al. 2020): one linear system for the pressure, the codim-1/2 velocities and one impulse per
+//! constraint face.
+//!
+//! Definitions (paper §7). A **fluid cell** holds a codim-0 particle ([`Domain`]). A
+//! **constraint face** is an open face (`θ > 0`) next to a fluid cell whose control volume
+//! (the `Δx` cube centred on it) holds a codim-1/2 particle. `J` interpolates particle velocity
+//! components to faces with trilinear weights normalised per face (`Σ_p w̃_fp = 1`, so the
+//! impulse a face takes from the grid is exactly what its particles receive: momentum is
+//! conserved). The constraint (eq. 18) is `v_f = (J u)_f` on constraint faces.
+//!
+//! Unknowns, in this order: `q = Δt p / ρ` (m²/s) per fluid cell (as in
+//! [`crate::grid::projection`]), `u` (m/s, three per codim-1/2 particle, `3i + a`), and
+//! `μ_f = λ_f / M_f` (m/s) per constraint face, the impulse `λ_f` (kg·m/s) over the face mass
+//! `M_f = ρ Δx³`. The grid velocity after the solve is `v = v** − G q + μ` (with `μ` on
+//! constraint faces only) and the particles' momentum is
+//! `M u = M u** + Δt f̄ + L̄ u − Jᵀ M_f μ`. Rows, each in m/s (eq. 24 up to row scaling):
+//! ```text
+//! cell c:     Δx (A q)_c + Δx (D μ)_c                   = Δx (t_c − (D v**)_c)
+//! particle p: ((L̄ − M) u)_p / m_p − (M_f / m_p)(Jᵀ μ)_p = −Δt f̄_p / m_p − u**_p
+//! face f:     −(G q)_f + μ_f − (J u)_f                  = −v**_f
+//! ```
+//! with `A = −D G` the projection's matrix, `D` the θ-weighted divergence and `t` the volume
+//! correction's divergence target. The system is not symmetric (the MLS `L` is not); the paper
+//! solves it with BiCGSTAB and incomplete LU (`bicgstab-ilu0` here).
+
+use super::ghost::ghost_fractions;
+use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
+use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
+use crate::grid::{FluidBackend, MacGrid, MacState, Stencil8};
+use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
+use nalgebra::Vector3;
+use std::path::Path;
+
+/// The monolithic solve of paper eq. 24 (the paper's coupling). With no volume it solves the
+/// codim-1/2 rows alone (the film-only form, paper §7), as [`super::FilmOnly`] does.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Monolithic;
+
+impl Coupling for Monolithic {
+    fn name(&self) -> &'static str {
+        "monolithic"
+    }
+    fn solve(
+        &mut self,
+        input: CouplingInput<'_>,
+        volume: Option<&mut dyn FluidBackend>,
+        solvers: CouplingSolvers<'_>,
+    ) -> Result<CouplingReport, CouplingError> {
+        match volume {
+            None => Ok(super::film_only::solve(input, solvers.coupled)?),
+            Some(v) => {
+                let mac = v.mac().ok_or(CouplingError::NeedsMacGrid {
+                    coupling: self.name(),
+                })?;
+                Ok(solve_coupled(mac, input, true, solvers.coupled)?)
+            }
+        }
+    }
+}
+
+/// An assembled coupled system.
+#[derive(Debug, Clone)]
+pub struct CoupledSystem {
+    /// The matrix (rows as in the module docs).
+    pub matrix: CsrMatrix,
+    /// Right-hand side.
+    pub rhs: Vec<f64>,
+    /// The solution found.
+    pub solution: Vec<f64>,
+    /// Fluid-cell unknowns (first block).
+    pub cells: usize,
+    /// Velocity unknowns `3 n` (second block).
+    pub velocities: usize,
+    /// Constraint faces (last block).
+    pub faces: usize,
+}
+
+impl CoupledSystem {
+    /// Write `matrix.mtx`, `rhs.mtx`, `solution.mtx` and `layout.json` into `dir`; `solver`
+    /// names the solver that answered.
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn write(&self, dir: &Path, solver: &str) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        crate::io::mtx::write_matrix(&dir.join("matrix.mtx"), &self.matrix.to_sprs())?;
+        crate::io::mtx::write_vector(&dir.join("rhs.mtx"), &self.rhs)?;
+        crate::io::mtx::write_vector(&dir.join("solution.mtx"), &self.solution)?;
+        let layout = serde_json::json!({
+            "rows": self.rhs.len(),
+            "blocks": [
+                {"name": "pressure q = dt p / rho (m^2/s), one per fluid cell", "start": 0, "len": self.cells},
+                {"name": "codim-1/2 velocity (m/s), 3 per particle", "start": self.cells, "len": self.velocities},
+                {"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.cells + self.velocities, "len": self.faces},
+            ],
+            "symmetric": false,
+            "solved_with": solver,
+        });
+        crate::io::write_json(&dir.join("layout.json"), &layout)
+    }
+}
+
+/// `(i, j, k)` of flat face `f` of component `a`.
+fn face_ijk(grid: &MacGrid, a: usize, f: usize) -> [usize; 3] {
+    let d = grid.face_dims(a);
+    [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])]
+}
+
+/// Where every unknown of the coupled system lives.
+struct Layout {
+    /// Unknown per cell (fluid cells; `usize::MAX` elsewhere) and their number.
+    cell_unknown: Vec<usize>,
+    nc: usize,
+    /// Codim-1/2 particles (three velocity unknowns each).
+    ns: usize,
+    /// Unknown per face, per component (constraint faces; `usize::MAX` elsewhere).
+    face_unknown: [Vec<usize>; 3],
+    /// Constraint faces `(component, flat face)`, in unknown order.
+    faces: Vec<(usize, usize)>,
+    /// `J`: per constraint face, `(particle, weight)` normalised to sum 1.
+    jrows: Vec<Vec<(usize, f64)>>,
+    /// Ghost-fluid fraction per face (1 where there is no skin to place the surface at).
+    ghost: [Vec<f64>; 3],
+}
+
+impl Layout {
+    fn offsets(&self) -> (usize, usize, usize) {
+        (0, self.nc, self.nc + 3 * self.ns)
+    }
+    fn len(&self) -> usize {
+        self.nc + 3 * self.ns + self.faces.len()
+    }
+}
+
+/// Constraint faces: the face nearest each particle (its control volume holds it), per
+/// component, if open and next to a fluid cell. Returns the faces' unknowns, the faces, and
+/// every particle's trilinear stencils.
+#[allow(clippy::type_complexity)]
+fn constraint_faces(
+    grid: &MacGrid,
+    dom: &Domain,
+    x: &[Vector3<f64>],
+) -> (
+    [Vec<usize>; 3],
+    Vec<(usize, usize)>,
+    Vec<[Option<Stencil8>; 3]>,
+) {
+    let mut face_unknown: [Vec<usize>; 3] = [
+        vec![usize::MAX; grid.u[0].len()],
+        vec![usize::MAX; grid.u[1].len()],
+        vec![usize::MAX; grid.u[2].len()],
+    ];
+    let mut faces: Vec<(usize, usize)> = Vec::new();
+    let mut stencils = Vec::with_capacity(x.len());
+    for xp in x {
+        let st: [Option<Stencil8>; 3] = std::array::from_fn(|a| grid.stencil(a, xp));
+        for (a, s) in st.iter().enumerate() {
+            let Some(s) = s else { continue };
+            let best = (0..8).fold(0, |b, k| if s.w[k] > s.w[b] { k } else { b });
+            let f = s.idx[best];
+            if face_unknown[a][f] == usize::MAX
+                && dom.theta[a][f] > 0.0
+                && dom.touches_fluid(grid, a, face_ijk(grid, a, f))
+            {
+                face_unknown[a][f] = faces.len();
+                faces.push((a, f));
+            }
+        }
+        stencils.push(st);
+    }
+    (face_unknown, faces, stencils)
+}
+
+/// `J` (paper eq. 18): per constraint face, the particles whose trilinear stencil reaches it,
+/// with weights normalised per face (`Σ_p w̃_fp = 1`).
+fn interpolation_rows(
+    stencils: &[[Option<Stencil8>; 3]],
+    face_unknown: &[Vec<usize>; 3],
+    nf: usize,
+) -> Vec<Vec<(usize, f64)>> {
+    let mut jrows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nf];
+    for (p, st) in stencils.iter().enumerate() {
+        for (a, s) in st.iter().enumerate() {
+            let Some(s) = s else { continue };
+            for k in 0..8 {
+                let l = face_unknown[a][s.idx[k]];
+                if l != usize::MAX && s.w[k] > 0.0 {
+                    jrows[l].push((p, s.w[k]));
+                }
+            }
+        }
+    }
+    for row in &mut jrows {
+        let sum: f64 = row.iter().map(|e| e.1).sum();
+        for e in row.iter_mut() {
+            e.1 /= sum;
+        }
+    }
+    jrows
+}
+
+/// Number every unknown: fluid cells, particles, constraint faces, `J`, ghost fractions.
+fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>) -> Layout {
+    let (cell_unknown, nc) = number_fluid_cells(dom);
+    let (face_unknown, faces, stencils) = constraint_faces(grid, dom, input.x);
+    let jrows = interpolation_rows(&stencils, &face_unknown, faces.len());
+    let mut ghost: [Vec<f64>; 3] = [
+        vec![1.0; grid.u[0].len()],
+        vec![1.0; grid.u[1].len()],
+        vec![1.0; grid.u[2].len()],
+    ];
+    if let Some(normals) = input.skin_normals {
+        ghost_fractions(grid, dom, input.x, normals, &mut ghost);
+    }
+    Layout {
+        cell_unknown,
+        nc,
+        ns: input.surface.rows.len(),
+        face_unknown,
+        faces,
+        jrows,
+        ghost,
+    }
+}
+
+/// The cell `c` across face `idx` of component `a`, on the high (`up`) or low side.
+fn across(grid: &MacGrid, idx: [usize; 3], a: usize, up: bool) -> Option<usize> {
+    let nn = grid.n;
+    if up {
+        (idx[a] + 1 < nn[a]).then(|| {
+            let mut q = idx;
+            q[a] += 1;
+            grid.cell_index(q[0], q[1], q[2])
+        })
+    } else {
+        (idx[a] > 0).then(|| {
+            let mut q = idx;
+            q[a] -= 1;
+            grid.cell_index(q[0], q[1], q[2])
+        })
+    }
+}
+
+/// Cell rows: `Δx (A q)_c + Δx (D μ)_c = Δx (t_c − (D v**)_c)`.
+fn cell_rows(
+    grid: &MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    lay: &Layout,
+    trip: &mut Vec<(usize, usize, f64)>,
+    rhs: &mut [f64],
+) {
+    let dx = grid.dx;
+    let (qo, _, mo) = lay.offsets();
+    let div = divergence(grid, dom);
+    let nn = grid.n;
+    for kz in 0..nn[2] {
+        for j in 0..nn[1] {
+            for i in 0..nn[0] {
+                let cell = grid.cell_index(i, j, kz);
+                let row = lay.cell_unknown[cell];
+                if row == usize::MAX {
+                    continue;
+                }
+                rhs[qo + row] = dx * (target.map_or(0.0, |t| t[cell]) - div[cell]);
+                let idx = [i, j, kz];
+                let mut diag = 0.0;
+                for a in 0..3 {
+                    for up in [false, true] {
+                        let mut fi = idx;
+                        if up {
+                            fi[a] += 1;
+                        }
+                        let f = grid.face_index(a, fi[0], fi[1], fi[2]);
+                        let t = dom.theta[a][f];
+                        if t == 0.0 {
+                            continue;
+                        }
+                        let gdx = lay.ghost[a][f] * dx;
+                        diag += t / gdx;
+                        if let Some(nb) = across(grid, idx, a, up) {
+                            if lay.cell_unknown[nb] != usize::MAX {
+                                trip.push((qo + row, qo + lay.cell_unknown[nb], -t / gdx));
+                            }
+                        }
+                        let l = lay.face_unknown[a][f];
+                        if l != usize::MAX {
+                            trip.push((qo + row, mo + l, if up { t } else { -t }));
+                        }
+                    }
+                }
+                trip.push((qo + row, qo + row, diag));
+            }
+        }
+    }
+}
+
+/// Particle rows: `((L̄ − M) u)_p / m_p − (M_f / m_p)(Jᵀ μ)_p = −Δt f̄_p / m_p − u**_p`; without
+/// `forces` the `L̄` and `f̄` terms are left out (the split scheme's projection step). A fixed
+/// particle keeps its velocity.
+fn particle_rows(
+    input: &CouplingInput<'_>,
+    lay: &Layout,
+    mf0: f64,
+    forces: bool,
+    trip: &mut Vec<(usize, usize, f64)>,
+    rhs: &mut [f64],
+) {
+    let (_, uo, mo) = lay.offsets();
+    let mut jt: Vec<Vec<(usize, f64)>> = vec![Vec::new(); lay.ns];
+    for (l, row) in lay.jrows.iter().enumerate() {
+        for &(p, w) in row {
+            jt[p].push((l, w));
+        }
+    }
+    let sys = input.surface;
+    for p in 0..lay.ns {
+        for a in 0..3 {
+            let r = uo + 3 * p + a;
+            if sys.fixed[p] {
+                trip.push((r, r, 1.0));
+                rhs[r] = input.u[p][a];
+                continue;
+            }
+            let m = sys.mass[p];
+            trip.push((r, r, -1.0));
+            if forces {
+                let (cols, vals) = sys.lbar.row(p);
+                for (&q, &v) in cols.iter().zip(vals) {
+                    trip.push((r, uo + 3 * q as usize + a, v / m));
+                }
+            }
+            for &(l, w) in &jt[p] {
+                let (fa, ff) = lay.faces[l];
+                if fa == a {
+                    trip.push((r, mo + l, -mf0 * lay.ghost[fa][ff] / m * w));
+                }
+            }
+            let fbar = if forces { sys.fbar[p][a] } else { 0.0 };
+            rhs[r] = -input.dt * fbar / m - input.u[p][a];
+        }
+    }
+}
+
+/// Constraint rows: `−(G q)_f + μ_f − (J u)_f = −v**_f`.
+fn constraint_rows(
+    grid: &MacGrid,
+    lay: &Layout,
+    trip: &mut Vec<(usize, usize, f64)>,
+    rhs: &mut [f64],
+) {
+    let (qo, uo, mo) = lay.offsets();
+    for (l, &(a, f)) in lay.faces.iter().enumerate() {
+        let r = mo + l;
+        let (lo, hi) = grid.face_cells(a, face_ijk(grid, a, f));
+        let gdx = lay.ghost[a][f] * grid.dx;
+        if let Some(hi) = hi.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
+            trip.push((r, qo + lay.cell_unknown[hi], -1.0 / gdx));
+        }
+        if let Some(lo) = lo.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
+            trip.push((r, qo + lay.cell_unknown[lo], 1.0 / gdx));
+        }
+        trip.push((r, r, 1.0));
+        for &(p, w) in &lay.jrows[l] {
+            trip.push((r, uo + 3 * p + a, -w));
+        }
+        rhs[r] = -grid.u[a][f];
+    }
+}
+
+/// Apply the solution: `grid.u` becomes `v = v** − G q + μ`, the particles `uⁿ⁺¹`; returns the
+/// pressure `p = ρ q / Δt` (Pa) per cell (0 outside fluid cells).
+fn apply_solution(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    lay: &Layout,
+    sol: &[f64],
+    input: &mut CouplingInput<'_>,
+) -> Vec<f64> {
+    let dx = grid.dx;
+    let (qo, uo, mo) = lay.offsets();
+    let qv = |cell: Option<usize>| {
+        cell.and_then(|cc| {
+            (lay.cell_unknown[cc] != usize::MAX).then(|| sol[qo + lay.cell_unknown[cc]])
+        })
+        .unwrap_or(0.0)
+    };
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = grid.face_index(a, i, j, k);
+                    if dom.theta[a][f] == 0.0 || !dom.touches_fluid(grid, a, [i, j, k]) {
+                        continue;
+                    }
+                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
+                    grid.u[a][f] -= (qv(hi) - qv(lo)) / (lay.ghost[a][f] * dx);
+                    let l = lay.face_unknown[a][f];
+                    if l != usize::MAX {
+                        grid.u[a][f] += sol[mo + l];
+                    }
+                }
+            }
+        }
+    }
+    for p in 0..lay.ns {
+        input.u[p] = Vector3::new(sol[uo + 3 * p], sol[uo + 3 * p + 1], sol[uo + 3 * p + 2]);
+    }
+    lay.cell_unknown
+        .iter()
+        .map(|&k| {
+            if k == usize::MAX {
+                0.0
+            } else {
+                input.density * sol[qo + k] / input.dt
+            }
+        })
+        .collect()
+}
+
+/// Assemble and solve the coupled system on `mac` and apply it: the grid velocity becomes
+/// `v = v** − G q + μ` and `input.u` becomes `uⁿ⁺¹`. With `forces = false` the system carries
+/// no `f̄` and `L̄` (the projection step of the split scheme).
+///
+/// # Errors
+/// [`SolveError`] from the solve; then neither the particles nor the pressure part of the grid
+/// are changed (solid faces are zeroed first, as in the plain projection).
+pub fn solve_coupled(
+    mac: MacState<'_>,
+    mut input: CouplingInput<'_>,
+    forces: bool,
+    solver: &mut dyn LinearSolver,
+) -> Result<CouplingReport, SolveError> {
+    let MacState {
+        grid,
+        domain: dom,
+        target,
+    } = mac;
+    zero_solid_faces(grid, dom);
+    let lay = layout(grid, dom, &input);
+    let n = lay.len();
+    let mut trip: Vec<(usize, usize, f64)> =
+        Vec::with_capacity(7 * lay.nc + 3 * input.surface.lbar.nnz() + 16 * lay.faces.len());
+    let mut rhs = vec![0.0; n];
+    cell_rows(grid, dom, target, &lay, &mut trip, &mut rhs);
+    let mf0 = input.density * grid.dx * grid.dx * grid.dx;
+    particle_rows(&input, &lay, mf0, forces, &mut trip, &mut rhs);
+    constraint_rows(grid, &lay, &mut trip, &mut rhs);
+    let matrix = CsrMatrix::from_triplets(n, n, &trip)?;
+    let (_, uo, _) = lay.offsets();
+    let mut sol = vec![0.0; n];
+    for p in 0..lay.ns {
+        for a in 0..3 {
+            sol[uo + 3 * p + a] = input.u[p][a];
+        }
+    }
+    let info = solver.solve_with_guess(&matrix, &rhs, &mut sol)?;
+    let pressure = apply_solution(grid, dom, &lay, &sol, &mut input);
+    let system = input.keep_system.then(|| {
+        SystemDump::Coupled(CoupledSystem {
+            matrix,
+            rhs,
+            solution: sol,
+            cells: lay.nc,
+            velocities: 3 * lay.ns,
+            faces: lay.faces.len(),
+        })
+    });
+    Ok(CouplingReport {
+        solves: vec![info],
+        constraint_faces: lay.faces.len(),
+        pressure,
+        system,
+    })
+}
+
+/// The coupled solve of eq. 24 directly on a grid and its labels (for tests and studies):
+/// `c.u` holds `u**` on entry and `uⁿ⁺¹` after; `target` is the divergence target per cell
+/// (1/s, `None` = 0).
+///
+/// # Errors
+/// As [`solve_coupled`].
+pub fn solve_on_grid(
+    grid: &mut MacGrid,
+    domain: &Domain,
+    target: Option<&[f64]>,
+    input: CouplingInput<'_>,
+    solver: &mut dyn LinearSolver,
+) -> Result<CouplingReport, SolveError> {
+    solve_coupled(
+        MacState {
+            grid,
+            domain,
+            target,
+        },
+        input,
+        true,
+        solver,
+    )
+}

@@ -1,0 +1,93 @@
+//! Velocity extrapolation beyond the liquid (paper Alg. 1, between steps 7 and 8): faces that
+//! no fluid cell touches take the mean of their known neighbours, layer by layer, so that
+//! particles near the surface (and a volume's skin) interpolate a meaningful velocity.
+
+use super::mac::MacGrid;
+use super::projection::Domain;
+
+/// The change of the face velocities made by the projection, `vⁿ⁺¹ − v**` (m/s), known on
+/// the faces next to a fluid cell and extrapolated from there like the velocity itself, so
+/// that a particle outside the fluid cells (a skin) can take a FLIP update from it.
+pub fn velocity_change(grid: &mut MacGrid, dom: &Domain, before: &[Vec<f64>; 3]) -> [Vec<f64>; 3] {
+    let mut delta: [Vec<f64>; 3] = std::array::from_fn(|a| {
+        grid.u[a]
+            .iter()
+            .zip(&before[a])
+            .map(|(n, o)| n - o)
+            .collect()
+    });
+    std::mem::swap(&mut grid.u, &mut delta);
+    extrapolate(grid, dom);
+    std::mem::swap(&mut grid.u, &mut delta);
+    delta
+}
+
+/// Faces adjacent to a fluid cell are known; every other open face takes the mean of its
+/// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0.
+pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
+    for a in 0..3 {
+        let d = grid.face_dims(a);
+        let len = grid.u[a].len();
+        let mut known = vec![false; len];
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    known[grid.face_index(a, i, j, k)] = dom.touches_fluid(grid, a, [i, j, k]);
+                }
+            }
+        }
+        for _layer in 0..4 {
+            let mut next = known.clone();
+            let mut vals = grid.u[a].clone();
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let f = grid.face_index(a, i, j, k);
+                        if known[f] {
+                            continue;
+                        }
+                        let (mut s, mut c) = (0.0, 0);
+                        let idx = [i as isize, j as isize, k as isize];
+                        for b in 0..3 {
+                            for off in [-1isize, 1] {
+                                let mut q = idx;
+                                q[b] += off;
+                                if q.iter()
+                                    .zip(&d)
+                                    .all(|(&v, &dim)| v >= 0 && (v as usize) < dim)
+                                {
+                                    let g = grid.face_index(
+                                        a,
+                                        q[0] as usize,
+                                        q[1] as usize,
+                                        q[2] as usize,
+                                    );
+                                    if known[g] {
+                                        s += grid.u[a][g];
+                                        c += 1;
+                                    }
+                                }
+                            }
+                        }
+                        if c > 0 {
+                            vals[f] = s / c as f64;
+                            next[f] = true;
+                        }
+                    }
+                }
+            }
+            grid.u[a] = vals;
+            known = next;
+        }
+        for (v, k) in grid.u[a].iter_mut().zip(&known) {
+            if !k {
+                *v = 0.0;
+            }
+        }
+        for (v, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
+            if t == 0.0 {
+                *v = 0.0;
+            }
+        }
+    }
+}

@@ -1,0 +1,345 @@
+//! Building a [`Simulation`] from a scene, with parts the user supplies: the volume backend (or
+//! only its transfer), the linear solver of each system, extra codim-1/2 forces, the
+//! coupling, and extra stages. Whatever is not given comes from the scene.
+//!
+//! ```no_run
+//! use codim::coupling::Split;
+//! use codim::solver::{Bicgstab, Ilu0, Params};
+//! let scene = codim::scene::load(std::path::Path::new("scenes/droplet-collision.toml"))?;
+//! let sim = codim::sim::Simulation::builder(scene)
+//!     .coupled_solver(Bicgstab::<Ilu0>::with_params(Params { tol: 1e-8, ..Params::default() }))
+//!     .coupling(Split::default())
+//!     .build()?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use super::Simulation;
+use crate::coupling::{Coupling, Monolithic};
+use crate::forces::{Force, MlsViscosity, SurfaceParams};
+use crate::grid::{FluidBackend, GridTransfer, MacBackend, MacGrid, TransferKind};
+use crate::scene::{emit, grid_of, Effect, Emitter, Scene, SceneError, Transfer};
+use crate::solver::{LinearSolver, Params, WithFallback};
+use crate::step::{
+    advect::{Advect, ToParticles},
+    body_forces::BodyForces,
+    couple::Couple,
+    emit::Emit,
+    forces::Forces,
+    to_grid::ToGrid,
+    transitions::Transitions,
+    viscosity::Viscosity,
+    Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
+};
+use nalgebra::Vector3;
+
+/// Parts for a [`Simulation`]; see the module docs.
+pub struct SimulationBuilder {
+    scene: Scene,
+    backend: Option<Box<dyn FluidBackend>>,
+    transfer: Option<Box<dyn GridTransfer>>,
+    pressure: Option<Box<dyn LinearSolver>>,
+    coupled: Option<Box<dyn LinearSolver>>,
+    viscosity: Option<Box<dyn LinearSolver>>,
+    mls_viscosity: Option<Box<dyn LinearSolver>>,
+    forces: Vec<Box<dyn Force>>,
+    coupling: Option<Box<dyn Coupling>>,
+    stages: Vec<(StageId, Box<dyn Stage>)>,
+}
+
+impl SimulationBuilder {
+    /// Start from `scene`; every part defaults to what the scene names.
+    pub fn new(scene: Scene) -> Self {
+        Self {
+            scene,
+            backend: None,
+            transfer: None,
+            pressure: None,
+            coupled: None,
+            viscosity: None,
+            mls_viscosity: None,
+            forces: Vec::new(),
+            coupling: None,
+            stages: Vec::new(),
+        }
+    }
+
+    /// The volume backend (its grid must be the scene's: `codim::scene::grid_of`). Default: a
+    /// [`MacBackend`] with the scene's transfer.
+    pub fn backend(mut self, b: impl FluidBackend + 'static) -> Self {
+        self.backend = Some(Box::new(b));
+        self
+    }
+
+    /// The particle↔grid transfer of the default MAC backend (ignored with [`Self::backend`]).
+    pub fn transfer(mut self, t: impl GridTransfer + 'static) -> Self {
+        self.transfer = Some(Box::new(t));
+        self
+    }
+
+    /// The projection's solver (SPD). Default: `numerics.solver` at `numerics.tolerance`.
+    pub fn pressure_solver(mut self, s: impl LinearSolver + 'static) -> Self {
+        self.pressure = Some(Box::new(s));
+        self
+    }
+
+    /// The coupled and film systems' solver (non-symmetric), used as given. Default:
+    /// `numerics.coupled_solver` with the direct LU behind it ([`WithFallback`]).
+    pub fn coupled_solver(mut self, s: impl LinearSolver + 'static) -> Self {
+        self.coupled = Some(Box::new(s));
+        self
+    }
+
+    /// The grid viscosity's solver (SPD; one [`LinearSolver::fresh`] copy per velocity
+    /// component). Default: `numerics.solver`.
+    pub fn viscosity_solver(mut self, s: impl LinearSolver + 'static) -> Self {
+        self.viscosity = Some(Box::new(s));
+        self
+    }
+
+    /// The MLS viscosity's solver (non-symmetric). Default: as the coupled solver's default.
+    pub fn mls_viscosity_solver(mut self, s: impl LinearSolver + 'static) -> Self {
+        self.mls_viscosity = Some(Box::new(s));
+        self
+    }
+
+    /// Add a codim-1/2 force after the scene's own (it turns the codim-1/2 path on even
+    /// where the scene enables no surface tension).
+    pub fn force(mut self, f: impl Force + 'static) -> Self {
+        self.forces.push(Box::new(f));
+        self
+    }
+
+    /// The coupling. Default: [`Monolithic`] (paper eq. 24).
+    pub fn coupling(mut self, c: impl Coupling + 'static) -> Self {
+        self.coupling = Some(Box::new(c));
+        self
+    }
+
+    /// Run `stage` right after the built-in stage `after` each step (a reseeding stage goes
+    /// after [`StageId::Transitions`]).
+    pub fn stage_after(mut self, after: StageId, stage: impl Stage + 'static) -> Self {
+        self.stages.push((after, Box::new(stage)));
+        self
+    }
+
+    /// Build the simulation: the grid, the enabled effects only, and the particles the
+    /// emitters place at time 0 (outside solids).
+    ///
+    /// # Errors
+    /// [`SceneError::NotRunnable`] when the scene needs physics not built yet.
+    pub fn build(self) -> Result<Simulation, SceneError> {
+        let scene = self.scene;
+        let missing = scene.missing_physics();
+        if !missing.is_empty() {
+            return Err(SceneError::NotRunnable {
+                scene: scene.name.clone(),
+                needs: missing.join("; "),
+            });
+        }
+        let g = grid_of(&scene.domain);
+        let spacing = g.dx / scene.numerics.sampling as f64;
+        let config = step_config(&scene, g.dx, !self.forces.is_empty());
+        let solvers = default_solvers(
+            &scene,
+            self.pressure,
+            self.coupled,
+            self.viscosity,
+            self.mls_viscosity,
+        );
+        let mut forces = scene_forces(&scene, &config, g.dx);
+        forces.extend(self.forces);
+        let backend = self.backend.unwrap_or_else(|| {
+            let transfer = self
+                .transfer
+                .unwrap_or_else(|| transfer_kind(&scene).transfer());
+            Box::new(MacBackend::new(MacGrid::new(g.n, g.dx, g.origin), transfer))
+        });
+        let emit = Emit {
+            emitters: scene.emitters.clone(),
+            spacing,
+            density: scene.fluid.density,
+            solids: solids_enabled(&scene).then(|| scene.solids.clone()),
+        };
+        let mut pipeline = pipeline(&scene, &config, emit.clone());
+        for (after, s) in self.stages {
+            pipeline.insert_after(after, s);
+        }
+        let mut sim = Simulation {
+            dump_step: None,
+            dump_dir: std::path::PathBuf::from("system"),
+            last_pressure: Vec::new(),
+            backend,
+            pipeline,
+            solvers,
+            forces,
+            coupling: self.coupling.unwrap_or_else(|| Box::new(Monolithic)),
+            config,
+            emit,
+            undo: Default::default(),
+            state: State {
+                emitted_layers: vec![0; scene.emitters.len()],
+                ..State::default()
+            },
+            spacing,
+            scene,
+        };
+        sim.place_initial_particles();
+        Ok(sim)
+    }
+}
+
+/// Do the scene's solids act?
+pub(super) fn solids_enabled(scene: &Scene) -> bool {
+    scene.has(Effect::Solids) && !scene.solids.is_empty()
+}
+
+fn transfer_kind(scene: &Scene) -> TransferKind {
+    match scene.numerics.transfer {
+        Transfer::Pic => TransferKind::Pic,
+        Transfer::Flip => TransferKind::Flip {
+            pic_ratio: scene.numerics.flip_pic_ratio,
+        },
+        Transfer::Apic => TransferKind::Apic,
+    }
+}
+
+/// The stages' settings from the scene; `extra_forces` turns the codim-1/2 path on.
+fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
+    let n = &scene.numerics;
+    let f = &scene.fluid;
+    let surface = (scene.has(Effect::SurfaceTension) || extra_forces).then_some(SurfaceConfig {
+        h: dx,
+        basis: n.mls_basis,
+    });
+    StepConfig {
+        dt: scene.time.dt,
+        density: f.density,
+        gravity: scene
+            .has(Effect::Gravity)
+            .then(|| Vector3::from_column_slice(&f.gravity)),
+        max_cfl: n.max_cfl,
+        volume_correction: (n.volume_correction > 0.0).then_some(n.volume_correction),
+        grid_viscosity: if scene.has(Effect::Viscosity) {
+            f.viscosity.map(|mu| mu / f.density)
+        } else {
+            None
+        },
+        surface,
+        free_surface: n.free_surface,
+        skin_pic_ratio: match n.transfer {
+            Transfer::Flip => n.skin_pic_ratio,
+            _ => 1.0,
+        },
+    }
+}
+
+/// The scene's solvers unless given.
+fn default_solvers(
+    scene: &Scene,
+    pressure: Option<Box<dyn LinearSolver>>,
+    coupled: Option<Box<dyn LinearSolver>>,
+    viscosity: Option<Box<dyn LinearSolver>>,
+    mls_viscosity: Option<Box<dyn LinearSolver>>,
+) -> Solvers {
+    let n = &scene.numerics;
+    let params = Params {
+        tol: n.tolerance,
+        ..Params::default()
+    };
+    let with_fallback =
+        || -> Box<dyn LinearSolver> { Box::new(WithFallback::new(n.coupled_solver.build(params))) };
+    let viscosity = viscosity.unwrap_or_else(|| n.solver.build(params));
+    Solvers {
+        pressure: pressure.unwrap_or_else(|| n.solver.build(params)),
+        coupled: coupled.unwrap_or_else(with_fallback),
+        grid_viscosity: std::array::from_fn(|_| viscosity.fresh()),
+        mls_viscosity: mls_viscosity.unwrap_or_else(with_fallback),
+    }
+}
+
+/// The codim-1/2 forces the scene enables, in the order their `f̄` is summed.
+fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Force>> {
+    if !scene.has(Effect::SurfaceTension) {
+        return Vec::new();
+    }
+    let params = SurfaceParams {
+        // Required by validation when enabled.
+        sigma: scene.fluid.surface_tension.unwrap_or(0.0),
+        h: dx,
+        dt: scene.time.dt,
+        basis: scene.numerics.mls_basis,
+        rim_tension: scene.has(Effect::RimTension),
+        bud_tension: scene.has(Effect::BudTension),
+        skin_edge_tension: scene.numerics.skin_edge_tension,
+    };
+    let mut forces = params.forces(solids_enabled(scene));
+    if let Some(nu) = config.grid_viscosity {
+        // μ = ν ρ with the grid's ν, so both halves see the same viscosity to the last bit.
+        let rho = scene.fluid.density;
+        forces.push(Box::new(MlsViscosity {
+            mu: nu * rho,
+            density: rho,
+        }));
+    }
+    forces
+}
+
+/// The stages the scene enables, in order.
+fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
+    let mut p = Pipeline::default();
+    if emit.has_jets() {
+        p.push(StageId::Emit, Box::new(emit));
+    }
+    if let Some(sc) = config.surface {
+        if scene.has(Effect::Transitions) {
+            p.push(StageId::Transitions, Box::new(Transitions { h: sc.h }));
+        }
+        p.push(
+            StageId::BodyForces,
+            Box::new(BodyForces {
+                gravity: config.gravity,
+            }),
+        );
+    }
+    p.push(StageId::ToGrid, Box::new(ToGrid));
+    if config.grid_viscosity.is_some() {
+        p.push(
+            StageId::Viscosity,
+            Box::new(Viscosity {
+                grid: config.grid_viscosity,
+                surface: config.surface,
+            }),
+        );
+    }
+    if let Some(sc) = config.surface {
+        p.push(StageId::Forces, Box::new(Forces { surface: sc }));
+    }
+    p.push(StageId::Couple, Box::new(Couple));
+    p.push(StageId::ToParticles, Box::new(ToParticles));
+    p.push(StageId::Advect, Box::new(Advect));
+    p
+}
+
+impl Simulation {
+    /// Particles the emitters place at time 0 (jets emit during the run).
+    fn place_initial_particles(&mut self) {
+        for e in &self.scene.emitters {
+            let samples = emit::sample(e, self.spacing, grid_of(&self.scene.domain).origin);
+            let u = match e {
+                Emitter::Box { velocity, .. }
+                | Emitter::Sphere { velocity, .. }
+                | Emitter::Ellipsoid { velocity, .. } => Vector3::from_column_slice(velocity),
+                _ => Vector3::zeros(),
+            };
+            let (thickness, fixed) = match e {
+                Emitter::DiscMembrane { thickness, .. }
+                | Emitter::SphereMembrane { thickness, .. }
+                | Emitter::CylinderMembrane { thickness, .. } => (Some(*thickness), false),
+                Emitter::Ring { .. } => (None, true),
+                _ => (None, false),
+            };
+            self.emit
+                .add(&mut self.state.particles, &samples, u, thickness, fixed);
+        }
+    }
+}

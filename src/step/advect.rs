@@ -1,0 +1,136 @@
+//! Grid → particles (paper Alg. 1 step 8) and advection (step 1 of the next step): the grid's
+//! particles take the grid velocity through the transfer and move through it by RK2 in
+//! CFL-limited substeps; a volume's skin moves with the grid too; films and filaments move
+//! with their own solved velocity `uⁿ⁺¹`; codim-3 droplets are ballistic.
+//!
+//! Why a volume's skin moves with the grid (measured): a skin particle held by constraint
+//! faces has more velocity unknowns than the constraint faces fix (each face fixes only a
+//! weighted mean), so the solve leaves it a zero-mean jitter of the order of its free
+//! acceleration (median 0.026 m/s after one step of a resting droplet). The surface tension it
+//! carries has reached the grid through the constraint impulses. Moving every skin particle
+//! with its own solved velocity let a droplet spread on a plane (32³) gain energy after it had
+//! come to rest (1e-6 J → 70 J in 200 steps), and so did keeping it only for skin more than a
+//! cell from any fluid cell (1e3 J by step 342). A skin fragment far from the volume therefore
+//! moves with the extrapolated grid velocity, which is 0 four cells out: it stops rather than
+//! flies off.
+
+use super::{Stage, StageId, StepContext, StepError};
+use crate::grid::advect::substeps;
+use crate::particles::Codim;
+use nalgebra::Vector3;
+
+/// Grid → particles for the grid's particles.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ToParticles;
+
+impl Stage for ToParticles {
+    fn name(&self) -> &'static str {
+        StageId::ToParticles.name()
+    }
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        if !ctx.has_grid() {
+            return Ok(());
+        }
+        let clock = std::time::Instant::now();
+        let g = &mut ctx.grid;
+        ctx.backend.to_particles(&g.x, &mut g.u);
+        ctx.stats.wall.transfer += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// Advection of every particle.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Advect;
+
+impl Advect {
+    /// The grid's particles: RK2 through the grid in substeps; returns the substep count.
+    fn grid_particles(ctx: &mut StepContext<'_>) -> usize {
+        let dt = ctx.config.dt;
+        let g = &mut ctx.grid;
+        let umax = g.u.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let n = substeps(umax, dt, ctx.config.max_cfl, ctx.backend.lattice().dx);
+        ctx.backend.advect(&mut g.x, dt, n, ctx.solid);
+        n
+    }
+
+    /// A volume's skin (codim 1, no film thickness, not fixed) takes the grid velocity (or,
+    /// with `skin_pic_ratio < 1`, a blend with `u** + Δv`) and moves through the grid; returns
+    /// which subset entries moved.
+    fn skin(ctx: &mut StepContext<'_>, n: usize) -> Vec<bool> {
+        let Some(s) = ctx.surface.as_mut() else {
+            return Vec::new();
+        };
+        let p = &mut ctx.state.particles;
+        let rows = &s.system.rows;
+        let mut moved = vec![false; rows.len()];
+        let skin: Vec<usize> = (0..rows.len())
+            .filter(|&k| {
+                let i = rows[k];
+                p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i]
+            })
+            .collect();
+        let r = ctx.config.skin_pic_ratio;
+        let mut xk: Vec<Vector3<f64>> = skin.iter().map(|&k| s.x[k]).collect();
+        for (j, &k) in skin.iter().enumerate() {
+            let pic = ctx.backend.velocity_at(&xk[j]);
+            s.u[k] = match ctx.backend.velocity_change_at(&xk[j]) {
+                Some(dv) if r < 1.0 => r * pic + (1.0 - r) * (p.u[rows[k]] + dv),
+                _ => pic,
+            };
+        }
+        ctx.backend.advect(&mut xk, ctx.config.dt, n, ctx.solid);
+        for (j, &k) in skin.iter().enumerate() {
+            p.x[rows[k]] = xk[j];
+            moved[k] = true;
+        }
+        moved
+    }
+
+    /// Codim-1/2 particles take `uⁿ⁺¹` and, unless fixed or already moved with the grid,
+    /// `x += Δt uⁿ⁺¹`; codim 3 moves ballistically. Both stay inside the grid's box.
+    fn own_velocity(ctx: &mut StepContext<'_>, moved: &[bool]) {
+        let dt = ctx.config.dt;
+        let lat = ctx.backend.lattice();
+        let (lo, hi) = (lat.origin, lat.upper());
+        let p = &mut ctx.state.particles;
+        if let Some(s) = ctx.surface.as_ref() {
+            for (k, &i) in s.system.rows.iter().enumerate() {
+                p.u[i] = s.u[k];
+                if !p.fixed[i] && !moved.get(k).copied().unwrap_or(false) {
+                    p.x[i] = (p.x[i] + dt * s.u[k]).sup(&lo).inf(&hi);
+                }
+            }
+            for i in 0..p.len() {
+                if p.codim[i] == Codim::Droplet {
+                    p.x[i] = (p.x[i] + dt * p.u[i]).sup(&lo).inf(&hi);
+                }
+            }
+        }
+    }
+}
+
+impl Stage for Advect {
+    fn name(&self) -> &'static str {
+        StageId::Advect.name()
+    }
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        let clock = std::time::Instant::now();
+        let mut moved = Vec::new();
+        let mut n = 1;
+        if ctx.has_grid() {
+            n = Self::grid_particles(ctx);
+            moved = Self::skin(ctx, n);
+            let p = &mut ctx.state.particles;
+            let g = &ctx.grid;
+            for (k, &i) in g.index.iter().enumerate() {
+                p.x[i] = g.x[k];
+                p.u[i] = g.u[k];
+            }
+        }
+        Self::own_velocity(ctx, &moved);
+        ctx.stats.substeps = n;
+        ctx.stats.wall.advection += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}

@@ -1,0 +1,101 @@
+//! The solve of paper Alg. 1 step 7: with codim-1/2 forces the coupling (eq. 24, or another
+//! [`crate::coupling::Coupling`]), otherwise the plain free-surface projection; then the
+//! velocity is extrapolated beyond the liquid.
+
+use super::{SolverStats, Stage, StageId, StepContext, StepError};
+use crate::coupling::{CouplingInput, CouplingSolvers};
+use crate::grid::FluidBackend;
+use crate::particles::Codim;
+use crate::scene::format::FreeSurface;
+use crate::solver::SolveInfo;
+use nalgebra::Vector3;
+
+/// The solve stage.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Couple;
+
+fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize, residual: f64) {
+    ctx.stats.pressure = SolverStats {
+        iterations,
+        residual,
+        solver: info.map(|i| i.solver.clone()).unwrap_or_default(),
+        fallback: info.is_some_and(|i| i.fallback),
+    };
+}
+
+impl Couple {
+    /// Outward unit normals of a volume's skin, subset order (zero for films and filaments).
+    fn skin_normals(ctx: &StepContext<'_>, rows: &[usize]) -> Vec<Vector3<f64>> {
+        let p = &ctx.state.particles;
+        rows.iter()
+            .map(|&i| {
+                if p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 {
+                    p.normal[i]
+                } else {
+                    Vector3::zeros()
+                }
+            })
+            .collect()
+    }
+
+    fn coupled(ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        let Some(mut surface) = ctx.surface.take() else {
+            return Ok(());
+        };
+        let grid = ctx.has_grid();
+        let normals = (grid && ctx.config.free_surface == FreeSurface::GhostFluid)
+            .then(|| Self::skin_normals(ctx, &surface.system.rows));
+        // Only a FLIP skin needs the grid's change through the solve.
+        if grid && ctx.config.skin_pic_ratio < 1.0 {
+            ctx.backend.save_velocity();
+        }
+        let input = CouplingInput {
+            surface: &surface.system,
+            x: &surface.x,
+            u: &mut surface.u,
+            skin_normals: normals.as_deref(),
+            density: ctx.config.density,
+            dt: ctx.config.dt,
+            volume_particles: ctx.grid.index.len(),
+            keep_system: ctx.keep_system,
+        };
+        let volume: Option<&mut dyn FluidBackend> =
+            if grid { Some(&mut *ctx.backend) } else { None };
+        let report = ctx.coupling.solve(
+            input,
+            volume,
+            CouplingSolvers {
+                coupled: ctx.solvers.coupled.as_mut(),
+            },
+        )?;
+        if grid {
+            ctx.backend.extrapolate();
+        }
+        let (it, res) = (report.iterations(), report.residual());
+        record(ctx, report.answered_by(), it, res);
+        ctx.stats.surface_tension.iterations += it;
+        ctx.stats.surface_tension.calls = 1;
+        ctx.stats.coupling = ctx.coupling.name();
+        ctx.surface = Some(surface);
+        ctx.coupled = Some(report);
+        Ok(())
+    }
+}
+
+impl Stage for Couple {
+    fn name(&self) -> &'static str {
+        StageId::Couple.name()
+    }
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        let clock = std::time::Instant::now();
+        if ctx.config.surface.is_some() {
+            Self::coupled(ctx)?;
+        } else if ctx.has_grid() {
+            let info = ctx.backend.project(ctx.solvers.pressure.as_mut())?;
+            ctx.backend.extrapolate();
+            record(ctx, Some(&info), info.iterations, info.residual);
+        }
+        ctx.stats.wall.projection += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}

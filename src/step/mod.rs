@@ -1,0 +1,320 @@
+//! One time step as a pipeline of stages (paper Alg. 1), each a [`Stage`] over one
+//! [`StepContext`].
+//!
+//! The built-in order, with the paper's step numbers:
+//!
+//! | stage | module | Alg. 1 | runs when |
+//! |---|---|---|---|
+//! | [`StageId::Emit`] | [`emit`] | (sources) | the scene has jets |
+//! | [`StageId::Transitions`] | [`transitions`] | 2 | `transitions` with codim-1/2 forces |
+//! | reseeding slot | — | 3 | a stage inserted after [`StageId::Transitions`] |
+//! | [`StageId::BodyForces`] | [`body_forces`] | 4 | codim-1/2 forces are on |
+//! | [`StageId::ToGrid`] | [`to_grid`] | 4–5 | always (skipped while no particle is on the grid) |
+//! | [`StageId::Viscosity`] | [`viscosity`] | 6 | `viscosity` |
+//! | [`StageId::Forces`] | [`forces`] | 7 (`f̄`, `L̄`) | codim-1/2 forces are on |
+//! | [`StageId::Couple`] | [`couple`] | 7 | always |
+//! | [`StageId::ToParticles`] | [`advect`] | 8 | always |
+//! | [`StageId::Advect`] | [`advect`] | 1 (of the next step) | always |
+//!
+//! Data flows one way: particles → operators (MLS stencils, areas) → assembly (`f̄`, `L̄`,
+//! the coupled system) → solver → particles. A stage reads what earlier stages left in the
+//! context and writes only its own outputs; the particles are written by the stages that own
+//! a velocity or position update (body forces, viscosity, advection) and by transitions. A
+//! disabled effect's stage is not in the pipeline, so it builds nothing and costs nothing.
+//!
+//! Error contract: a stage returns a [`StepError`] before it leaves a half-done update; the
+//! simulation restores the particles and the transfer state it saved before the step, so a
+//! failed step leaves everything as it was (no gravity applied twice).
+
+pub mod advect;
+pub mod body_forces;
+pub mod couple;
+pub mod emit;
+pub mod forces;
+pub mod stats;
+pub mod to_grid;
+pub mod transitions;
+pub mod viscosity;
+
+pub use stats::{EffectStats, SolverReuse, SolverStats, StepStats, Wall};
+
+use crate::coupling::{Coupling, CouplingError, CouplingReport};
+use crate::forces::{Force, ForceError, SurfaceSystem};
+use crate::grid::projection::SolidPhi;
+use crate::grid::FluidBackend;
+use crate::mls::BasisKind;
+use crate::particles::Particles;
+use crate::scene::format::FreeSurface;
+use crate::solver::{LinearSolver, SolveError};
+use nalgebra::Vector3;
+
+/// Why a step failed. The step is not taken: the simulation restores the state it had.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// A linear solve of the volume (projection, grid viscosity) failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// The codim-1/2 forces could not be built or their viscosity solve failed.
+    #[error("the codim-1/2 forces: {0}")]
+    Force(#[from] ForceError),
+    /// The coupled solve failed.
+    #[error("the coupled solve: {0}")]
+    Coupling(#[from] CouplingError),
+    /// The state became non-finite.
+    #[error("the state became non-finite; try a smaller time.dt or numerics.max_cfl")]
+    NonFinite,
+    /// A stage of the user's failed.
+    #[error("stage {stage}: {message}")]
+    Stage {
+        /// The stage.
+        stage: &'static str,
+        /// What happened.
+        message: String,
+    },
+}
+
+/// The codim-1/2 side's settings (present when codim-1/2 forces are on).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceConfig {
+    /// MLS support radius `h` (m; the scenes use `h = Δx`).
+    pub h: f64,
+    /// MLS basis.
+    pub basis: BasisKind,
+}
+
+/// What the stages read of the scene, typed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepConfig {
+    /// Time step Δt (s).
+    pub dt: f64,
+    /// Rest density ρ (kg/m³).
+    pub density: f64,
+    /// Gravity (m/s²), when enabled.
+    pub gravity: Option<Vector3<f64>>,
+    /// Largest CFL number per advection substep.
+    pub max_cfl: f64,
+    /// Volume correction stiffness κ, when on.
+    pub volume_correction: Option<f64>,
+    /// Kinematic viscosity ν (m²/s) of the grid, when viscosity is enabled.
+    pub grid_viscosity: Option<f64>,
+    /// Codim-1/2 forces, when on. Then the grid carries the codim-0 particles only, and the
+    /// codim-1/2 particles move with their own solved velocity (or, for a volume's skin, the
+    /// grid's); without, the grid carries every particle.
+    pub surface: Option<SurfaceConfig>,
+    /// Where the coupled solve puts a volume's free surface.
+    pub free_surface: FreeSurface,
+    /// PIC share of a volume skin's velocity update (1 = PIC; below 1 blends in the grid's
+    /// change through the solve, FLIP style).
+    pub skin_pic_ratio: f64,
+}
+
+/// The linear solvers of a simulation, kept across steps so each reuses its set-up.
+pub struct Solvers {
+    /// The free-surface projection (SPD). Default: the scene's `numerics.solver`.
+    pub pressure: Box<dyn LinearSolver>,
+    /// The coupled and film-only systems (non-symmetric). Default: the scene's
+    /// `numerics.coupled_solver` with the direct LU behind it.
+    pub coupled: Box<dyn LinearSolver>,
+    /// Grid viscosity, one per velocity component (SPD). Default: `numerics.solver`.
+    pub grid_viscosity: [Box<dyn LinearSolver>; 3],
+    /// MLS viscosity of the codim-1/2 particles (non-symmetric). Default: as `coupled`.
+    pub mls_viscosity: Box<dyn LinearSolver>,
+}
+
+impl Solvers {
+    /// Set-ups and reuses so far, per system.
+    pub fn reuse(&self) -> SolverReuse {
+        let mut visc = self.grid_viscosity[0].reuse();
+        for s in &self.grid_viscosity[1..] {
+            let r = s.reuse();
+            visc.setups += r.setups;
+            visc.reused += r.reused;
+        }
+        let m = self.mls_viscosity.reuse();
+        visc.setups += m.setups;
+        visc.reused += m.reused;
+        SolverReuse {
+            pressure: self.pressure.reuse(),
+            coupled: self.coupled.reuse(),
+            viscosity: visc,
+        }
+    }
+}
+
+/// Mutable state of a run: everything a checkpoint must hold for a bit-identical resume.
+#[derive(Debug, Clone, Default)]
+pub struct State {
+    /// Steps taken.
+    pub step: u64,
+    /// Frames written so far (the next frame's index).
+    pub frame: u64,
+    /// All particles.
+    pub particles: Particles,
+    /// Disc layers each emitter has emitted (jets; 0 for the others).
+    pub emitted_layers: Vec<u64>,
+    /// Transfer state ([`FluidBackend::transfer_state`]); filled only in snapshots.
+    pub transfer_state: Vec<f64>,
+}
+
+/// The particles the grid carries this step, copied out in index order (ToGrid → Advect).
+#[derive(Debug, Clone, Default)]
+pub struct GridParticles {
+    /// Global indices.
+    pub index: Vec<usize>,
+    /// Positions (m).
+    pub x: Vec<Vector3<f64>>,
+    /// Velocities (m/s).
+    pub u: Vec<Vector3<f64>>,
+    /// Masses (kg).
+    pub m: Vec<f64>,
+}
+
+/// The codim-1/2 side between the forces and advection.
+#[derive(Debug, Clone)]
+pub struct SurfaceState {
+    /// `f̄`, `L̄`, masses over the subset.
+    pub system: SurfaceSystem,
+    /// Subset positions `xⁿ` (m).
+    pub x: Vec<Vector3<f64>>,
+    /// Subset velocities: `u**` before the coupling, `uⁿ⁺¹` after (m/s).
+    pub u: Vec<Vector3<f64>>,
+}
+
+/// What one step's stages share.
+pub struct StepContext<'a> {
+    /// Settings.
+    pub config: &'a StepConfig,
+    /// Simulated time at the start of the step (s).
+    pub time: f64,
+    /// Particles, emitted layers.
+    pub state: &'a mut State,
+    /// The volume backend.
+    pub backend: &'a mut dyn FluidBackend,
+    /// The linear solvers.
+    pub solvers: &'a mut Solvers,
+    /// Codim-1/2 forces.
+    pub forces: &'a [Box<dyn Force>],
+    /// The coupling.
+    pub coupling: &'a mut dyn Coupling,
+    /// The solids' signed distance (m, > 0 outside), when the scene has solids.
+    pub solid: Option<SolidPhi<'a>>,
+    /// Keep the coupled system for `--dump-system`.
+    pub keep_system: bool,
+    /// The grid's particles (empty: no grid this step).
+    pub grid: GridParticles,
+    /// The codim-1/2 side, once the forces stage has run.
+    pub surface: Option<SurfaceState>,
+    /// The coupled solve's report.
+    pub coupled: Option<CouplingReport>,
+    /// Statistics being filled in.
+    pub stats: StepStats,
+}
+
+impl StepContext<'_> {
+    /// Is the grid in use this step (some particle on it)?
+    pub fn has_grid(&self) -> bool {
+        !self.grid.index.is_empty()
+    }
+}
+
+/// One stage of a step.
+pub trait Stage: Send {
+    /// Which stage (built-in ones) or a name of the user's.
+    fn name(&self) -> &'static str;
+    /// Run on the context.
+    ///
+    /// # Errors
+    /// [`StepError`]: the step is abandoned and the state restored.
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError>;
+}
+
+/// The built-in stages, in pipeline order (user stages are inserted after one of them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StageId {
+    /// New particles from jets.
+    Emit,
+    /// Codimension transitions (after it: the reseeding slot).
+    Transitions,
+    /// Body forces on the particles the grid does not carry.
+    BodyForces,
+    /// Particles → grid, gravity on the grid, labels, volume target.
+    ToGrid,
+    /// Grid and MLS viscosity.
+    Viscosity,
+    /// Codim-1/2 forces `f̄`, `L̄`.
+    Forces,
+    /// The coupled solve or the projection.
+    Couple,
+    /// Grid → particles.
+    ToParticles,
+    /// Advection.
+    Advect,
+}
+
+impl StageId {
+    /// The stage's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            StageId::Emit => "emit",
+            StageId::Transitions => "transitions",
+            StageId::BodyForces => "body-forces",
+            StageId::ToGrid => "to-grid",
+            StageId::Viscosity => "viscosity",
+            StageId::Forces => "forces",
+            StageId::Couple => "couple",
+            StageId::ToParticles => "to-particles",
+            StageId::Advect => "advect",
+        }
+    }
+}
+
+/// The ordered stages of a step.
+#[derive(Default)]
+pub struct Pipeline {
+    stages: Vec<(Option<StageId>, Box<dyn Stage>)>,
+}
+
+impl Pipeline {
+    /// Append a built-in stage.
+    pub fn push(&mut self, id: StageId, stage: Box<dyn Stage>) {
+        self.stages.push((Some(id), stage));
+    }
+
+    /// Insert `stage` right after the built-in stage `after` (after user stages already there);
+    /// if `after` is not in this pipeline (its effect is off), after the last built-in stage
+    /// that precedes it in [`StageId`] order, or first.
+    pub fn insert_after(&mut self, after: StageId, stage: Box<dyn Stage>) {
+        let order = |id: StageId| id as usize;
+        let mut at = 0;
+        for (k, (id, _)) in self.stages.iter().enumerate() {
+            match id {
+                Some(id) if order(*id) <= order(after) => at = k + 1,
+                Some(_) => break,
+                None if at == k => at = k + 1,
+                None => {}
+            }
+        }
+        self.stages.insert(at, (None, stage));
+    }
+
+    /// Names of the stages, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.stages.iter().map(|(_, s)| s.name()).collect()
+    }
+
+    /// Is the built-in stage `id` in the pipeline?
+    pub fn contains(&self, id: StageId) -> bool {
+        self.stages.iter().any(|(i, _)| *i == Some(id))
+    }
+
+    /// Run every stage in order.
+    ///
+    /// # Errors
+    /// The first stage's [`StepError`].
+    pub fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        for (_, s) in &mut self.stages {
+            s.run(ctx)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,33 @@
+//! Codimension transitions (paper Alg. 1 step 2, §8): the volume↔skin rules, keeping the
+//! transfer's per-particle state with its particles.
+
+use super::{Stage, StageId, StepContext, StepError};
+use crate::grid::backend::remap_transfer_state;
+use crate::particles::Codim;
+
+/// The volume↔skin transitions at support `h` (m).
+#[derive(Debug, Clone, Copy)]
+pub struct Transitions {
+    /// MLS support radius `h` (m).
+    pub h: f64,
+}
+
+impl Stage for Transitions {
+    fn name(&self) -> &'static str {
+        StageId::Transitions.name()
+    }
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        let c = std::time::Instant::now();
+        let p = &mut ctx.state.particles;
+        let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+        let lattice = ctx.backend.lattice();
+        let r = crate::transitions::volume_transitions(p, self.h, &lattice, ctx.solid);
+        if r.to_sheet + r.to_volume > 0 {
+            let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+            remap_transfer_state(ctx.backend, &was, &now);
+        }
+        ctx.stats.transitions = r;
+        ctx.stats.wall.surface += c.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
