@@ -15,12 +15,109 @@ pub const MAX_DEGREE: usize = 4;
 /// Largest number of terms (quartic in 2-D: 15).
 pub const MAX_TERMS: usize = 15;
 
-/// A polynomial basis, generic over the tangent dimension `D` at run time (1 or 2).
+/// A derivative at the stencil centre that the fit reads off the fitted polynomial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivative {
+    /// The value `s(0)`.
+    Value,
+    /// `∂_k s(0)`, `k < dim`.
+    First(usize),
+    /// `∂_k ∂_l s(0)`, `k ≤ l < dim`.
+    Second(usize, usize),
+}
+
+/// The terms of a polynomial basis, object-safe: what the fit (paper eq. 5, 30–34) needs.
+///
+/// # Requirements
+/// `terms(dim) ≤ MAX_TERMS`; term 0 is what a constant field projects on (the fit reproduces
+/// constants); for `dim` 1 and 2 the terms span every polynomial of total degree ≤ `degree()`
+/// (so that the fit reproduces them exactly), and [`BasisTerms::at_origin`] is exact for them.
+/// Every [`PolyBasis`] implements it.
+pub trait BasisTerms: Send + Sync + Debug {
+    /// Total degree `k`.
+    fn degree(&self) -> usize;
+    /// Number of terms on `dim` (1 or 2) tangent coordinates.
+    fn terms(&self, dim: usize) -> usize;
+    /// Evaluate the terms at `xi` (length `dim`, coordinates scaled by `1/h`) into
+    /// `out[..terms(dim)]`.
+    fn eval(&self, dim: usize, xi: &[f64], out: &mut [f64]);
+    /// `out[i] = D P_i(0)` for the derivative `d` of every term at the origin (scaled
+    /// coordinates), `out[..terms(dim)]`.
+    fn at_origin(&self, dim: usize, d: Derivative, out: &mut [f64]);
+}
+
+/// A polynomial basis, generic over the tangent dimension `D` at run time (1 or 2), as a type
+/// parameter of the MLS operators. The defaults are the monomials of total degree ≤ `DEGREE`
+/// ordered as in the module docs; a basis of one's own overrides [`PolyBasis::eval`] and
+/// [`PolyBasis::at_origin`] (e.g. Legendre polynomials, or another order).
 pub trait PolyBasis: Copy + Send + Sync + Debug + Default + 'static {
     /// Total degree `k` of the basis.
     const DEGREE: usize;
     /// A short name for tables and CLIs.
     const NAME: &'static str;
+    /// Number of terms on `dim` tangent coordinates.
+    fn terms(dim: usize) -> usize {
+        term_count(dim, Self::DEGREE)
+    }
+    /// Evaluate the terms at `xi` into `out[..terms(dim)]` ([`BasisTerms::eval`]).
+    fn eval(dim: usize, xi: &[f64], out: &mut [f64]) {
+        eval_monomials(dim, Self::DEGREE, xi, out);
+    }
+    /// Derivatives of the terms at the origin ([`BasisTerms::at_origin`]).
+    fn at_origin(dim: usize, d: Derivative, out: &mut [f64]) {
+        monomials_at_origin(dim, Self::DEGREE, d, out);
+    }
+}
+
+impl<B: PolyBasis> BasisTerms for B {
+    fn degree(&self) -> usize {
+        B::DEGREE
+    }
+    fn terms(&self, dim: usize) -> usize {
+        B::terms(dim)
+    }
+    fn eval(&self, dim: usize, xi: &[f64], out: &mut [f64]) {
+        B::eval(dim, xi, out);
+    }
+    fn at_origin(&self, dim: usize, d: Derivative, out: &mut [f64]) {
+        B::at_origin(dim, d, out);
+    }
+}
+
+/// The monomials of total degree ≤ `.0` (the built-in bases, chosen at run time; the fit
+/// falls back to lower degrees through it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Monomials(pub usize);
+
+impl BasisTerms for Monomials {
+    fn degree(&self) -> usize {
+        self.0
+    }
+    fn terms(&self, dim: usize) -> usize {
+        term_count(dim, self.0)
+    }
+    fn eval(&self, dim: usize, xi: &[f64], out: &mut [f64]) {
+        eval_monomials(dim, self.0, xi, out);
+    }
+    fn at_origin(&self, dim: usize, d: Derivative, out: &mut [f64]) {
+        monomials_at_origin(dim, self.0, d, out);
+    }
+}
+
+/// Derivatives at the origin of the monomials of degree ≤ `degree` (ordered as in the module
+/// docs): the value picks term 0, `∂_k` term `1 + k`, `∂_k∂_l` the term of `ξ_kξ_l` with
+/// factor 2 for `k = l`.
+pub fn monomials_at_origin(dim: usize, degree: usize, d: Derivative, out: &mut [f64]) {
+    let m = term_count(dim, degree);
+    out[..m].iter_mut().for_each(|v| *v = 0.0);
+    match d {
+        Derivative::Value => out[0] = 1.0,
+        Derivative::First(k) => out[1 + k] = 1.0,
+        Derivative::Second(k, l) => {
+            let (idx, f) = second_derivative_index(dim, k, l);
+            out[idx] = f;
+        }
+    }
 }
 
 macro_rules! basis {

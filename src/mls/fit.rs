@@ -20,7 +20,7 @@
 //! Nothing here can produce a NaN from finite input: non-finite positions are rejected by
 //! the caller ([`super::MlsError::NonFinitePosition`]).
 
-use super::basis::{eval_monomials, second_derivative_index, term_count, MAX_TERMS};
+use super::basis::{BasisTerms, Derivative, Monomials, MAX_TERMS};
 
 /// Status of one particle's fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
@@ -136,149 +136,188 @@ pub struct FitInput<'a> {
     pub w: &'a [f64],
     /// Support radius `h` (m), the coordinate scale.
     pub h: f64,
-    /// Requested degree (the fit may lower it).
-    pub degree: usize,
+    /// Requested basis (the fit may fall back to monomials of lower degree).
+    pub basis: &'a dyn BasisTerms,
 }
 
 /// Fit the derivative rows of `input`, writing into `out`. Returns the degree used, or
-/// `None` if not even a linear fit is possible on `dim` coordinates.
+/// `None` if not even a linear fit is possible on `dim` coordinates. The requested basis is
+/// tried first, then the monomials of each lower degree down to 1.
 pub fn fit_rows(
     input: &FitInput<'_>,
     params: &FitParams,
     ws: &mut FitWorkspace,
     out: &mut DerivativeRows,
 ) -> Option<usize> {
-    let FitInput {
-        dim,
-        coords,
-        w,
-        h,
-        degree,
-    } = *input;
-    let n = coords.len();
-    let inv_h = 1.0 / h;
-    let usable = w.iter().filter(|&&v| v > 0.0).count();
-    for deg in (1..=degree).rev() {
-        let m = term_count(dim, deg);
-        if usable < m {
-            continue;
-        }
-        // Normal matrix A = Σ w_q P(u_q) P(u_q)ᵀ on scaled coordinates u = ξ/h (lower
-        // triangle, row-major m×m in a stack buffer).
-        ws.basis.clear();
-        ws.basis.resize(n * m, 0.0);
-        let mut a = [0.0f64; MAX_TERMS * MAX_TERMS];
-        let mut p = [0.0; MAX_TERMS];
-        for q in 0..n {
-            let u = [coords[q][0] * inv_h, coords[q][1] * inv_h];
-            eval_monomials(dim, deg, &u[..dim], &mut p[..m]);
-            ws.basis[q * m..(q + 1) * m].copy_from_slice(&p[..m]);
-            let wq = w[q];
-            if wq == 0.0 {
-                continue;
-            }
-            for i in 0..m {
-                let wi = wq * p[i];
-                for j in 0..=i {
-                    a[i * m + j] += wi * p[j];
-                }
-            }
-        }
-        let max_diag = (0..m).map(|i| a[i * m + i]).fold(0.0, f64::max);
-        if !(max_diag > 0.0) || !max_diag.is_finite() {
-            continue;
-        }
-        // In-place Cholesky A = L Lᵀ with the pivot test.
-        let mut ok = true;
-        for j in 0..m {
-            let mut d = a[j * m + j];
-            for k in 0..j {
-                d -= a[j * m + k] * a[j * m + k];
-            }
-            if !(d > params.rank_tol * max_diag) {
-                ok = false;
-                break;
-            }
-            let ljj = d.sqrt();
-            a[j * m + j] = ljj;
-            for i in j + 1..m {
-                let mut v = a[i * m + j];
-                for k in 0..j {
-                    v -= a[i * m + k] * a[j * m + k];
-                }
-                a[i * m + j] = v / ljj;
-            }
-        }
-        if !ok {
-            continue;
-        }
-        let solve = |r: usize| -> [f64; MAX_TERMS] {
-            // A c = e_r: forward (L y = e_r), then backward (Lᵀ c = y).
-            let mut c = [0.0; MAX_TERMS];
-            for i in 0..m {
-                let mut v = if i == r { 1.0 } else { 0.0 };
-                for k in 0..i {
-                    v -= a[i * m + k] * c[k];
-                }
-                c[i] = v / a[i * m + i];
-            }
-            for i in (0..m).rev() {
-                let mut v = c[i];
-                for k in i + 1..m {
-                    v -= a[k * m + i] * c[k];
-                }
-                c[i] = v / a[i * m + i];
-            }
-            c
+    let requested = input.basis.degree();
+    let usable = input.w.iter().filter(|&&v| v > 0.0).count();
+    for deg in (1..=requested).rev() {
+        let fallback = Monomials(deg);
+        let basis: &dyn BasisTerms = if deg == requested {
+            input.basis
+        } else {
+            &fallback
         };
-        // Needed rows of A⁻¹ (A symmetric): c_r = A⁻¹ e_r for r in {0, 1..=dim, d2 indices}.
-        let mut targets = [(0usize, 0.0f64, Slot::Value); 6];
-        let mut nt = 0;
-        targets[nt] = (0, 1.0, Slot::Value);
-        nt += 1;
-        for k in 0..dim {
-            targets[nt] = (1 + k, inv_h, Slot::D1(k));
-            nt += 1;
+        if usable < basis.terms(input.dim) {
+            continue;
         }
-        if deg >= 2 {
-            for k in 0..dim {
-                for l2 in k..dim {
-                    let (idx, f) = second_derivative_index(dim, k, l2);
-                    targets[nt] = (
-                        idx,
-                        f * inv_h * inv_h,
-                        Slot::D2(DerivativeRows::d2_index(dim, k, l2)),
-                    );
-                    nt += 1;
-                }
-            }
-        }
-        out.reset(n);
-        out.dim = dim;
-        for &(r, scale, slot) in &targets[..nt] {
-            let c = solve(r);
-            let row = match slot {
-                Slot::Value => &mut out.value,
-                Slot::D1(k) => &mut out.d1[k],
-                Slot::D2(k) => &mut out.d2[k],
-            };
-            for q in 0..n {
-                let pq = &ws.basis[q * m..(q + 1) * m];
-                let dot: f64 = c[..m].iter().zip(pq).map(|(a, b)| a * b).sum();
-                row[q] = scale * w[q] * dot;
-            }
-        }
-        if out
-            .value
-            .iter()
-            .chain(out.d1.iter().flatten())
-            .chain(out.d2.iter().flatten())
-            .all(|v| v.is_finite())
-        {
+        if fit_with(input, basis, params, ws, out) {
             return Some(deg);
         }
     }
     None
+}
+
+/// The normal matrix `A = Σ w_q P(u_q) P(u_q)ᵀ` on scaled coordinates `u = ξ/h` (lower
+/// triangle, row-major `m × m`), with the basis values of every neighbour kept in `ws`.
+fn normal_matrix(
+    input: &FitInput<'_>,
+    basis: &dyn BasisTerms,
+    ws: &mut FitWorkspace,
+) -> [f64; MAX_TERMS * MAX_TERMS] {
+    let (dim, coords, w) = (input.dim, input.coords, input.w);
+    let m = basis.terms(dim);
+    let n = coords.len();
+    let inv_h = 1.0 / input.h;
+    ws.basis.clear();
+    ws.basis.resize(n * m, 0.0);
+    let mut a = [0.0f64; MAX_TERMS * MAX_TERMS];
+    let mut p = [0.0; MAX_TERMS];
+    for q in 0..n {
+        let u = [coords[q][0] * inv_h, coords[q][1] * inv_h];
+        basis.eval(dim, &u[..dim], &mut p[..m]);
+        ws.basis[q * m..(q + 1) * m].copy_from_slice(&p[..m]);
+        let wq = w[q];
+        if wq == 0.0 {
+            continue;
+        }
+        for i in 0..m {
+            let wi = wq * p[i];
+            for j in 0..=i {
+                a[i * m + j] += wi * p[j];
+            }
+        }
+    }
+    a
+}
+
+/// In-place Cholesky `A = L Lᵀ` of the `m × m` lower triangle with the relative pivot test;
+/// false when rank deficient (or not finite).
+fn cholesky(a: &mut [f64; MAX_TERMS * MAX_TERMS], m: usize, rank_tol: f64) -> bool {
+    let max_diag = (0..m).map(|i| a[i * m + i]).fold(0.0, f64::max);
+    if !(max_diag > 0.0) || !max_diag.is_finite() {
+        return false;
+    }
+    for j in 0..m {
+        let mut d = a[j * m + j];
+        for k in 0..j {
+            d -= a[j * m + k] * a[j * m + k];
+        }
+        if !(d > rank_tol * max_diag) {
+            return false;
+        }
+        let ljj = d.sqrt();
+        a[j * m + j] = ljj;
+        for i in j + 1..m {
+            let mut v = a[i * m + j];
+            for k in 0..j {
+                v -= a[i * m + k] * a[j * m + k];
+            }
+            a[i * m + j] = v / ljj;
+        }
+    }
+    true
+}
+
+/// `c = A⁻¹ d` with the factor `L` of [`cholesky`]: forward (`L y = d`), then backward
+/// (`Lᵀ c = y`).
+fn cholesky_solve(
+    a: &[f64; MAX_TERMS * MAX_TERMS],
+    m: usize,
+    d: &[f64; MAX_TERMS],
+) -> [f64; MAX_TERMS] {
+    let mut c = [0.0; MAX_TERMS];
+    for i in 0..m {
+        let mut v = d[i];
+        for k in 0..i {
+            v -= a[i * m + k] * c[k];
+        }
+        c[i] = v / a[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut v = c[i];
+        for k in i + 1..m {
+            v -= a[k * m + i] * c[k];
+        }
+        c[i] = v / a[i * m + i];
+    }
+    c
+}
+
+/// The derivatives to read off, with the slot they go to and their physical scale (`1/h` per
+/// derivative order).
+fn targets(dim: usize, degree: usize, inv_h: f64) -> ([(Derivative, f64, Slot); 6], usize) {
+    let mut t = [(Derivative::Value, 1.0, Slot::Value); 6];
+    let mut nt = 1;
+    for k in 0..dim {
+        t[nt] = (Derivative::First(k), inv_h, Slot::D1(k));
+        nt += 1;
+    }
+    if degree >= 2 {
+        for k in 0..dim {
+            for l in k..dim {
+                t[nt] = (
+                    Derivative::Second(k, l),
+                    inv_h * inv_h,
+                    Slot::D2(DerivativeRows::d2_index(dim, k, l)),
+                );
+                nt += 1;
+            }
+        }
+    }
+    (t, nt)
+}
+
+/// Fit with one basis: the rows `scale · w_q · (A⁻¹ D P(0))ᵀ P(u_q)` of every derivative.
+/// False when the normal matrix is rank deficient or a row is not finite.
+fn fit_with(
+    input: &FitInput<'_>,
+    basis: &dyn BasisTerms,
+    params: &FitParams,
+    ws: &mut FitWorkspace,
+    out: &mut DerivativeRows,
+) -> bool {
+    let (dim, w) = (input.dim, input.w);
+    let n = input.coords.len();
+    let m = basis.terms(dim);
+    let inv_h = 1.0 / input.h;
+    let mut a = normal_matrix(input, basis, ws);
+    if !cholesky(&mut a, m, params.rank_tol) {
+        return false;
+    }
+    let (targets, nt) = targets(dim, basis.degree(), inv_h);
+    out.reset(n);
+    out.dim = dim;
+    let mut d = [0.0; MAX_TERMS];
+    for &(deriv, scale, slot) in &targets[..nt] {
+        basis.at_origin(dim, deriv, &mut d[..m]);
+        let c = cholesky_solve(&a, m, &d);
+        let row = match slot {
+            Slot::Value => &mut out.value,
+            Slot::D1(k) => &mut out.d1[k],
+            Slot::D2(k) => &mut out.d2[k],
+        };
+        for q in 0..n {
+            let pq = &ws.basis[q * m..(q + 1) * m];
+            let dot: f64 = c[..m].iter().zip(pq).map(|(a, b)| a * b).sum();
+            row[q] = scale * w[q] * dot;
+        }
+    }
+    out.value
+        .iter()
+        .chain(out.d1.iter().flatten())
+        .chain(out.d2.iter().flatten())
+        .all(|v| v.is_finite())
 }
 
 #[derive(Clone, Copy)]

@@ -14,12 +14,14 @@ pub mod operator;
 pub mod stencil;
 pub mod weight;
 
-pub use basis::{BasisKind, Cubic, Linear, PolyBasis, Quadratic, Quartic};
+pub use basis::{
+    BasisKind, BasisTerms, Cubic, Derivative, Linear, Monomials, PolyBasis, Quadratic, Quartic,
+};
 pub use fit::{FitParams, FitStatus};
 pub use frame::Frame;
 pub use operator::{
-    laplacian_block, Cloud, CodimOperator, FitReport, JointOperator, LocalOperator,
-    LocalOperatorExt, OperatorConfig, StencilSet,
+    laplacian_block, Cloud, CodimOperator, Codimension, FitReport, JointOperator, LocalOperator,
+    LocalOperatorExt, OperatorConfig, StencilSet, SurfaceCodim,
 };
 pub use stencil::{MetricTerms, Stencil};
 pub use weight::{CubicFalloff, Gaussian, PaperWeight, Weight, WeightKind, Wendland};

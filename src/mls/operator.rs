@@ -8,7 +8,7 @@
 //! a new operator implements (which particles are rows, and one stencil); [`LocalOperatorExt`]
 //! is blanket-implemented on top of it (build all stencils, assemble `L`, apply).
 
-use super::basis::{PolyBasis, Quadratic};
+use super::basis::{BasisTerms, PolyBasis, Quadratic};
 use super::fit::{FitParams, FitStatus};
 use super::frame::{orient_frames, pca_frame, Frame, OrientAxis};
 use super::stencil::{
@@ -22,7 +22,6 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use sprs::CsMat;
 use std::collections::BTreeMap;
-use std::marker::PhantomData;
 
 /// Positions, codimensions and neighbour lists of a particle set at support radius `h`.
 pub struct Cloud<'a> {
@@ -140,8 +139,8 @@ pub trait LocalOperator: Sync {
     fn is_member(&self, cloud: &Cloud<'_>, p: usize) -> bool;
     /// Shared options.
     fn config(&self) -> &OperatorConfig;
-    /// Requested basis degree.
-    fn degree(&self) -> usize;
+    /// The polynomial basis of the fit.
+    fn basis(&self) -> &dyn BasisTerms;
     /// MLS weight `Ψ` of neighbour at distance `d` in a stencil of `n` (before cross factors).
     fn weight(&self, d: f64, h: f64, n: usize, is_center: bool) -> f64;
 }
@@ -388,7 +387,7 @@ fn row_stencil<O: LocalOperator + ?Sized>(
     let params = StencilParams {
         codim: a.clamp(1, 2),
         h: cloud.h,
-        degree: op.degree(),
+        basis: op.basis(),
         metric: cfg.metric,
         refine: cfg.refine,
         fit: cfg.fit,
@@ -480,51 +479,95 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
     }
 }
 
+/// The codimension `C` as a type, for compile-time checks: [`CodimOperator`] exists only for
+/// `Codimension<1>` (sheets) and `Codimension<2>` (filaments), the codims an MLS surface
+/// operator is defined for.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Codimension<const C: usize>;
+
+/// Implemented for the codimensions of surfaces and curves only (sealed: 1 and 2).
+pub trait SurfaceCodim: sealed::Sealed {
+    /// Tangent dimension `D = 3 − C`.
+    const TANGENT_DIM: usize;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for super::Codimension<1> {}
+    impl Sealed for super::Codimension<2> {}
+}
+
+impl SurfaceCodim for Codimension<1> {
+    const TANGENT_DIM: usize = 2;
+}
+
+impl SurfaceCodim for Codimension<2> {
+    const TANGENT_DIM: usize = 1;
+}
+
 /// The MLS operator on codim-`C` particles (C = 1 sheets, C = 2 filaments), generic over the
 /// polynomial basis `B` and the weight `W` (defaults: the paper's quadratic basis and
 /// eq. 32 weight). Rows are the codim-`C` particles; neighbours of other codims enter with the
-/// factors of [`OperatorConfig::cross`].
+/// factors of [`OperatorConfig::cross`]. Any other `C` does not compile:
+///
+/// ```compile_fail
+/// use codim::mls::{CodimOperator, OperatorConfig};
+/// let volume = CodimOperator::<0>::new(OperatorConfig::default());
+/// ```
+/// ```compile_fail
+/// use codim::mls::{CodimOperator, OperatorConfig};
+/// let droplet = CodimOperator::<3>::new(OperatorConfig::default());
+/// ```
 ///
 /// Reference: paper §3.2, eqs. 7–8, 35.
 #[derive(Debug, Clone, Copy)]
-pub struct CodimOperator<const C: usize, B: PolyBasis = Quadratic, W: Weight = PaperWeight> {
+pub struct CodimOperator<const C: usize, B: PolyBasis = Quadratic, W: Weight = PaperWeight>
+where
+    Codimension<C>: SurfaceCodim,
+{
     /// Options.
     pub config: OperatorConfig,
     /// Weight function.
     pub weight: W,
-    _basis: PhantomData<B>,
+    /// Polynomial basis.
+    pub basis: B,
 }
 
-impl<const C: usize, B: PolyBasis, W: Weight> Default for CodimOperator<C, B, W> {
+impl<const C: usize, B: PolyBasis, W: Weight> Default for CodimOperator<C, B, W>
+where
+    Codimension<C>: SurfaceCodim,
+{
     fn default() -> Self {
         Self::new(OperatorConfig::default())
     }
 }
 
-impl<const C: usize, B: PolyBasis, W: Weight> CodimOperator<C, B, W> {
-    /// With the given options and the default weight.
+impl<const C: usize, B: PolyBasis, W: Weight> CodimOperator<C, B, W>
+where
+    Codimension<C>: SurfaceCodim,
+{
+    /// With the given options and the default weight and basis.
     pub fn new(config: OperatorConfig) -> Self {
-        assert!(
-            C == 1 || C == 2,
-            "CodimOperator is defined for C = 1 or 2, not {C}"
-        );
         Self {
             config,
             weight: W::default(),
-            _basis: PhantomData,
+            basis: B::default(),
         }
     }
 }
 
-impl<const C: usize, B: PolyBasis, W: Weight> LocalOperator for CodimOperator<C, B, W> {
+impl<const C: usize, B: PolyBasis, W: Weight> LocalOperator for CodimOperator<C, B, W>
+where
+    Codimension<C>: SurfaceCodim,
+{
     fn is_member(&self, cloud: &Cloud<'_>, p: usize) -> bool {
         cloud.codim[p].value() == C
     }
     fn config(&self) -> &OperatorConfig {
         &self.config
     }
-    fn degree(&self) -> usize {
-        B::DEGREE
+    fn basis(&self) -> &dyn BasisTerms {
+        &self.basis
     }
     fn weight(&self, d: f64, h: f64, n: usize, is_center: bool) -> f64 {
         self.weight.weight(d, h, n, is_center)
@@ -541,7 +584,8 @@ pub struct JointOperator<B: PolyBasis = Quadratic, W: Weight = PaperWeight> {
     pub config: OperatorConfig,
     /// Weight function.
     pub weight: W,
-    _basis: PhantomData<B>,
+    /// Polynomial basis.
+    pub basis: B,
 }
 
 impl<B: PolyBasis, W: Weight> JointOperator<B, W> {
@@ -552,7 +596,7 @@ impl<B: PolyBasis, W: Weight> JointOperator<B, W> {
         Self {
             config,
             weight: W::default(),
-            _basis: PhantomData,
+            basis: B::default(),
         }
     }
 }
@@ -564,8 +608,8 @@ impl<B: PolyBasis, W: Weight> LocalOperator for JointOperator<B, W> {
     fn config(&self) -> &OperatorConfig {
         &self.config
     }
-    fn degree(&self) -> usize {
-        B::DEGREE
+    fn basis(&self) -> &dyn BasisTerms {
+        &self.basis
     }
     fn weight(&self, d: f64, h: f64, n: usize, is_center: bool) -> f64 {
         self.weight.weight(d, h, n, is_center)

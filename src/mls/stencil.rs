@@ -14,6 +14,7 @@
 //! 2g^22β6`, eq. 7); [`MetricTerms::Full`] keeps it, which makes the operator exact for
 //! quadratic surfaces and fields at the centre even when the PCA normal is tilted.
 
+use super::basis::BasisTerms;
 use super::fit::{fit_rows, DerivativeRows, FitInput, FitParams, FitStatus, FitWorkspace};
 use super::frame::Frame;
 use nalgebra::{Matrix2, Vector3};
@@ -96,13 +97,13 @@ impl Stencil {
 
 /// Inputs of [`compute_stencil`] that do not change between particles.
 #[derive(Debug, Clone, Copy)]
-pub struct StencilParams {
+pub struct StencilParams<'a> {
     /// Codimension of the centre (1 or 2).
     pub codim: usize,
     /// Support radius `h` (m).
     pub h: f64,
-    /// Requested basis degree.
-    pub degree: usize,
+    /// Requested basis ([`super::basis::Monomials`] for a built-in degree).
+    pub basis: &'a dyn BasisTerms,
     /// Metric-term treatment.
     pub metric: MetricTerms,
     /// Number of frame refinements: rotate the frame onto the fitted normal (codim 1) or
@@ -137,7 +138,7 @@ pub struct Neighborhood<'a> {
 
 /// Compute the stencil of `nb.center` into `out`.
 pub fn compute_stencil(
-    params: &StencilParams,
+    params: &StencilParams<'_>,
     nb: &Neighborhood<'_>,
     ws: &mut StencilWorkspace,
     out: &mut Stencil,
@@ -167,14 +168,14 @@ pub fn compute_stencil(
                 coords: &ws.coords,
                 w,
                 h: params.h,
-                degree: params.degree,
+                basis: params.basis,
             },
             &params.fit,
             &mut ws.fit,
             &mut ws.rows,
         );
         status = match got {
-            Some(d) if d == params.degree => FitStatus::Full { degree: d },
+            Some(d) if d == params.basis.degree() => FitStatus::Full { degree: d },
             Some(d) => FitStatus::Reduced { degree: d },
             None => FitStatus::Isolated,
         };
@@ -186,7 +187,7 @@ pub fn compute_stencil(
                     coords: &ws.coords,
                     w,
                     h: params.h,
-                    degree: params.degree,
+                    basis: params.basis,
                 },
                 &params.fit,
                 &mut ws.fit,
@@ -322,7 +323,7 @@ impl Geometry {
 }
 
 fn fill_stencil(
-    params: &StencilParams,
+    params: &StencilParams<'_>,
     dim: usize,
     geo: &Geometry,
     rows: &DerivativeRows,

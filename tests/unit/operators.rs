@@ -5,6 +5,7 @@ use codim::mls::frame::Frame;
 use codim::mls::stencil::{
     compute_stencil, MetricTerms, Neighborhood, Stencil, StencilParams, StencilWorkspace,
 };
+use codim::mls::Monomials;
 use codim::mls::{PaperWeight, Weight, Wendland};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
@@ -63,7 +64,7 @@ proptest! {
         let coords: Vec<[f64; 3]> = xy.iter().map(|p| [p[0], p[1], quad2(&hc, p[0], p[1])]).collect();
         let w = weights(PaperWeight, &coords, h);
         let mut rows = DerivativeRows::default();
-        let input = FitInput { dim: 2, coords: &coords, w: &w, h, degree };
+        let input = FitInput { dim: 2, coords: &coords, w: &w, h, basis: &Monomials(degree) };
         let got = fit_rows(&input, &FitParams::default(), &mut FitWorkspace::default(), &mut rows);
         prop_assert_eq!(got, Some(degree));
         let s: Vec<f64> = xy.iter().map(|p| quad2(&sc, p[0], p[1])).collect();
@@ -102,7 +103,7 @@ proptest! {
         let nb: Vec<usize> = (0..x.len()).collect();
         let w: Vec<f64> = x.iter().enumerate().map(|(i, p)| Wendland.weight((p - origin).norm(), h * 1.01, x.len(), i == 0)).collect();
         for metric in [MetricTerms::Dropped, MetricTerms::Full] {
-            let params = StencilParams { codim: 1, h: h * 1.01, degree: 2, metric, refine: 0, fit: FitParams::default() };
+            let params = StencilParams { codim: 1, h: h * 1.01, basis: &Monomials(2), metric, refine: 0, fit: FitParams::default() };
             let mut st = Stencil::default();
             compute_stencil(&params, &Neighborhood { x: &x, center: 0, neighbors: &nb, w: &w, frame }, &mut StencilWorkspace::default(), &mut st);
             let lap = st.laplacian(&s);
@@ -128,7 +129,7 @@ proptest! {
         let s: Vec<f64> = xy.iter().map(|p| quad2(&sc, p[0], p[1])).collect();
         let nb: Vec<usize> = (0..x.len()).collect();
         let w: Vec<f64> = x.iter().enumerate().map(|(i, p)| PaperWeight.weight(p.norm(), h * 1.5, x.len(), i == 0)).collect();
-        let params = StencilParams { codim: 1, h: h * 1.5, degree: 2, metric: MetricTerms::Full, refine: 0, fit: FitParams::default() };
+        let params = StencilParams { codim: 1, h: h * 1.5, basis: &Monomials(2), metric: MetricTerms::Full, refine: 0, fit: FitParams::default() };
         let mut st = Stencil::default();
         compute_stencil(&params, &Neighborhood { x: &x, center: 0, neighbors: &nb, w: &w, frame: Frame::identity() }, &mut StencilWorkspace::default(), &mut st);
         let exact = lb_divergence_form(&hc, &sc);
@@ -156,7 +157,7 @@ proptest! {
         let nb: Vec<usize> = (0..x.len()).collect();
         let w: Vec<f64> = x.iter().enumerate().map(|(i, p)| PaperWeight.weight(p.norm(), 2.0 * h, x.len(), i == 0)).collect();
         for metric in [MetricTerms::Dropped, MetricTerms::Full] {
-            let params = StencilParams { codim: 2, h: 2.0 * h, degree, metric, refine: 0, fit: FitParams::default() };
+            let params = StencilParams { codim: 2, h: 2.0 * h, basis: &Monomials(degree), metric, refine: 0, fit: FitParams::default() };
             let mut st = Stencil::default();
             compute_stencil(&params, &Neighborhood { x: &x, center: 0, neighbors: &nb, w: &w, frame: Frame::identity() }, &mut StencilWorkspace::default(), &mut st);
             prop_assert_eq!(st.status.degree(), degree);
