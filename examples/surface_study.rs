@@ -75,15 +75,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cases.push(at(&|p| p.dt = 0.0015));
     cases.push(at(&|p| p.dt = 0.006));
     cases.push(at(&|p| p.tolerance = 1e-6));
-    cases.push(at(&|p| p.transfer = "apic".into()));
+    cases.push(at(&|p| p.transfer = codim::scene::Transfer::Apic));
     cases.push(at(&|p| p.ghost_fluid = false));
     cases.push(at(&|p| p.skin_pic_ratio = 0.5));
     for p in &cases {
         let fs = if p.ghost_fluid { "ghost fluid" } else { "cell" };
         let transfer = if p.skin_pic_ratio < 1.0 {
-            format!("{}, skin PIC {}", p.transfer, p.skin_pic_ratio)
+            format!("{}, skin PIC {}", p.transfer.name(), p.skin_pic_ratio)
         } else {
-            p.transfer.clone()
+            p.transfer.name().to_string()
         };
         let r = match droplet::rayleigh(p) {
             Ok(r) => r,

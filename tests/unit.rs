@@ -7,8 +7,10 @@ mod unit {
     mod grid;
     mod hard_cases;
     mod joint;
+    mod layers;
     mod neighbors;
     mod operators;
+    mod pipeline;
     mod ply;
     mod run;
     mod scene;

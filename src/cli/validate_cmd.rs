@@ -92,9 +92,9 @@ struct DropletArgs {
     /// Relative tolerance of the coupled solve.
     #[arg(long, default_value_t = 1e-9)]
     tolerance: f64,
-    /// Particle-grid transfer: flip, apic or pic.
-    #[arg(long, default_value = "flip")]
-    transfer: String,
+    /// Particle-grid transfer.
+    #[arg(long, value_enum, default_value_t = codim::scene::Transfer::Flip)]
+    transfer: codim::scene::Transfer,
     /// Volume-correction stiffness κ (0 = off).
     #[arg(long, default_value_t = 1.0)]
     volume_correction: f64,
@@ -127,7 +127,7 @@ impl DropletArgs {
             duration: self.duration.unwrap_or(default_duration),
             epsilon: self.epsilon,
             tolerance: self.tolerance,
-            transfer: self.transfer.clone(),
+            transfer: self.transfer,
             volume_correction: self.volume_correction,
             ghost_fluid: !self.cell_free_surface,
             skin_pic_ratio: self.skin_pic_ratio,

@@ -251,7 +251,7 @@ impl Default for Numerics {
 }
 
 /// Particle↔grid transfer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Transfer {
     /// Particle-in-cell.
@@ -260,6 +260,17 @@ pub enum Transfer {
     Flip,
     /// Affine particle-in-cell.
     Apic,
+}
+
+impl Transfer {
+    /// The scene-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Transfer::Pic => "pic",
+            Transfer::Flip => "flip",
+            Transfer::Apic => "apic",
+        }
+    }
 }
 
 /// Output options.

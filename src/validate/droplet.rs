@@ -15,7 +15,7 @@
 //! Both build a scene file (so they exercise exactly what `codim run` runs) with a cubic
 //! domain of edge `4R` (the droplet two radii from each wall).
 
-use crate::scene::{self, Scene, SceneError};
+use crate::scene::{self, Scene, SceneError, Transfer};
 use crate::sim::{RunError, Simulation, StepStats};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -44,8 +44,8 @@ pub struct DropletParams {
     pub epsilon: f64,
     /// Relative tolerance of the coupled solve. Default 1e-9.
     pub tolerance: f64,
-    /// Transfer (`flip`, `apic`, `pic`). Default `flip`.
-    pub transfer: String,
+    /// Transfer. Default FLIP.
+    pub transfer: Transfer,
     /// Volume-correction stiffness κ (0 = off). Default 1.
     pub volume_correction: f64,
     /// Free surface at the skin (ghost fluid, default) or at the first air cell (`false`).
@@ -66,7 +66,7 @@ impl Default for DropletParams {
             duration: 1.8,
             epsilon: 0.05,
             tolerance: 1e-9,
-            transfer: "flip".into(),
+            transfer: Transfer::Flip,
             volume_correction: 1.0,
             ghost_fluid: true,
             skin_pic_ratio: 1.0,
@@ -115,7 +115,7 @@ radius = {r}
             sigma = self.sigma,
             smp = self.sampling,
             tol = self.tolerance,
-            tr = self.transfer,
+            tr = self.transfer.name(),
             vc = self.volume_correction,
             spr = self.skin_pic_ratio,
             fs = if self.ghost_fluid {
