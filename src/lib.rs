@@ -15,6 +15,8 @@
 pub mod mls;
 pub mod neighbors;
 pub mod particles;
+#[cfg(feature = "proptest")]
+pub mod proptest;
 
 pub use particles::{Codim, Particles};
 pub mod coupling;

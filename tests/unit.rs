@@ -2,7 +2,10 @@
 
 mod unit {
     mod areas;
+    mod basis;
     mod cli;
+    mod couplings;
+    mod forces;
     mod frames;
     mod grid;
     mod hard_cases;

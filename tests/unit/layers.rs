@@ -23,6 +23,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("step", 5),
     ("sim", 6),
     ("validate", 6),
+    ("proptest", 6),
 ];
 
 fn layer(m: &str) -> Option<u32> {

@@ -1,0 +1,177 @@
+//! The three couplings checked against each other (paper §7): on random films (no volume) the
+//! monolithic system of eq. 24, the film-only solve and the split scheme agree to the solver
+//! tolerance; on random droplets with a volume the split scheme converges to the monolithic
+//! one as Δt → 0 and the film-only one refuses; and the monolithic solve agrees with a direct
+//! LU of the very system it assembled.
+
+use codim::coupling::{
+    Coupling, CouplingError, CouplingInput, CouplingSolvers, FilmOnly, Monolithic, Split,
+    SystemDump,
+};
+use codim::forces::{self, SurfaceParams, SurfaceSystem};
+use codim::grid::{FluidBackend, MacBackend, Pic};
+use codim::mls::BasisKind;
+use codim::particles::Codim;
+use codim::proptest::{droplet_state, droplet_with, DropletState};
+use codim::solver::{DirectLu, LinearSolver, LinearSolverExt, Params, SolverSpec, WithFallback};
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+fn solver() -> Box<dyn LinearSolver> {
+    Box::new(WithFallback::new(SolverSpec::BICGSTAB_ILU0.build(Params {
+        tol: 1e-12,
+        ..Params::default()
+    })))
+}
+
+fn surface(st: &DropletState, dt: f64) -> SurfaceSystem {
+    forces::build(
+        &st.particles,
+        &SurfaceParams {
+            sigma: st.sigma,
+            h: st.grid.dx,
+            dt,
+            basis: BasisKind::Quadratic,
+            rim_tension: false,
+            bud_tension: false,
+            skin_edge_tension: false,
+        },
+    )
+    .expect("forces")
+}
+
+/// The state's grid as a backend, labelled from its volume particles (none for a film).
+fn backend(st: &DropletState) -> MacBackend<Pic> {
+    let mut b = MacBackend::new(st.grid.clone(), Pic);
+    let vol: Vec<Vector3<f64>> = (0..st.particles.len())
+        .filter(|&i| st.particles.codim[i] == Codim::Volume)
+        .map(|i| st.particles.x[i])
+        .collect();
+    b.classify(&vol, None);
+    b.set_volume_target(None);
+    b
+}
+
+struct Outcome {
+    /// `uⁿ⁺¹ − u**` over the codim-1/2 subset.
+    du: Vec<Vector3<f64>>,
+    /// `vⁿ⁺¹ − v**` on the faces.
+    dv: Vec<f64>,
+    report: codim::coupling::CouplingReport,
+}
+
+fn run(
+    c: &mut dyn Coupling,
+    st: &DropletState,
+    sys: &SurfaceSystem,
+    dt: f64,
+    with_grid: bool,
+    keep: bool,
+) -> Result<Outcome, CouplingError> {
+    let x: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| st.particles.x[i]).collect();
+    let u0: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| st.particles.u[i]).collect();
+    let mut u = u0.clone();
+    let mut b = backend(st);
+    let volume_particles = st.particles.len() - sys.rows.len();
+    let input = CouplingInput {
+        surface: sys,
+        x: &x,
+        u: &mut u,
+        skin_normals: None,
+        density: 1000.0,
+        dt,
+        volume_particles,
+        keep_system: keep,
+    };
+    let mut s = solver();
+    let vol: Option<&mut dyn FluidBackend> = if with_grid { Some(&mut b) } else { None };
+    let report = c.solve(
+        input,
+        vol,
+        CouplingSolvers {
+            coupled: s.as_mut(),
+        },
+    )?;
+    let dv = (0..3)
+        .flat_map(|a| {
+            b.grid.u[a]
+                .iter()
+                .zip(&st.grid.u[a])
+                .map(|(n, o)| n - o)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    Ok(Outcome {
+        du: u.iter().zip(&u0).map(|(a, b)| a - b).collect(),
+        dv,
+        report,
+    })
+}
+
+fn norm(v: &[Vector3<f64>]) -> f64 {
+    v.iter().map(|w| w.norm_squared()).sum::<f64>().sqrt()
+}
+
+fn rel(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+    let d: Vec<Vector3<f64>> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    norm(&d) / norm(a).max(1e-300)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    #[test]
+    fn the_three_couplings_agree_on_films(st in droplet_with(false)) {
+        let dt = 0.003;
+        let sys = surface(&st, dt);
+        // The monolithic system assembled on a grid without fluid cells: the codim-1/2 rows
+        // of eq. 24 as one system, against the film solve's three.
+        let mono = run(&mut Monolithic, &st, &sys, dt, true, false).expect("monolithic");
+        prop_assert_eq!(mono.report.constraint_faces, 0);
+        let film = run(&mut FilmOnly, &st, &sys, dt, false, false).expect("film-only");
+        let split = run(&mut Split::default(), &st, &sys, dt, true, false).expect("split");
+        let (a, b) = (rel(&film.du, &mono.du), rel(&film.du, &split.du));
+        prop_assert!(norm(&film.du) > 0.0);
+        prop_assert!(a < 1e-8 && b < 1e-8, "film vs monolithic {:e}, vs split {:e}", a, b);
+        // Without fluid cells only the walls' faces change (to the solid's velocity), alike.
+        prop_assert!(mono.dv.iter().zip(&split.dv).all(|(a, b)| a == b));
+    }
+
+    #[test]
+    fn split_converges_to_monolithic_as_the_step_shrinks(st in droplet_with(true)) {
+        let diff = |dt: f64, st: &DropletState| {
+            let sys = surface(st, dt);
+            let m = run(&mut Monolithic, st, &sys, dt, true, false).expect("monolithic");
+            let s = run(&mut Split::default(), st, &sys, dt, true, false).expect("split");
+            let du = rel(&m.du, &s.du);
+            let dvn: f64 = m.dv.iter().map(|d| d * d).sum::<f64>().sqrt();
+            let dvd: f64 = m.dv.iter().zip(&s.dv).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+            (du, dvd / dvn.max(1e-300), m.report.constraint_faces)
+        };
+        let (du1, dv1, faces) = diff(0.004, &st);
+        let (du2, dv2, _) = diff(0.001, &st);
+        prop_assert!(faces > 0);
+        println!("split vs monolithic: Δt 4 ms: {du1:.2e} (u), {dv1:.2e} (v); 1 ms: {du2:.2e}, {dv2:.2e}");
+        prop_assert!(du2 <= 0.5 * du1 || du2 < 1e-9, "u: {:e} → {:e}", du1, du2);
+        prop_assert!(dv2 <= 0.5 * dv1 || dv2 < 1e-9, "v: {:e} → {:e}", dv1, dv2);
+        // The film-only coupling has no volume to couple with.
+        let sys = surface(&st, 0.001);
+        let e = run(&mut FilmOnly, &st, &sys, 0.001, true, false);
+        let refused = matches!(e, Err(CouplingError::VolumeNotSupported { .. }));
+        prop_assert!(refused, "film-only on a volume: {:?}", e.err());
+    }
+
+    #[test]
+    fn the_monolithic_solve_agrees_with_a_direct_lu_of_its_system(st in droplet_state()) {
+        let sys = surface(&st, 0.003);
+        let out = run(&mut Monolithic, &st, &sys, 0.003, true, true).expect("monolithic");
+        let Some(SystemDump::Coupled(k)) = out.report.system else {
+            return Err(TestCaseError::fail("the coupled system is kept"));
+        };
+        let (x, _) = DirectLu::default().solve(&k.matrix, &k.rhs).expect("LU");
+        let d: f64 = x.iter().zip(&k.solution).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let n: f64 = x.iter().map(|a| a * a).sum::<f64>().sqrt();
+        prop_assert!(d <= 1e-8 * n, "iterative vs LU: {:e} of {:e}", d, n);
+        prop_assert_eq!(k.velocities, 3 * sys.rows.len());
+    }
+}
