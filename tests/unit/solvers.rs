@@ -2,46 +2,15 @@
 //! typed errors, pattern reuse, thread independence.
 
 use codim::solver::{
-    by_name, gallery, relative_residual, CsrMatrix, DirectCholesky, DirectLu, LinearSolver,
-    LinearSolverExt, Params, SolveError,
+    by_name, gallery, relative_residual, Bicgstab, Cg, CsrMatrix, DirectCholesky, DirectLu, Gmres,
+    Ilu0, LinearSolver, LinearSolverExt, Mic0, Params, PreconditionerKind, ReuseStats, SolveError,
+    SolverSpec, WithFallback, SOLVER_NAMES,
 };
 use proptest::prelude::*;
 
-/// Random sparse diagonally dominant matrix (non-symmetric, or symmetric positive definite
-/// when `spd`) and a right-hand side.
+/// The crate's exported strategy: a random sparse diagonally dominant system.
 fn system(spd: bool) -> impl Strategy<Value = (CsrMatrix, Vec<f64>)> {
-    (5usize..150, 1usize..6, any::<u64>()).prop_map(move |(n, per_row, seed)| {
-        let mut s = seed | 1;
-        let mut rnd = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut t = Vec::new();
-        let mut rowsum = vec![0.0; n];
-        for i in 0..n {
-            for _ in 0..per_row {
-                let j = (rnd() * n as f64) as usize % n;
-                if j == i {
-                    continue;
-                }
-                let v = rnd() * 2.0 - 1.0;
-                t.push((i, j, v));
-                rowsum[i] += v.abs();
-                if spd {
-                    t.push((j, i, v));
-                    rowsum[j] += v.abs();
-                }
-            }
-        }
-        for (i, rs) in rowsum.iter().enumerate() {
-            t.push((i, i, rs + 0.5 + rnd()));
-        }
-        let a = CsrMatrix::from_triplets(n, n, &t).unwrap();
-        let b = (0..n).map(|_| rnd() * 2.0 - 1.0).collect();
-        (a, b)
-    })
+    codim::proptest::sparse_system(spd)
 }
 
 fn params(tol: f64) -> Params {
@@ -99,6 +68,86 @@ proptest! {
             prop_assert!(x.iter().all(|&v| v == 0.0), "{name}");
             prop_assert_eq!(info.iterations, 0);
         }
+    }
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// A preconditioner fixed at compile time (`Bicgstab<Ilu0>`) and the same one chosen at
+    /// run time give the same bits.
+    #[test]
+    fn typed_and_run_time_preconditioners_agree_bit_for_bit((a, b) in system(false), (s, c) in system(true)) {
+        let (x1, i1) = Bicgstab::<Ilu0>::with_params(params(1e-10)).solve(&a, &b).unwrap();
+        let (x2, i2) = Bicgstab::new(params(1e-10), PreconditionerKind::Ilu0).solve(&a, &b).unwrap();
+        prop_assert_eq!(bits(&x1), bits(&x2));
+        prop_assert_eq!(i1.solver, i2.solver);
+        let (y1, _) = Gmres::<Ilu0>::with_params(params(1e-10)).solve(&a, &b).unwrap();
+        let (y2, _) = Gmres::new(params(1e-10), PreconditionerKind::Ilu0).solve(&a, &b).unwrap();
+        prop_assert_eq!(bits(&y1), bits(&y2));
+        let (z1, _) = Cg::<Mic0>::with_params(params(1e-10)).solve(&s, &c).unwrap();
+        let (z2, _) = Cg::new(params(1e-10), PreconditionerKind::Mic0).solve(&s, &c).unwrap();
+        prop_assert_eq!(bits(&z1), bits(&z2));
+    }
+
+    /// A solver kept alive refactors in place while the pattern holds (counted), and answers
+    /// exactly as a fresh one.
+    #[test]
+    fn a_kept_solver_reuses_the_pattern_and_answers_as_a_fresh_one((a, b) in system(false), scale in 0.5f64..2.0) {
+        let mut a2 = a.clone();
+        a2.values.iter_mut().enumerate().for_each(|(k, v)| *v *= if k % 3 == 0 { scale } else { 1.0 });
+        for spec in ["bicgstab-ilu0", "gmres-ilu0", "direct"] {
+            let spec: SolverSpec = spec.parse().unwrap();
+            let mut kept = spec.build(params(1e-10));
+            kept.solve(&a, &b).unwrap();
+            let (x_kept, _) = kept.solve(&a2, &b).unwrap();
+            let (x_fresh, _) = spec.build(params(1e-10)).solve(&a2, &b).unwrap();
+            prop_assert_eq!(bits(&x_kept), bits(&x_fresh), "{}", spec);
+            prop_assert_eq!(kept.reuse(), ReuseStats { setups: 2, reused: 1 }, "{}", spec);
+            prop_assert_eq!(kept.fresh().reuse(), ReuseStats::default());
+        }
+    }
+
+    /// The fallback is invisible while its primary converges, and answers when it cannot.
+    #[test]
+    fn with_fallback_answers_as_its_primary_or_marks_the_lu((a, b) in system(false)) {
+        let spec = SolverSpec::BICGSTAB_ILU0;
+        let mut f = WithFallback::new(spec.build(params(1e-10)));
+        let (x1, i1) = f.solve(&a, &b).unwrap();
+        let (x2, _) = spec.build(params(1e-10)).solve(&a, &b).unwrap();
+        prop_assert_eq!(bits(&x1), bits(&x2));
+        prop_assert!(!i1.fallback);
+        // Below round-off the iteration seldom converges: then the LU answers, and says so.
+        let mut g = WithFallback::new(spec.build(Params { tol: 1e-17, max_iter: 200, ..Params::default() }));
+        let (x3, i3) = g.solve(&a, &b).unwrap();
+        if i3.fallback {
+            prop_assert!(i3.solver.ends_with("→ direct (fallback)"), "{}", i3.solver);
+            prop_assert_eq!(g.fallbacks, 1);
+        } else {
+            prop_assert!(i3.residual <= 1e-17 && g.fallbacks == 0);
+        }
+        prop_assert!(relative_residual(&a, &b, &x3) < 1e-12);
+    }
+}
+
+/// Every solver name parses into a [`SolverSpec`] whose name parses back to it.
+#[test]
+fn solver_names_round_trip() {
+    for name in SOLVER_NAMES {
+        let s: SolverSpec = name.parse().unwrap();
+        let again: SolverSpec = s.to_string().parse().unwrap();
+        assert_eq!(s, again, "{name}");
+        assert_eq!(s.build(Params::default()).name(), s.to_string(), "{name}");
+    }
+    for bad in ["cg-ilu0", "bicgstab-mic0", "direct-qr", "qr"] {
+        assert!(matches!(
+            bad.parse::<SolverSpec>(),
+            Err(SolveError::UnknownSolver { .. })
+        ));
     }
 }
 
