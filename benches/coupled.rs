@@ -1,7 +1,7 @@
 //! The coupled surface-tension step at the droplet-collision scale (criterion): the paper's
 //! scene (64³ grid, two cubes, 166k codim-0 and 27.5k skin particles, σ = 0.03 N/m,
 //! Δt = 0.005 s): the MLS operator and control areas on the skin, then the monolithic system
-//! of SPEC §7 (eq. 24) assembled and solved with BiCGSTAB-ILU(0). The stage split of the
+//! of paper §7 (eq. 24) assembled and solved with BiCGSTAB-ILU(0). The stage split of the
 //! measured steps is printed.
 //!
 //! `cargo bench --bench coupled`.

@@ -1,6 +1,6 @@
 //! Assembly of the codim-1 MLS Laplacian on sphere points (criterion), at 1 and 2 threads.
 //!
-//! `cargo bench --bench laplacian`. The 100k case is the closing-note number of the MLS issue.
+//! `cargo bench --bench laplacian`.
 
 use codim::mls::{Cloud, CodimOperator, LocalOperatorExt, OperatorConfig, Quadratic, Quartic};
 use codim::neighbors::SearchKind;

@@ -2,7 +2,7 @@
 //! convection–diffusion matrix (64³), tol 1e-9, rhs = ones (criterion).
 //!
 //! `cargo bench --bench solvers`. Setup (preconditioner/factorisation) is included in each
-//! measured solve, as in the targets.
+//! measured solve.
 
 use codim::solver::{by_name, gallery, CsrMatrix, LinearOperator, LinearSolverExt, Params};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};

@@ -24,13 +24,13 @@ impl GridTransfer for StencilPic {
         for a in 0..3 {
             grid.u[a].iter_mut().for_each(|v| *v = 0.0);
             grid.mass[a].iter_mut().for_each(|v| *v = 0.0);
-            for p in 0..x.len() {
-                let Some(st) = grid.stencil(a, &x[p]) else {
+            for ((xp, up), mp) in x.iter().zip(u).zip(m) {
+                let Some(st) = grid.stencil(a, xp) else {
                     continue;
                 };
                 for s in 0..8 {
-                    grid.mass[a][st.idx[s]] += st.w[s] * m[p];
-                    grid.u[a][st.idx[s]] += st.w[s] * m[p] * u[p][a];
+                    grid.mass[a][st.idx[s]] += st.w[s] * mp;
+                    grid.u[a][st.idx[s]] += st.w[s] * mp * up[a];
                 }
             }
             for (v, &mf) in grid.u[a].iter_mut().zip(&grid.mass[a]) {
@@ -199,9 +199,9 @@ impl Force for AirDrag {
         lbar: &mut Vec<(usize, usize, f64)>,
     ) -> Result<(), ForceError> {
         let areas = &ctx.tension()?.areas;
-        for i in 0..ctx.subset.len() {
-            if !ctx.subset.fixed[i] {
-                lbar.push((i, i, -self.c * areas[i].surface * ctx.dt));
+        for (i, (a, fixed)) in areas.iter().zip(&ctx.subset.fixed).enumerate() {
+            if !fixed {
+                lbar.push((i, i, -self.c * a.surface * ctx.dt));
             }
         }
         Ok(())

@@ -1,4 +1,4 @@
-//! What surface-tension accuracy costs (DEVELOPERS.md demand 1, issue 6 item 6): the
+//! What surface-tension accuracy costs: the
 //! Rayleigh oscillation of a droplet (R = 0.0128 m, σ = 0.03 N/m, ε = 0.05, zero gravity;
 //! exact period 0.587 s) against resolution, time step, solver tolerance and transfer —
 //! period error, amplitude lost per period and volume drift beside wall time per step — and

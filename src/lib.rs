@@ -3,8 +3,10 @@
 //! Codimensional surface-tension flow with moving-least-squares particles: volumes, sheets,
 //! filaments and droplets in one simulation (Wang et al. 2020, ACM TOG 39(4) 42).
 //!
-//! The crate is built from small, swappable parts; see `docs/architecture.md` for the map from
-//! the SPEC's sections to modules. Policy on errors (after sprs's guidelines): a violated
+//! The crate is built from small, swappable parts, and a time step is a pipeline of stages
+//! they plug into ([`step`], [`sim::Simulation::builder`]); see `docs/architecture.md` for the
+//! layers and the map from the paper's sections to modules, and `docs/extending.md` for adding
+//! a part of one's own. Policy on errors (after sprs's guidelines): a violated
 //! programming contract (mismatched slice lengths inside the crate) panics; anything that can
 //! come from user input or a numerical failure returns a typed error.
 
@@ -32,3 +34,8 @@ pub mod step;
 pub mod transitions;
 pub mod validate;
 pub mod viz;
+
+// The README's code compiles (and runs where it is not marked `no_run`) as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -1,4 +1,4 @@
-//! Particle storage as a struct of arrays, with a codimension per particle (SPEC §1).
+//! Particle storage as a struct of arrays, with a codimension per particle (paper §3).
 //!
 //! Every particle carries position `x` (m), velocity `u` (m/s), mass `m` (kg), radius `r` (m),
 //! control area `S` (m², codim 1 and 2 only; 0 elsewhere) and its codimension `C`.
@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Codimension of a particle: the dimension of space (3) minus the dimension of the manifold
-/// it samples (SPEC §1).
+/// it samples (paper §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[repr(u8)]
 pub enum Codim {

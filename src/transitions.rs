@@ -1,8 +1,8 @@
-//! Codimension transitions between a volume and its skin (SPEC §8, paper §8 and Fig. 13):
+//! Codimension transitions between a volume and its skin (paper §8 and Fig. 13):
 //! the two rules that keep a volume's codim-1 skin on its surface.
 //!
 //! Two opposite spherical cones of radius `h` at a particle, along `±b3` of its weighted-PCA
-//! frame (SPEC §2; for a particle on a surface `b3` is the normal):
+//! frame (paper App. A; for a particle on a surface `b3` is the normal):
 //! - **0 → 1**, cones of half-angle π/3: exactly one cone holds codim-0 or codim-1 particles
 //!   (rule (a)): the particle is exposed, e.g. where the skin has opened, and becomes skin;
 //! - **1 → 0**, cones of half-angle π/4: both cones hold codim-0 particles: the skin particle
@@ -16,10 +16,10 @@
 //! grows a skin against the wall (measured: a droplet landing on a plane at 16 cells across
 //! turned 850 volume particles per step into skin, and the coupled solve of the skin squeezed
 //! between volume and wall fell back to the direct LU for 14 s in one step). The paper is
-//! silent on solids here (SPEC §8).
+//! silent on solids here (paper §8).
 //!
 //! Masses need no change: a volume particle and a skin particle both carry `ρ s³`
-//! (SPEC §10). Only codim-0 particles next to a cell without codim-0 particles (the surface
+//! (paper App. E–F). Only codim-0 particles next to a cell without codim-0 particles (the surface
 //! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
 
 use crate::grid::projection::SolidPhi;
@@ -79,39 +79,22 @@ fn cones(
     (up, down)
 }
 
-/// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
-/// volume and skin particles of `p` (films, `thickness > 0`, and fixed particles are left
-/// alone). Both rules look at the state before either is applied. `grid` gives the cells for
-/// the surface-band test; `solid` the solids' signed distance (m, > 0 outside), which count as
-/// filled. New skin particles get the outward normal; buried ones lose theirs.
-pub fn volume_transitions(
-    p: &mut Particles,
-    h: f64,
-    grid: &Lattice,
-    solid: Option<SolidPhi<'_>>,
-) -> TransitionReport {
+/// The particles the rules test: skin particles, and volume particles in the surface band
+/// (next to a cell without codim-0 particles, or at the grid's edge).
+fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
     let n = grid.n;
-    let cell_of = |x: &Vector3<f64>| -> Option<[usize; 3]> {
-        let s = (x - grid.origin) / grid.dx;
-        let mut c = [0usize; 3];
-        for a in 0..3 {
-            if !(s[a] >= 0.0) || s[a] as usize >= n[a] {
-                return None;
-            }
-            c[a] = s[a] as usize;
-        }
-        Some(c)
-    };
-    let mut occupied = vec![false; n[0] * n[1] * n[2]];
+    let mut occupied = vec![false; grid.cells()];
     for (x, c) in p.x.iter().zip(&p.codim) {
         if *c == Codim::Volume {
-            if let Some(q) = cell_of(x) {
+            if let Some(q) = grid.cell_of(x) {
                 occupied[grid.cell_index(q[0], q[1], q[2])] = true;
             }
         }
     }
     let near_empty = |x: &Vector3<f64>| -> bool {
-        let Some(q) = cell_of(x) else { return true };
+        let Some(q) = grid.cell_of(x) else {
+            return true;
+        };
         for dk in -1i64..=1 {
             for dj in -1i64..=1 {
                 for di in -1i64..=1 {
@@ -130,9 +113,64 @@ pub fn volume_transitions(
     let member = |i: usize| {
         !p.fixed[i] && p.thickness[i] == 0.0 && matches!(p.codim[i], Codim::Volume | Codim::Sheet)
     };
-    let candidates: Vec<usize> = (0..p.len())
+    (0..p.len())
         .filter(|&i| member(i) && (p.codim[i] == Codim::Sheet || near_empty(&p.x[i])))
-        .collect();
+        .collect()
+}
+
+/// The rule for particle `i` with volume/skin neighbours `nb` within `h`: its new codim and
+/// normal, or `None` if it stays.
+fn rule(
+    p: &Particles,
+    i: usize,
+    nb: &[usize],
+    h: f64,
+    solid: Option<SolidPhi<'_>>,
+) -> Option<(usize, Codim, Vector3<f64>)> {
+    let frame = pca_frame(&p.x[i], &p.x, nb, h);
+    let b3: Vector3<f64> = frame.axes.column(2).into();
+    match p.codim[i] {
+        Codim::Volume => {
+            let (up, down) = cones(
+                p,
+                i,
+                nb,
+                &b3,
+                std::f64::consts::FRAC_PI_3,
+                |c| matches!(c, Codim::Volume | Codim::Sheet),
+                solid,
+                h,
+            );
+            (up != down).then(|| (i, Codim::Sheet, if up { -b3 } else { b3 }))
+        }
+        _ => {
+            let (up, down) = cones(
+                p,
+                i,
+                nb,
+                &b3,
+                std::f64::consts::FRAC_PI_4,
+                |c| c == Codim::Volume,
+                solid,
+                h,
+            );
+            (up && down).then(|| (i, Codim::Volume, Vector3::zeros()))
+        }
+    }
+}
+
+/// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
+/// volume and skin particles of `p` (films, `thickness > 0`, and fixed particles are left
+/// alone). Both rules look at the state before either is applied. `grid` gives the cells for
+/// the surface-band test; `solid` the solids' signed distance (m, > 0 outside), which count as
+/// filled. New skin particles get the outward normal; buried ones lose theirs.
+pub fn volume_transitions(
+    p: &mut Particles,
+    h: f64,
+    grid: &Lattice,
+    solid: Option<SolidPhi<'_>>,
+) -> TransitionReport {
+    let candidates = candidates(p, grid);
     if candidates.is_empty() {
         return TransitionReport::default();
     }
@@ -144,36 +182,7 @@ pub fn volume_transitions(
             nb.clear();
             search.within(&pr.x[i], h, nb);
             nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
-            let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
-            let b3: Vector3<f64> = frame.axes.column(2).into();
-            match pr.codim[i] {
-                Codim::Volume => {
-                    let (up, down) = cones(
-                        pr,
-                        i,
-                        nb,
-                        &b3,
-                        std::f64::consts::FRAC_PI_3,
-                        |c| matches!(c, Codim::Volume | Codim::Sheet),
-                        solid,
-                        h,
-                    );
-                    (up != down).then(|| (i, Codim::Sheet, if up { -b3 } else { b3 }))
-                }
-                _ => {
-                    let (up, down) = cones(
-                        pr,
-                        i,
-                        nb,
-                        &b3,
-                        std::f64::consts::FRAC_PI_4,
-                        |c| c == Codim::Volume,
-                        solid,
-                        h,
-                    );
-                    (up && down).then(|| (i, Codim::Volume, Vector3::zeros()))
-                }
-            }
+            rule(pr, i, nb, h, solid)
         })
         .flatten()
         .collect();

@@ -23,7 +23,7 @@ pub struct RunArgs {
     resume: bool,
     /// Write the codim-1/2 linear system of step STEP (1-based) as MatrixMarket into
     /// OUT/system-STEP/ (matrix.mtx, rhs.mtx, solution.mtx, layout.json): the coupled system
-    /// of SPEC §7 eq. 24, or the film-only matrix with one right-hand side per component.
+    /// of paper §7 eq. 24, or the film-only matrix with one right-hand side per component.
     #[arg(long, value_name = "STEP")]
     dump_system: Option<u64>,
 }

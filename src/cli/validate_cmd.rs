@@ -14,7 +14,7 @@ pub struct ValidateArgs {
 
 #[derive(Subcommand)]
 enum Which {
-    /// Diffusion of cos φ on the unit sphere (SPEC §11), against e^{−2t} cos φ.
+    /// Diffusion of cos φ on the unit sphere (paper §10.1), against e^{−2t} cos φ.
     SphereDiffusion(SphereArgs),
     /// A droplet at rest in zero gravity: interior pressure against 2σ/R, spurious speed.
     YoungLaplace(DropletArgs),
@@ -297,221 +297,230 @@ fn plot_on_plane(png: &std::path::Path, all: &[droplet::OnPlane]) -> Result<()> 
 
 pub fn run(a: ValidateArgs) -> Result<()> {
     match a.which {
-        Which::DropletOnPlane(a) => {
-            let mut all = Vec::new();
-            let mut pr = Progress::new(a.stats.as_deref())?;
-            for &mu in &a.viscosity {
-                all.push(droplet::on_plane_observed(
-                    mu,
-                    a.resolution,
-                    a.duration,
-                    &mut |st, n| pr.step(st, n),
-                )?);
-            }
-            pr.finish()?;
-            if let Some(png) = &a.plot {
-                plot_on_plane(png, &all)?;
-            }
-            if a.json {
-                println!("{}", serde_json::to_string_pretty(&all)?);
-            } else {
-                for r in &all {
-                    let last = r.history.last().copied().unwrap_or_default();
-                    println!(
-                        "droplet-on-plane μ = {:.1e} Pa·s: {} cells across, {} particles, {:.3} s/step; at {:.3} s height {:.2} mm, contact spread {:.2} mm; mass change {:.1e}",
-                        r.viscosity, r.resolution, r.particles, r.seconds_per_step, last.0, 1e3 * last.1, 1e3 * last.2, r.mass_change
-                    );
-                    println!(
-                        "  impact {:.3} m/s (We {:.0}, Re {:.1e}); largest spread {:.1} mm against 0.9 We^1/4 R = {:.1} mm (Clanet et al. 2004); 90° puddle height {:.2} mm; {} volume + {} skin particles at the end",
-                        r.impact_speed, r.weber, r.reynolds, 1e3 * r.max_spread, 1e3 * r.spread_reference, 1e3 * r.puddle_height, r.volume_and_skin_end[0], r.volume_and_skin_end[1]
-                    );
-                }
-            }
-            Ok(())
-        }
-        Which::DropletCollision(c) => {
-            let mut pr = Progress::new(c.stats.as_deref())?;
-            let r =
-                droplet::collision_observed(c.resolution, c.duration, &mut |st, n| pr.step(st, n))?;
-            pr.finish()?;
-            if c.json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                println!(
-                    "droplet-collision: {} cells across, {} s, {} particles, {:.3} s per step",
-                    r.resolution, r.duration, r.particles, r.seconds_per_step
-                );
-                println!("  mass change {:.3e} (relative)", r.mass_change);
-                println!("  pieces at the end: {}", r.pieces);
-                println!(
-                    "  end shape: second-moment anisotropy {:.2}%, skin radius spread {:.2}%",
-                    100.0 * r.anisotropy,
-                    100.0 * r.skin_radius_spread
-                );
-                println!(
-                    "  within 2% of a sphere (skin radius spread ≤ 2%): {}",
-                    if r.skin_radius_spread <= 0.02 {
-                        "yes"
-                    } else {
-                        "no"
-                    }
-                );
-                match r.mean_anisotropy_last_period {
-                    Some(a) => println!(
-                        "  anisotropy of the second moment averaged over the last {:.3} s (the merged drop's Rayleigh period): {:.2}%",
-                        r.merged_period,
-                        100.0 * a
-                    ),
-                    None => println!(
-                        "  (run shorter than the merged drop's Rayleigh period {:.3} s: no averaged shape)",
-                        r.merged_period
-                    ),
-                }
-                for (t, a, s) in &r.history {
-                    println!(
-                        "    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%",
-                        100.0 * a,
-                        100.0 * s
-                    );
-                }
-            }
-            Ok(())
-        }
-        Which::YoungLaplace(d) => {
-            let mut pr = Progress::new(d.stats.as_deref())?;
-            let r = droplet::young_laplace_observed(&d.params(0.15), &mut |st, n| pr.step(st, n))?;
-            pr.finish()?;
-            if d.json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                println!(
-                    "young-laplace: R = {} m, σ = {} N/m, {} cells across, sampling {}, Δt = {} s, {} steps, {} particles",
-                    r.params.radius, r.params.sigma, r.params.resolution, r.params.sampling, r.params.dt, r.steps, r.particles
-                );
-                println!(
-                    "  pressure inside {:.4} Pa, 2σ/R = {:.4} Pa, error {:+.2}%",
-                    r.measured_pa,
-                    r.expected_pa,
-                    100.0 * r.relative_error
-                );
-                println!(
-                    "  largest spurious speed {:.3e} m/s over the run, {:.3e} m/s at the end",
-                    r.max_spurious_speed, r.final_max_speed
-                );
-                println!("  {:.3} s per step", r.seconds_per_step);
-            }
-            Ok(())
-        }
-        Which::RayleighOscillation(d) => {
-            let mut pr = Progress::new(d.stats.as_deref())?;
-            let r = droplet::rayleigh_observed(&d.params(1.8), &mut |st, n| pr.step(st, n))?;
-            pr.finish()?;
-            if let Some(png) = &d.plot {
-                let d0 = r.signal.first().map_or(0.0, |s| s.1);
-                let w = std::f64::consts::TAU / r.expected_period;
-                let exact: Vec<(f64, f64)> = r
-                    .signal
-                    .iter()
-                    .map(|&(t, _)| (t, d0 * (w * t).cos()))
-                    .collect();
-                codim::viz::plot::plot_lines(
-                    png,
-                    &format!(
-                        "Rayleigh l = 2 oscillation: {} cells across, sampling {}, dt {} s",
-                        r.params.resolution, r.params.sampling, r.params.dt
-                    ),
-                    "time (s)",
-                    "d = <x²> − (<y²> + <z²>)/2 (m²)",
-                    &[
-                        (
-                            "simulated",
-                            r.signal.clone(),
-                            codim::viz::plot::RGBColor(200, 60, 40),
-                        ),
-                        (
-                            "undamped, exact period 2π/√(8σ/ρR³)",
-                            exact,
-                            codim::viz::plot::RGBColor(40, 90, 200),
-                        ),
-                    ],
-                )
-                .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
-            }
-            if d.json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                let p = &r.params;
-                println!(
-                    "rayleigh-oscillation: R = {} m, σ = {} N/m, ε = {}, {} cells across, sampling {}, Δt = {} s, {} particles",
-                    p.radius, p.sigma, p.epsilon, p.resolution, p.sampling, p.dt, r.particles
-                );
-                match (r.measured_period, r.relative_error) {
-                    (Some(t), Some(e)) => println!(
-                        "  period {:.4} s, exact {:.4} s, error {:+.2}%",
-                        t,
-                        r.expected_period,
-                        100.0 * e
-                    ),
-                    _ => println!(
-                        "  no full period seen in {} s (exact period {:.4} s): run longer",
-                        p.duration, r.expected_period
-                    ),
-                }
-                if let Some(l) = r.amplitude_loss_per_period {
-                    println!("  amplitude lost per period {:.1}%", 100.0 * l);
-                }
-                println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
-                println!("  {:.3} s per step", r.seconds_per_step);
-            }
-            Ok(())
-        }
-        Which::SphereDiffusion(s) => {
-            let p = sphere_diffusion::Params {
-                particles: s.particles,
-                h: s.h,
-                dt: s.dt,
-                t_end: s.t_end,
-                basis: s.basis,
-                weight: s.weight,
-                metric: s.metric,
-                refine: s.refine,
-                integrator: s.integrator,
-                skip_stability_check: s.skip_stability_check,
-            };
-            let r = sphere_diffusion::run(&p)?;
-            if s.json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                println!("sphere diffusion: N = {}, h = {}, dt = {}, t = {}, {} steps, {:.1} neighbours/particle",
-                    p.particles, p.h, p.dt, p.t_end, r.steps, r.mean_neighbors);
-                println!(
-                    "  basis {:?}, weight {:?}, metric {:?}, refine {}, integrator {:?}",
-                    p.basis, p.weight, p.metric, p.refine, p.integrator
-                );
-                println!("  {:<10} {:>12} {:>12}", "error", "max", "L1 (mean)");
-                for (n, e) in [
-                    ("total", r.total),
-                    ("spatial", r.spatial),
-                    ("temporal", r.temporal),
-                ] {
-                    println!("  {:<10} {:>12.3e} {:>12.3e}", n, e.max, e.l1);
-                }
-                if let Some(g) = r.growth {
-                    println!("  step-map growth estimate {g:.6} (stable if <= 1)");
-                }
-                println!("  fits: {:?}", r.fits);
-                println!(
-                    "  wall time: operator build {:.3} s, stepping {:.3} s",
-                    r.build_seconds, r.step_seconds
-                );
-                if r.solver_iterations > 0 {
-                    println!(
-                        "  implicit solves: {} BiCGSTAB iterations in all",
-                        r.solver_iterations
-                    );
-                }
-            }
-            Ok(())
+        Which::DropletOnPlane(a) => on_plane(a),
+        Which::DropletCollision(c) => collision(c),
+        Which::YoungLaplace(d) => young_laplace(d),
+        Which::RayleighOscillation(d) => rayleigh(d),
+        Which::SphereDiffusion(s) => sphere(s),
+    }
+}
+
+fn on_plane(a: PlaneArgs) -> Result<()> {
+    let mut all = Vec::new();
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    for &mu in &a.viscosity {
+        all.push(droplet::on_plane_observed(
+            mu,
+            a.resolution,
+            a.duration,
+            &mut |st, n| pr.step(st, n),
+        )?);
+    }
+    pr.finish()?;
+    if let Some(png) = &a.plot {
+        plot_on_plane(png, &all)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&all)?);
+    } else {
+        for r in &all {
+            let last = r.history.last().copied().unwrap_or_default();
+            println!(
+                "droplet-on-plane μ = {:.1e} Pa·s: {} cells across, {} particles, {:.3} s/step; at {:.3} s height {:.2} mm, contact spread {:.2} mm; mass change {:.1e}",
+                r.viscosity, r.resolution, r.particles, r.seconds_per_step, last.0, 1e3 * last.1, 1e3 * last.2, r.mass_change
+            );
+            println!(
+                "  impact {:.3} m/s (We {:.0}, Re {:.1e}); largest spread {:.1} mm against 0.9 We^1/4 R = {:.1} mm (Clanet et al. 2004); 90° puddle height {:.2} mm; {} volume + {} skin particles at the end",
+                r.impact_speed, r.weber, r.reynolds, 1e3 * r.max_spread, 1e3 * r.spread_reference, 1e3 * r.puddle_height, r.volume_and_skin_end[0], r.volume_and_skin_end[1]
+            );
         }
     }
+    Ok(())
+}
+
+fn collision(c: CollisionArgs) -> Result<()> {
+    let mut pr = Progress::new(c.stats.as_deref())?;
+    let r = droplet::collision_observed(c.resolution, c.duration, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if c.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "droplet-collision: {} cells across, {} s, {} particles, {:.3} s per step",
+            r.resolution, r.duration, r.particles, r.seconds_per_step
+        );
+        println!("  mass change {:.3e} (relative)", r.mass_change);
+        println!("  pieces at the end: {}", r.pieces);
+        println!(
+            "  end shape: second-moment anisotropy {:.2}%, skin radius spread {:.2}%",
+            100.0 * r.anisotropy,
+            100.0 * r.skin_radius_spread
+        );
+        println!(
+            "  within 2% of a sphere (skin radius spread ≤ 2%): {}",
+            if r.skin_radius_spread <= 0.02 {
+                "yes"
+            } else {
+                "no"
+            }
+        );
+        match r.mean_anisotropy_last_period {
+            Some(a) => println!(
+                "  anisotropy of the second moment averaged over the last {:.3} s (the merged drop's Rayleigh period): {:.2}%",
+                r.merged_period,
+                100.0 * a
+            ),
+            None => println!(
+                "  (run shorter than the merged drop's Rayleigh period {:.3} s: no averaged shape)",
+                r.merged_period
+            ),
+        }
+        for (t, a, s) in &r.history {
+            println!(
+                "    t {t:.3} s: anisotropy {:.2}%, skin spread {:.2}%",
+                100.0 * a,
+                100.0 * s
+            );
+        }
+    }
+    Ok(())
+}
+
+fn young_laplace(d: DropletArgs) -> Result<()> {
+    let mut pr = Progress::new(d.stats.as_deref())?;
+    let r = droplet::young_laplace_observed(&d.params(0.15), &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if d.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "young-laplace: R = {} m, σ = {} N/m, {} cells across, sampling {}, Δt = {} s, {} steps, {} particles",
+            r.params.radius, r.params.sigma, r.params.resolution, r.params.sampling, r.params.dt, r.steps, r.particles
+        );
+        println!(
+            "  pressure inside {:.4} Pa, 2σ/R = {:.4} Pa, error {:+.2}%",
+            r.measured_pa,
+            r.expected_pa,
+            100.0 * r.relative_error
+        );
+        println!(
+            "  largest spurious speed {:.3e} m/s over the run, {:.3e} m/s at the end",
+            r.max_spurious_speed, r.final_max_speed
+        );
+        println!("  {:.3} s per step", r.seconds_per_step);
+    }
+    Ok(())
+}
+
+fn rayleigh(d: DropletArgs) -> Result<()> {
+    let mut pr = Progress::new(d.stats.as_deref())?;
+    let r = droplet::rayleigh_observed(&d.params(1.8), &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if let Some(png) = &d.plot {
+        let d0 = r.signal.first().map_or(0.0, |s| s.1);
+        let w = std::f64::consts::TAU / r.expected_period;
+        let exact: Vec<(f64, f64)> = r
+            .signal
+            .iter()
+            .map(|&(t, _)| (t, d0 * (w * t).cos()))
+            .collect();
+        codim::viz::plot::plot_lines(
+            png,
+            &format!(
+                "Rayleigh l = 2 oscillation: {} cells across, sampling {}, dt {} s",
+                r.params.resolution, r.params.sampling, r.params.dt
+            ),
+            "time (s)",
+            "d = <x²> − (<y²> + <z²>)/2 (m²)",
+            &[
+                (
+                    "simulated",
+                    r.signal.clone(),
+                    codim::viz::plot::RGBColor(200, 60, 40),
+                ),
+                (
+                    "undamped, exact period 2π/√(8σ/ρR³)",
+                    exact,
+                    codim::viz::plot::RGBColor(40, 90, 200),
+                ),
+            ],
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+    }
+    if d.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        let p = &r.params;
+        println!(
+            "rayleigh-oscillation: R = {} m, σ = {} N/m, ε = {}, {} cells across, sampling {}, Δt = {} s, {} particles",
+            p.radius, p.sigma, p.epsilon, p.resolution, p.sampling, p.dt, r.particles
+        );
+        match (r.measured_period, r.relative_error) {
+            (Some(t), Some(e)) => println!(
+                "  period {:.4} s, exact {:.4} s, error {:+.2}%",
+                t,
+                r.expected_period,
+                100.0 * e
+            ),
+            _ => println!(
+                "  no full period seen in {} s (exact period {:.4} s): run longer",
+                p.duration, r.expected_period
+            ),
+        }
+        if let Some(l) = r.amplitude_loss_per_period {
+            println!("  amplitude lost per period {:.1}%", 100.0 * l);
+        }
+        println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
+        println!("  {:.3} s per step", r.seconds_per_step);
+    }
+    Ok(())
+}
+
+fn sphere(s: SphereArgs) -> Result<()> {
+    let p = sphere_diffusion::Params {
+        particles: s.particles,
+        h: s.h,
+        dt: s.dt,
+        t_end: s.t_end,
+        basis: s.basis,
+        weight: s.weight,
+        metric: s.metric,
+        refine: s.refine,
+        integrator: s.integrator,
+        skip_stability_check: s.skip_stability_check,
+    };
+    let r = sphere_diffusion::run(&p)?;
+    if s.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!("sphere diffusion: N = {}, h = {}, dt = {}, t = {}, {} steps, {:.1} neighbours/particle",
+            p.particles, p.h, p.dt, p.t_end, r.steps, r.mean_neighbors);
+        println!(
+            "  basis {:?}, weight {:?}, metric {:?}, refine {}, integrator {:?}",
+            p.basis, p.weight, p.metric, p.refine, p.integrator
+        );
+        println!("  {:<10} {:>12} {:>12}", "error", "max", "L1 (mean)");
+        for (n, e) in [
+            ("total", r.total),
+            ("spatial", r.spatial),
+            ("temporal", r.temporal),
+        ] {
+            println!("  {:<10} {:>12.3e} {:>12.3e}", n, e.max, e.l1);
+        }
+        if let Some(g) = r.growth {
+            println!("  step-map growth estimate {g:.6} (stable if <= 1)");
+        }
+        println!("  fits: {:?}", r.fits);
+        println!(
+            "  wall time: operator build {:.3} s, stepping {:.3} s",
+            r.build_seconds, r.step_seconds
+        );
+        if r.solver_iterations > 0 {
+            println!(
+                "  implicit solves: {} BiCGSTAB iterations in all",
+                r.solver_iterations
+            );
+        }
+    }
+    Ok(())
 }

@@ -1,7 +1,7 @@
-//! Control areas (paper App. D, SPEC §6), in m².
+//! Control areas (paper App. D, §6), in m².
 //!
 //! - **Codim 1**: a local Voronoi area. The neighbours within `h` are projected onto the
-//!   particle's tangent plane (weighted-PCA frame, SPEC §2), and the particle's Voronoi cell
+//!   particle's tangent plane (weighted-PCA frame, paper App. A), and the particle's Voronoi cell
 //!   among them is cut from a square of side `2h` by the bisector of each neighbour; `S` is
 //!   that polygon's area; the square's half-side is the mean distance to the four nearest
 //!   neighbours (at most `h`, see [`voronoi_bound`]), so an open edge's cell stays the size of

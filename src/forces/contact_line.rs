@@ -4,7 +4,7 @@
 //! `σ ∫ ∇²x dA` over the patch: inside a skin the MLS Laplacian carries all of it, but where
 //! the liquid's surface ends (a skin ending on a wall: a drop's contact line, its spreading
 //! lamella's rim) the boundary term, a line force `σ` per unit length pulling the edge back
-//! into the skin, has no smooth part for a one-sided fit to see. SPEC §6 puts it on codim-2
+//! into the skin, has no smooth part for a one-sided fit to see. paper §6 puts it on codim-2
 //! rim particles (`2σ l_p`, two sides); a volume's skin has one side, so `σ l_p`. Only edges
 //! near a solid get it: elsewhere a gap in a volume's skin is a sampling hole over liquid that
 //! the 0 → 1 rule refills, not an end of the surface, and pulling its edge back would widen
@@ -12,7 +12,7 @@
 //! by 2.7 points). Measured on the droplet-on-plane scene: without it the lamella spread
 //! faster and further (docs/validation.md).
 //!
-//! The edge test is SPEC §8's 1 → 2 rule: cones of half-angle π/6 along `±b2`, an edge when
+//! The edge test is paper §8's 1 → 2 rule: cones of half-angle π/6 along `±b2`, an edge when
 //! exactly one holds codim-1/2 neighbours (within `h`, the stencil's). `b2` is the tangent-plane
 //! direction of the neighbours' mean offset `ĉ` (for a half-disc of neighbours the PCA `b2`,
 //! with its sign: into the skin). A wall does not fill a cone here: a skin that ends on a wall

@@ -1,4 +1,4 @@
-//! Free-surface pressure projection on the MAC grid (SPEC §5 step 7 without the coupling),
+//! Free-surface pressure projection on the MAC grid (paper Alg. 1 step 7 without the coupling),
 //! with solid walls as fractional face openings (cut cells, in the style of Batty et al. 2007).
 //!
 //! Unknowns are `p̄ = Δt p / ρ` (m²/s) in fluid cells; air cells hold `p̄ = 0` (free surface).
@@ -12,7 +12,7 @@
 //! signed distance `φ` (> 0 outside) at the face's four corners ([`square_fraction_inside`],
 //! exact for planar solids, as in Batty et al. 2007). A cell whose centre is inside the solid
 //! but which is joined to fluid through an open face holds a pressure unknown (the liquid is
-//! extrapolated into the solid); a cell with no open face is solid. Designed so the coupling of SPEC §7 can add
+//! extrapolated into the solid); a cell with no open face is solid. Designed so the coupling of paper §7 can add
 //! constraint faces and impulse unknowns as extra rows and columns of the same system.
 
 use super::mac::MacGrid;

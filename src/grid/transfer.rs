@@ -1,4 +1,4 @@
-//! Particle↔grid transfers on the MAC grid (SPEC §5 steps 5 and 8): PIC, FLIP with a PIC
+//! Particle↔grid transfers on the MAC grid (paper Alg. 1 steps 5 and 8): PIC, FLIP with a PIC
 //! blend, and APIC (Jiang et al. 2015) with one affine vector per velocity component.
 //!
 //! Particle→grid: `m_f = Σ_p w_fp m_p`, `m_f u_f = Σ_p w_fp m_p (u_{p,a} + c_{p,a}·(x_f − x_p))`

@@ -1,4 +1,4 @@
-//! Implicit, component-decoupled grid viscosity (SPEC §6 for codim 0, paper eq. 13 on the
+//! Implicit, component-decoupled grid viscosity (paper §6 for codim 0, paper eq. 13 on the
 //! grid): `(I − ν Δt ∇²) u** = u*` for each velocity component on its faces.
 //!
 //! Unknowns are the open faces (`θ > 0`) next to a fluid cell. Boundary conditions, documented

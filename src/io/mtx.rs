@@ -65,6 +65,75 @@ pub fn read(path: &Path) -> Result<MtxData, MtxError> {
     read_from(BufReader::new(f), &p)
 }
 
+/// What the banner line says.
+struct Banner {
+    coordinate: bool,
+    pattern: bool,
+    sym: Symmetry,
+}
+
+/// Parse `%%MatrixMarket matrix FORMAT FIELD [SYMMETRY]`.
+fn banner(line: &str) -> Result<Banner, String> {
+    let toks: Vec<String> = line
+        .split_whitespace()
+        .map(|t| t.to_ascii_lowercase())
+        .collect();
+    if toks.len() < 4 || toks[0] != "%%matrixmarket" || toks[1] != "matrix" {
+        return Err(
+            "not a MatrixMarket file: the first line must start with `%%MatrixMarket matrix`"
+                .into(),
+        );
+    }
+    let coordinate = match toks[2].as_str() {
+        "coordinate" => true,
+        "array" => false,
+        f => {
+            return Err(format!(
+                "unsupported format `{f}` (use coordinate or array)"
+            ))
+        }
+    };
+    let field = toks[3].as_str();
+    if !matches!(field, "real" | "integer" | "pattern" | "double") {
+        return Err(format!(
+            "unsupported field `{field}` (real, integer or pattern)"
+        ));
+    }
+    let sym = match toks.get(4).map(String::as_str).unwrap_or("general") {
+        "general" => Symmetry::General,
+        "symmetric" => Symmetry::Symmetric,
+        "skew-symmetric" => Symmetry::SkewSymmetric,
+        s => return Err(format!("unsupported symmetry `{s}`")),
+    };
+    Ok(Banner {
+        coordinate,
+        pattern: field == "pattern",
+        sym,
+    })
+}
+
+/// The non-comment, non-empty lines after the banner, with their 1-based numbers.
+struct Lines<'a> {
+    body: Box<dyn Iterator<Item = std::io::Result<(usize, String)>> + 'a>,
+    name: &'a str,
+}
+
+impl Lines<'_> {
+    fn next(&mut self) -> Result<Option<(usize, String)>, MtxError> {
+        self.body.next().transpose().map_err(|e| MtxError::Io {
+            path: self.name.to_string(),
+            source: e,
+        })
+    }
+    fn err(&self, line: usize, msg: String) -> MtxError {
+        MtxError::Parse {
+            path: self.name.to_string(),
+            line,
+            msg,
+        }
+    }
+}
+
 /// Read MatrixMarket from a reader; `name` is used in messages.
 ///
 /// # Errors
@@ -76,58 +145,25 @@ pub fn read_from<R: BufRead>(r: R, name: &str) -> Result<MtxData, MtxError> {
         msg,
     };
     let mut lines = r.lines().enumerate();
-    let (_, banner) = lines.next().ok_or_else(|| perr(1, "empty file".into()))?;
-    let banner = banner.map_err(|e| MtxError::Io {
+    let (_, first) = lines.next().ok_or_else(|| perr(1, "empty file".into()))?;
+    let first = first.map_err(|e| MtxError::Io {
         path: name.to_string(),
         source: e,
     })?;
-    let toks: Vec<String> = banner
-        .split_whitespace()
-        .map(|t| t.to_ascii_lowercase())
-        .collect();
-    if toks.len() < 4 || toks[0] != "%%matrixmarket" || toks[1] != "matrix" {
-        return Err(perr(
-            1,
-            "not a MatrixMarket file: the first line must start with `%%MatrixMarket matrix`"
-                .into(),
-        ));
-    }
-    let coordinate = match toks[2].as_str() {
-        "coordinate" => true,
-        "array" => false,
-        f => {
-            return Err(perr(
-                1,
-                format!("unsupported format `{f}` (use coordinate or array)"),
-            ))
-        }
+    let b = banner(&first).map_err(|m| perr(1, m))?;
+    let mut body = Lines {
+        body: Box::new(lines.filter_map(|(i, l)| match l {
+            Ok(l) => {
+                let t = l.trim().to_string();
+                (!t.is_empty() && !t.starts_with('%')).then_some(Ok((i + 1, t)))
+            }
+            Err(e) => Some(Err(e)),
+        })),
+        name,
     };
-    let field = toks[3].as_str();
-    if !matches!(field, "real" | "integer" | "pattern" | "double") {
-        return Err(perr(
-            1,
-            format!("unsupported field `{field}` (real, integer or pattern)"),
-        ));
-    }
-    let pattern = field == "pattern";
-    let sym = match toks.get(4).map(String::as_str).unwrap_or("general") {
-        "general" => Symmetry::General,
-        "symmetric" => Symmetry::Symmetric,
-        "skew-symmetric" => Symmetry::SkewSymmetric,
-        s => return Err(perr(1, format!("unsupported symmetry `{s}`"))),
-    };
-    // Size line (after comments).
-    let mut body = lines.filter_map(|(i, l)| match l {
-        Ok(l) => {
-            let t = l.trim().to_string();
-            (!t.is_empty() && !t.starts_with('%')).then_some(Ok((i + 1, t)))
-        }
-        Err(e) => Some(Err(e)),
-    });
-    let next = |body: &mut dyn Iterator<Item = std::io::Result<(usize, String)>>| -> Result<Option<(usize, String)>, MtxError> {
-        body.next().transpose().map_err(|e| MtxError::Io { path: name.to_string(), source: e })
-    };
-    let (ln, size) = next(&mut body)?.ok_or_else(|| perr(2, "missing size line".into()))?;
+    let (ln, size) = body
+        .next()?
+        .ok_or_else(|| perr(2, "missing size line".into()))?;
     let dims: Vec<usize> = size
         .split_whitespace()
         .map(|t| {
@@ -135,83 +171,109 @@ pub fn read_from<R: BufRead>(r: R, name: &str) -> Result<MtxData, MtxError> {
                 .map_err(|_| perr(ln, format!("`{t}` is not a size")))
         })
         .collect::<Result<_, _>>()?;
-    if coordinate {
+    if b.coordinate {
         let [rows, cols, nnz] = dims[..] else {
             return Err(perr(
                 ln,
                 "coordinate size line must be `rows cols nnz`".into(),
             ));
         };
-        let mut tri = TriMat::with_capacity(
-            (rows, cols),
-            if sym == Symmetry::General {
-                nnz
-            } else {
-                2 * nnz
-            },
-        );
-        for k in 0..nnz {
-            let (ln, l) = next(&mut body)?
-                .ok_or_else(|| perr(ln, format!("truncated: {k} of {nnz} entries")))?;
-            let mut t = l.split_whitespace();
-            let mut idx = |what: &str, max: usize| -> Result<usize, MtxError> {
-                let s = t
-                    .next()
-                    .ok_or_else(|| perr(ln, format!("missing {what}")))?;
-                let v: usize = s
-                    .parse()
-                    .map_err(|_| perr(ln, format!("`{s}` is not an index")))?;
-                if v == 0 || v > max {
-                    return Err(perr(ln, format!("{what} {v} outside 1..={max}")));
-                }
-                Ok(v - 1)
-            };
-            let i = idx("row", rows)?;
-            let j = idx("column", cols)?;
-            let v = if pattern {
-                1.0
-            } else {
-                let s = t.next().ok_or_else(|| perr(ln, "missing value".into()))?;
-                s.parse::<f64>()
-                    .map_err(|_| perr(ln, format!("`{s}` is not a number")))?
-            };
-            if !v.is_finite() {
-                return Err(perr(ln, format!("non-finite value {v}")));
-            }
-            tri.add_triplet(i, j, v);
-            if i != j {
-                match sym {
-                    Symmetry::Symmetric => tri.add_triplet(j, i, v),
-                    Symmetry::SkewSymmetric => tri.add_triplet(j, i, -v),
-                    Symmetry::General => {}
-                }
-            }
-        }
-        Ok(MtxData::Sparse(tri.to_csr()))
+        read_coordinate(&mut body, &b, ln, rows, cols, nnz)
     } else {
         let [rows, cols] = dims[..] else {
             return Err(perr(ln, "array size line must be `rows cols`".into()));
         };
-        if sym != Symmetry::General {
+        if b.sym != Symmetry::General {
             return Err(perr(1, "only general arrays are supported".into()));
         }
-        let mut values = Vec::with_capacity(rows * cols);
-        for k in 0..rows * cols {
-            let (ln, l) = next(&mut body)?
-                .ok_or_else(|| perr(ln, format!("truncated: {k} of {} values", rows * cols)))?;
-            let v: f64 = l
-                .split_whitespace()
-                .next()
-                .unwrap_or("")
-                .parse()
-                .map_err(|_| perr(ln, format!("`{l}` is not a number")))?;
-            if !v.is_finite() {
-                return Err(perr(ln, format!("non-finite value {v}")));
-            }
-            values.push(v);
-        }
-        Ok(MtxData::Dense { rows, cols, values })
+        read_array(&mut body, ln, rows, cols)
     }
+}
+
+/// `nnz` entries `i j [v]` of a `rows × cols` coordinate matrix (mirrored when symmetric).
+fn read_coordinate(
+    body: &mut Lines<'_>,
+    b: &Banner,
+    size_line: usize,
+    rows: usize,
+    cols: usize,
+    nnz: usize,
+) -> Result<MtxData, MtxError> {
+    let mut tri = TriMat::with_capacity(
+        (rows, cols),
+        if b.sym == Symmetry::General {
+            nnz
+        } else {
+            2 * nnz
+        },
+    );
+    for k in 0..nnz {
+        let (ln, l) = body
+            .next()?
+            .ok_or_else(|| body.err(size_line, format!("truncated: {k} of {nnz} entries")))?;
+        let perr = |msg: String| body.err(ln, msg);
+        let mut t = l.split_whitespace();
+        let mut idx = |what: &str, max: usize| -> Result<usize, MtxError> {
+            let s = t.next().ok_or_else(|| perr(format!("missing {what}")))?;
+            let v: usize = s
+                .parse()
+                .map_err(|_| perr(format!("`{s}` is not an index")))?;
+            if v == 0 || v > max {
+                return Err(perr(format!("{what} {v} outside 1..={max}")));
+            }
+            Ok(v - 1)
+        };
+        let i = idx("row", rows)?;
+        let j = idx("column", cols)?;
+        let v = if b.pattern {
+            1.0
+        } else {
+            let s = t.next().ok_or_else(|| perr("missing value".into()))?;
+            s.parse::<f64>()
+                .map_err(|_| perr(format!("`{s}` is not a number")))?
+        };
+        if !v.is_finite() {
+            return Err(perr(format!("non-finite value {v}")));
+        }
+        tri.add_triplet(i, j, v);
+        if i != j {
+            match b.sym {
+                Symmetry::Symmetric => tri.add_triplet(j, i, v),
+                Symmetry::SkewSymmetric => tri.add_triplet(j, i, -v),
+                Symmetry::General => {}
+            }
+        }
+    }
+    Ok(MtxData::Sparse(tri.to_csr()))
+}
+
+/// The `rows × cols` values of a dense array, column-major.
+fn read_array(
+    body: &mut Lines<'_>,
+    size_line: usize,
+    rows: usize,
+    cols: usize,
+) -> Result<MtxData, MtxError> {
+    let mut values = Vec::with_capacity(rows * cols);
+    for k in 0..rows * cols {
+        let (ln, l) = body.next()?.ok_or_else(|| {
+            body.err(
+                size_line,
+                format!("truncated: {k} of {} values", rows * cols),
+            )
+        })?;
+        let v: f64 = l
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .parse()
+            .map_err(|_| body.err(ln, format!("`{l}` is not a number")))?;
+        if !v.is_finite() {
+            return Err(body.err(ln, format!("non-finite value {v}")));
+        }
+        values.push(v);
+    }
+    Ok(MtxData::Dense { rows, cols, values })
 }
 
 /// Read a matrix file as CSR.

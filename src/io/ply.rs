@@ -154,6 +154,68 @@ pub fn read(path: &Path) -> Result<PointCloud, PlyError> {
 /// # Errors
 /// As [`read`].
 pub fn read_from<R: BufRead>(mut r: R, name: &str) -> Result<PointCloud, PlyError> {
+    let (format, elements, lineno) = read_header(&mut r, name)?;
+    let herr = |line: usize, msg: String| PlyError::Header {
+        path: name.to_string(),
+        line,
+        msg,
+    };
+    let vi = elements.iter().position(|e| e.name == "vertex");
+    let Some(vi) = vi.filter(|&i| elements[i].count > 0) else {
+        return Err(PlyError::Empty {
+            path: name.to_string(),
+        });
+    };
+    let vprops: Vec<(Scalar, String)> = elements[vi]
+        .props
+        .iter()
+        .filter_map(|p| match p {
+            Property::Scalar(t, n) => Some((*t, n.clone())),
+            Property::List(..) => None,
+        })
+        .collect();
+    let col = |n: &str| vprops.iter().position(|(_, m)| m == n);
+    let (Some(ix), Some(iy), Some(iz)) = (col("x"), col("y"), col("z")) else {
+        return Err(herr(
+            lineno,
+            "the vertex element needs properties x, y and z".into(),
+        ));
+    };
+    let body = Body {
+        elements: &elements,
+        vertex: vi,
+        name,
+    };
+    let mut columns = match format {
+        Format::Ascii => body.ascii(&mut r, lineno, vprops.len())?,
+        Format::BinaryLe | Format::BinaryBe => {
+            body.binary(&mut r, format == Format::BinaryLe, vprops.len())?
+        }
+    };
+    let n = elements[vi].count;
+    let positions: Vec<[f64; 3]> = (0..n)
+        .map(|i| [columns[ix][i], columns[iy][i], columns[iz][i]])
+        .collect();
+    if let Some(i) = positions
+        .iter()
+        .position(|p| !p.iter().all(|v| v.is_finite()))
+    {
+        return Err(body.err(format!("vertex {i} has a non-finite coordinate")));
+    }
+    let scalars = vprops
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i != ix && i != iy && i != iz)
+        .map(|(i, (_, n))| (n.clone(), std::mem::take(&mut columns[i])))
+        .collect();
+    Ok(PointCloud { positions, scalars })
+}
+
+/// The header: format, elements with their properties, and the line it ends on.
+fn read_header<R: BufRead>(
+    r: &mut R,
+    name: &str,
+) -> Result<(Format, Vec<Element>, usize), PlyError> {
     let herr = |line: usize, msg: String| PlyError::Header {
         path: name.to_string(),
         line,
@@ -161,7 +223,7 @@ pub fn read_from<R: BufRead>(mut r: R, name: &str) -> Result<PointCloud, PlyErro
     };
     let mut line = String::new();
     let mut lineno = 0;
-    let next_line = |r: &mut R, line: &mut String, lineno: &mut usize| -> Result<bool, PlyError> {
+    let mut next_line = |line: &mut String, lineno: &mut usize| -> Result<bool, PlyError> {
         line.clear();
         *lineno += 1;
         let n = r.read_line(line).map_err(|e| PlyError::Io {
@@ -170,7 +232,7 @@ pub fn read_from<R: BufRead>(mut r: R, name: &str) -> Result<PointCloud, PlyErro
         })?;
         Ok(n > 0)
     };
-    if !next_line(&mut r, &mut line, &mut lineno)? || line.trim_end() != "ply" {
+    if !next_line(&mut line, &mut lineno)? || line.trim_end() != "ply" {
         return Err(herr(
             1,
             "not a PLY file: the first line must be `ply`".into(),
@@ -179,7 +241,7 @@ pub fn read_from<R: BufRead>(mut r: R, name: &str) -> Result<PointCloud, PlyErro
     let mut format = None;
     let mut elements: Vec<Element> = Vec::new();
     loop {
-        if !next_line(&mut r, &mut line, &mut lineno)? {
+        if !next_line(&mut line, &mut lineno)? {
             return Err(herr(lineno, "header ends without `end_header`".into()));
         }
         let toks: Vec<&str> = line.split_whitespace().collect();
@@ -214,162 +276,150 @@ pub fn read_from<R: BufRead>(mut r: R, name: &str) -> Result<PointCloud, PlyErro
                     props: Vec::new(),
                 });
             }
-            ["property", "list", ct, it, n] => {
+            ["property", rest @ ..] => {
                 let e = elements
                     .last_mut()
                     .ok_or_else(|| herr(lineno, "property before any element".into()))?;
-                let ct = Scalar::parse(ct)
-                    .ok_or_else(|| herr(lineno, format!("unknown type `{ct}`")))?;
-                let it = Scalar::parse(it)
-                    .ok_or_else(|| herr(lineno, format!("unknown type `{it}`")))?;
-                e.props.push(Property::List(ct, it, n.to_string()));
-            }
-            ["property", t, n] => {
-                let e = elements
-                    .last_mut()
-                    .ok_or_else(|| herr(lineno, "property before any element".into()))?;
-                let t =
-                    Scalar::parse(t).ok_or_else(|| herr(lineno, format!("unknown type `{t}`")))?;
-                e.props.push(Property::Scalar(t, n.to_string()));
+                e.props
+                    .push(parse_property(rest).map_err(|m| herr(lineno, m))?);
             }
             _ => return Err(herr(lineno, format!("cannot read `{}`", line.trim_end()))),
         }
     }
     let format = format.ok_or_else(|| herr(lineno, "no `format` line in the header".into()))?;
-    let vi = elements.iter().position(|e| e.name == "vertex");
-    let Some(vi) = vi.filter(|&i| elements[i].count > 0) else {
-        return Err(PlyError::Empty {
-            path: name.to_string(),
-        });
-    };
-    let vprops: Vec<(Scalar, String)> = elements[vi]
-        .props
-        .iter()
-        .filter_map(|p| match p {
-            Property::Scalar(t, n) => Some((*t, n.clone())),
-            Property::List(..) => None,
-        })
-        .collect();
-    let col = |n: &str| vprops.iter().position(|(_, m)| m == n);
-    let (Some(ix), Some(iy), Some(iz)) = (col("x"), col("y"), col("z")) else {
-        return Err(herr(
-            lineno,
-            "the vertex element needs properties x, y and z".into(),
-        ));
-    };
-    let berr = |msg: String| PlyError::Body {
-        path: name.to_string(),
-        msg,
-    };
-    let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(elements[vi].count); vprops.len()];
-    match format {
-        Format::Ascii => {
-            let mut rest = String::new();
-            r.read_to_string(&mut rest).map_err(|e| PlyError::Io {
-                path: name.to_string(),
-                source: e,
-            })?;
-            let mut lines = rest.lines().enumerate();
-            for e in &elements {
-                for k in 0..e.count {
-                    let (ln, text) = loop {
-                        match lines.next() {
-                            Some((_, l)) if l.trim().is_empty() => continue,
-                            Some(x) => break x,
-                            None => {
-                                return Err(berr(format!(
-                                    "truncated: element `{}` has {} of {} rows",
-                                    e.name, k, e.count
-                                )))
+    Ok((format, elements, lineno))
+}
+
+/// `property TYPE NAME` or `property list COUNT_TYPE ITEM_TYPE NAME` (after `property`).
+fn parse_property(toks: &[&str]) -> Result<Property, String> {
+    let ty = |t: &str| Scalar::parse(t).ok_or_else(|| format!("unknown type `{t}`"));
+    match toks {
+        ["list", ct, it, n] => Ok(Property::List(ty(ct)?, ty(it)?, n.to_string())),
+        [t, n] => Ok(Property::Scalar(ty(t)?, n.to_string())),
+        _ => Err(format!("cannot read `property {}`", toks.join(" "))),
+    }
+}
+
+/// The body's layout: every element in order, the vertex element's scalar columns kept.
+struct Body<'a> {
+    elements: &'a [Element],
+    vertex: usize,
+    name: &'a str,
+}
+
+impl Body<'_> {
+    fn err(&self, msg: String) -> PlyError {
+        PlyError::Body {
+            path: self.name.to_string(),
+            msg,
+        }
+    }
+
+    /// The ASCII body after header line `lineno`: `columns` scalar columns of the vertices.
+    fn ascii<R: BufRead>(
+        &self,
+        r: &mut R,
+        lineno: usize,
+        columns: usize,
+    ) -> Result<Vec<Vec<f64>>, PlyError> {
+        let mut out: Vec<Vec<f64>> = vec![Vec::new(); columns];
+        let mut rest = String::new();
+        r.read_to_string(&mut rest).map_err(|e| PlyError::Io {
+            path: self.name.to_string(),
+            source: e,
+        })?;
+        let mut lines = rest.lines().enumerate();
+        for (ei, e) in self.elements.iter().enumerate() {
+            for k in 0..e.count {
+                let (ln, text) = loop {
+                    match lines.next() {
+                        Some((_, l)) if l.trim().is_empty() => continue,
+                        Some(x) => break x,
+                        None => {
+                            return Err(self.err(format!(
+                                "truncated: element `{}` has {} of {} rows",
+                                e.name, k, e.count
+                            )))
+                        }
+                    }
+                };
+                let ln = ln + lineno + 1;
+                let mut toks = text.split_whitespace();
+                let mut num = |what: &str| -> Result<f64, PlyError> {
+                    let t = toks.next().ok_or_else(|| {
+                        self.err(format!(
+                            "line {ln}: too few values in `{}` row {k} ({what})",
+                            e.name
+                        ))
+                    })?;
+                    t.parse::<f64>()
+                        .map_err(|_| self.err(format!("line {ln}: `{t}` is not a number ({what})")))
+                };
+                let mut sc = 0;
+                for p in &e.props {
+                    match p {
+                        Property::Scalar(_, n) => {
+                            let v = num(n)?;
+                            if ei == self.vertex {
+                                out[sc].push(v);
+                            }
+                            sc += 1;
+                        }
+                        Property::List(_, _, n) => {
+                            let c = num(n)?;
+                            for _ in 0..(c as usize) {
+                                num(n)?;
                             }
                         }
-                    };
-                    let ln = ln + lineno + 1;
-                    let mut toks = text.split_whitespace();
-                    let mut num = |what: &str| -> Result<f64, PlyError> {
-                        let t = toks.next().ok_or_else(|| {
-                            berr(format!(
-                                "line {ln}: too few values in `{}` row {k} ({what})",
-                                e.name
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The binary body (little- or big-endian).
+    fn binary<R: BufRead>(
+        &self,
+        r: &mut R,
+        le: bool,
+        columns: usize,
+    ) -> Result<Vec<Vec<f64>>, PlyError> {
+        let mut out: Vec<Vec<f64>> = vec![Vec::new(); columns];
+        let mut buf = [0u8; 8];
+        for (ei, e) in self.elements.iter().enumerate() {
+            for k in 0..e.count {
+                let mut sc = 0;
+                for p in &e.props {
+                    let mut rd = |t: Scalar, r: &mut R| -> Result<f64, PlyError> {
+                        r.read_exact(&mut buf[..t.size()]).map_err(|_| {
+                            self.err(format!(
+                                "truncated: element `{}` ends at row {k} of {}",
+                                e.name, e.count
                             ))
                         })?;
-                        t.parse::<f64>()
-                            .map_err(|_| berr(format!("line {ln}: `{t}` is not a number ({what})")))
+                        Ok(t.decode(&buf, le))
                     };
-                    let mut sc = 0;
-                    for p in &e.props {
-                        match p {
-                            Property::Scalar(_, n) => {
-                                let v = num(n)?;
-                                if std::ptr::eq(e, &elements[vi]) {
-                                    columns[sc].push(v);
-                                }
-                                sc += 1;
+                    match p {
+                        Property::Scalar(t, _) => {
+                            let v = rd(*t, r)?;
+                            if ei == self.vertex {
+                                out[sc].push(v);
                             }
-                            Property::List(_, _, n) => {
-                                let c = num(n)?;
-                                for _ in 0..(c as usize) {
-                                    num(n)?;
-                                }
+                            sc += 1;
+                        }
+                        Property::List(ct, it, _) => {
+                            let c = rd(*ct, r)?;
+                            for _ in 0..(c as usize) {
+                                rd(*it, r)?;
                             }
                         }
                     }
                 }
             }
         }
-        Format::BinaryLe | Format::BinaryBe => {
-            let le = format == Format::BinaryLe;
-            let mut buf = [0u8; 8];
-            for e in &elements {
-                for k in 0..e.count {
-                    let mut sc = 0;
-                    for p in &e.props {
-                        let mut rd = |t: Scalar, r: &mut R| -> Result<f64, PlyError> {
-                            r.read_exact(&mut buf[..t.size()]).map_err(|_| {
-                                berr(format!(
-                                    "truncated: element `{}` ends at row {k} of {}",
-                                    e.name, e.count
-                                ))
-                            })?;
-                            Ok(t.decode(&buf, le))
-                        };
-                        match p {
-                            Property::Scalar(t, _) => {
-                                let v = rd(*t, &mut r)?;
-                                if std::ptr::eq(e, &elements[vi]) {
-                                    columns[sc].push(v);
-                                }
-                                sc += 1;
-                            }
-                            Property::List(ct, it, _) => {
-                                let c = rd(*ct, &mut r)?;
-                                for _ in 0..(c as usize) {
-                                    rd(*it, &mut r)?;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        Ok(out)
     }
-    let n = elements[vi].count;
-    let positions: Vec<[f64; 3]> = (0..n)
-        .map(|i| [columns[ix][i], columns[iy][i], columns[iz][i]])
-        .collect();
-    if let Some(i) = positions
-        .iter()
-        .position(|p| !p.iter().all(|v| v.is_finite()))
-    {
-        return Err(berr(format!("vertex {i} has a non-finite coordinate")));
-    }
-    let scalars = vprops
-        .iter()
-        .enumerate()
-        .filter(|&(i, _)| i != ix && i != iy && i != iz)
-        .map(|(i, (_, n))| (n.clone(), std::mem::take(&mut columns[i])))
-        .collect();
-    Ok(PointCloud { positions, scalars })
 }
 
 /// Write `cloud` as binary little-endian PLY with `float64` properties, atomically

@@ -1,4 +1,4 @@
-//! Polynomial bases for the MLS fit (SPEC §3, paper eq. 30).
+//! Polynomial bases for the MLS fit (paper eq. 30).
 //!
 //! A basis of degree `k` on `D` tangent coordinates (`D = 3 − C`: 2 for sheets, 1 for
 //! filaments) holds every monomial of total degree ≤ k, ordered by degree and then

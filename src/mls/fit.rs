@@ -1,4 +1,4 @@
-//! The per-particle MLS fit (SPEC §3, paper eq. 5, 30–34, App. B) with its fallbacks.
+//! The per-particle MLS fit (paper eq. 5, 30–34, App. B) with its fallbacks.
 //!
 //! Local coordinates `ξ_q = Rᵀ (x_q − x_p)`; the fit is on the `D = 3 − C` tangent coordinates,
 //! scaled by `1/h` so that `BᵀWB` is well conditioned for every degree. The normal equations

@@ -1,4 +1,4 @@
-//! Local frames by weighted PCA (SPEC §2, paper App. A) and the rule that orients them.
+//! Local frames by weighted PCA (paper App. A) and the rule that orients them.
 //!
 //! For particle `p` with neighbours `N_p`: `Φ_pq = 1 − (|x_p − x_q|/h)³`,
 //! `x̄ = Σ Φ x_q / Σ Φ`, `C_p = Σ Φ (x_q − x̄)(x_q − x̄)ᵀ / Σ Φ = R Σ Rᵀ`, axes `b1, b2, b3`

@@ -1,4 +1,4 @@
-//! Codimensional moving-least-squares operators (SPEC §2–4).
+//! Codimensional moving-least-squares operators (paper §3 and App. A–B).
 //!
 //! - [`weight`]: MLS weights `Ψ` (paper eq. 32 and smoother alternatives);
 //! - [`basis`]: polynomial bases of degree 1–4 on 1 or 2 tangent coordinates;

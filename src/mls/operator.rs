@@ -1,5 +1,5 @@
 //! MLS operators over a particle set: the core trait, the typed codim-`C` operator, the joint
-//! codim-1/2 operator (SPEC §4, §3.2.4), and the assembled Laplacian (eq. 35).
+//! codim-1/2 operator (paper §3.2.4), and the assembled Laplacian (eq. 35).
 //!
 //! The flow is one-way: particles → neighbourhoods ([`Cloud`]) → frames (PCA, oriented) →
 //! fits (one `H` per particle) → per-particle [`Stencil`]s → assembled sparse matrices.
@@ -250,7 +250,7 @@ pub trait LocalOperatorExt: LocalOperator {
             .collect()
     }
 
-    /// Oriented PCA frames of the rows (SPEC §2; orientation rule in [`super::frame`]).
+    /// Oriented PCA frames of the rows (paper App. A; orientation rule in [`super::frame`]).
     fn frames(&self, cloud: &Cloud<'_>, rows: &[usize]) -> Vec<Frame> {
         let cfg = self.config();
         let mut frames: Vec<Frame> = rows

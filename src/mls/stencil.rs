@@ -1,5 +1,5 @@
 //! One particle's differential stencil: frame, fit and metric → operator weights
-//! (SPEC §3–4, paper eqs. 1, 2, 6–8, 35).
+//! (paper §3.2, eqs. 1, 2, 6–8, 35).
 //!
 //! With tangent coordinates `k, l ∈ 1..D` and heights `h^j(ξ)` of the normal coordinates
 //! `j ∈ D+1..3` fitted by MLS, the tangents are `t_k = R (e_k + Σ_j ∂_k h^j e_j)`, the metric
@@ -222,23 +222,35 @@ pub fn compute_stencil(
     out.frame = frame;
     out.status = status;
     if status == FitStatus::Isolated {
-        let n = neighbors.len();
-        out.lap.clear();
-        out.lap.resize(n, 0.0);
-        out.grad.clear();
-        out.grad.resize(n, Vector3::zeros());
-        out.value.clear();
-        out.value.extend(
-            neighbors
-                .iter()
-                .map(|&q| if q == center { 1.0 } else { 0.0 }),
-        );
-        out.direction = if params.codim == 1 {
-            frame.axis(2)
-        } else {
-            frame.axis(0)
-        };
+        isolated(params, center, neighbors, &frame, out);
     }
+}
+
+/// The stencil of a particle with no usable neighbourhood: zero gradient and Laplacian, the
+/// value row the identity on itself, the frame's axis as its direction.
+fn isolated(
+    params: &StencilParams<'_>,
+    center: usize,
+    neighbors: &[usize],
+    frame: &Frame,
+    out: &mut Stencil,
+) {
+    let n = neighbors.len();
+    out.lap.clear();
+    out.lap.resize(n, 0.0);
+    out.grad.clear();
+    out.grad.resize(n, Vector3::zeros());
+    out.value.clear();
+    out.value.extend(
+        neighbors
+            .iter()
+            .map(|&q| if q == center { 1.0 } else { 0.0 }),
+    );
+    out.direction = if params.codim == 1 {
+        frame.axis(2)
+    } else {
+        frame.axis(0)
+    };
 }
 
 /// Local geometry at the centre from the height fits.

@@ -1,4 +1,4 @@
-//! MLS weight functions `Ψ(d)` (SPEC §3, paper eq. 32) and the PCA weight `Φ` (SPEC §2).
+//! MLS weight functions `Ψ(d)` (paper eq. 32) and the PCA weight `Φ` (paper App. A).
 //!
 //! A weight is a choice, not a constant: [`Weight`] is the trait the fit is generic over.
 //! Every weight is 0 at and beyond the support radius `h`.
@@ -54,7 +54,7 @@ impl Weight for Wendland {
     }
 }
 
-/// The cubic falloff `Ψ = 1 − (d/h)³` that SPEC §2 uses for PCA (`Φ`).
+/// The cubic falloff `Ψ = 1 − (d/h)³` that paper App. A uses for PCA (`Φ`).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CubicFalloff;
 
@@ -106,7 +106,7 @@ pub enum WeightKind {
     Gaussian,
 }
 
-/// The PCA weight of SPEC §2, `Φ = 1 − (d/h)³` inside `h`.
+/// The PCA weight of paper App. A, `Φ = 1 − (d/h)³` inside `h`.
 pub fn pca_weight(d: f64, h: f64) -> f64 {
     CubicFalloff.weight(d, h, 1, false)
 }

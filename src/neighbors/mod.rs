@@ -1,4 +1,4 @@
-//! Fixed-radius neighbour search behind one trait (SPEC §2: `N_p = {q : |x_p − x_q| < h}`).
+//! Fixed-radius neighbour search behind one trait (paper App. A: `N_p = {q : |x_p − x_q| < h}`).
 //!
 //! Three implementations answer the same question:
 //! - [`BruteForce`]: the naive O(n²) oracle the others are tested against;

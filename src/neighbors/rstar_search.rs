@@ -32,7 +32,7 @@ impl NeighborSearch for RStarSearch {
         out.clear();
         let r2 = radius * radius;
         let c = [center.x, center.y, center.z];
-        // `locate_within_distance` is inclusive (≤ r²); the SPEC's neighbourhood is strict.
+        // `locate_within_distance` is inclusive (≤ r²); the paper's neighbourhood is strict.
         out.extend(
             self.tree
                 .locate_within_distance(c, r2)

@@ -1,4 +1,4 @@
-//! Sampling of emitters into particles (SPEC §10): spacing `s = Δx / sampling` (`sampling` 2,
+//! Sampling of emitters into particles (paper App. E–F): spacing `s = Δx / sampling` (`sampling` 2,
 //! 3 or 4); a volume's outermost layer is codim 1; spheres are concentric shells sampled along
 //! circles of latitude; jets are discs whose outline is codim 1; films are codim 1 with a
 //! thickness; rings are fixed codim-2 particles. Also the solids' signed distance.
@@ -158,168 +158,188 @@ fn disc_points(c: Vector3<f64>, n: Vector3<f64>, r: f64, s: f64) -> Vec<(Vector3
 /// [`jet_layer`]). `s` is the spacing (m); box and ellipsoid lattices are anchored at
 /// `anchor` (the domain's lower corner).
 pub fn sample(e: &Emitter, s: f64, anchor: Vector3<f64>) -> Vec<Sample> {
-    let vol = |x: Vector3<f64>, outer: bool| Sample {
-        x,
-        codim: if outer { Codim::Sheet } else { Codim::Volume },
-        normal: Vector3::zeros(),
-    };
     match e {
         Emitter::Box { min, max, .. } => box_lattice(v3(min), v3(max), s, anchor)
             .into_iter()
-            .map(|(x, o)| vol(x, o))
+            .map(|(x, o)| volume_sample(x, o))
             .collect(),
-        Emitter::Ellipsoid { center, radii, .. } => {
-            let c = v3(center);
-            let r = v3(radii);
-            let inside = |p: &Vector3<f64>| ((p - c).component_div(&r)).norm_squared() <= 1.0;
-            box_lattice(c - r, c + r, s, anchor)
-                .into_iter()
-                .filter(|(p, _)| inside(p))
-                .map(|(p, _)| {
-                    // Outermost layer: a lattice neighbour falls outside.
-                    let outer = (0..3).any(|a| {
-                        [-s, s].iter().any(|d| {
-                            let mut q = p;
-                            q[a] += d;
-                            !inside(&q)
-                        })
-                    });
-                    let mut smp = vol(p, outer);
-                    if outer {
-                        smp.normal = (p - c).component_div(&r.component_mul(&r)).normalize();
-                    }
-                    smp
-                })
-                .collect()
-        }
-        Emitter::Sphere { center, radius, .. } => {
-            let c = v3(center);
-            let mut out = Vec::new();
-            let shells = ((radius / s).round() as usize).max(1);
-            for k in 0..shells {
-                let r = radius - (k as f64 + 0.5) * s;
-                if r < 0.25 * s {
-                    out.push(vol(c, k == 0));
-                    break;
-                }
-                let lats = ((std::f64::consts::PI * r / s).round() as usize).max(1);
-                for j in 0..lats {
-                    let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
-                    let ring = r * theta.sin();
-                    let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
-                    let z = c + Vector3::z() * (r * theta.cos());
-                    for p in circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64) {
-                        let mut smp = vol(p, k == 0);
-                        if k == 0 {
-                            smp.normal = (p - c).normalize();
-                        }
-                        out.push(smp);
-                    }
-                }
-            }
-            out
-        }
+        Emitter::Ellipsoid { center, radii, .. } => ellipsoid(v3(center), v3(radii), s, anchor),
+        Emitter::Sphere { center, radius, .. } => sphere(v3(center), *radius, s),
         Emitter::Jet { .. } => Vec::new(),
         Emitter::DiscMembrane {
             center,
             normal,
             radius,
             ..
-        } => {
-            let n = v3(normal).normalize();
-            let (t1, t2) = complete_frame(&n);
-            let mut out = vec![Sample {
-                x: v3(center),
-                codim: Codim::Sheet,
-                normal: n,
-            }];
-            let rings = (radius / s).round() as usize;
-            for k in 1..=rings {
-                let rk = *radius * k as f64 / rings as f64;
-                let count = ((std::f64::consts::TAU * rk / s).round() as usize).max(3);
-                out.extend(
-                    circle(v3(center), t1, t2, rk, count, 0.5 * k as f64).map(|x| Sample {
-                        x,
-                        codim: Codim::Sheet,
-                        normal: n,
-                    }),
-                );
-            }
-            out
-        }
+        } => disc_membrane(v3(center), v3(normal).normalize(), *radius, s),
         Emitter::SphereMembrane {
             center,
             radius,
             hole_radius,
             ..
-        } => {
-            let c = v3(center);
-            // Latitude circles; those within the hole's polar angle are left out.
-            let cap = (hole_radius / radius).clamp(0.0, 1.0).asin();
-            let lats = ((std::f64::consts::PI * radius / s).round() as usize).max(1);
-            let mut out = Vec::new();
-            for j in 0..lats {
-                let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
-                if *hole_radius > 0.0 && theta < cap {
-                    continue;
-                }
-                let ring = radius * theta.sin();
-                let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
-                let z = c + Vector3::z() * (radius * theta.cos());
-                out.extend(
-                    circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64).map(|x| {
-                        Sample {
-                            x,
-                            codim: Codim::Sheet,
-                            normal: (x - c).normalize(),
-                        }
-                    }),
-                );
-            }
-            out
-        }
+        } => sphere_membrane(v3(center), *radius, *hole_radius, s),
         Emitter::CylinderMembrane {
             center,
             axis,
             radius,
             length,
             ..
-        } => {
-            let a = v3(axis).normalize();
-            let (t1, t2) = complete_frame(&a);
-            let rows = ((length / s).round() as usize).max(1) + 1;
-            let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
-            let mut out = Vec::new();
-            for k in 0..rows {
-                let z = v3(center) + a * (-0.5 * length + length * k as f64 / (rows - 1) as f64);
-                out.extend(
-                    circle(z, t1, t2, *radius, count, 0.5 * k as f64).map(|x| Sample {
-                        x,
-                        codim: Codim::Sheet,
-                        normal: (x - z).normalize(),
-                    }),
-                );
-            }
-            out
-        }
+        } => cylinder_membrane(v3(center), v3(axis).normalize(), *radius, *length, s),
         Emitter::Ring {
             center,
             normal,
             radius,
             ..
-        } => {
-            let n = v3(normal).normalize();
-            let (t1, t2) = complete_frame(&n);
-            let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
-            circle(v3(center), t1, t2, *radius, count, 0.0)
-                .map(|x| Sample {
-                    x,
-                    codim: Codim::Filament,
-                    normal: n.cross(&(x - v3(center))).normalize(),
+        } => ring(v3(center), v3(normal).normalize(), *radius, s),
+    }
+}
+
+/// A volume particle, or a skin particle on the outermost layer (its normal set by the
+/// caller).
+fn volume_sample(x: Vector3<f64>, outer: bool) -> Sample {
+    Sample {
+        x,
+        codim: if outer { Codim::Sheet } else { Codim::Volume },
+        normal: Vector3::zeros(),
+    }
+}
+
+/// The lattice points inside an ellipsoid; the outermost layer (a lattice neighbour falls
+/// outside) is skin with the ellipsoid's normal.
+fn ellipsoid(c: Vector3<f64>, r: Vector3<f64>, s: f64, anchor: Vector3<f64>) -> Vec<Sample> {
+    let inside = |p: &Vector3<f64>| ((p - c).component_div(&r)).norm_squared() <= 1.0;
+    box_lattice(c - r, c + r, s, anchor)
+        .into_iter()
+        .filter(|(p, _)| inside(p))
+        .map(|(p, _)| {
+            let outer = (0..3).any(|a| {
+                [-s, s].iter().any(|d| {
+                    let mut q = p;
+                    q[a] += d;
+                    !inside(&q)
                 })
-                .collect()
+            });
+            let mut smp = volume_sample(p, outer);
+            if outer {
+                smp.normal = (p - c).component_div(&r.component_mul(&r)).normalize();
+            }
+            smp
+        })
+        .collect()
+}
+
+/// Concentric shells `s` apart sampled along circles of latitude (paper App. E); the outer
+/// shell is skin.
+fn sphere(c: Vector3<f64>, radius: f64, s: f64) -> Vec<Sample> {
+    let mut out = Vec::new();
+    let shells = ((radius / s).round() as usize).max(1);
+    for k in 0..shells {
+        let r = radius - (k as f64 + 0.5) * s;
+        if r < 0.25 * s {
+            out.push(volume_sample(c, k == 0));
+            break;
+        }
+        let lats = ((std::f64::consts::PI * r / s).round() as usize).max(1);
+        for j in 0..lats {
+            let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
+            let ring = r * theta.sin();
+            let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
+            let z = c + Vector3::z() * (r * theta.cos());
+            for p in circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64) {
+                let mut smp = volume_sample(p, k == 0);
+                if k == 0 {
+                    smp.normal = (p - c).normalize();
+                }
+                out.push(smp);
+            }
         }
     }
+    out
+}
+
+/// A flat film: its centre and concentric rings out to `radius`.
+fn disc_membrane(c: Vector3<f64>, n: Vector3<f64>, radius: f64, s: f64) -> Vec<Sample> {
+    let (t1, t2) = complete_frame(&n);
+    let mut out = vec![Sample {
+        x: c,
+        codim: Codim::Sheet,
+        normal: n,
+    }];
+    let rings = (radius / s).round() as usize;
+    for k in 1..=rings {
+        let rk = radius * k as f64 / rings as f64;
+        let count = ((std::f64::consts::TAU * rk / s).round() as usize).max(3);
+        out.extend(
+            circle(c, t1, t2, rk, count, 0.5 * k as f64).map(|x| Sample {
+                x,
+                codim: Codim::Sheet,
+                normal: n,
+            }),
+        );
+    }
+    out
+}
+
+/// A spherical film on circles of latitude; those within the hole's polar angle are left out.
+fn sphere_membrane(c: Vector3<f64>, radius: f64, hole_radius: f64, s: f64) -> Vec<Sample> {
+    let cap = (hole_radius / radius).clamp(0.0, 1.0).asin();
+    let lats = ((std::f64::consts::PI * radius / s).round() as usize).max(1);
+    let mut out = Vec::new();
+    for j in 0..lats {
+        let theta = (j as f64 + 0.5) * std::f64::consts::PI / lats as f64;
+        if hole_radius > 0.0 && theta < cap {
+            continue;
+        }
+        let ring = radius * theta.sin();
+        let count = ((std::f64::consts::TAU * ring / s).round() as usize).max(1);
+        let z = c + Vector3::z() * (radius * theta.cos());
+        out.extend(
+            circle(z, Vector3::x(), Vector3::y(), ring, count, 0.5 * j as f64).map(|x| Sample {
+                x,
+                codim: Codim::Sheet,
+                normal: (x - c).normalize(),
+            }),
+        );
+    }
+    out
+}
+
+/// A cylindrical film: rows of circles along the axis.
+fn cylinder_membrane(
+    c: Vector3<f64>,
+    a: Vector3<f64>,
+    radius: f64,
+    length: f64,
+    s: f64,
+) -> Vec<Sample> {
+    let (t1, t2) = complete_frame(&a);
+    let rows = ((length / s).round() as usize).max(1) + 1;
+    let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
+    let mut out = Vec::new();
+    for k in 0..rows {
+        let z = c + a * (-0.5 * length + length * k as f64 / (rows - 1) as f64);
+        out.extend(
+            circle(z, t1, t2, radius, count, 0.5 * k as f64).map(|x| Sample {
+                x,
+                codim: Codim::Sheet,
+                normal: (x - z).normalize(),
+            }),
+        );
+    }
+    out
+}
+
+/// A ring of codim-2 particles with their tangents.
+fn ring(c: Vector3<f64>, n: Vector3<f64>, radius: f64, s: f64) -> Vec<Sample> {
+    let (t1, t2) = complete_frame(&n);
+    let count = ((std::f64::consts::TAU * radius / s).round() as usize).max(3);
+    circle(c, t1, t2, radius, count, 0.0)
+        .map(|x| Sample {
+            x,
+            codim: Codim::Filament,
+            normal: n.cross(&(x - c)).normalize(),
+        })
+        .collect()
 }
 
 /// One disc layer of a jet, `travelled` metres past its nozzle: the jet's cross-section with

@@ -106,17 +106,18 @@ impl Default for Fluid {
 pub enum Effect {
     /// Body force `fluid.gravity`.
     Gravity,
-    /// Viscosity `fluid.viscosity` (grid, and MLS for codim 1/2 once issue 6 lands).
+    /// Viscosity `fluid.viscosity`: on the grid, and MLS viscosity on codim-1/2 particles
+    /// when surface tension is on (paper §5, eq. 13).
     Viscosity,
-    /// Semi-implicit surface tension on codim-1/2 particles (SPEC §6).
+    /// Semi-implicit surface tension on codim-1/2 particles (paper §6).
     SurfaceTension,
-    /// Explicit rim tension on sheet boundaries (SPEC §6).
+    /// Explicit rim tension on sheet boundaries (paper §6).
     RimTension,
-    /// Explicit bud tension on filament ends (SPEC §6).
+    /// Explicit bud tension on filament ends (paper §6).
     BudTension,
-    /// Codimension transitions (SPEC §8).
+    /// Codimension transitions (paper §8).
     Transitions,
-    /// Particle reseeding (SPEC §9).
+    /// Particle reseeding (paper §9).
     Reseeding,
     /// The `[[solid]]` obstacles.
     Solids,
@@ -163,7 +164,7 @@ impl Effect {
             | Effect::RimTension
             | Effect::BudTension
             | Effect::Transitions => None,
-            Effect::Reseeding => Some("reseeding (SPEC §9)"),
+            Effect::Reseeding => Some("reseeding (paper §9)"),
             Effect::Wind => Some("wind drag on films"),
         }
     }
@@ -187,7 +188,7 @@ pub struct Numerics {
     pub skin_pic_ratio: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
-    /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (SPEC §6 gives it to
+    /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
     /// codim-2 rims, `2σ l_p` for a two-sided film). Default on; off only to measure it.
     #[serde(default = "default_true")]
     pub skin_edge_tension: bool,

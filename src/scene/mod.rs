@@ -1,6 +1,6 @@
-//! Scenes as data (issue 5): the TOML format ([`format`]), its validation with errors that
+//! Scenes as data (paper App. E–F): the TOML format ([`format`]), its validation with errors that
 //! name the file, line, column, field and allowed range, the built-in scenes, and the
-//! emitters' sampling ([`emit`], SPEC §10).
+//! emitters' sampling ([`emit`], paper App. E–F).
 
 pub mod emit;
 pub mod format;
@@ -457,118 +457,12 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
 fn validate_emitter(i: usize, e: &Emitter, d: &Domain) -> Result<(), Invalid> {
     use Seg::{Index, Key};
     let p = |k: &'static str| vec![Key("emitter"), Index(i), Key(k)];
-    let finite = |k: &'static str, v: &[f64; 3]| {
-        if finite3(v) {
-            Ok(())
-        } else {
-            Err(bad(p(k), "must be finite"))
-        }
-    };
     match e {
-        Emitter::Box { min, max, velocity } => {
-            if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
-                return Err(bad(
-                    p("max"),
-                    "must be finite and exceed `min` on every axis",
-                ));
-            }
-            finite("velocity", velocity)?;
+        Emitter::Box { .. } | Emitter::Sphere { .. } | Emitter::Ellipsoid { .. } => {
+            validate_volume_emitter(e, &p)?
         }
-        Emitter::Sphere {
-            center,
-            radius,
-            velocity,
-        } => {
-            finite("center", center)?;
-            check_positive(p("radius"), *radius, "m")?;
-            finite("velocity", velocity)?;
-        }
-        Emitter::Ellipsoid {
-            center,
-            radii,
-            velocity,
-        } => {
-            finite("center", center)?;
-            if !radii.iter().all(|r| r.is_finite() && *r > 0.0) {
-                return Err(bad(p("radii"), "must all be finite and > 0 (m)"));
-            }
-            finite("velocity", velocity)?;
-        }
-        Emitter::Jet {
-            center,
-            direction,
-            radius,
-            speed,
-            start,
-            stop,
-        } => {
-            finite("center", center)?;
-            check_vector(p("direction"), direction)?;
-            check_positive(p("radius"), *radius, "m")?;
-            check_positive(p("speed"), *speed, "m/s")?;
-            if !(start.is_finite() && *start >= 0.0) {
-                return Err(bad(p("start"), format!("is {start}; it must be ≥ 0 (s)")));
-            }
-            if let Some(stop) = stop {
-                if !(stop.is_finite() && stop > start) {
-                    return Err(bad(
-                        p("stop"),
-                        format!("is {stop}; it must be finite and after `start` {start} s"),
-                    ));
-                }
-            }
-        }
-        Emitter::DiscMembrane {
-            center,
-            normal,
-            radius,
-            thickness,
-        } => {
-            finite("center", center)?;
-            check_vector(p("normal"), normal)?;
-            check_positive(p("radius"), *radius, "m")?;
-            check_positive(p("thickness"), *thickness, "m")?;
-        }
-        Emitter::SphereMembrane {
-            center,
-            radius,
-            thickness,
-            hole_radius,
-        } => {
-            finite("center", center)?;
-            check_positive(p("radius"), *radius, "m")?;
-            check_positive(p("thickness"), *thickness, "m")?;
-            if !(hole_radius.is_finite() && *hole_radius >= 0.0 && hole_radius < radius) {
-                return Err(bad(
-                    p("hole_radius"),
-                    format!("is {hole_radius}; allowed range [0, radius {radius})"),
-                ));
-            }
-        }
-        Emitter::CylinderMembrane {
-            center,
-            axis,
-            radius,
-            length,
-            thickness,
-        } => {
-            finite("center", center)?;
-            check_vector(p("axis"), axis)?;
-            check_positive(p("radius"), *radius, "m")?;
-            check_positive(p("length"), *length, "m")?;
-            check_positive(p("thickness"), *thickness, "m")?;
-        }
-        Emitter::Ring {
-            center,
-            normal,
-            radius,
-            velocity,
-        } => {
-            finite("center", center)?;
-            check_vector(p("normal"), normal)?;
-            check_positive(p("radius"), *radius, "m")?;
-            finite("velocity", velocity)?;
-        }
+        Emitter::Jet { .. } => validate_jet(e, &p)?,
+        _ => validate_film_emitter(e, &p)?,
     }
     let (lo, hi) = emit::bounds(e);
     if !(0..3).all(|a| lo[a] >= d.min[a] && hi[a] <= d.max[a]) {
@@ -585,6 +479,148 @@ fn validate_emitter(i: usize, e: &Emitter, d: &Domain) -> Result<(), Invalid> {
         ));
     }
     Ok(())
+}
+
+/// `v` must be finite, reported at `p(k)`.
+fn finite_at(
+    p: &dyn Fn(&'static str) -> Vec<Seg>,
+    k: &'static str,
+    v: &[f64; 3],
+) -> Result<(), Invalid> {
+    if finite3(v) {
+        Ok(())
+    } else {
+        Err(bad(p(k), "must be finite"))
+    }
+}
+
+/// Box, sphere, ellipsoid: a finite shape of positive size and a finite velocity.
+fn validate_volume_emitter(
+    e: &Emitter,
+    p: &dyn Fn(&'static str) -> Vec<Seg>,
+) -> Result<(), Invalid> {
+    match e {
+        Emitter::Box { min, max, velocity } => {
+            if !finite3(min) || !finite3(max) || (0..3).any(|a| max[a] <= min[a]) {
+                return Err(bad(
+                    p("max"),
+                    "must be finite and exceed `min` on every axis",
+                ));
+            }
+            finite_at(p, "velocity", velocity)
+        }
+        Emitter::Sphere {
+            center,
+            radius,
+            velocity,
+        } => {
+            finite_at(p, "center", center)?;
+            check_positive(p("radius"), *radius, "m")?;
+            finite_at(p, "velocity", velocity)
+        }
+        Emitter::Ellipsoid {
+            center,
+            radii,
+            velocity,
+        } => {
+            finite_at(p, "center", center)?;
+            if !radii.iter().all(|r| r.is_finite() && *r > 0.0) {
+                return Err(bad(p("radii"), "must all be finite and > 0 (m)"));
+            }
+            finite_at(p, "velocity", velocity)
+        }
+        _ => Ok(()),
+    }
+}
+
+/// A jet: nozzle, direction, radius, speed, and a start before its stop.
+fn validate_jet(e: &Emitter, p: &dyn Fn(&'static str) -> Vec<Seg>) -> Result<(), Invalid> {
+    let Emitter::Jet {
+        center,
+        direction,
+        radius,
+        speed,
+        start,
+        stop,
+    } = e
+    else {
+        return Ok(());
+    };
+    finite_at(p, "center", center)?;
+    check_vector(p("direction"), direction)?;
+    check_positive(p("radius"), *radius, "m")?;
+    check_positive(p("speed"), *speed, "m/s")?;
+    if !(start.is_finite() && *start >= 0.0) {
+        return Err(bad(p("start"), format!("is {start}; it must be ≥ 0 (s)")));
+    }
+    if let Some(stop) = stop {
+        if !(stop.is_finite() && stop > start) {
+            return Err(bad(
+                p("stop"),
+                format!("is {stop}; it must be finite and after `start` {start} s"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Membranes and rings: a finite centre, directions, sizes and thicknesses.
+fn validate_film_emitter(e: &Emitter, p: &dyn Fn(&'static str) -> Vec<Seg>) -> Result<(), Invalid> {
+    match e {
+        Emitter::DiscMembrane {
+            center,
+            normal,
+            radius,
+            thickness,
+        } => {
+            finite_at(p, "center", center)?;
+            check_vector(p("normal"), normal)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("thickness"), *thickness, "m")
+        }
+        Emitter::SphereMembrane {
+            center,
+            radius,
+            thickness,
+            hole_radius,
+        } => {
+            finite_at(p, "center", center)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("thickness"), *thickness, "m")?;
+            if !(hole_radius.is_finite() && *hole_radius >= 0.0 && hole_radius < radius) {
+                return Err(bad(
+                    p("hole_radius"),
+                    format!("is {hole_radius}; allowed range [0, radius {radius})"),
+                ));
+            }
+            Ok(())
+        }
+        Emitter::CylinderMembrane {
+            center,
+            axis,
+            radius,
+            length,
+            thickness,
+        } => {
+            finite_at(p, "center", center)?;
+            check_vector(p("axis"), axis)?;
+            check_positive(p("radius"), *radius, "m")?;
+            check_positive(p("length"), *length, "m")?;
+            check_positive(p("thickness"), *thickness, "m")
+        }
+        Emitter::Ring {
+            center,
+            normal,
+            radius,
+            velocity,
+        } => {
+            finite_at(p, "center", center)?;
+            check_vector(p("normal"), normal)?;
+            check_positive(p("radius"), *radius, "m")?;
+            finite_at(p, "velocity", velocity)
+        }
+        _ => Ok(()),
+    }
 }
 
 /// One `[[solid]]`.
@@ -647,7 +683,7 @@ impl Scene {
             .filter_map(|e| e.missing())
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
-        // Of SPEC §8 only the volume↔skin rules (0 → 1, 1 → 0) exist: films, rings, jets
+        // Of paper §8 only the volume↔skin rules (0 → 1, 1 → 0) exist: films, rings, jets
         // and rim or bud tension need the sheet-edge and filament ones.
         let sheets = self.emitters.iter().any(|e| {
             matches!(
@@ -661,7 +697,7 @@ impl Scene {
         }) || self.has(Effect::RimTension)
             || self.has(Effect::BudTension);
         if self.has(Effect::Transitions) && sheets {
-            v.push("sheet-edge and filament transitions 1 → 2, 2 → 3 (SPEC §8)");
+            v.push("sheet-edge and filament transitions 1 → 2, 2 → 3 (paper §8)");
         }
         v.sort_unstable();
         v.dedup();

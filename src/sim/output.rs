@@ -203,6 +203,42 @@ pub fn prepare_dir(dir: &Path) -> Result<(), RunError> {
     Ok(())
 }
 
+/// Restore the newest checkpoint in `dir` (if any) into `sim`; returns the step it resumed
+/// from and the `stats.jsonl` lines up to that step (later lines are redone; a line cut short
+/// by a kill does not parse and is dropped too).
+fn resume(
+    sim: &mut Simulation,
+    dir: &Path,
+    fp: u64,
+    stats_path: &Path,
+) -> Result<(Option<u64>, String), RunError> {
+    let Some(ck) = newest_checkpoint(dir) else {
+        return Ok((None, String::new()));
+    };
+    let bytes = std::fs::read(&ck).map_err(io_err(&ck))?;
+    let state = checkpoint::decode(&bytes, fp).map_err(|msg| RunError::Checkpoint {
+        path: ck.display().to_string(),
+        msg,
+    })?;
+    sim.restore(state).map_err(|msg| RunError::Checkpoint {
+        path: ck.display().to_string(),
+        msg,
+    })?;
+    let mut kept = String::new();
+    if let Ok(text) = std::fs::read_to_string(stats_path) {
+        for l in text.lines().filter(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()
+                .and_then(|v| v.get("step").and_then(|s| s.as_u64()))
+                .is_some_and(|s| s <= sim.state.step)
+        }) {
+            kept.push_str(l);
+            kept.push('\n');
+        }
+    }
+    Ok((Some(sim.state.step), kept))
+}
+
 /// Run `sim` to its end (or `opts.frames`), writing into `dir`; `progress(step, total,
 /// stats)` is called after every step.
 ///
@@ -225,36 +261,12 @@ pub fn run(
     };
     let stats_path = dir.join("stats.jsonl");
     // Lines kept from before a resume; a fresh run starts the file empty.
-    let mut kept = String::new();
+    let (resumed_from, kept) = if opts.resume {
+        resume(sim, dir, fp, &stats_path)?
+    } else {
+        (None, String::new())
+    };
     let mut pvd: Vec<(f64, String)> = Vec::new();
-    let mut resumed_from = None;
-    if opts.resume {
-        if let Some(ck) = newest_checkpoint(dir) {
-            let bytes = std::fs::read(&ck).map_err(io_err(&ck))?;
-            let state = checkpoint::decode(&bytes, fp).map_err(|msg| RunError::Checkpoint {
-                path: ck.display().to_string(),
-                msg,
-            })?;
-            sim.restore(state).map_err(|msg| RunError::Checkpoint {
-                path: ck.display().to_string(),
-                msg,
-            })?;
-            resumed_from = Some(sim.state.step);
-            // Keep the statistics up to the checkpoint's step; later lines are redone.
-            // A line cut short by a kill does not parse and is dropped too.
-            if let Ok(text) = std::fs::read_to_string(&stats_path) {
-                for l in text.lines().filter(|l| {
-                    serde_json::from_str::<serde_json::Value>(l)
-                        .ok()
-                        .and_then(|v| v.get("step").and_then(|s| s.as_u64()))
-                        .is_some_and(|s| s <= sim.state.step)
-                }) {
-                    kept.push_str(l);
-                    kept.push('\n');
-                }
-            }
-        }
-    }
     crate::io::atomic_write(&stats_path, kept.as_bytes()).map_err(io_err(&stats_path))?;
     let mut pending = String::new();
     let scene_text = toml::to_string(&sim.scene).unwrap_or_default();

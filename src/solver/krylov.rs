@@ -161,6 +161,139 @@ pub fn bicgstab<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     keep_finite(x, |x| bicgstab_inner(a, m, b, x, params, name, b.len()))
 }
 
+/// `p = r + β (p − ω v)`.
+fn update_direction(p: &mut [f64], r: &[f64], v: &[f64], beta: f64, omega: f64) {
+    p.par_chunks_mut(CHUNK)
+        .zip(r.par_chunks(CHUNK))
+        .zip(v.par_chunks(CHUNK))
+        .for_each(|((p, r), v)| {
+            for i in 0..p.len() {
+                p[i] = r[i] + beta * (p[i] - omega * v[i]);
+            }
+        });
+}
+
+/// `s = r − α v`; returns `‖s‖²`.
+fn half_step(s: &mut [f64], r: &[f64], v: &[f64], alpha: f64) -> f64 {
+    s.par_chunks_mut(CHUNK)
+        .zip(r.par_chunks(CHUNK))
+        .zip(v.par_chunks(CHUNK))
+        .map(|((s, r), v)| {
+            let mut acc = 0.0;
+            for i in 0..s.len() {
+                s[i] = r[i] - alpha * v[i];
+                acc += s[i] * s[i];
+            }
+            acc
+        })
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum()
+}
+
+/// `(t·s, t·t)`.
+fn stabiliser_dots(t: &[f64], s: &[f64]) -> (f64, f64) {
+    t.par_chunks(CHUNK)
+        .zip(s.par_chunks(CHUNK))
+        .map(|(t, s)| {
+            let (mut a1, mut a2) = (0.0, 0.0);
+            for i in 0..t.len() {
+                a1 += t[i] * s[i];
+                a2 += t[i] * t[i];
+            }
+            (a1, a2)
+        })
+        .collect::<Vec<(f64, f64)>>()
+        .iter()
+        .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1))
+}
+
+/// The vectors and scalars of one BiCGSTAB run.
+struct Bicg {
+    r: Vec<f64>,
+    rhat: Vec<f64>,
+    p: Vec<f64>,
+    v: Vec<f64>,
+    s: Vec<f64>,
+    t: Vec<f64>,
+    phat: Vec<f64>,
+    shat: Vec<f64>,
+    rho: f64,
+    alpha: f64,
+    omega: f64,
+    rho_new: f64,
+    rnorm: f64,
+    /// `‖r̂‖`, which changes only at a restart.
+    rhn: f64,
+}
+
+impl Bicg {
+    fn new(r: Vec<f64>, rnorm: f64) -> Self {
+        let n = r.len();
+        let rhat = r.clone();
+        let rho_new = vector::dot(&rhat, &r);
+        let rhn = vector::norm(&rhat);
+        Self {
+            r,
+            rhat,
+            p: vec![0.0; n],
+            v: vec![0.0; n],
+            s: vec![0.0; n],
+            t: vec![0.0; n],
+            phat: vec![0.0; n],
+            shat: vec![0.0; n],
+            rho: 1.0,
+            alpha: 1.0,
+            omega: 1.0,
+            rho_new,
+            rnorm,
+            rhn,
+        }
+    }
+
+    /// Has the recursion broken down (`ρ` or `ω` vanished)?
+    fn broke_down(&self) -> bool {
+        self.rho_new.abs() <= 1e-30 * self.rhn * self.rnorm || self.omega == 0.0
+    }
+
+    /// Reset the shadow residual to the current residual and restart the recursion.
+    fn restart(&mut self) {
+        vector::copy(&self.r, &mut self.rhat);
+        self.rhn = vector::norm(&self.rhat);
+        self.p.iter_mut().for_each(|v| *v = 0.0);
+        self.v.iter_mut().for_each(|v| *v = 0.0);
+        self.rho = 1.0;
+        self.alpha = 1.0;
+        self.omega = 1.0;
+        self.rho_new = vector::dot(&self.rhat, &self.r);
+    }
+
+    /// `x += α p̂ + ω ŝ; r = s − ω t`; returns `(‖r‖², r̂·r)`.
+    fn advance(&mut self, x: &mut [f64]) -> (f64, f64) {
+        let (alpha, omega) = (self.alpha, self.omega);
+        x.par_chunks_mut(CHUNK)
+            .zip(self.r.par_chunks_mut(CHUNK))
+            .zip(self.phat.par_chunks(CHUNK))
+            .zip(self.shat.par_chunks(CHUNK))
+            .zip(self.s.par_chunks(CHUNK))
+            .zip(self.t.par_chunks(CHUNK))
+            .zip(self.rhat.par_chunks(CHUNK))
+            .map(|((((((x, r), ph), sh), s), t), rh)| {
+                let (mut a1, mut a2) = (0.0, 0.0);
+                for i in 0..x.len() {
+                    x[i] += alpha * ph[i] + omega * sh[i];
+                    r[i] = s[i] - omega * t[i];
+                    a1 += r[i] * r[i];
+                    a2 += rh[i] * r[i];
+                }
+                (a1, a2)
+            })
+            .collect::<Vec<(f64, f64)>>()
+            .iter()
+            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1))
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     a: &A,
@@ -186,139 +319,68 @@ fn bicgstab_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
             ..SolveInfo::default()
         });
     }
-    let mut rhat = r.clone();
-    let (mut p, mut v, mut s, mut t) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut phat, mut shat) = (vec![0.0; n], vec![0.0; n]);
-    let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
-    let mut rho_new = vector::dot(&rhat, &r);
-    let mut rnorm = rn;
+    let mut w = Bicg::new(r, rn);
     let mut restarts = 0;
     let mut it = 0;
-    // ‖r̂‖ changes only at a restart.
-    let mut rhn = vector::norm(&rhat);
     while it < params.max_iter {
-        if rho_new.abs() <= 1e-30 * rhn * rnorm || omega == 0.0 {
+        if w.broke_down() {
             restarts += 1;
             if restarts > 5 {
                 return Err(SolveError::Breakdown {
                     solver: name.into(),
                     restarts,
-                    residual: rnorm / bnorm,
+                    residual: w.rnorm / bnorm,
                 });
             }
-            vector::copy(&r, &mut rhat);
-            rhn = vector::norm(&rhat);
-            p.iter_mut().for_each(|v| *v = 0.0);
-            v.iter_mut().for_each(|v| *v = 0.0);
-            rho = 1.0;
-            alpha = 1.0;
-            omega = 1.0;
-            rho_new = vector::dot(&rhat, &r);
+            w.restart();
             continue;
         }
         it += 1;
-        let beta = (rho_new / rho) * (alpha / omega);
-        rho = rho_new;
-        // p = r + β (p − ω v)
-        p.par_chunks_mut(CHUNK)
-            .zip(r.par_chunks(CHUNK))
-            .zip(v.par_chunks(CHUNK))
-            .for_each(|((p, r), v)| {
-                for i in 0..p.len() {
-                    p[i] = r[i] + beta * (p[i] - omega * v[i]);
-                }
-            });
-        m.apply(&p, &mut phat);
-        a.apply(&phat, &mut v);
-        let rv = vector::dot(&rhat, &v);
+        let beta = (w.rho_new / w.rho) * (w.alpha / w.omega);
+        w.rho = w.rho_new;
+        update_direction(&mut w.p, &w.r, &w.v, beta, w.omega);
+        m.apply(&w.p, &mut w.phat);
+        a.apply(&w.phat, &mut w.v);
+        let rv = vector::dot(&w.rhat, &w.v);
         if rv == 0.0 || !rv.is_finite() {
-            omega = 0.0;
+            w.omega = 0.0;
             continue;
         }
-        alpha = rho / rv;
-        // s = r − α v, ‖s‖²
-        let ss: f64 = s
-            .par_chunks_mut(CHUNK)
-            .zip(r.par_chunks(CHUNK))
-            .zip(v.par_chunks(CHUNK))
-            .map(|((s, r), v)| {
-                let mut acc = 0.0;
-                for i in 0..s.len() {
-                    s[i] = r[i] - alpha * v[i];
-                    acc += s[i] * s[i];
-                }
-                acc
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum();
+        w.alpha = w.rho / rv;
+        let ss = half_step(&mut w.s, &w.r, &w.v, w.alpha);
         if ss.sqrt() / bnorm <= params.tol {
-            vector::axpy(alpha, &phat, x);
-            let tr = true_residual(a, b, x, &mut t) / bnorm;
+            vector::axpy(w.alpha, &w.phat, x);
+            let tr = true_residual(a, b, x, &mut w.t) / bnorm;
             if tr <= params.tol {
                 mon.record(it, tr)?;
                 return Ok(converged(name, it, tr, mon.history));
             }
             // The recursion drifted: restart from the true residual.
-            vector::axpy(-alpha, &phat, x);
+            vector::axpy(-w.alpha, &w.phat, x);
         }
-        m.apply(&s, &mut shat);
-        a.apply(&shat, &mut t);
-        let (ts, tt) = t
-            .par_chunks(CHUNK)
-            .zip(s.par_chunks(CHUNK))
-            .map(|(t, s)| {
-                let (mut a1, mut a2) = (0.0, 0.0);
-                for i in 0..t.len() {
-                    a1 += t[i] * s[i];
-                    a2 += t[i] * t[i];
-                }
-                (a1, a2)
-            })
-            .collect::<Vec<(f64, f64)>>()
-            .iter()
-            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1));
-        omega = if tt > 0.0 { ts / tt } else { 0.0 };
-        if !omega.is_finite() || !alpha.is_finite() {
+        m.apply(&w.s, &mut w.shat);
+        a.apply(&w.shat, &mut w.t);
+        let (ts, tt) = stabiliser_dots(&w.t, &w.s);
+        w.omega = if tt > 0.0 { ts / tt } else { 0.0 };
+        if !w.omega.is_finite() || !w.alpha.is_finite() {
             return Err(SolveError::NonFinite(format!("the {name} iteration")));
         }
-        // x += α p̂ + ω ŝ; r = s − ω t; ‖r‖², r̂·r
-        let (rr, rhr) = x
-            .par_chunks_mut(CHUNK)
-            .zip(r.par_chunks_mut(CHUNK))
-            .zip(phat.par_chunks(CHUNK))
-            .zip(shat.par_chunks(CHUNK))
-            .zip(s.par_chunks(CHUNK))
-            .zip(t.par_chunks(CHUNK))
-            .zip(rhat.par_chunks(CHUNK))
-            .map(|((((((x, r), ph), sh), s), t), rh)| {
-                let (mut a1, mut a2) = (0.0, 0.0);
-                for i in 0..x.len() {
-                    x[i] += alpha * ph[i] + omega * sh[i];
-                    r[i] = s[i] - omega * t[i];
-                    a1 += r[i] * r[i];
-                    a2 += rh[i] * r[i];
-                }
-                (a1, a2)
-            })
-            .collect::<Vec<(f64, f64)>>()
-            .iter()
-            .fold((0.0, 0.0), |acc, v| (acc.0 + v.0, acc.1 + v.1));
-        rnorm = rr.sqrt();
-        rho_new = rhr;
-        mon.record(it, rnorm / bnorm)?;
-        if rnorm / bnorm <= params.tol {
-            let tr = true_residual(a, b, x, &mut t) / bnorm;
+        let (rr, rhr) = w.advance(x);
+        w.rnorm = rr.sqrt();
+        w.rho_new = rhr;
+        mon.record(it, w.rnorm / bnorm)?;
+        if w.rnorm / bnorm <= params.tol {
+            let tr = true_residual(a, b, x, &mut w.t) / bnorm;
             if tr <= params.tol {
                 return Ok(converged(name, it, tr, mon.history));
             }
             // Replace the drifted recursive residual by the true one and go on.
-            residual_into(a, b, x, &mut r);
-            rnorm = vector::norm(&r);
-            rho_new = vector::dot(&rhat, &r);
+            residual_into(a, b, x, &mut w.r);
+            w.rnorm = vector::norm(&w.r);
+            w.rho_new = vector::dot(&w.rhat, &w.r);
         }
     }
-    let tr = true_residual(a, b, x, &mut t) / bnorm;
+    let tr = true_residual(a, b, x, &mut w.t) / bnorm;
     Err(mon.not_converged(it, tr))
 }
 
@@ -409,110 +471,169 @@ pub fn gmres<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     params: &Params,
     name: &str,
 ) -> Result<SolveInfo, SolveError> {
-    keep_finite(x, |x| {
-        let n = b.len();
-        let restart = params.restart.max(1);
-        let mut mon = Monitor::new(name, params);
-        let bnorm = match rhs_norm(b, x, name)? {
-            Start::Norm(v) => v,
-            Start::Zero(info) => return Ok(info),
-        };
-        let mut basis: Vec<Vec<f64>> = (0..=restart).map(|_| vec![0.0; n]).collect();
-        let mut h = vec![vec![0.0; restart]; restart + 1];
-        let (mut cs, mut sn, mut g) = (
-            vec![0.0; restart],
-            vec![0.0; restart],
-            vec![0.0; restart + 1],
-        );
-        let mut w = vec![0.0; n];
-        let mut zt = vec![0.0; n];
-        let mut it = 0;
-        loop {
-            // r = b − A x
-            a.apply(x, &mut w);
-            for i in 0..n {
-                basis[0][i] = b[i] - w[i];
+    keep_finite(x, |x| gmres_inner(a, m, b, x, params, name))
+}
+
+/// The Krylov basis, Hessenberg matrix and Givens rotations of one GMRES(m) cycle.
+struct Arnoldi {
+    basis: Vec<Vec<f64>>,
+    h: Vec<Vec<f64>>,
+    cs: Vec<f64>,
+    sn: Vec<f64>,
+    g: Vec<f64>,
+    w: Vec<f64>,
+    zt: Vec<f64>,
+}
+
+impl Arnoldi {
+    fn new(n: usize, restart: usize) -> Self {
+        Self {
+            basis: (0..=restart).map(|_| vec![0.0; n]).collect(),
+            h: vec![vec![0.0; restart]; restart + 1],
+            cs: vec![0.0; restart],
+            sn: vec![0.0; restart],
+            g: vec![0.0; restart + 1],
+            w: vec![0.0; n],
+            zt: vec![0.0; n],
+        }
+    }
+
+    /// `v_0 = r/‖r‖` for `r = b − A x`; returns `‖r‖`.
+    fn start<A: LinearOperator + ?Sized>(&mut self, a: &A, b: &[f64], x: &[f64]) -> f64 {
+        a.apply(x, &mut self.w);
+        for i in 0..b.len() {
+            self.basis[0][i] = b[i] - self.w[i];
+        }
+        vector::norm(&self.basis[0])
+    }
+
+    fn normalise_start(&mut self, beta: f64) {
+        let inv = 1.0 / beta;
+        self.basis[0].par_iter_mut().for_each(|v| *v *= inv);
+        self.g.iter_mut().for_each(|v| *v = 0.0);
+        self.g[0] = beta;
+    }
+
+    /// Column `k` of the Hessenberg matrix (modified Gram–Schmidt of `A M⁻¹ v_k`) and
+    /// `v_{k+1}`; returns `h_{k+1,k}`.
+    fn expand<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+        &mut self,
+        a: &A,
+        m: &P,
+        k: usize,
+    ) -> f64 {
+        m.apply(&self.basis[k], &mut self.zt);
+        a.apply(&self.zt, &mut self.w);
+        for j in 0..=k {
+            let hj = vector::dot(&self.w, &self.basis[j]);
+            self.h[j][k] = hj;
+            vector::axpy(-hj, &self.basis[j], &mut self.w);
+        }
+        let hn = vector::norm(&self.w);
+        self.h[k + 1][k] = hn;
+        if hn > 0.0 {
+            let inv = 1.0 / hn;
+            let (_, tail) = self.basis.split_at_mut(k + 1);
+            tail[0]
+                .par_iter_mut()
+                .zip(self.w.par_iter())
+                .for_each(|(v, w)| *v = w * inv);
+        }
+        hn
+    }
+
+    /// Apply the earlier rotations to column `k` and make the one that zeroes `h_{k+1,k}`;
+    /// `None` on a breakdown (`h_kk = h_{k+1,k} = 0`).
+    fn rotate(&mut self, k: usize) -> Option<()> {
+        let h = &mut self.h;
+        for j in 0..k {
+            let t = self.cs[j] * h[j][k] + self.sn[j] * h[j + 1][k];
+            h[j + 1][k] = -self.sn[j] * h[j][k] + self.cs[j] * h[j + 1][k];
+            h[j][k] = t;
+        }
+        let d = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
+        if d == 0.0 {
+            return None;
+        }
+        self.cs[k] = h[k][k] / d;
+        self.sn[k] = h[k + 1][k] / d;
+        h[k][k] = d;
+        h[k + 1][k] = 0.0;
+        self.g[k + 1] = -self.sn[k] * self.g[k];
+        self.g[k] *= self.cs[k];
+        Some(())
+    }
+
+    /// `y = H⁻¹ g` over the first `k` columns, then `x += M⁻¹ V y`.
+    fn update<P: Preconditioner + ?Sized>(&mut self, m: &P, k: usize, x: &mut [f64]) {
+        let mut y = vec![0.0; k];
+        for i in (0..k).rev() {
+            let mut s = self.g[i];
+            for j in i + 1..k {
+                s -= self.h[i][j] * y[j];
             }
-            let beta = vector::norm(&basis[0]);
-            if beta / bnorm <= params.tol {
-                return Ok(converged(name, it, beta / bnorm, mon.history));
-            }
+            y[i] = s / self.h[i][i];
+        }
+        self.w.iter_mut().for_each(|v| *v = 0.0);
+        for (j, yj) in y.iter().enumerate() {
+            vector::axpy(*yj, &self.basis[j], &mut self.w);
+        }
+        m.apply(&self.w, &mut self.zt);
+        vector::axpy(1.0, &self.zt, x);
+    }
+}
+
+fn gmres_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
+    a: &A,
+    m: &P,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+) -> Result<SolveInfo, SolveError> {
+    let restart = params.restart.max(1);
+    let mut mon = Monitor::new(name, params);
+    let bnorm = match rhs_norm(b, x, name)? {
+        Start::Norm(v) => v,
+        Start::Zero(info) => return Ok(info),
+    };
+    let mut w = Arnoldi::new(b.len(), restart);
+    let mut it = 0;
+    loop {
+        let beta = w.start(a, b, x);
+        if beta / bnorm <= params.tol {
+            return Ok(converged(name, it, beta / bnorm, mon.history));
+        }
+        if it >= params.max_iter {
+            return Err(mon.not_converged(it, beta / bnorm));
+        }
+        w.normalise_start(beta);
+        let mut k_used = 0;
+        for k in 0..restart {
             if it >= params.max_iter {
-                return Err(mon.not_converged(it, beta / bnorm));
+                break;
             }
-            let inv = 1.0 / beta;
-            basis[0].par_iter_mut().for_each(|v| *v *= inv);
-            g.iter_mut().for_each(|v| *v = 0.0);
-            g[0] = beta;
-            let mut k_used = 0;
-            for k in 0..restart {
-                if it >= params.max_iter {
-                    break;
-                }
-                it += 1;
-                m.apply(&basis[k], &mut zt);
-                a.apply(&zt, &mut w);
-                for j in 0..=k {
-                    let hj = vector::dot(&w, &basis[j]);
-                    h[j][k] = hj;
-                    vector::axpy(-hj, &basis[j], &mut w);
-                }
-                let hn = vector::norm(&w);
-                h[k + 1][k] = hn;
-                if hn > 0.0 {
-                    let inv = 1.0 / hn;
-                    let (_, tail) = basis.split_at_mut(k + 1);
-                    tail[0]
-                        .par_iter_mut()
-                        .zip(w.par_iter())
-                        .for_each(|(v, w)| *v = w * inv);
-                }
-                for j in 0..k {
-                    let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
-                    h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
-                    h[j][k] = t;
-                }
-                let d = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
-                if d == 0.0 {
-                    return Err(SolveError::Breakdown {
-                        solver: name.into(),
-                        restarts: 0,
-                        residual: g[k].abs() / bnorm,
-                    });
-                }
-                cs[k] = h[k][k] / d;
-                sn[k] = h[k + 1][k] / d;
-                h[k][k] = d;
-                h[k + 1][k] = 0.0;
-                g[k + 1] = -sn[k] * g[k];
-                g[k] *= cs[k];
-                k_used = k + 1;
-                let res = g[k + 1].abs() / bnorm;
-                mon.record(it, res)?;
-                if res <= params.tol || hn == 0.0 {
-                    break;
-                }
+            it += 1;
+            let hn = w.expand(a, m, k);
+            if w.rotate(k).is_none() {
+                return Err(SolveError::Breakdown {
+                    solver: name.into(),
+                    restarts: 0,
+                    residual: w.g[k].abs() / bnorm,
+                });
             }
-            // y = H⁻¹ g; x += M⁻¹ V y.
-            let mut y = vec![0.0; k_used];
-            for i in (0..k_used).rev() {
-                let mut s = g[i];
-                for j in i + 1..k_used {
-                    s -= h[i][j] * y[j];
-                }
-                y[i] = s / h[i][i];
-            }
-            w.iter_mut().for_each(|v| *v = 0.0);
-            for (j, yj) in y.iter().enumerate() {
-                vector::axpy(*yj, &basis[j], &mut w);
-            }
-            m.apply(&w, &mut zt);
-            vector::axpy(1.0, &zt, x);
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(SolveError::NonFinite(format!("the {name} iteration")));
+            k_used = k + 1;
+            let res = w.g[k + 1].abs() / bnorm;
+            mon.record(it, res)?;
+            if res <= params.tol || hn == 0.0 {
+                break;
             }
         }
-    })
+        w.update(m, k_used, x);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(SolveError::NonFinite(format!("the {name} iteration")));
+        }
+    }
 }
 
 macro_rules! krylov_solver {

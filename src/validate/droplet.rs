@@ -1,4 +1,4 @@
-//! Droplet validations of surface tension with the monolithic coupling (issue 6; SPEC §6–7):
+//! Droplet validations of surface tension with the monolithic coupling (paper §6–7):
 //!
 //! - **Young–Laplace**: a droplet of radius `R` at rest in zero gravity; the pressure inside
 //!   is `Δp = 2σ/R` (Pa). We report the mean pressure over the fluid cells within `R/2` of the

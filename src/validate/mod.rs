@@ -1,4 +1,4 @@
-//! The paper's numerical validations (SPEC §11), runnable as `codim validate NAME`.
+//! The paper's numerical validations (paper §10.1), runnable as `codim validate NAME`.
 
 pub mod droplet;
 pub mod shear_mode;

@@ -1,4 +1,4 @@
-//! Sphere diffusion (SPEC §11, paper §10.1): `∂s/∂t = ∇²s` on the unit sphere,
+//! Sphere diffusion (paper §10.1): `∂s/∂t = ∇²s` on the unit sphere,
 //! `s(0) = cos φ`, exact `s(t) = e^{−2t} cos φ`.
 //!
 //! The error is split into

@@ -144,10 +144,13 @@ fn validate_prints_json_with_the_error_split() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for k in ["total", "spatial", "temporal"] {
-        assert!(v[k]["max"].as_f64().unwrap().is_finite());
-    }
-    assert!(v["build_seconds"].as_f64().unwrap() >= 0.0);
+    // 50 forward-Euler steps of 1e-3 s; measured total max error 1.74e-3 (spatial 1.65e-3,
+    // temporal 9.1e-5) at this coarse setting; the split must add up.
+    assert_eq!(v["steps"].as_u64(), Some(50));
+    let err = |k: &str| v[k]["max"].as_f64().unwrap();
+    assert!(err("total") < 3e-3, "total {}", err("total"));
+    assert!(err("temporal") < 0.2 * err("spatial"));
+    assert!((err("total") - err("spatial")).abs() <= err("temporal") * 1.01);
     let o = codim()
         .args([
             "validate",

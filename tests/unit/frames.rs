@@ -1,4 +1,4 @@
-//! PCA frames and the orientation rule (SPEC §2).
+//! PCA frames and the orientation rule (paper App. A).
 
 use codim::mls::frame::pca_frame;
 use codim::mls::{Cloud, CodimOperator, LocalOperatorExt, OperatorConfig};

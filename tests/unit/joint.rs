@@ -1,4 +1,4 @@
-//! The joint codim-1/2 operator (SPEC §4, paper §3.2.4) and its blocks.
+//! The joint codim-1/2 operator (paper §3.2.4) and its blocks.
 
 use codim::mls::{laplacian_block, Cloud, JointOperator, LocalOperatorExt, OperatorConfig};
 use codim::neighbors::SearchKind;

@@ -1,4 +1,4 @@
-//! Exactness of the MLS fit and operators on quadratics (SPEC §3–4).
+//! Exactness of the MLS fit and operators on quadratics (paper §3.2 and App. B).
 
 use codim::mls::fit::{fit_rows, row_dot, DerivativeRows, FitInput, FitParams, FitWorkspace};
 use codim::mls::frame::Frame;

@@ -87,7 +87,7 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
 
 #[test]
 fn paper_scenes_carry_the_papers_parameters() {
-    // SPEC §10: Δt, σ and the grid of three scenes, as a check that the files were not
+    // paper App. E–F: Δt, σ and the grid of three scenes, as a check that the files were not
     // typed wrong.
     let get = |f: &str| {
         let (_, t) = scene::BUILTIN.iter().find(|(n, _)| *n == f).unwrap();

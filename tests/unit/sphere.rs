@@ -1,4 +1,4 @@
-//! Convergence on the sphere and the paper's sphere-diffusion validation (SPEC §11).
+//! Convergence on the sphere and the paper's sphere-diffusion validation (paper §10.1).
 
 use codim::integrate::{IntegrateError, Integrator};
 use codim::mls::{build_dyn, BasisKind, Cloud, MetricTerms, OperatorConfig, WeightKind};

@@ -593,7 +593,8 @@ fn droplet_two_cells_across_stays_finite() {
         .map(|u| u.norm())
         .fold(0.0, f64::max);
     println!("two-cell droplet: max speed after 30 steps {vmax:.3e} m/s");
-    assert!(vmax < 0.5, "speed {vmax}");
+    // Measured 7e-5 m/s; the capillary speed scale √(σ/(ρR)) is 0.048 m/s.
+    assert!(vmax < 1e-3, "speed {vmax}");
 }
 
 /// Coincident skin particles (every tenth one duplicated at the same place): areas, curvature
@@ -932,13 +933,20 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         .map(|e| e.1)
         .fold(0.0, f64::max);
     println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.3 s {late:.3e} J");
-    assert!(peak > 0.0 && late < peak, "peak {peak:e}, late {late:e}");
+    // Measured: peak 9.4e-4 J at impact, at most 2.1e-7 J after 0.3 s.
+    assert!(
+        peak > 0.0 && late < 1e-3 * peak,
+        "peak {peak:e}, late {late:e}"
+    );
     let (first, last) = (r.history[0], r.history[r.history.len() - 1]);
     println!(
         "height {:.4} → {:.4} m, spread {:.4} → {:.4} m",
         first.1, last.1, first.2, last.2
     );
-    assert!(last.1 < first.1 && last.2 > 0.0128, "{first:?} → {last:?}");
+    // Measured at 0.6 s: a lamella 1.1–1.4 mm high spread to 50.8 mm (the paper's recoil
+    // needs the sheet machinery; docs/validation.md): held within 15% so that a change shows.
+    assert!(last.1 < 0.003, "height {:?}", last);
+    assert!((last.2 / 0.0508 - 1.0).abs() < 0.15, "spread {:?}", last);
 }
 
 /// The droplet on the plane with σ × 100 (3 N/m) at 16 cells across, through impact

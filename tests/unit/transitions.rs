@@ -1,4 +1,4 @@
-//! Volume ↔ skin transitions (SPEC §8) next to a solid: a wall counts as filled.
+//! Volume ↔ skin transitions (paper §8) next to a solid: a wall counts as filled.
 
 use codim::grid::MacGrid;
 use codim::particles::{Codim, ParticleInit, Particles};
