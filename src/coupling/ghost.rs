@@ -43,37 +43,30 @@ pub(crate) fn ghost_fractions(
         grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
     };
     for a in 0..3 {
-        let d = grid.face_dims(a);
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let f = grid.face_index(a, i, j, k);
-                    if dom.theta[a][f] == 0.0 {
-                        continue;
-                    }
-                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
-                    let (Some(lo), Some(hi)) = (lo, hi) else {
-                        continue;
-                    };
-                    let (fl, al) = (dom.label[lo], dom.label[hi]);
-                    let (liquid, air) = match (fl, al) {
-                        (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
-                        (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
-                        _ => continue,
-                    };
-                    let (Some(pl), Some(pa)) = (phi(&centre(liquid)), phi(&centre(air))) else {
-                        continue;
-                    };
-                    let t = if pl < 0.0 && pa > 0.0 {
-                        pl / (pl - pa)
-                    } else if pl >= 0.0 {
-                        0.0
-                    } else {
-                        1.0
-                    };
-                    ghost[a][f] = t.clamp(0.1, 1.0);
-                }
+        for (idx, f) in grid.faces(a) {
+            if dom.theta[a][f] == 0.0 {
+                continue;
             }
+            let (lo, hi) = grid.face_cells(a, idx);
+            let (Some(lo), Some(hi)) = (lo, hi) else {
+                continue;
+            };
+            let (liquid, air) = match (dom.label[lo], dom.label[hi]) {
+                (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
+                (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
+                _ => continue,
+            };
+            let (Some(pl), Some(pa)) = (phi(&centre(liquid)), phi(&centre(air))) else {
+                continue;
+            };
+            let t = if pl < 0.0 && pa > 0.0 {
+                pl / (pl - pa)
+            } else if pl >= 0.0 {
+                0.0
+            } else {
+                1.0
+            };
+            ghost[a][f] = t.clamp(0.1, 1.0);
         }
     }
 }

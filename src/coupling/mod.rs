@@ -127,6 +127,17 @@ impl CouplingReport {
     }
 }
 
+/// The MAC grid of `volume` for the coupling named `coupling`, or why there is none.
+///
+/// # Errors
+/// [`CouplingError::NeedsMacGrid`] for a backend without a MAC grid.
+pub fn mac_of<'a>(
+    volume: &'a mut dyn FluidBackend,
+    coupling: &'static str,
+) -> Result<crate::grid::MacState<'a>, CouplingError> {
+    volume.mac().ok_or(CouplingError::NeedsMacGrid { coupling })
+}
+
 /// A coupling of the codim-1/2 forces with the volume.
 pub trait Coupling: Send {
     /// Short name (reports).

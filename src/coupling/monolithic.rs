@@ -49,12 +49,12 @@ impl Coupling for Monolithic {
     ) -> Result<CouplingReport, CouplingError> {
         match volume {
             None => Ok(super::film_only::solve(input, solvers.coupled)?),
-            Some(v) => {
-                let mac = v.mac().ok_or(CouplingError::NeedsMacGrid {
-                    coupling: self.name(),
-                })?;
-                Ok(solve_coupled(mac, input, true, solvers.coupled)?)
-            }
+            Some(v) => Ok(solve_coupled(
+                super::mac_of(v, self.name())?,
+                input,
+                true,
+                solvers.coupled,
+            )?),
         }
     }
 }
@@ -99,12 +99,6 @@ impl CoupledSystem {
         });
         crate::io::write_json(&dir.join("layout.json"), &layout)
     }
-}
-
-/// `(i, j, k)` of flat face `f` of component `a`.
-fn face_ijk(grid: &MacGrid, a: usize, f: usize) -> [usize; 3] {
-    let d = grid.face_dims(a);
-    [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])]
 }
 
 /// Where every unknown of the coupled system lives.
@@ -161,7 +155,7 @@ fn constraint_faces(
             let f = s.idx[best];
             if face_unknown[a][f] == usize::MAX
                 && dom.theta[a][f] > 0.0
-                && dom.touches_fluid(grid, a, face_ijk(grid, a, f))
+                && dom.touches_fluid(grid, a, grid.face_ijk(a, f))
             {
                 face_unknown[a][f] = faces.len();
                 faces.push((a, f));
@@ -353,7 +347,7 @@ fn constraint_rows(
     let (qo, uo, mo) = lay.offsets();
     for (l, &(a, f)) in lay.faces.iter().enumerate() {
         let r = mo + l;
-        let (lo, hi) = grid.face_cells(a, face_ijk(grid, a, f));
+        let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
         let gdx = lay.ghost[a][f] * grid.dx;
         if let Some(hi) = hi.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
             trip.push((r, qo + lay.cell_unknown[hi], -1.0 / gdx));
@@ -387,21 +381,15 @@ fn apply_solution(
         .unwrap_or(0.0)
     };
     for a in 0..3 {
-        let d = grid.face_dims(a);
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let f = grid.face_index(a, i, j, k);
-                    if dom.theta[a][f] == 0.0 || !dom.touches_fluid(grid, a, [i, j, k]) {
-                        continue;
-                    }
-                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
-                    grid.u[a][f] -= (qv(hi) - qv(lo)) / (lay.ghost[a][f] * dx);
-                    let l = lay.face_unknown[a][f];
-                    if l != usize::MAX {
-                        grid.u[a][f] += sol[mo + l];
-                    }
-                }
+        for (idx, f) in grid.faces(a) {
+            if dom.theta[a][f] == 0.0 || !dom.touches_fluid(grid, a, idx) {
+                continue;
+            }
+            let (lo, hi) = grid.face_cells(a, idx);
+            grid.u[a][f] -= (qv(hi) - qv(lo)) / (lay.ghost[a][f] * dx);
+            let l = lay.face_unknown[a][f];
+            if l != usize::MAX {
+                grid.u[a][f] += sol[mo + l];
             }
         }
     }

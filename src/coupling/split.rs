@@ -37,9 +37,7 @@ impl Coupling for Split {
         let Some(v) = volume else {
             return Ok(film_only::solve(input, solvers.coupled)?);
         };
-        let mac = v.mac().ok_or(CouplingError::NeedsMacGrid {
-            coupling: self.name(),
-        })?;
+        let mac = super::mac_of(v, self.name())?;
         let film = self.film.get_or_insert_with(|| solvers.coupled.fresh());
         let infos = input.surface.solve_film(input.u, input.dt, film.as_mut())?;
         let mut report = solve_coupled(mac, input, false, solvers.coupled)?;

@@ -26,58 +26,12 @@ pub fn velocity_change(grid: &mut MacGrid, dom: &Domain, before: &[Vec<f64>; 3])
 /// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0.
 pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
     for a in 0..3 {
-        let d = grid.face_dims(a);
-        let len = grid.u[a].len();
-        let mut known = vec![false; len];
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    known[grid.face_index(a, i, j, k)] = dom.touches_fluid(grid, a, [i, j, k]);
-                }
-            }
-        }
+        let mut known: Vec<bool> = grid
+            .faces(a)
+            .map(|(idx, _)| dom.touches_fluid(grid, a, idx))
+            .collect();
         for _layer in 0..4 {
-            let mut next = known.clone();
-            let mut vals = grid.u[a].clone();
-            for k in 0..d[2] {
-                for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let f = grid.face_index(a, i, j, k);
-                        if known[f] {
-                            continue;
-                        }
-                        let (mut s, mut c) = (0.0, 0);
-                        let idx = [i as isize, j as isize, k as isize];
-                        for b in 0..3 {
-                            for off in [-1isize, 1] {
-                                let mut q = idx;
-                                q[b] += off;
-                                if q.iter()
-                                    .zip(&d)
-                                    .all(|(&v, &dim)| v >= 0 && (v as usize) < dim)
-                                {
-                                    let g = grid.face_index(
-                                        a,
-                                        q[0] as usize,
-                                        q[1] as usize,
-                                        q[2] as usize,
-                                    );
-                                    if known[g] {
-                                        s += grid.u[a][g];
-                                        c += 1;
-                                    }
-                                }
-                            }
-                        }
-                        if c > 0 {
-                            vals[f] = s / c as f64;
-                            next[f] = true;
-                        }
-                    }
-                }
-            }
-            grid.u[a] = vals;
-            known = next;
+            known = extend_layer(grid, a, &known);
         }
         for (v, k) in grid.u[a].iter_mut().zip(&known) {
             if !k {
@@ -90,4 +44,41 @@ pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
             }
         }
     }
+}
+
+/// One layer: every unknown face of component `a` with a known face-neighbour takes their
+/// mean and becomes known; returns the new known set.
+fn extend_layer(grid: &mut MacGrid, a: usize, known: &[bool]) -> Vec<bool> {
+    let d = grid.face_dims(a);
+    let mut next = known.to_vec();
+    let mut vals = grid.u[a].clone();
+    for (idx, f) in grid.faces(a) {
+        if known[f] {
+            continue;
+        }
+        let (mut s, mut c) = (0.0, 0);
+        let idx = [idx[0] as isize, idx[1] as isize, idx[2] as isize];
+        for b in 0..3 {
+            for off in [-1isize, 1] {
+                let mut q = idx;
+                q[b] += off;
+                if q.iter()
+                    .zip(&d)
+                    .all(|(&v, &dim)| v >= 0 && (v as usize) < dim)
+                {
+                    let g = grid.face_index(a, q[0] as usize, q[1] as usize, q[2] as usize);
+                    if known[g] {
+                        s += grid.u[a][g];
+                        c += 1;
+                    }
+                }
+            }
+        }
+        if c > 0 {
+            vals[f] = s / c as f64;
+            next[f] = true;
+        }
+    }
+    grid.u[a] = vals;
+    next
 }

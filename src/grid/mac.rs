@@ -114,6 +114,18 @@ impl MacGrid {
         Self::face_dims_of(self.n, a)
     }
 
+    /// Every face of component `a` as `([i, j, k], flat index)`, in storage order (`i` fastest).
+    pub fn faces(&self, a: usize) -> impl Iterator<Item = ([usize; 3], usize)> {
+        let d = self.face_dims(a);
+        (0..d[0] * d[1] * d[2]).map(move |f| ([f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])], f))
+    }
+
+    /// `(i, j, k)` of flat face `f` of component `a`.
+    pub fn face_ijk(&self, a: usize, f: usize) -> [usize; 3] {
+        let d = self.face_dims(a);
+        [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])]
+    }
+
     /// Flat index of face `(i, j, k)` of component `a`.
     pub fn face_index(&self, a: usize, i: usize, j: usize, k: usize) -> usize {
         let d = self.face_dims(a);

@@ -425,19 +425,13 @@ fn apply_pressure(grid: &mut MacGrid, dom: &Domain, unknown: &[usize], p: &[f64]
             .unwrap_or(0.0)
     };
     for a in 0..3 {
-        let d = grid.face_dims(a);
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let f = grid.face_index(a, i, j, k);
-                    if dom.theta[a][f] == 0.0 {
-                        continue;
-                    }
-                    let (lo, hi) = grid.face_cells(a, [i, j, k]);
-                    if dom.touches_fluid(grid, a, [i, j, k]) {
-                        grid.u[a][f] -= (pval(hi) - pval(lo)) / grid.dx;
-                    }
-                }
+        for (idx, f) in grid.faces(a) {
+            if dom.theta[a][f] == 0.0 {
+                continue;
+            }
+            let (lo, hi) = grid.face_cells(a, idx);
+            if dom.touches_fluid(grid, a, idx) {
+                grid.u[a][f] -= (pval(hi) - pval(lo)) / grid.dx;
             }
         }
     }

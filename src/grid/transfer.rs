@@ -255,38 +255,27 @@ impl GridTransfer for Apic {
     }
 }
 
-impl<T: GridTransfer + ?Sized> GridTransfer for Box<T> {
-    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
-        (**self).p2g(grid, x, u, m);
-    }
-    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
-        (**self).g2p(grid, x, u);
-    }
-    fn name(&self) -> &'static str {
-        (**self).name()
-    }
-    fn state(&self) -> Vec<f64> {
-        (**self).state()
-    }
-    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
-        (**self).set_state(s)
-    }
+/// A boxed or borrowed transfer is a transfer.
+macro_rules! delegate_transfer {
+    ($($ty:ty),*) => {$(
+        impl<T: GridTransfer + ?Sized> GridTransfer for $ty {
+            fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
+                (**self).p2g(grid, x, u, m);
+            }
+            fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
+                (**self).g2p(grid, x, u);
+            }
+            fn name(&self) -> &'static str {
+                (**self).name()
+            }
+            fn state(&self) -> Vec<f64> {
+                (**self).state()
+            }
+            fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
+                (**self).set_state(s)
+            }
+        }
+    )*};
 }
 
-impl<T: GridTransfer + ?Sized> GridTransfer for &mut T {
-    fn p2g(&mut self, grid: &mut MacGrid, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]) {
-        (**self).p2g(grid, x, u, m);
-    }
-    fn g2p(&mut self, grid: &MacGrid, x: &[Vector3<f64>], u: &mut [Vector3<f64>]) {
-        (**self).g2p(grid, x, u);
-    }
-    fn name(&self) -> &'static str {
-        (**self).name()
-    }
-    fn state(&self) -> Vec<f64> {
-        (**self).state()
-    }
-    fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
-        (**self).set_state(s)
-    }
-}
+delegate_transfer!(Box<T>, &mut T);

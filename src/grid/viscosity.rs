@@ -32,19 +32,10 @@ pub fn apply_viscosity(
         let nf = grid.u[a].len();
         let mut unknown = vec![usize::MAX; nf];
         let mut faces = Vec::new();
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let f = grid.face_index(a, i, j, k);
-                    if dom.theta[a][f] == 0.0 {
-                        continue;
-                    }
-                    let idx = [i, j, k];
-                    if dom.touches_fluid(grid, a, idx) {
-                        unknown[f] = faces.len();
-                        faces.push(idx);
-                    }
-                }
+        for (idx, f) in grid.faces(a) {
+            if dom.theta[a][f] != 0.0 && dom.touches_fluid(grid, a, idx) {
+                unknown[f] = faces.len();
+                faces.push(idx);
             }
         }
         if faces.is_empty() {

@@ -53,44 +53,27 @@ pub trait Factor: Preconditioner + Sized + 'static {
     fn factor(a: &CsrMatrix, options: &Self::Options) -> Result<Self, SolveError>;
 }
 
-impl Factor for Identity {
-    type Options = ();
-    fn suffix(_: &()) -> &'static str {
-        ""
-    }
-    fn factor(_a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
-        Ok(Identity)
-    }
+/// `Factor` for a preconditioner without options, by its suffix and constructor.
+macro_rules! plain_factor {
+    ($($ty:ty, $suffix:expr, $build:expr;)*) => {$(
+        impl Factor for $ty {
+            type Options = ();
+            fn suffix(_: &()) -> &'static str {
+                $suffix
+            }
+            fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
+                $build(a)
+            }
+        }
+    )*};
 }
 
-impl Factor for Jacobi {
-    type Options = ();
-    fn suffix(_: &()) -> &'static str {
-        "-jacobi"
-    }
-    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
-        Jacobi::new(a)
-    }
-}
-
-impl Factor for Ilu0 {
-    type Options = ();
-    fn suffix(_: &()) -> &'static str {
-        "-ilu0"
-    }
-    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
-        Ilu0::new(a)
-    }
-}
-
-impl Factor for Ic0 {
-    type Options = ();
-    fn suffix(_: &()) -> &'static str {
-        "-ic0"
-    }
-    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
-        Ic0::new(a, 0.0)
-    }
+plain_factor! {
+    Identity, "", |_a: &CsrMatrix| Ok(Identity);
+    Jacobi, "-jacobi", Jacobi::new;
+    Ilu0, "-ilu0", Ilu0::new;
+    Ic0, "-ic0", |a: &CsrMatrix| Ic0::new(a, 0.0);
+    Mic0, "-mic0", Mic0::new;
 }
 
 /// Modified incomplete Cholesky MIC(0) with ω = 0.99 (the projection's default
@@ -123,16 +106,6 @@ impl Preconditioner for Mic0 {
     }
     fn refactor(&mut self, a: &CsrMatrix) -> Result<bool, SolveError> {
         self.0.refactor(a)
-    }
-}
-
-impl Factor for Mic0 {
-    type Options = ();
-    fn suffix(_: &()) -> &'static str {
-        "-mic0"
-    }
-    fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
-        Mic0::new(a)
     }
 }
 
