@@ -101,6 +101,9 @@ struct DropletArgs {
     /// Put the free surface at the first air cell's centre instead of at the skin.
     #[arg(long)]
     cell_free_surface: bool,
+    /// How surface tension meets incompressibility (numerics.coupling).
+    #[arg(long, value_enum, default_value_t = codim::scene::CouplingKind::Monolithic)]
+    coupling: codim::scene::CouplingKind,
     /// PIC share of the skin's velocity update with FLIP (numerics.skin_pic_ratio).
     #[arg(long, default_value_t = 1.0)]
     skin_pic_ratio: f64,
@@ -131,6 +134,7 @@ impl DropletArgs {
             volume_correction: self.volume_correction,
             ghost_fluid: !self.cell_free_surface,
             skin_pic_ratio: self.skin_pic_ratio,
+            coupling: self.coupling,
         }
     }
 }

@@ -219,6 +219,24 @@ pub struct Numerics {
     /// Gibou et al. 2002) or `cell` (at the first air cell's centre). Default `ghost-fluid`.
     #[serde(default)]
     pub free_surface: FreeSurface,
+    /// How the codim-1/2 forces meet incompressibility (paper §7): `monolithic` (eq. 24, the
+    /// paper's), `split` (tension first, then the coupled projection: cheaper, first order in
+    /// the splitting) or `film-only` (no volume: films and filaments alone).
+    #[serde(default)]
+    pub coupling: CouplingKind,
+}
+
+/// The coupling of a scene (see [`Numerics::coupling`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum CouplingKind {
+    /// One system for pressure, velocities and constraint impulses (paper eq. 24).
+    #[default]
+    Monolithic,
+    /// The film solve, then the coupled projection without forces.
+    Split,
+    /// The codim-1/2 rows alone; refuses volume particles.
+    FilmOnly,
 }
 
 /// Free-surface treatment of the coupled pressure solve (see `docs/validation.md`).
@@ -247,6 +265,7 @@ impl Default for Numerics {
             mls_basis: BasisKind::default(),
             coupled_solver: default_coupled_solver(),
             free_surface: FreeSurface::default(),
+            coupling: CouplingKind::default(),
         }
     }
 }

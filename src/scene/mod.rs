@@ -5,7 +5,9 @@
 pub mod emit;
 pub mod format;
 
-pub use format::{Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid, Time, Transfer};
+pub use format::{
+    CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid, Time, Transfer,
+};
 
 use nalgebra::Vector3;
 use std::path::Path;
@@ -280,6 +282,21 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     }
     for (i, so) in s.solids.iter().enumerate() {
         validate_solid(i, so)?;
+    }
+    let volume = s.emitters.iter().any(|e| {
+        matches!(
+            e,
+            Emitter::Box { .. }
+                | Emitter::Sphere { .. }
+                | Emitter::Ellipsoid { .. }
+                | Emitter::Jet { .. }
+        )
+    });
+    if s.numerics.coupling == CouplingKind::FilmOnly && volume {
+        return Err(bad(
+            vec![Seg::Key("numerics"), Seg::Key("coupling")],
+            "is `film-only`, but the scene emits a volume (box, sphere, ellipsoid or jet); use `monolithic` or `split`",
+        ));
     }
     Ok(())
 }

@@ -14,10 +14,10 @@
 //! ```
 
 use super::Simulation;
-use crate::coupling::{Coupling, Monolithic};
+use crate::coupling::{Coupling, FilmOnly, Monolithic, Split};
 use crate::forces::{Force, MlsViscosity, SurfaceParams};
 use crate::grid::{FluidBackend, GridTransfer, MacBackend, MacGrid, TransferKind};
-use crate::scene::{emit, grid_of, Effect, Emitter, Scene, SceneError, Transfer};
+use crate::scene::{emit, grid_of, CouplingKind, Effect, Emitter, Scene, SceneError, Transfer};
 use crate::solver::{LinearSolver, Params, WithFallback};
 use crate::step::{
     advect::{Advect, ToParticles},
@@ -109,7 +109,7 @@ impl SimulationBuilder {
         self
     }
 
-    /// The coupling. Default: [`Monolithic`] (paper eq. 24).
+    /// The coupling. Default: the scene's `numerics.coupling` ([`Monolithic`], paper eq. 24).
     pub fn coupling(mut self, c: impl Coupling + 'static) -> Self {
         self.coupling = Some(Box::new(c));
         self
@@ -172,7 +172,9 @@ impl SimulationBuilder {
             pipeline,
             solvers,
             forces,
-            coupling: self.coupling.unwrap_or_else(|| Box::new(Monolithic)),
+            coupling: self
+                .coupling
+                .unwrap_or_else(|| scene_coupling(scene.numerics.coupling)),
             config,
             emit,
             undo: Default::default(),
@@ -185,6 +187,15 @@ impl SimulationBuilder {
         };
         sim.place_initial_particles();
         Ok(sim)
+    }
+}
+
+/// The coupling a scene names.
+fn scene_coupling(kind: CouplingKind) -> Box<dyn Coupling> {
+    match kind {
+        CouplingKind::Monolithic => Box::new(Monolithic),
+        CouplingKind::Split => Box::new(Split::default()),
+        CouplingKind::FilmOnly => Box::new(FilmOnly),
     }
 }
 

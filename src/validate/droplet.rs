@@ -15,7 +15,7 @@
 //! Both build a scene file (so they exercise exactly what `codim run` runs) with a cubic
 //! domain of edge `4R` (the droplet two radii from each wall).
 
-use crate::scene::{self, Scene, SceneError, Transfer};
+use crate::scene::{self, CouplingKind, Scene, SceneError, Transfer};
 use crate::sim::{RunError, Simulation, StepStats};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -53,6 +53,8 @@ pub struct DropletParams {
     /// PIC share of the skin's velocity update with FLIP (`numerics.skin_pic_ratio`).
     /// Default 1.
     pub skin_pic_ratio: f64,
+    /// The coupling (`numerics.coupling`). Default monolithic.
+    pub coupling: CouplingKind,
 }
 
 impl Default for DropletParams {
@@ -70,6 +72,7 @@ impl Default for DropletParams {
             volume_correction: 1.0,
             ghost_fluid: true,
             skin_pic_ratio: 1.0,
+            coupling: CouplingKind::Monolithic,
         }
     }
 }
@@ -103,6 +106,7 @@ transfer = "{tr}"
 volume_correction = {vc}
 free_surface = "{fs}"
 skin_pic_ratio = {spr}
+coupling = "{cp}"
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -118,6 +122,11 @@ radius = {r}
             tr = self.transfer.name(),
             vc = self.volume_correction,
             spr = self.skin_pic_ratio,
+            cp = match self.coupling {
+                CouplingKind::Monolithic => "monolithic",
+                CouplingKind::Split => "split",
+                CouplingKind::FilmOnly => "film-only",
+            },
             fs = if self.ghost_fluid {
                 "ghost-fluid"
             } else {

@@ -294,3 +294,32 @@ fn jet_layers_have_a_codim_one_outline() {
     let exact = std::f64::consts::PI * 0.008f64.powi(2);
     assert!((area / exact - 1.0).abs() < 0.1, "{area} vs {exact}");
 }
+
+/// Typed numerics at the scene's edge: an unknown solver is a syntax error at its line; a
+/// coupled solver that needs symmetry and a film-only coupling of a volume are refused with
+/// the field named; a valid coupling round-trips through the scene as run.
+#[test]
+fn numerics_names_are_checked_where_they_are_written() {
+    let text = SMALL.replace("sampling = 2", "sampling = 2\nsolver = \"qr-magic\"");
+    match scene::parse(&text, "t.toml") {
+        Err(SceneError::Syntax { line, msg, .. }) => {
+            assert_eq!(line, line_of(&text, "qr-magic"));
+            assert!(msg.contains("unknown solver `qr-magic`"), "{msg}");
+        }
+        other => panic!("expected a syntax error, got {other:?}"),
+    }
+    let text = SMALL.replace("sampling = 2", "sampling = 2\ncoupled_solver = \"cg-mic0\"");
+    let (line, _, field, msg) = invalid(&text);
+    assert_eq!(field, "numerics.coupled_solver");
+    assert_eq!(line, line_of(&text, "coupled_solver"));
+    assert!(msg.contains("symmetric"), "{msg}");
+    let text = SMALL.replace("sampling = 2", "sampling = 2\ncoupling = \"film-only\"");
+    let (_, _, field, msg) = invalid(&text);
+    assert_eq!(field, "numerics.coupling");
+    assert!(msg.contains("volume"), "{msg}");
+    let text = SMALL.replace("sampling = 2", "sampling = 2\ncoupling = \"split\"");
+    let s = scene::parse(&text, "t.toml").expect("valid");
+    assert_eq!(s.numerics.coupling, scene::CouplingKind::Split);
+    let again = scene::parse(&toml::to_string(&s).expect("serialises"), "again").expect("valid");
+    assert_eq!(again, s);
+}
