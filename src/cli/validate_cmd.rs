@@ -107,6 +107,18 @@ struct DropletArgs {
     /// PIC share of the skin's velocity update with FLIP (numerics.skin_pic_ratio).
     #[arg(long, default_value_t = 1.0)]
     skin_pic_ratio: f64,
+    /// Share of a skin particle's mass in the coupled rows (numerics.skin_inertia; default
+    /// the scene format's).
+    #[arg(long)]
+    skin_inertia: Option<f64>,
+    /// Damping δ of the semi-implicit tension (numerics.tension_damping; default the scene
+    /// format's).
+    #[arg(long)]
+    tension_damping: Option<f64>,
+    /// Dynamic viscosity μ (Pa·s) of the drop; 0 = inviscid (rayleigh-oscillation compares
+    /// the damping with Lamb's rate).
+    #[arg(long, default_value_t = 0.0)]
+    viscosity: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -121,6 +133,7 @@ struct DropletArgs {
 
 impl DropletArgs {
     fn params(&self, default_duration: f64) -> droplet::DropletParams {
+        let base = droplet::DropletParams::default();
         droplet::DropletParams {
             radius: self.radius,
             sigma: self.sigma,
@@ -135,6 +148,9 @@ impl DropletArgs {
             ghost_fluid: !self.cell_free_surface,
             skin_pic_ratio: self.skin_pic_ratio,
             coupling: self.coupling,
+            skin_inertia: self.skin_inertia.unwrap_or(base.skin_inertia),
+            tension_damping: self.tension_damping.unwrap_or(base.tension_damping),
+            viscosity: self.viscosity,
         }
     }
 }
@@ -473,6 +489,19 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
         }
         if let Some(l) = r.amplitude_loss_per_period {
             println!("  amplitude lost per period {:.1}%", 100.0 * l);
+        }
+        if let (Some(g), Some(lamb)) = (r.damping_rate, r.lamb_rate) {
+            println!(
+                "  damping rate {g:.4} 1/s against Lamb's 5μ/(ρR²) = {lamb:.4} 1/s ({:+.1}%)",
+                100.0 * (g - lamb) / lamb
+            );
+        }
+        if let Some(d) = r.energy_drift_per_period {
+            let e0 = r.energy.first().map_or(0.0, |e| e.total);
+            println!(
+                "  energy {e0:.6e} J at the start, drift {d:+.3e} J per period; skin particles {} → {}",
+                r.skin_particles[0], r.skin_particles[1]
+            );
         }
         println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
         println!("  {:.3} s per step", r.seconds_per_step);

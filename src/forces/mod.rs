@@ -100,6 +100,16 @@ pub trait Force: Send + Sync {
     ) -> Result<(), ForceError> {
         Ok(())
     }
+    /// The potential energy (J) the force stores in the subset's configuration, for the energy
+    /// budget in `stats.jsonl` (surface tension: `σ Σ S`). Default: none. A force whose
+    /// energy another force already counts (rim and bud tension pull back an edge whose area
+    /// the surface tension counts) reports none.
+    ///
+    /// # Errors
+    /// As [`Force::add_force`].
+    fn energy(&self, _ctx: &ForceContext<'_>) -> Result<Option<f64>, ForceError> {
+        Ok(None)
+    }
     /// How many particles this force acted on specially this step (contact-line edges, …),
     /// reported in `stats.jsonl`; `None` when it has nothing to count.
     fn count(&self, _ctx: &ForceContext<'_>) -> Option<usize> {

@@ -35,6 +35,8 @@ pub struct SurfaceSystem {
     pub non_diffusive: usize,
     /// Per force that counts something ([`Force::count`]): its name and count.
     pub counts: Vec<(&'static str, usize)>,
+    /// Potential energy of the forces that report one ([`Force::energy`]), J.
+    pub energy: f64,
 }
 
 impl SurfaceSystem {
@@ -51,6 +53,7 @@ impl SurfaceSystem {
             directions: Vec::new(),
             non_diffusive: 0,
             counts: Vec::new(),
+            energy: 0.0,
         }
     }
 
@@ -74,9 +77,11 @@ impl SurfaceSystem {
         let mut fbar = vec![Vector3::zeros(); n];
         let mut trip = Vec::new();
         let mut counts = Vec::new();
+        let mut energy = 0.0;
         for f in forces.iter().filter(|f| f.stage() == stage) {
             f.add_force(ctx, &s.x, &zero, &mut fbar)?;
             f.add_implicit(ctx, &mut trip)?;
+            energy += f.energy(ctx)?.unwrap_or(0.0);
             if let Some(c) = f.count(ctx) {
                 counts.push((f.name(), c));
             }
@@ -94,6 +99,7 @@ impl SurfaceSystem {
             directions: g.map(|g| g.directions.clone()).unwrap_or_default(),
             non_diffusive: g.map_or(0, |g| g.operator.non_diffusive(&s.fixed)),
             counts,
+            energy,
         })
     }
 

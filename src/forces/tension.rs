@@ -68,6 +68,13 @@ impl Force for SurfaceTension {
         lbar.extend(g.operator.scaled_triplets(&scale));
         Ok(())
     }
+    fn energy(&self, ctx: &ForceContext<'_>) -> Result<Option<f64>, ForceError> {
+        self.check()?;
+        let g = ctx.tension()?;
+        Ok(Some(
+            self.sigma * g.areas.iter().map(|a| a.surface).sum::<f64>(),
+        ))
+    }
     fn count(&self, ctx: &ForceContext<'_>) -> Option<usize> {
         ctx.built_tension()
             .map(|g| g.operator.non_diffusive(&ctx.subset.fixed))

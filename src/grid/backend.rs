@@ -95,6 +95,11 @@ pub trait FluidBackend: Send {
     }
     /// Move `x` through the grid velocity over `dt` (s) in `substeps` substeps.
     fn advect(&self, x: &mut [Vector3<f64>], dt: f64, substeps: usize, solid: Option<SolidPhi<'_>>);
+    /// Kinetic energy on the grid `Σ_f ½ m_f v_f²` (J, face masses from the last
+    /// particles → grid), for the energy budget; `None` for a backend that cannot say.
+    fn kinetic_energy(&self) -> Option<f64> {
+        None
+    }
     /// Per-particle transfer state that must survive a checkpoint, flattened.
     fn transfer_state(&self) -> Vec<f64>;
     /// Restore what [`transfer_state`](Self::transfer_state) returned.
@@ -254,6 +259,9 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
         solid: Option<SolidPhi<'_>>,
     ) {
         advect::advect(&self.grid, x, dt, substeps, solid);
+    }
+    fn kinetic_energy(&self) -> Option<f64> {
+        Some(self.grid.kinetic_energy())
     }
     fn transfer_state(&self) -> Vec<f64> {
         self.transfer.state()

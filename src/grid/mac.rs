@@ -219,6 +219,19 @@ impl MacGrid {
         })
     }
 
+    /// Kinetic energy on the faces, `Σ_a Σ_f ½ m_f u_f²` (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        (0..3)
+            .map(|a| {
+                self.u[a]
+                    .iter()
+                    .zip(&self.mass[a])
+                    .map(|(u, m)| 0.5 * m * u * u)
+                    .sum::<f64>()
+            })
+            .sum()
+    }
+
     /// Total angular momentum about the origin of the world, `Σ_a Σ_f m_f u_f (x_f × e_a)`.
     pub fn angular_momentum(&self) -> Vector3<f64> {
         let mut l = Vector3::zeros();

@@ -186,6 +186,22 @@ pub struct Numerics {
     /// droplet's energy grew 35-fold in 60 steps (docs/accuracy/surface-tension.md).
     #[serde(default = "default_skin_pic_ratio")]
     pub skin_pic_ratio: f64,
+    /// Share of a volume skin particle's mass that enters its rows of the coupled solve, in
+    /// (0, 1]. The faces' masses `θ ρ Δx³` (ghost fluid) already hold the liquid up to the
+    /// skin, so at 1 (the paper's) the skin's mass is counted twice, and every step the solve
+    /// joins a skin particle and its faces in an inelastic collision that takes energy out of
+    /// capillary motion. Default 1, the paper's, until a lighter skin also keeps the volume
+    /// (docs/accuracy/surface-tension.md).
+    #[serde(default = "default_skin_inertia")]
+    pub skin_inertia: f64,
+    /// Damping of the semi-implicit surface tension, δ in [0, 1]: the force of eq. 15 is
+    /// taken at `xⁿ + Δt (uⁿ⁺¹ − (1 − δ) u**)` instead of `xⁿ + Δt uⁿ⁺¹`. At δ = 1 (the
+    /// paper's backward step) a capillary mode of angular frequency ω loses about `π δ ω Δt`
+    /// of its amplitude per period; at δ = 0 none (unconditionally stable, but the grid-scale
+    /// noise is not damped either); modes far above `1/Δt` are damped by `√(1 − δ)` per step.
+    /// Default 1, the paper's (docs/accuracy/surface-tension.md).
+    #[serde(default = "default_tension_damping")]
+    pub tension_damping: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
     /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
@@ -257,6 +273,8 @@ impl Default for Numerics {
             flip_pic_ratio: default_flip_pic_ratio(),
             skin_pic_ratio: default_skin_pic_ratio(),
             skin_edge_tension: true,
+            skin_inertia: default_skin_inertia(),
+            tension_damping: default_tension_damping(),
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),
@@ -479,6 +497,12 @@ fn default_flip_pic_ratio() -> f64 {
     0.05
 }
 fn default_skin_pic_ratio() -> f64 {
+    1.0
+}
+fn default_skin_inertia() -> f64 {
+    1.0
+}
+fn default_tension_damping() -> f64 {
     1.0
 }
 fn default_true() -> bool {

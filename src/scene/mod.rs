@@ -432,6 +432,8 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     let key = |k: &'static str| vec![Key("numerics"), Key(k)];
     check_range(key("flip_pic_ratio"), n.flip_pic_ratio, 0.0, 1.0, false)?;
     check_range(key("skin_pic_ratio"), n.skin_pic_ratio, 0.0, 1.0, false)?;
+    check_range(key("skin_inertia"), n.skin_inertia, 0.0, 1.0, true)?;
+    check_range(key("tension_damping"), n.tension_damping, 0.0, 1.0, false)?;
     check_range(key("tolerance"), n.tolerance, 0.0, 0.1, true)?;
     check_range(key("max_cfl"), n.max_cfl, 0.0, 10.0, true)?;
     check_range(

@@ -241,6 +241,8 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
             Transfer::Flip => n.skin_pic_ratio,
             _ => 1.0,
         },
+        skin_inertia: n.skin_inertia,
+        tension_damping: n.tension_damping,
     }
 }
 

@@ -22,7 +22,7 @@ use crate::grid::{FluidBackend, Lattice};
 use crate::particles::Particles;
 use crate::scene::{emit, Scene, SceneError};
 use crate::step::{
-    emit::Emit, Pipeline, Solvers, StepConfig, StepContext, StepError, SurfaceState,
+    emit::Emit, Energy, Pipeline, Solvers, StepConfig, StepContext, StepError, SurfaceState,
 };
 
 /// Why a run stopped.
@@ -211,9 +211,14 @@ impl Simulation {
         let phi_fn = |x: &nalgebra::Vector3<f64>| emit::solid_distance(solids, x);
         let phi: Option<SolidPhi<'_>> = builder::solids_enabled(&self.scene).then_some(&phi_fn);
         let keep_system = self.dump_step == Some(self.state.step + 1);
+        let time = self.state.step as f64 * self.scene.time.dt;
+        let stats = StepStats {
+            energy: Energy::of(&self.state.particles, time, self.config.gravity),
+            ..StepStats::default()
+        };
         let mut ctx = StepContext {
             config: &self.config,
-            time: self.state.step as f64 * self.scene.time.dt,
+            time,
             state: &mut self.state,
             backend: self.backend.as_mut(),
             solvers: &mut self.solvers,
@@ -224,9 +229,10 @@ impl Simulation {
             grid: Default::default(),
             surface: None,
             coupled: None,
-            stats: StepStats::default(),
+            stats,
         };
         self.pipeline.run(&mut ctx)?;
+        ctx.stats.energy.sum();
         let p = &ctx.state.particles;
         if !p
             .x

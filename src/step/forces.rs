@@ -1,9 +1,22 @@
 //! The codim-1/2 forces of the coupled solve (paper eqs. 14–17): `f̄` and `L̄` summed over the
 //! forces of [`ForceStage::Coupled`], and the particles' control areas and normals refreshed
 //! from the tension geometry.
+//!
+//! Two changes to the paper's system, each measured on an oscillating drop
+//! (docs/accuracy/surface-tension.md):
+//!
+//! - **Tension damping δ.** The paper takes the force at `xⁿ⁺¹ = xⁿ + Δt uⁿ⁺¹` (a backward
+//!   step: `M uⁿ⁺¹ = M u** + Δt f̄ + L̄ uⁿ⁺¹`), which damps a capillary mode of frequency ω by
+//!   about `π ω Δt` of its amplitude per period. Here the force is taken at
+//!   `xⁿ + Δt (uⁿ⁺¹ − (1 − δ) u**)`: `Δt f̄` gains `−(1 − δ) L̄ u**`. For a linear oscillator
+//!   the update's determinant is `(1 + (1 − δ) ω²Δt²)/(1 + ω²Δt²)`: 1 (no damping) at
+//!   δ = 0, and it stays stable at every Δt (trace in (1, 2]).
+//! - **Skin inertia.** A volume skin particle's mass is already on the grid (the faces'
+//!   `θ ρ Δx³` reach the skin), so its rows carry `numerics.skin_inertia` of it.
 
-use super::{Stage, StageId, StepContext, StepError, SurfaceConfig, SurfaceState};
+use super::{Stage, StageId, StepConfig, StepContext, StepError, SurfaceConfig, SurfaceState};
 use crate::forces::{ContactLine, ForceContext, ForceStage, Subset, SurfaceSystem};
+use crate::particles::{Codim, Particles};
 use nalgebra::Vector3;
 
 /// The forces stage.
@@ -29,8 +42,13 @@ impl Stage for Forces {
             ctx.config.dt,
         )?
         .with_solid(ctx.solid);
-        let sys = SurfaceSystem::assemble(&fc, ctx.forces, ForceStage::Coupled)?;
+        let mut sys = SurfaceSystem::assemble(&fc, ctx.forces, ForceStage::Coupled)?;
         drop(fc);
+        let u: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| ctx.state.particles.u[i]).collect();
+        relax_damping(&mut sys, &u, ctx.config);
+        if ctx.has_grid() {
+            scale_skin_inertia(&mut sys, &ctx.state.particles, ctx.config.skin_inertia);
+        }
         let p = &mut ctx.state.particles;
         if sys.areas.len() == sys.rows.len() {
             for (k, &i) in sys.rows.iter().enumerate() {
@@ -45,7 +63,7 @@ impl Stage for Forces {
         ctx.stats.non_diffusive = sys.non_diffusive;
         ctx.stats.skin_edges = sys.count(ContactLine::NAME);
         ctx.stats.force_counts = sys.counts.clone();
-        let u = sys.rows.iter().map(|&i| p.u[i]).collect();
+        ctx.stats.energy.surface = sys.energy;
         ctx.surface = Some(SurfaceState {
             system: sys,
             x: subset.x,
@@ -53,5 +71,32 @@ impl Stage for Forces {
         });
         ctx.stats.wall.surface += clock.elapsed().as_secs_f64();
         Ok(())
+    }
+}
+
+/// The tension damping δ: `f̄ −= (1 − δ) L̄ u** / Δt`, so that the coupled forces act at
+/// `xⁿ + Δt (uⁿ⁺¹ − (1 − δ) u**)` (module docs). Nothing at δ = 1.
+fn relax_damping(sys: &mut SurfaceSystem, u: &[Vector3<f64>], cfg: &StepConfig) {
+    let keep = 1.0 - cfg.tension_damping;
+    if keep <= 0.0 || sys.lbar.nnz() == 0 {
+        return;
+    }
+    for (k, f) in sys.fbar.iter_mut().enumerate() {
+        let (cols, vals) = sys.lbar.row(k);
+        let lu: Vector3<f64> = cols
+            .iter()
+            .zip(vals)
+            .map(|(&q, &v)| v * u[q as usize])
+            .sum();
+        *f -= keep / cfg.dt * lu;
+    }
+}
+
+/// A volume skin particle's rows carry `share` of its mass (module docs).
+fn scale_skin_inertia(sys: &mut SurfaceSystem, p: &Particles, share: f64) {
+    for (k, &i) in sys.rows.iter().enumerate() {
+        if p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i] {
+            sys.mass[k] *= share;
+        }
     }
 }

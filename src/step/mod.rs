@@ -30,12 +30,14 @@ pub mod advect;
 pub mod body_forces;
 pub mod couple;
 pub mod emit;
+pub mod energy;
 pub mod forces;
 pub mod stats;
 pub mod to_grid;
 pub mod transitions;
 pub mod viscosity;
 
+pub use energy::Energy;
 pub use stats::{EffectStats, SolverReuse, SolverStats, StepStats, Wall};
 
 use crate::coupling::{Coupling, CouplingError, CouplingReport};
@@ -106,6 +108,12 @@ pub struct StepConfig {
     /// PIC share of a volume skin's velocity update (1 = PIC; below 1 blends in the grid's
     /// change through the solve, FLIP style).
     pub skin_pic_ratio: f64,
+    /// Share of a volume skin particle's mass in the coupled rows, in (0, 1]
+    /// (`numerics.skin_inertia`).
+    pub skin_inertia: f64,
+    /// Damping δ of the semi-implicit tension, in [0, 1] (`numerics.tension_damping`): the
+    /// coupled forces are taken at `xⁿ + Δt (uⁿ⁺¹ − (1 − δ) u**)`.
+    pub tension_damping: f64,
 }
 
 /// The linear solvers of a simulation, kept across steps so each reuses its set-up.

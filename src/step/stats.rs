@@ -1,5 +1,6 @@
 //! What one step did, as written to `stats.jsonl`.
 
+use super::energy::Energy;
 use crate::solver::ReuseStats;
 use crate::transitions::TransitionReport;
 use serde::Serialize;
@@ -17,6 +18,8 @@ pub struct StepStats {
     pub mass: f64,
     /// Kinetic energy `Σ ½ m |u|²` (J).
     pub kinetic_energy: f64,
+    /// The energy budget of the state at the start of the step ([`Energy`]).
+    pub energy: Energy,
     /// Volume estimate (m³): the half-full estimate of all particles
     /// ([`crate::grid::volume::VolumeEstimate::half_full`]).
     pub volume: f64,

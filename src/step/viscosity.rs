@@ -3,6 +3,7 @@
 //! `(M − L̄) u** = M u* + Δt f̄` from the forces of
 //! [`crate::forces::ForceStage::Viscous`].
 
+use super::energy::surface_kinetic;
 use super::{Stage, StageId, StepContext, StepError, SurfaceConfig};
 
 /// The viscosity stage: grid viscosity with kinematic viscosity `grid` (m²/s) when the grid is
@@ -18,9 +19,13 @@ pub struct Viscosity {
 impl Viscosity {
     fn grid_viscosity(ctx: &mut StepContext<'_>, nu: f64) -> Result<(), StepError> {
         let clock = std::time::Instant::now();
+        let before = ctx.backend.kinetic_energy();
         let it = ctx
             .backend
             .viscosity(nu, ctx.config.dt, &mut ctx.solvers.grid_viscosity)?;
+        if let (Some(a), Some(b)) = (before, ctx.backend.kinetic_energy()) {
+            ctx.stats.energy.viscous_work += b - a;
+        }
         ctx.stats.viscosity.calls += 3;
         ctx.stats.viscosity.iterations += it;
         ctx.stats.viscosity.seconds += clock.elapsed().as_secs_f64();
@@ -30,6 +35,7 @@ impl Viscosity {
 
     fn mls_viscosity(ctx: &mut StepContext<'_>, sc: SurfaceConfig) -> Result<(), StepError> {
         let clock = std::time::Instant::now();
+        let before = surface_kinetic(&ctx.state.particles);
         let it = crate::forces::solve_viscous(
             &mut ctx.state.particles,
             ctx.forces,
@@ -39,6 +45,7 @@ impl Viscosity {
             ctx.solid,
             ctx.solvers.mls_viscosity.as_mut(),
         )?;
+        ctx.stats.energy.viscous_work += surface_kinetic(&ctx.state.particles) - before;
         ctx.stats.surface_tension.iterations += it;
         ctx.stats.wall.surface += clock.elapsed().as_secs_f64();
         Ok(())

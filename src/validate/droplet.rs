@@ -17,6 +17,7 @@
 
 use crate::scene::{self, CouplingKind, Scene, SceneError, Transfer};
 use crate::sim::{RunError, Simulation, StepStats};
+use crate::step::Energy;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -55,6 +56,14 @@ pub struct DropletParams {
     pub skin_pic_ratio: f64,
     /// The coupling (`numerics.coupling`). Default monolithic.
     pub coupling: CouplingKind,
+    /// Share of a skin particle's mass in the coupled rows (`numerics.skin_inertia`).
+    /// Default: the scene format's.
+    pub skin_inertia: f64,
+    /// Damping δ of the semi-implicit tension (`numerics.tension_damping`). Default: the
+    /// scene format's.
+    pub tension_damping: f64,
+    /// Dynamic viscosity μ (Pa·s); 0 (the default) leaves the `viscosity` effect off.
+    pub viscosity: f64,
 }
 
 impl Default for DropletParams {
@@ -73,6 +82,9 @@ impl Default for DropletParams {
             ghost_fluid: true,
             skin_pic_ratio: 1.0,
             coupling: CouplingKind::Monolithic,
+            skin_inertia: crate::scene::format::Numerics::default().skin_inertia,
+            tension_damping: crate::scene::format::Numerics::default().tension_damping,
+            viscosity: 0.0,
         }
     }
 }
@@ -86,9 +98,17 @@ impl DropletParams {
         let r = self.radius;
         let l = 4.0 * r;
         let c = 2.0 * r;
+        let (effects, viscosity) = if self.viscosity > 0.0 {
+            (
+                r#""surface-tension", "transitions", "viscosity""#,
+                format!("viscosity = {}\n", self.viscosity),
+            )
+        } else {
+            (r#""surface-tension", "transitions""#, String::new())
+        };
         let text = format!(
             r#"name = "droplet-validation"
-effects = ["surface-tension", "transitions"]
+effects = [{effects}]
 [domain]
 min = [0.0, 0.0, 0.0]
 max = [{l}, {l}, {l}]
@@ -99,13 +119,15 @@ duration = {dur}
 frame_rate = {fr}
 [fluid]
 surface_tension = {sigma}
-[numerics]
+{viscosity}[numerics]
 sampling = {smp}
 tolerance = {tol}
 transfer = "{tr}"
 volume_correction = {vc}
 free_surface = "{fs}"
 skin_pic_ratio = {spr}
+skin_inertia = {si}
+tension_damping = {td}
 coupling = "{cp}"
 [[emitter]]
 kind = "sphere"
@@ -122,6 +144,8 @@ radius = {r}
             tr = self.transfer.name(),
             vc = self.volume_correction,
             spr = self.skin_pic_ratio,
+            si = self.skin_inertia,
+            td = self.tension_damping,
             cp = match self.coupling {
                 CouplingKind::Monolithic => "monolithic",
                 CouplingKind::Split => "split",
@@ -211,10 +235,22 @@ pub struct Rayleigh {
     pub relative_error: Option<f64>,
     /// Fraction of the amplitude lost per period (from successive maxima of `d`).
     pub amplitude_loss_per_period: Option<f64>,
+    /// Amplitude decay rate `γ` of the fit (1/s): `−ln(1 − loss)/T`.
+    pub damping_rate: Option<f64>,
+    /// Lamb's viscous decay rate of the `l = 2` mode, `(l − 1)(2l + 1) μ/(ρR²) = 5μ/(ρR²)`
+    /// (1/s); `None` for an inviscid drop.
+    pub lamb_rate: Option<f64>,
     /// Relative volume change at the end (half-full estimate).
     pub volume_drift: f64,
     /// `(t, d(t))` samples (s, m²).
     pub signal: Vec<(f64, f64)>,
+    /// The energy budget at the start of every step ([`Energy`]).
+    pub energy: Vec<Energy>,
+    /// Drift of the total energy per exact period (J), from a least-squares line through
+    /// [`Rayleigh::energy`]'s totals; `None` with fewer than two steps.
+    pub energy_drift_per_period: Option<f64>,
+    /// Skin particles at the start and at the end.
+    pub skin_particles: [usize; 2],
     /// Particles.
     pub particles: usize,
     /// Mean wall seconds per step.
@@ -325,26 +361,54 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         0.0,
         deformation(&sim.state.particles.x, &sim.state.particles.m),
     )];
+    let skin0 = sim.state.particles.count_by_codim()[1];
+    let mut energy = Vec::with_capacity(steps);
     for _ in 0..steps {
         let st = sim.step()?;
         obs(&st, steps as u64);
+        energy.push(st.energy);
         let s = &sim.state.particles;
         signal.push((sim.time(), deformation(&s.x, &s.m)));
     }
     let seconds_per_step = clock.elapsed().as_secs_f64() / steps.max(1) as f64;
     let (period, loss) = analyse(&signal);
     let expected = p.rayleigh_period();
+    let energy_drift_per_period = drift_rate(&energy).map(|r| r * expected);
+    let damping_rate = match (period, loss) {
+        (Some(t), Some(l)) if l < 1.0 => Some(-(1.0 - l).ln() / t),
+        _ => None,
+    };
+    let lamb_rate = (p.viscosity > 0.0).then(|| 5.0 * p.viscosity / (1000.0 * p.radius * p.radius));
     Ok(Rayleigh {
         params: p.clone(),
         expected_period: expected,
         measured_period: period,
         relative_error: period.map(|t| (t - expected) / expected),
         amplitude_loss_per_period: loss,
+        damping_rate,
+        lamb_rate,
         volume_drift: (volume(&sim) - vol0) / vol0,
         signal,
+        energy,
+        energy_drift_per_period,
+        skin_particles: [skin0, sim.state.particles.count_by_codim()[1]],
         particles: sim.state.particles.len(),
         seconds_per_step,
     })
+}
+
+/// Slope (J/s) of the least-squares line through the budget's totals; `None` with fewer than
+/// two points or no time span.
+pub fn drift_rate(e: &[Energy]) -> Option<f64> {
+    if e.len() < 2 {
+        return None;
+    }
+    let n = e.len() as f64;
+    let tm = e.iter().map(|x| x.time).sum::<f64>() / n;
+    let em = e.iter().map(|x| x.total).sum::<f64>() / n;
+    let stt: f64 = e.iter().map(|x| (x.time - tm).powi(2)).sum();
+    let ste: f64 = e.iter().map(|x| (x.time - tm) * (x.total - em)).sum();
+    (stt > 0.0).then(|| ste / stt)
 }
 
 fn volume(sim: &Simulation) -> f64 {

@@ -1,0 +1,275 @@
+//! The energy budget in `stats.jsonl`: each term against an independent computation.
+
+use codim::particles::{Codim, ParticleInit, Particles};
+use codim::scene;
+use codim::sim::Simulation;
+use codim::step::Energy;
+use codim::validate::droplet::DropletParams;
+use nalgebra::Vector3;
+
+#[test]
+fn kinetic_and_gravitational_terms_are_exact_on_a_hand_made_state() {
+    let mut p = Particles::new();
+    let cases = [
+        (Codim::Volume, 2.0, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        (Codim::Sheet, 0.5, [0.0, 2.0, 0.0], [0.0, 1.0, 3.0]),
+        (Codim::Filament, 0.25, [0.0, 0.0, 4.0], [1.0, 1.0, -2.0]),
+        (Codim::Droplet, 1.0, [3.0, 4.0, 0.0], [0.0, 0.0, 0.5]),
+    ];
+    for (c, m, u, x) in cases {
+        let mut init = ParticleInit::at(Vector3::from(x), c);
+        init.m = m;
+        init.u = Vector3::from(u);
+        p.push(init);
+    }
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let e = Energy::of(&p, 0.25, Some(g));
+    // ½ m |u|²: 1, 1, 2, 12.5 J; −m g·x = 9.81 Σ m z = 9.81 (2 + 1.5 − 0.5 + 0.5).
+    assert_eq!(e.kinetic, [1.0, 1.0, 2.0, 12.5]);
+    assert!((e.gravity - 9.81 * 3.5).abs() < 1e-12, "{e:?}");
+    assert_eq!(e.surface, 0.0);
+    assert!((e.total - (16.5 + 9.81 * 3.5)).abs() < 1e-12, "{e:?}");
+    assert_eq!(e.time, 0.25);
+    assert_eq!(Energy::of(&p, 0.0, None).gravity, 0.0);
+}
+
+#[test]
+fn a_resting_drop_stores_sigma_times_its_sphere_area_and_keeps_its_energy() {
+    // A sphere (ε = 0), 16 cells across (R = 4 cells), 20 steps of 3 ms: the surface term is
+    // σ 4π r̄² with r̄ the skin's mean radius (the outermost shell sits half a spacing inside
+    // R; the control areas tile it), and the total stays within a thousandth of it: a
+    // resting drop gains no energy and loses only its sampling's relaxation.
+    let p = DropletParams {
+        resolution: 16,
+        epsilon: 0.0,
+        duration: 0.06,
+        ..DropletParams::default()
+    };
+    let mut sim = p.simulation().expect("droplet");
+    let c = Vector3::repeat(2.0 * p.radius);
+    let skin = sim.state.particles.indices_of(Codim::Sheet);
+    let rbar = skin
+        .iter()
+        .map(|&i| (sim.state.particles.x[i] - c).norm())
+        .sum::<f64>()
+        / skin.len() as f64;
+    let exact = p.sigma * 4.0 * std::f64::consts::PI * rbar * rbar;
+    let mut budget = Vec::new();
+    for _ in 0..20 {
+        budget.push(sim.step().expect("step").energy);
+    }
+    let e0 = budget[0];
+    let last = budget[budget.len() - 1];
+    println!(
+        "sphere: surface energy {:.6e} J against σ4πr̄² = {exact:.6e} J; total {:.6e} → {:.6e} J, \
+         largest kinetic {:.3e} J",
+        e0.surface,
+        e0.total,
+        last.total,
+        budget
+            .iter()
+            .map(|e| e.kinetic.iter().sum::<f64>())
+            .fold(0.0, f64::max)
+    );
+    assert!((e0.surface - exact).abs() < 0.02 * exact, "{e0:?}");
+    assert_eq!(e0.kinetic, [0.0; 4]);
+    for e in &budget {
+        assert!(e.total <= e0.total * (1.0 + 1e-4), "energy grew: {e:?}");
+        assert!(e.total >= e0.total * (1.0 - 1e-3), "energy fell: {e:?}");
+    }
+}
+
+#[test]
+fn viscous_work_is_the_kinetic_energy_the_grid_viscosity_removes() {
+    // A box full of liquid in a Taylor–Green vortex u = U (sin kx cos ky, −cos kx sin ky, 0),
+    // k = π/L (divergence-free and tangential at every wall), with viscosity only: the
+    // kinetic energy the viscosity stage takes out, summed over the steps, is the kinetic
+    // energy the particles lose (the projection does no work on a divergence-free field; the
+    // transfer adds its own loss, bounded here by 10%).
+    let text = r#"name = "shear"
+effects = ["viscosity"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.1, 0.1, 0.1]
+resolution = 16
+[time]
+dt = 0.005
+duration = 0.1
+frame_rate = 200
+[fluid]
+viscosity = 1.0
+[numerics]
+transfer = "flip"
+flip_pic_ratio = 0.0
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.1, 0.1, 0.1]
+velocity = [0.0, 0.0, 0.0]
+"#;
+    let s = scene::parse(text, "shear").expect("scene");
+    let mut sim = Simulation::new(s).expect("simulation");
+    for (x, u) in sim
+        .state
+        .particles
+        .x
+        .iter()
+        .zip(sim.state.particles.u.iter_mut())
+    {
+        let k = std::f64::consts::PI / 0.1;
+        *u = 0.1
+            * Vector3::new(
+                (k * x.x).sin() * (k * x.y).cos(),
+                -(k * x.x).cos() * (k * x.y).sin(),
+                0.0,
+            );
+    }
+    let k0: f64 = Energy::of(&sim.state.particles, 0.0, None)
+        .kinetic
+        .iter()
+        .sum();
+    let mut work = 0.0;
+    for _ in 0..10 {
+        work += sim.step().expect("step").energy.viscous_work;
+    }
+    let k1: f64 = Energy::of(&sim.state.particles, 0.0, None)
+        .kinetic
+        .iter()
+        .sum();
+    println!(
+        "shear: kinetic {k0:.4e} → {k1:.4e} J, viscous work {work:.4e} J (loss {:.4e} J)",
+        k1 - k0
+    );
+    assert!(work < 0.0 && k1 < k0);
+    assert!(
+        (work - (k1 - k0)).abs() < 0.1 * (k0 - k1),
+        "viscous work {work:e} J against a kinetic change {:e} J",
+        k1 - k0
+    );
+}
+
+/// A drum: a disc film of radius `a` held by a fixed ring, its centre given the velocity
+/// profile of the fundamental mode `u_z = U J₀(j₀₁ r/a)`; returns the centre's mean height
+/// over time (s, m) and the exact period `2π a/(j₀₁ c)`, `c = √(2σ/(ρτ))`.
+fn drum(damping: f64, dt: f64, periods: f64) -> (Vec<(f64, f64)>, f64) {
+    let (a, sigma, tau): (f64, f64, f64) = (0.01, 0.03, 1e-4);
+    let j01 = 2.404_825_557_695_773;
+    let c = (2.0 * sigma / (1000.0 * tau)).sqrt();
+    let period = std::f64::consts::TAU * a / (j01 * c);
+    let text = format!(
+        r#"name = "drum"
+effects = ["surface-tension"]
+[domain]
+min = [-0.012, -0.012, -0.012]
+max = [0.012, 0.012, 0.012]
+cell_size = 0.001
+[time]
+dt = {dt}
+duration = {dur}
+[fluid]
+surface_tension = {sigma}
+[numerics]
+sampling = 2
+tension_damping = {damping}
+[[emitter]]
+kind = "disc-membrane"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = {a}
+thickness = {tau}
+[[emitter]]
+kind = "ring"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = {ring}
+"#,
+        dur = periods * period,
+        ring = a + 0.0005,
+    );
+    let s = scene::parse(&text, "drum").expect("scene");
+    let steps = s.total_steps();
+    let mut sim = Simulation::new(s).expect("simulation");
+    let film: Vec<usize> = sim.state.particles.indices_of(Codim::Sheet);
+    let centre: Vec<usize> = film
+        .iter()
+        .copied()
+        .filter(|&i| sim.state.particles.x[i].xy().norm() < 0.3 * a)
+        .collect();
+    // J₀ by its series (|x| ≤ j₀₁: 12 terms are exact to 1e-12).
+    let j0 = |x: f64| {
+        let (mut term, mut sum) = (1.0, 1.0);
+        for k in 1..12 {
+            term *= -(x * x) / (4.0 * (k * k) as f64);
+            sum += term;
+        }
+        sum
+    };
+    for &i in &film {
+        let r = sim.state.particles.x[i].xy().norm();
+        sim.state.particles.u[i].z = 0.01 * j0(j01 * (r / a).min(1.0));
+    }
+    let height = |sim: &Simulation| {
+        centre
+            .iter()
+            .map(|&i| sim.state.particles.x[i].z)
+            .sum::<f64>()
+            / centre.len() as f64
+    };
+    let mut signal = vec![(0.0, height(&sim))];
+    for _ in 0..steps {
+        sim.step().expect("step");
+        signal.push((sim.time(), height(&sim)));
+    }
+    (signal, period)
+}
+
+/// The tension damping δ on a film drum: at δ = 1 (the paper's backward step) the mode loses
+/// about `1 − (1 + ω²Δt²)^{−N/2}` of its amplitude per period (N = T/Δt steps); at δ = 0.1
+/// the loss falls with δ, as the update's determinant `(1 + (1 − δ)ω²Δt²)/(1 + ω²Δt²)`
+/// says, and the period is unchanged.
+#[test]
+fn tension_damping_sets_a_film_drums_amplitude_loss() {
+    let dt = 1e-3;
+    let mut out = Vec::new();
+    for damping in [1.0, 0.1] {
+        let (signal, exact) = drum(damping, dt, 3.0);
+        let (period, loss) = codim::validate::droplet::analyse(&signal);
+        let (period, loss) = (period.expect("a period"), loss.expect("a loss"));
+        let w = std::f64::consts::TAU / period;
+        let n = period / dt;
+        let det = (1.0 + (1.0 - damping) * (w * dt).powi(2)) / (1.0 + (w * dt).powi(2));
+        let predicted = 1.0 - det.powf(0.5 * n);
+        println!(
+            "δ = {damping}: period {period:.5} s (membrane theory {exact:.5} s), loss per period \
+             {:.1}% (predicted from the determinant {:.1}%)",
+            100.0 * loss,
+            100.0 * predicted
+        );
+        // Measured 6% above the continuum membrane's period (the MLS drum's discrete spectrum).
+        assert!(
+            (period - exact).abs() < 0.1 * exact,
+            "period {period} vs {exact}"
+        );
+        out.push((period, loss, predicted));
+    }
+    let (backward, relaxed) = (out[0], out[1]);
+    assert!(
+        (backward.1 - backward.2).abs() < 0.25 * backward.2,
+        "δ = 1: loss {} against {}",
+        backward.1,
+        backward.2
+    );
+    assert!(
+        (relaxed.1 - relaxed.2).abs() < 0.25 * relaxed.2,
+        "δ = 0.1: loss {} against {}",
+        relaxed.1,
+        relaxed.2
+    );
+    assert!(
+        relaxed.1 < 0.3 * backward.1,
+        "δ = 0.1 lost {} per period, δ = 1 {}",
+        relaxed.1,
+        backward.1
+    );
+    assert!((relaxed.0 - backward.0).abs() < 0.03 * backward.0);
+}
