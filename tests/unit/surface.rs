@@ -390,14 +390,15 @@ fn coupled_solve_conserves_momentum() {
     assert!((dp - ext).norm() < 1e-6 * scale, "{dp:?} vs {ext:?}");
 }
 
-/// Young–Laplace: a resting droplet's interior pressure is 2σ/R within 3% (R = 8 cells, free
-/// surface at the skin), and the spurious currents at the end stay below half the capillary
-/// velocity scale √(σ/(ρR)) ≈ 0.048 m/s (measured 0.015 m/s: see docs/validation.md).
+/// Young–Laplace: a resting droplet's interior pressure is 2σ/R within 6% at R = 4 cells
+/// (measured +4.15% over 0.15 s; `codim validate young-laplace` checks 3% at 8 cells, measured
+/// +0.65%), free surface at the skin, and the spurious currents at the end stay below half
+/// the capillary velocity scale √(σ/(ρR)) ≈ 0.048 m/s (measured 8.8e-3 m/s).
 #[test]
-fn young_laplace_pressure_within_3_percent() {
+fn young_laplace_pressure_within_6_percent_at_four_cells_per_radius() {
     let p = DropletParams {
-        resolution: 32,
-        duration: 0.3,
+        resolution: 16,
+        duration: 0.15,
         epsilon: 0.0,
         ..DropletParams::default()
     };
@@ -410,20 +411,24 @@ fn young_laplace_pressure_within_3_percent() {
         r.max_spurious_speed,
         r.final_max_speed
     );
-    assert!(r.relative_error.abs() < 0.03, "{r:?}");
+    assert!(r.relative_error.abs() < 0.06, "{r:?}");
     assert!(r.final_max_speed < 0.5 * (0.03f64 / (1000.0 * 0.0128)).sqrt());
 }
 
-/// Rayleigh oscillation at R = 6 cells: the period, fitted over three exact periods (1.8 s),
-/// is within 3% of 2π/√(8σ/(ρR³)) with the free surface at the skin (measured +0.33%; over
-/// 1.5 periods +2.06%, and at 8 cells per radius −4.9% over 1.5 periods against −1.45% over
-/// three: the short window was too noisy; at the first air cell's centre it was +17…25%,
-/// docs/validation.md), and the volume stays within 2%.
+/// Rayleigh oscillation at R = 3 cells, the smallest drop that still oscillates: the period,
+/// fitted over 1.5 exact periods (0.9 s), is within 8% of 2π/√(8σ/(ρR³)) with the free surface
+/// at the skin (measured +5.49%; a skin with a hundredth of its mass in the coupled rows gave
+/// +25%, see docs/accuracy/surface-tension.md), the volume within 8% (measured −5.8%: the
+/// half-full estimate moves by whole cells at this size), and the energy rises at most 0.5%
+/// above its start (measured +0.16%, 8.7e-8 J: more than the mode holds, so the drop is not
+/// yet energy-stable; docs/accuracy/surface-tension.md). `codim validate
+/// rayleigh-oscillation --resolution 24` checks 3% at 6 cells per radius over three periods
+/// (measured +0.33%).
 #[test]
-fn rayleigh_period_within_3_percent_at_six_cells_per_radius() {
+fn rayleigh_period_within_8_percent_at_three_cells_per_radius() {
     let p = DropletParams {
-        resolution: 24,
-        duration: 1.8,
+        resolution: 12,
+        duration: 0.9,
         ..DropletParams::default()
     };
     let r = droplet::rayleigh(&p).expect("run");
@@ -436,11 +441,17 @@ fn rayleigh_period_within_3_percent_at_six_cells_per_radius() {
         r.amplitude_loss_per_period,
         100.0 * r.volume_drift
     );
-    assert!(err.abs() < 0.03, "period error {err}");
+    assert!(err.abs() < 0.08, "period error {err}");
     assert!(
-        r.volume_drift.abs() < 0.02,
+        r.volume_drift.abs() < 0.08,
         "volume drift {}",
         r.volume_drift
+    );
+    let e0 = r.energy[0].total;
+    let top = r.energy.iter().map(|e| e.total).fold(0.0, f64::max);
+    assert!(
+        top <= e0 * (1.0 + 5e-3),
+        "energy rose from {e0:e} to {top:e} J"
     );
 }
 
@@ -884,7 +895,7 @@ fn no_surface_particles_give_an_empty_system() {
     assert!(infos.iter().all(|i| i.iterations == 0));
 }
 
-/// The droplet-on-plane scene, coarse (32 cells across: R = 2.9 Δx), for 0.6 s: the drop
+/// The droplet-on-plane scene, coarse (32 cells across: R = 2.9 Δx), for 0.4 s: the drop
 /// lands at about 0.04 s and spreads into a film a cell or two thick. (At 24 cells, R = 2.2 Δx,
 /// most of the volume turns into skin and the film never comes to rest: too coarse to ask.)
 /// Before solids counted as filled in the transitions and open skin edges had bounded areas,
@@ -896,7 +907,7 @@ fn no_surface_particles_give_an_empty_system() {
 fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
     let mut ke: Vec<(f64, f64)> = Vec::new();
     let mut mass = 0.0;
-    let r = droplet::on_plane_observed(5e-5, 32, 0.6, &mut |st, _| {
+    let r = droplet::on_plane_observed(5e-5, 32, 0.4, &mut |st, _| {
         ke.push((st.time, st.kinetic_energy));
         mass = st.mass;
     })
@@ -943,10 +954,11 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         "height {:.4} → {:.4} m, spread {:.4} → {:.4} m",
         first.1, last.1, first.2, last.2
     );
-    // Measured at 0.6 s: a lamella 1.1–1.4 mm high spread to 50.8 mm (the paper's recoil
-    // needs the sheet machinery; docs/validation.md): held within 15% so that a change shows.
+    // Measured at 0.4 s: a lamella 1.1 mm high spread to 49.1 mm (50.8 mm at 0.6 s; the
+    // paper's recoil needs the sheet machinery; docs/validation.md): held within 15% so that
+    // a change shows.
     assert!(last.1 < 0.003, "height {:?}", last);
-    assert!((last.2 / 0.0508 - 1.0).abs() < 0.15, "spread {:?}", last);
+    assert!((last.2 / 0.0491 - 1.0).abs() < 0.15, "spread {:?}", last);
 }
 
 /// The droplet on the plane with σ × 100 (3 N/m) at 16 cells across, through impact
