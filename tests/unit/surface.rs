@@ -944,7 +944,7 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         .map(|e| e.1)
         .fold(0.0, f64::max);
     println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.3 s {late:.3e} J");
-    // Measured: peak 9.4e-4 J at impact, at most 2.1e-7 J after 0.3 s.
+    // Measured: peak 9.4e-4 J at impact, at most 2.2e-7 J after 0.3 s.
     assert!(
         peak > 0.0 && late < 1e-3 * peak,
         "peak {peak:e}, late {late:e}"
