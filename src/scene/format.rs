@@ -199,9 +199,10 @@ pub struct Numerics {
     /// paper's backward step) a capillary mode of angular frequency ω loses about `π δ ω Δt`
     /// of its amplitude per period; at δ = 0 none (unconditionally stable, but the grid-scale
     /// noise is not damped either); modes far above `1/Δt` are damped by `√(1 − δ)` per step.
-    /// Default 0.1: a film drum loses 5.1% of its amplitude per period at Δt = 1 ms instead of
-    /// 42.6%; a drop's oscillation and the catenoid's first 8 steps are unchanged
-    /// (docs/accuracy/surface-tension.md).
+    /// Default 1, the paper's: at 0.1 a film drum loses 5.1% of its amplitude per period at
+    /// Δt = 1 ms instead of 42.6%, but an ellipsoidal drop at 1.1× the explicit capillary
+    /// limit blew up (kinetic energy 5e-2 J at 0.44 s) where δ = 1 stayed bounded (1e-6 J at
+    /// 0.5 s) (docs/accuracy/surface-tension.md).
     #[serde(default = "default_tension_damping")]
     pub tension_damping: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
@@ -505,7 +506,7 @@ fn default_skin_inertia() -> f64 {
     1.0
 }
 fn default_tension_damping() -> f64 {
-    0.1
+    1.0
 }
 fn default_true() -> bool {
     true

@@ -391,9 +391,9 @@ fn coupled_solve_conserves_momentum() {
 }
 
 /// Young–Laplace: a resting droplet's interior pressure is 2σ/R within 6% at R = 4 cells
-/// (measured +4.09% over 0.15 s; `codim validate young-laplace` checks 3% at 8 cells, measured
+/// (measured +4.15% over 0.15 s; `codim validate young-laplace` checks 3% at 8 cells, measured
 /// +0.65%), free surface at the skin, and the spurious currents at the end stay below half
-/// the capillary velocity scale √(σ/(ρR)) ≈ 0.048 m/s (measured 9.1e-3 m/s).
+/// the capillary velocity scale √(σ/(ρR)) ≈ 0.048 m/s (measured 8.8e-3 m/s).
 #[test]
 fn young_laplace_pressure_within_6_percent_at_four_cells_per_radius() {
     let p = DropletParams {
@@ -417,7 +417,7 @@ fn young_laplace_pressure_within_6_percent_at_four_cells_per_radius() {
 
 /// Rayleigh oscillation at R = 3 cells, the smallest drop that still oscillates: the period,
 /// fitted over 1.5 exact periods (0.9 s), is within 8% of 2π/√(8σ/(ρR³)) with the free surface
-/// at the skin (measured +5.62%; a skin with a hundredth of its mass in the coupled rows gave
+/// at the skin (measured +5.49%; a skin with a hundredth of its mass in the coupled rows gave
 /// +25%, see docs/accuracy/surface-tension.md), the volume within 8% (measured −5.8%: the
 /// half-full estimate moves by whole cells at this size), and the energy rises at most 0.5%
 /// above its start (measured +0.16%, 8.7e-8 J: more than the mode holds, so the drop is not
@@ -944,7 +944,7 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         .map(|e| e.1)
         .fold(0.0, f64::max);
     println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.3 s {late:.3e} J");
-    // Measured: peak 9.4e-4 J at impact, at most 2.2e-7 J after 0.3 s.
+    // Measured: peak 9.4e-4 J at impact, at most 2.1e-7 J after 0.3 s.
     assert!(
         peak > 0.0 && late < 1e-3 * peak,
         "peak {peak:e}, late {late:e}"
