@@ -303,6 +303,17 @@ pub enum Transfer {
     Apic,
 }
 
+impl CouplingKind {
+    /// The scene-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            CouplingKind::Monolithic => "monolithic",
+            CouplingKind::Split => "split",
+            CouplingKind::FilmOnly => "film-only",
+        }
+    }
+}
+
 impl Transfer {
     /// The scene-file spelling.
     pub fn name(self) -> &'static str {
@@ -441,6 +452,17 @@ pub enum Emitter {
 }
 
 impl Emitter {
+    /// Does it emit codim-0 liquid (a box, sphere, ellipsoid or jet)?
+    pub fn is_volume(&self) -> bool {
+        matches!(
+            self,
+            Emitter::Box { .. }
+                | Emitter::Sphere { .. }
+                | Emitter::Ellipsoid { .. }
+                | Emitter::Jet { .. }
+        )
+    }
+
     /// The scene-file spelling of the kind.
     pub fn kind(&self) -> &'static str {
         match self {

@@ -283,16 +283,7 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     for (i, so) in s.solids.iter().enumerate() {
         validate_solid(i, so)?;
     }
-    let volume = s.emitters.iter().any(|e| {
-        matches!(
-            e,
-            Emitter::Box { .. }
-                | Emitter::Sphere { .. }
-                | Emitter::Ellipsoid { .. }
-                | Emitter::Jet { .. }
-        )
-    });
-    if s.numerics.coupling == CouplingKind::FilmOnly && volume {
+    if s.numerics.coupling == CouplingKind::FilmOnly && s.emitters.iter().any(Emitter::is_volume) {
         return Err(bad(
             vec![Seg::Key("numerics"), Seg::Key("coupling")],
             "is `film-only`, but the scene emits a volume (box, sphere, ellipsoid or jet); use `monolithic` or `split`",

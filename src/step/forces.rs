@@ -47,6 +47,7 @@ impl Stage for Forces {
         let u: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| ctx.state.particles.u[i]).collect();
         relax_damping(&mut sys, &u, ctx.config);
         if ctx.has_grid() {
+            // Without a grid no face holds the skin's mass: it keeps all of it.
             scale_skin_inertia(&mut sys, &ctx.state.particles, ctx.config.skin_inertia);
         }
         let p = &mut ctx.state.particles;
@@ -94,6 +95,9 @@ fn relax_damping(sys: &mut SurfaceSystem, u: &[Vector3<f64>], cfg: &StepConfig) 
 
 /// A volume skin particle's rows carry `share` of its mass (module docs).
 fn scale_skin_inertia(sys: &mut SurfaceSystem, p: &Particles, share: f64) {
+    if share == 1.0 {
+        return;
+    }
     for (k, &i) in sys.rows.iter().enumerate() {
         if p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i] {
             sys.mass[k] *= share;

@@ -68,6 +68,7 @@ pub struct DropletParams {
 
 impl Default for DropletParams {
     fn default() -> Self {
+        let numerics = crate::scene::format::Numerics::default();
         Self {
             radius: 0.0128,
             sigma: 0.03,
@@ -82,8 +83,8 @@ impl Default for DropletParams {
             ghost_fluid: true,
             skin_pic_ratio: 1.0,
             coupling: CouplingKind::Monolithic,
-            skin_inertia: crate::scene::format::Numerics::default().skin_inertia,
-            tension_damping: crate::scene::format::Numerics::default().tension_damping,
+            skin_inertia: numerics.skin_inertia,
+            tension_damping: numerics.tension_damping,
             viscosity: 0.0,
         }
     }
@@ -146,11 +147,7 @@ radius = {r}
             spr = self.skin_pic_ratio,
             si = self.skin_inertia,
             td = self.tension_damping,
-            cp = match self.coupling {
-                CouplingKind::Monolithic => "monolithic",
-                CouplingKind::Split => "split",
-                CouplingKind::FilmOnly => "film-only",
-            },
+            cp = self.coupling.name(),
             fs = if self.ghost_fluid {
                 "ghost-fluid"
             } else {

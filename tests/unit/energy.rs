@@ -274,3 +274,52 @@ fn tension_damping_sets_a_film_drums_amplitude_loss() {
     );
     assert!((relaxed.0 - backward.0).abs() < 0.03 * backward.0);
 }
+
+/// δ = 0 is undamped and still stable at a large step: the film drum at Δt = 10 ms (ωΔt ≈ 1.9,
+/// past the explicit limit ωΔt = 2 for the drum's higher modes) over ten periods keeps its
+/// centre's excursion within 20% of the first period's and finite.
+#[test]
+fn an_undamped_tension_step_stays_bounded_at_a_large_step() {
+    let (signal, period) = drum(0.0, 0.01, 10.0);
+    let first = signal
+        .iter()
+        .filter(|(t, _)| *t <= period)
+        .map(|s| s.1.abs())
+        .fold(0.0, f64::max);
+    let all = signal.iter().map(|s| s.1.abs()).fold(0.0, f64::max);
+    println!("δ = 0, Δt = 10 ms: largest excursion {all:.3e} m, first period {first:.3e} m");
+    assert!(signal.iter().all(|s| s.1.is_finite()));
+    assert!(
+        first > 0.0 && all <= 1.2 * first,
+        "{all:e} against {first:e}"
+    );
+}
+
+/// The lightest skin the format allows in practice (a thousandth of its mass in the coupled
+/// rows) on a 12-cell drop: 20 steps stay finite and the total energy within 1% of its
+/// start (the light skin's noise grows over hundreds of steps, see
+/// docs/accuracy/surface-tension.md, but never blows up a step).
+#[test]
+fn a_thousandfold_lighter_skin_stays_finite() {
+    let p = DropletParams {
+        resolution: 12,
+        duration: 0.06,
+        skin_inertia: 1e-3,
+        ..DropletParams::default()
+    };
+    let mut sim = p.simulation().expect("droplet");
+    let mut budget = Vec::new();
+    for _ in 0..20 {
+        budget.push(sim.step().expect("step").energy);
+    }
+    let e0 = budget[0].total;
+    let top = budget.iter().map(|e| e.total).fold(0.0, f64::max);
+    println!("skin inertia 1e-3: total {e0:.6e} J, largest {top:.6e} J");
+    let p = &sim.state.particles;
+    assert!(p
+        .x
+        .iter()
+        .chain(&p.u)
+        .all(|v| v.iter().all(|c| c.is_finite())));
+    assert!(top <= 1.01 * e0, "energy rose from {e0:e} to {top:e} J");
+}
