@@ -119,6 +119,10 @@ struct DropletArgs {
     /// the damping with Lamb's rate).
     #[arg(long, default_value_t = 0.0)]
     viscosity: f64,
+    /// Largest Δt as a multiple of the explicit capillary limit (numerics.max_capillary_ratio;
+    /// default the scene format's; `inf` turns the check off).
+    #[arg(long)]
+    max_capillary_ratio: Option<f64>,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -151,6 +155,7 @@ impl DropletArgs {
             skin_inertia: self.skin_inertia.unwrap_or(base.skin_inertia),
             tension_damping: self.tension_damping.unwrap_or(base.tension_damping),
             viscosity: self.viscosity,
+            max_capillary_ratio: self.max_capillary_ratio.unwrap_or(base.max_capillary_ratio),
         }
     }
 }

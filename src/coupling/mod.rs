@@ -3,6 +3,9 @@
 //!
 //! - [`Monolithic`]: the paper's single system for pressure, codim-1/2 velocities and one
 //!   impulse per constraint face (eq. 24); with no volume, the codim-1/2 rows alone.
+//! - [`Immersed`]: the same system with a volume's skin as massless markers of the grid (its
+//!   velocity interpolated from the faces, its forces spread to them), so the liquid's mass is
+//!   counted once and no tension impulse is lost; films and filaments keep the paper's rows.
 //! - [`FilmOnly`]: the codim-1/2 rows alone, `(M − L̄) uⁿ⁺¹ = Δt f̄ + M u**` (eq. 17), for
 //!   scenes without a volume; it refuses a state that has one.
 //! - [`Split`]: tension first, then projection: the film solve gives `u*`, then the coupled
@@ -17,11 +20,13 @@
 
 pub mod film_only;
 mod ghost;
+pub mod immersed;
 pub mod monolithic;
 pub mod split;
 
 pub use film_only::FilmOnly;
-pub use monolithic::{CoupledSystem, Monolithic};
+pub use immersed::Immersed;
+pub use monolithic::{CoupledSystem, Monolithic, SkinRows};
 pub use split::Split;
 
 use crate::forces::SurfaceSystem;
@@ -65,6 +70,9 @@ pub struct CouplingInput<'a> {
     /// their mass `θ ρ Δx³`, `θ = φ_c / (φ_c − φ_a)` from the skin's signed distance `φ`
     /// (clamped to [0.1, 1]).
     pub skin_normals: Option<&'a [Vector3<f64>]>,
+    /// Which subset particles are a volume's skin (codim 1, no film thickness, not fixed), for
+    /// couplings that treat it apart from films ([`Immersed`]); `None`: none are.
+    pub volume_skin: Option<&'a [bool]>,
     /// Rest density ρ (kg/m³).
     pub density: f64,
     /// Time step Δt (s).
@@ -107,6 +115,9 @@ pub struct CouplingReport {
     pub pressure: Vec<f64>,
     /// The system, when [`CouplingInput::keep_system`] was set.
     pub system: Option<SystemDump>,
+    /// Per subset particle: its `uⁿ⁺¹` is the grid's velocity interpolated ([`Immersed`]),
+    /// so it moves with it as it is, `xⁿ⁺¹ = xⁿ + Δt uⁿ⁺¹` (empty: none).
+    pub immersed: Vec<bool>,
 }
 
 impl CouplingReport {

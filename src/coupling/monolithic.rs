@@ -25,12 +25,24 @@
 //! solves it with BiCGSTAB and incomplete LU (`bicgstab-ilu0` here).
 
 use super::ghost::ghost_fractions;
+use super::immersed::Immersion;
 use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
 use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
 use crate::grid::{FluidBackend, MacGrid, MacState, Stencil8};
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 use nalgebra::Vector3;
 use std::path::Path;
+
+/// How a volume's skin particles enter the coupled system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SkinRows {
+    /// The paper's rows: a skin particle has its own mass and velocity unknowns, tied to the
+    /// grid by the constraint faces.
+    #[default]
+    Particle,
+    /// Massless markers of the grid ([`super::immersed`]): `u = J̃ v`, forces spread to faces.
+    Immersed,
+}
 
 /// The monolithic solve of paper eq. 24 (the paper's coupling). With no volume it solves the
 /// codim-1/2 rows alone (the film-only form, paper §7), as [`super::FilmOnly`] does.
@@ -47,15 +59,28 @@ impl Coupling for Monolithic {
         volume: Option<&mut dyn FluidBackend>,
         solvers: CouplingSolvers<'_>,
     ) -> Result<CouplingReport, CouplingError> {
-        match volume {
-            None => Ok(super::film_only::solve(input, solvers.coupled)?),
-            Some(v) => Ok(solve_coupled(
-                super::mac_of(v, self.name())?,
-                input,
-                true,
-                solvers.coupled,
-            )?),
-        }
+        solve_with(self.name(), SkinRows::Particle, input, volume, solvers)
+    }
+}
+
+/// Eq. 24 with the skin entering as `skin`, or the film-only rows without a volume; `name`
+/// names the coupling in errors.
+pub(super) fn solve_with(
+    name: &'static str,
+    skin: SkinRows,
+    input: CouplingInput<'_>,
+    volume: Option<&mut dyn FluidBackend>,
+    solvers: CouplingSolvers<'_>,
+) -> Result<CouplingReport, CouplingError> {
+    match volume {
+        None => Ok(super::film_only::solve(input, solvers.coupled)?),
+        Some(v) => Ok(solve_coupled(
+            super::mac_of(v, name)?,
+            input,
+            true,
+            skin,
+            solvers.coupled,
+        )?),
     }
 }
 
@@ -72,8 +97,10 @@ pub struct CoupledSystem {
     pub cells: usize,
     /// Velocity unknowns `3 n` (second block).
     pub velocities: usize,
-    /// Constraint faces (last block).
+    /// Constraint faces (third block).
     pub faces: usize,
+    /// Faces an immersed skin reaches, `(component, flat face)` (last block: `ν`, m/s).
+    pub immersed: Vec<(usize, usize)>,
 }
 
 impl CoupledSystem {
@@ -87,13 +114,17 @@ impl CoupledSystem {
         crate::io::mtx::write_matrix(&dir.join("matrix.mtx"), &self.matrix.to_sprs())?;
         crate::io::mtx::write_vector(&dir.join("rhs.mtx"), &self.rhs)?;
         crate::io::mtx::write_vector(&dir.join("solution.mtx"), &self.solution)?;
+        let mut blocks = vec![
+            serde_json::json!({"name": "pressure q = dt p / rho (m^2/s), one per fluid cell", "start": 0, "len": self.cells}),
+            serde_json::json!({"name": "codim-1/2 velocity (m/s), 3 per particle", "start": self.cells, "len": self.velocities}),
+            serde_json::json!({"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.cells + self.velocities, "len": self.faces}),
+        ];
+        if !self.immersed.is_empty() {
+            blocks.push(serde_json::json!({"name": "immersed skin impulse nu (m/s), one per face the skin reaches", "start": self.cells + self.velocities + self.faces, "len": self.immersed.len()}));
+        }
         let layout = serde_json::json!({
             "rows": self.rhs.len(),
-            "blocks": [
-                {"name": "pressure q = dt p / rho (m^2/s), one per fluid cell", "start": 0, "len": self.cells},
-                {"name": "codim-1/2 velocity (m/s), 3 per particle", "start": self.cells, "len": self.velocities},
-                {"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.cells + self.velocities, "len": self.faces},
-            ],
+            "blocks": blocks,
             "symmetric": false,
             "solved_with": solver,
         });
@@ -116,25 +147,32 @@ struct Layout {
     jrows: Vec<Vec<(usize, f64)>>,
     /// Ghost-fluid fraction per face (1 where there is no skin to place the surface at).
     ghost: [Vec<f64>; 3],
+    /// The skin particles immersed in the grid and the faces they reach (unknowns `ν`).
+    imm: Immersion,
 }
 
 impl Layout {
     fn offsets(&self) -> (usize, usize, usize) {
         (0, self.nc, self.nc + 3 * self.ns)
     }
-    fn len(&self) -> usize {
+    /// Offset of the immersed faces' unknowns `ν`.
+    fn no(&self) -> usize {
         self.nc + 3 * self.ns + self.faces.len()
+    }
+    fn len(&self) -> usize {
+        self.no() + self.imm.faces.len()
     }
 }
 
-/// Constraint faces: the face nearest each particle (its control volume holds it), per
-/// component, if open and next to a fluid cell. Returns the faces' unknowns, the faces, and
-/// every particle's trilinear stencils.
+/// Constraint faces: the face nearest each particle not `skip`ped (its control volume holds
+/// it), per component, if open and next to a fluid cell. Returns the faces' unknowns, the
+/// faces, and every particle's trilinear stencils (`None` for skipped ones).
 #[allow(clippy::type_complexity)]
 fn constraint_faces(
     grid: &MacGrid,
     dom: &Domain,
     x: &[Vector3<f64>],
+    skip: &[bool],
 ) -> (
     [Vec<usize>; 3],
     Vec<(usize, usize)>,
@@ -147,7 +185,11 @@ fn constraint_faces(
     ];
     let mut faces: Vec<(usize, usize)> = Vec::new();
     let mut stencils = Vec::with_capacity(x.len());
-    for xp in x {
+    for (p, xp) in x.iter().enumerate() {
+        if skip[p] {
+            stencils.push([None, None, None]);
+            continue;
+        }
         let st: [Option<Stencil8>; 3] = std::array::from_fn(|a| grid.stencil(a, xp));
         for (a, s) in st.iter().enumerate() {
             let Some(s) = s else { continue };
@@ -195,9 +237,13 @@ fn interpolation_rows(
 }
 
 /// Number every unknown: fluid cells, particles, constraint faces, `J`, ghost fractions.
-fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>) -> Layout {
+fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRows) -> Layout {
     let (cell_unknown, nc) = number_fluid_cells(dom);
-    let (face_unknown, faces, stencils) = constraint_faces(grid, dom, input.x);
+    let imm = match (skin, input.volume_skin) {
+        (SkinRows::Immersed, Some(s)) => Immersion::new(grid, dom, input.x, s),
+        _ => Immersion::none(grid, input.x.len()),
+    };
+    let (face_unknown, faces, stencils) = constraint_faces(grid, dom, input.x, &imm.immersed);
     let jrows = interpolation_rows(&stencils, &face_unknown, faces.len());
     let mut ghost: [Vec<f64>; 3] = [
         vec![1.0; grid.u[0].len()],
@@ -215,6 +261,7 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>) -> Layout {
         faces,
         jrows,
         ghost,
+        imm,
     }
 }
 
@@ -282,6 +329,10 @@ fn cell_rows(
                         if l != usize::MAX {
                             trip.push((qo + row, mo + l, if up { t } else { -t }));
                         }
+                        let l = lay.imm.face_unknown[a][f];
+                        if l != usize::MAX {
+                            trip.push((qo + row, lay.no() + l, if up { t } else { -t }));
+                        }
                     }
                 }
                 trip.push((qo + row, qo + row, diag));
@@ -294,6 +345,7 @@ fn cell_rows(
 /// `forces` the `L̄` and `f̄` terms are left out (the split scheme's projection step). A fixed
 /// particle keeps its velocity.
 fn particle_rows(
+    grid: &MacGrid,
     input: &CouplingInput<'_>,
     lay: &Layout,
     mf0: f64,
@@ -315,6 +367,10 @@ fn particle_rows(
             if sys.fixed[p] {
                 trip.push((r, r, 1.0));
                 rhs[r] = input.u[p][a];
+                continue;
+            }
+            if lay.imm.immersed[p] {
+                rhs[r] = immersed_particle_row(grid, lay, 3 * p + a, trip);
                 continue;
             }
             let m = sys.mass[p];
@@ -356,10 +412,80 @@ fn constraint_rows(
             trip.push((r, qo + lay.cell_unknown[lo], 1.0 / gdx));
         }
         trip.push((r, r, 1.0));
+        let li = lay.imm.face_unknown[a][f];
+        if li != usize::MAX {
+            trip.push((r, lay.no() + li, 1.0));
+        }
         for &(p, w) in &lay.jrows[l] {
             trip.push((r, uo + 3 * p + a, -w));
         }
         rhs[r] = -grid.u[a][f];
+    }
+}
+
+/// An immersed particle's row `3 p + a` (written at row `uo + 3 p + a`):
+/// `u_pa − Σ_f w̃_pf (−(G q)_f + μ_f + ν_f) = Σ_f w̃_pf v**_f`; returns the right-hand side.
+fn immersed_particle_row(
+    grid: &MacGrid,
+    lay: &Layout,
+    pa: usize,
+    trip: &mut Vec<(usize, usize, f64)>,
+) -> f64 {
+    let (qo, uo, mo) = lay.offsets();
+    let r = uo + pa;
+    trip.push((r, r, 1.0));
+    let mut rhs = 0.0;
+    for &(l, w) in &lay.imm.spread[pa] {
+        let (a, f) = lay.imm.faces[l];
+        let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
+        let gdx = lay.ghost[a][f] * grid.dx;
+        if let Some(hi) = hi.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
+            trip.push((r, qo + lay.cell_unknown[hi], w / gdx));
+        }
+        if let Some(lo) = lo.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
+            trip.push((r, qo + lay.cell_unknown[lo], -w / gdx));
+        }
+        let lc = lay.face_unknown[a][f];
+        if lc != usize::MAX {
+            trip.push((r, mo + lc, -w));
+        }
+        trip.push((r, lay.no() + l, -w));
+        rhs += w * grid.u[a][f];
+    }
+    rhs
+}
+
+/// Immersed face rows: `ν_f − Σ_p w̃_pf (L̄ u)_p / M_f = Δt Σ_p w̃_pf f̄_p / M_f` with
+/// `M_f = θ_f ρ Δx³`; without `forces`, `ν = 0`.
+fn immersed_face_rows(
+    input: &CouplingInput<'_>,
+    lay: &Layout,
+    mf0: f64,
+    forces: bool,
+    trip: &mut Vec<(usize, usize, f64)>,
+    rhs: &mut [f64],
+) {
+    let (_, uo, _) = lay.offsets();
+    let no = lay.no();
+    for l in 0..lay.imm.faces.len() {
+        trip.push((no + l, no + l, 1.0));
+    }
+    if !forces {
+        return;
+    }
+    let sys = input.surface;
+    for p in (0..lay.ns).filter(|&p| lay.imm.immersed[p]) {
+        let (cols, vals) = sys.lbar.row(p);
+        for a in 0..3 {
+            for &(l, w) in &lay.imm.spread[3 * p + a] {
+                let (fa, ff) = lay.imm.faces[l];
+                let mf = mf0 * lay.ghost[fa][ff];
+                for (&q, &v) in cols.iter().zip(vals) {
+                    trip.push((no + l, uo + 3 * q as usize + a, -w * v / mf));
+                }
+                rhs[no + l] += input.dt * w * sys.fbar[p][a] / mf;
+            }
+        }
     }
 }
 
@@ -391,6 +517,10 @@ fn apply_solution(
             if l != usize::MAX {
                 grid.u[a][f] += sol[mo + l];
             }
+            let l = lay.imm.face_unknown[a][f];
+            if l != usize::MAX {
+                grid.u[a][f] += sol[lay.no() + l];
+            }
         }
     }
     for p in 0..lay.ns {
@@ -410,7 +540,8 @@ fn apply_solution(
 
 /// Assemble and solve the coupled system on `mac` and apply it: the grid velocity becomes
 /// `v = v** − G q + μ` and `input.u` becomes `uⁿ⁺¹`. With `forces = false` the system carries
-/// no `f̄` and `L̄` (the projection step of the split scheme).
+/// no `f̄` and `L̄` (the projection step of the split scheme); `skin` says how a volume's skin
+/// enters.
 ///
 /// # Errors
 /// [`SolveError`] from the solve; then neither the particles nor the pressure part of the grid
@@ -419,6 +550,7 @@ pub fn solve_coupled(
     mac: MacState<'_>,
     mut input: CouplingInput<'_>,
     forces: bool,
+    skin: SkinRows,
     solver: &mut dyn LinearSolver,
 ) -> Result<CouplingReport, SolveError> {
     let MacState {
@@ -427,15 +559,16 @@ pub fn solve_coupled(
         target,
     } = mac;
     zero_solid_faces(grid, dom);
-    let lay = layout(grid, dom, &input);
+    let lay = layout(grid, dom, &input, skin);
     let n = lay.len();
     let mut trip: Vec<(usize, usize, f64)> =
         Vec::with_capacity(7 * lay.nc + 3 * input.surface.lbar.nnz() + 16 * lay.faces.len());
     let mut rhs = vec![0.0; n];
     cell_rows(grid, dom, target, &lay, &mut trip, &mut rhs);
     let mf0 = input.density * grid.dx * grid.dx * grid.dx;
-    particle_rows(&input, &lay, mf0, forces, &mut trip, &mut rhs);
+    particle_rows(grid, &input, &lay, mf0, forces, &mut trip, &mut rhs);
     constraint_rows(grid, &lay, &mut trip, &mut rhs);
+    immersed_face_rows(&input, &lay, mf0, forces, &mut trip, &mut rhs);
     let matrix = CsrMatrix::from_triplets(n, n, &trip)?;
     let (_, uo, _) = lay.offsets();
     let mut sol = vec![0.0; n];
@@ -454,6 +587,7 @@ pub fn solve_coupled(
             cells: lay.nc,
             velocities: 3 * lay.ns,
             faces: lay.faces.len(),
+            immersed: lay.imm.faces.clone(),
         })
     });
     Ok(CouplingReport {
@@ -461,6 +595,7 @@ pub fn solve_coupled(
         constraint_faces: lay.faces.len(),
         pressure,
         system,
+        immersed: lay.imm.immersed,
     })
 }
 
@@ -485,6 +620,7 @@ pub fn solve_on_grid(
         },
         input,
         true,
+        SkinRows::Particle,
         solver,
     )
 }

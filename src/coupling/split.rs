@@ -11,7 +11,7 @@
 //! (`L̄ = O(Δt²)`). The second system has no MLS entries, so it is smaller and better
 //! conditioned than the monolithic one.
 
-use super::monolithic::solve_coupled;
+use super::monolithic::{solve_coupled, SkinRows};
 use super::{film_only, Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers};
 use crate::grid::FluidBackend;
 use crate::solver::LinearSolver;
@@ -40,7 +40,7 @@ impl Coupling for Split {
         let mac = super::mac_of(v, self.name())?;
         let film = self.film.get_or_insert_with(|| solvers.coupled.fresh());
         let infos = input.surface.solve_film(input.u, input.dt, film.as_mut())?;
-        let mut report = solve_coupled(mac, input, false, solvers.coupled)?;
+        let mut report = solve_coupled(mac, input, false, SkinRows::Particle, solvers.coupled)?;
         let mut solves = infos.to_vec();
         solves.append(&mut report.solves);
         report.solves = solves;

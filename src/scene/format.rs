@@ -205,6 +205,14 @@ pub struct Numerics {
     /// 0.5 s) (docs/accuracy/surface-tension.md).
     #[serde(default = "default_tension_damping")]
     pub tension_damping: f64,
+    /// The largest `Δt` a scene with a volume and surface tension may take, as a multiple of
+    /// the explicit capillary limit `Δt_c = √(ρ Δx³ / (2π σ))` (Brackbill et al. 1992). Above
+    /// it the scene is refused with the limit and the largest `Δt` that passes. Default 1.5:
+    /// an ellipsoidal drop (40³ over 4 cm, σ = 0.05) stayed bounded to 0.5 s at 1.1× and blew
+    /// up at 2× (kinetic energy 300 times the deformation's by 0.22 s,
+    /// docs/accuracy/surface-tension.md). `inf` turns the check off.
+    #[serde(default = "default_max_capillary_ratio")]
+    pub max_capillary_ratio: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
     /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
@@ -240,7 +248,8 @@ pub struct Numerics {
     pub free_surface: FreeSurface,
     /// How the codim-1/2 forces meet incompressibility (paper §7): `monolithic` (eq. 24, the
     /// paper's), `split` (tension first, then the coupled projection: cheaper, first order in
-    /// the splitting) or `film-only` (no volume: films and filaments alone).
+    /// the splitting), `immersed` (eq. 24 with a volume's skin as massless markers of the grid)
+    /// or `film-only` (no volume: films and filaments alone).
     #[serde(default)]
     pub coupling: CouplingKind,
 }
@@ -254,6 +263,8 @@ pub enum CouplingKind {
     Monolithic,
     /// The film solve, then the coupled projection without forces.
     Split,
+    /// Eq. 24 with a volume's skin as massless markers of the grid (its mass counted once).
+    Immersed,
     /// The codim-1/2 rows alone; refuses volume particles.
     FilmOnly,
 }
@@ -278,6 +289,7 @@ impl Default for Numerics {
             skin_edge_tension: true,
             skin_inertia: default_skin_inertia(),
             tension_damping: default_tension_damping(),
+            max_capillary_ratio: default_max_capillary_ratio(),
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),
@@ -309,6 +321,7 @@ impl CouplingKind {
         match self {
             CouplingKind::Monolithic => "monolithic",
             CouplingKind::Split => "split",
+            CouplingKind::Immersed => "immersed",
             CouplingKind::FilmOnly => "film-only",
         }
     }
@@ -529,6 +542,9 @@ fn default_skin_inertia() -> f64 {
 }
 fn default_tension_damping() -> f64 {
     1.0
+}
+fn default_max_capillary_ratio() -> f64 {
+    1.5
 }
 fn default_true() -> bool {
     true

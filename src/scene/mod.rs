@@ -57,6 +57,20 @@ pub enum SceneError {
         /// What it waits for.
         needs: String,
     },
+    /// The time step is too far above the explicit capillary limit to stay stable.
+    #[error("scene `{scene}`: time.dt = {dt} s is {ratio:.2}× the explicit capillary limit √(ρΔx³/(2πσ)) = {limit:.3e} s of its grid and tension, above the {allowed}× allowed (a drop's grid-scale capillary waves blew up at 2×). Use time.dt ≤ {largest:.3e} s or a coarser grid, or raise numerics.max_capillary_ratio if you have measured that the scene stays stable", ratio = dt / limit)]
+    CapillaryStep {
+        /// Scene name.
+        scene: String,
+        /// The scene's Δt (s).
+        dt: f64,
+        /// `Δt_c = √(ρ Δx³ / (2π σ))` (s).
+        limit: f64,
+        /// `numerics.max_capillary_ratio`.
+        allowed: f64,
+        /// The largest Δt that passes (s).
+        largest: f64,
+    },
 }
 
 /// The default scene of `codim run` with no file: a small dam break that finishes in well
@@ -286,10 +300,41 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     if s.numerics.coupling == CouplingKind::FilmOnly && s.emitters.iter().any(Emitter::is_volume) {
         return Err(bad(
             vec![Seg::Key("numerics"), Seg::Key("coupling")],
-            "is `film-only`, but the scene emits a volume (box, sphere, ellipsoid or jet); use `monolithic` or `split`",
+            "is `film-only`, but the scene emits a volume (box, sphere, ellipsoid or jet); use `monolithic`, `immersed` or `split`",
         ));
     }
     Ok(())
+}
+
+/// The explicit capillary limit `Δt_c = √(ρ Δx³ / (2π σ))` (s) of a scene whose volume carries
+/// surface tension (`None` otherwise).
+pub fn capillary_limit(s: &Scene) -> Option<f64> {
+    let sigma = s.fluid.surface_tension?;
+    let volume = s.has(Effect::SurfaceTension) && s.emitters.iter().any(Emitter::is_volume);
+    let dx = grid_of(&s.domain).dx;
+    (volume && sigma > 0.0)
+        .then(|| (s.fluid.density * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
+}
+
+/// `Δt ≤ numerics.max_capillary_ratio · Δt_c` for a volume with surface tension.
+///
+/// # Errors
+/// [`SceneError::CapillaryStep`] naming the limit and the largest `Δt` that passes.
+pub fn check_capillary_step(s: &Scene) -> Result<(), SceneError> {
+    let Some(limit) = capillary_limit(s) else {
+        return Ok(());
+    };
+    let ratio = s.numerics.max_capillary_ratio;
+    if s.time.dt <= ratio * limit {
+        return Ok(());
+    }
+    Err(SceneError::CapillaryStep {
+        scene: s.name.clone(),
+        dt: s.time.dt,
+        limit,
+        allowed: ratio,
+        largest: ratio * limit,
+    })
 }
 
 /// `[domain]`: finite corners, exactly one of `cell_size` and `resolution`, a grid that fits.
@@ -425,6 +470,12 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_pic_ratio"), n.skin_pic_ratio, 0.0, 1.0, false)?;
     check_range(key("skin_inertia"), n.skin_inertia, 0.0, 1.0, true)?;
     check_range(key("tension_damping"), n.tension_damping, 0.0, 1.0, false)?;
+    if !(n.max_capillary_ratio > 0.0) {
+        return Err(bad(
+            key("max_capillary_ratio"),
+            format!("is {}; must be > 0 (inf: no check)", n.max_capillary_ratio),
+        ));
+    }
     check_range(key("tolerance"), n.tolerance, 0.0, 0.1, true)?;
     check_range(key("max_cfl"), n.max_cfl, 0.0, 10.0, true)?;
     check_range(

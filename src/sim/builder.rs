@@ -14,7 +14,7 @@
 //! ```
 
 use super::Simulation;
-use crate::coupling::{Coupling, FilmOnly, Monolithic, Split};
+use crate::coupling::{Coupling, FilmOnly, Immersed, Monolithic, Split};
 use crate::forces::{Force, MlsViscosity, SurfaceParams};
 use crate::grid::{FluidBackend, GridTransfer, MacBackend, MacGrid, TransferKind};
 use crate::scene::{emit, grid_of, CouplingKind, Effect, Emitter, Scene, SceneError, Transfer};
@@ -126,7 +126,8 @@ impl SimulationBuilder {
     /// emitters place at time 0 (outside solids).
     ///
     /// # Errors
-    /// [`SceneError::NotRunnable`] when the scene needs physics not built yet.
+    /// [`SceneError::NotRunnable`] when the scene needs physics not built yet;
+    /// [`SceneError::CapillaryStep`] when its Δt is too far above the capillary limit.
     pub fn build(self) -> Result<Simulation, SceneError> {
         let scene = self.scene;
         let missing = scene.missing_physics();
@@ -136,6 +137,7 @@ impl SimulationBuilder {
                 needs: missing.join("; "),
             });
         }
+        crate::scene::check_capillary_step(&scene)?;
         let g = grid_of(&scene.domain);
         let spacing = g.dx / scene.numerics.sampling as f64;
         let config = step_config(&scene, g.dx, !self.forces.is_empty());
@@ -195,6 +197,7 @@ fn scene_coupling(kind: CouplingKind) -> Box<dyn Coupling> {
     match kind {
         CouplingKind::Monolithic => Box::new(Monolithic),
         CouplingKind::Split => Box::new(Split::default()),
+        CouplingKind::Immersed => Box::new(Immersed),
         CouplingKind::FilmOnly => Box::new(FilmOnly),
     }
 }

@@ -56,7 +56,9 @@ impl Advect {
 
     /// A volume's skin (codim 1, no film thickness, not fixed) takes the grid velocity (or,
     /// with `skin_pic_ratio < 1`, a blend with `u** + Δv`) and moves through the grid; returns
-    /// which subset entries moved.
+    /// which subset entries moved. A skin the coupling immersed in the grid already has the
+    /// grid's velocity as its `uⁿ⁺¹` and moves by it, `xⁿ + Δt uⁿ⁺¹`, where the backward step
+    /// of its tension put it (left to [`Advect::own_velocity`]).
     fn skin(ctx: &mut StepContext<'_>, n: usize) -> Vec<bool> {
         let Some(s) = ctx.surface.as_mut() else {
             return Vec::new();
@@ -64,10 +66,14 @@ impl Advect {
         let p = &mut ctx.state.particles;
         let rows = &s.system.rows;
         let mut moved = vec![false; rows.len()];
+        let immersed = ctx.coupled.as_ref().map_or(&[][..], |r| &r.immersed[..]);
         let skin: Vec<usize> = (0..rows.len())
             .filter(|&k| {
                 let i = rows[k];
-                p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i]
+                p.codim[i] == Codim::Sheet
+                    && p.thickness[i] == 0.0
+                    && !p.fixed[i]
+                    && !immersed.get(k).copied().unwrap_or(false)
             })
             .collect();
         let r = ctx.config.skin_pic_ratio;

@@ -45,6 +45,13 @@ impl Couple {
         let grid = ctx.has_grid();
         let normals = (grid && ctx.config.free_surface == FreeSurface::GhostFluid)
             .then(|| Self::skin_normals(ctx, &surface.system.rows));
+        let p = &ctx.state.particles;
+        let volume_skin: Vec<bool> = surface
+            .system
+            .rows
+            .iter()
+            .map(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i])
+            .collect();
         // Only a FLIP skin needs the grid's change through the solve.
         if grid && ctx.config.skin_pic_ratio < 1.0 {
             ctx.backend.save_velocity();
@@ -54,6 +61,7 @@ impl Couple {
             x: &surface.x,
             u: &mut surface.u,
             skin_normals: normals.as_deref(),
+            volume_skin: Some(&volume_skin),
             density: ctx.config.density,
             dt: ctx.config.dt,
             volume_particles: ctx.grid.index.len(),

@@ -64,6 +64,8 @@ pub struct DropletParams {
     pub tension_damping: f64,
     /// Dynamic viscosity μ (Pa·s); 0 (the default) leaves the `viscosity` effect off.
     pub viscosity: f64,
+    /// `numerics.max_capillary_ratio` (∞ turns the check off). Default: the scene format's.
+    pub max_capillary_ratio: f64,
 }
 
 impl Default for DropletParams {
@@ -86,6 +88,7 @@ impl Default for DropletParams {
             skin_inertia: numerics.skin_inertia,
             tension_damping: numerics.tension_damping,
             viscosity: 0.0,
+            max_capillary_ratio: numerics.max_capillary_ratio,
         }
     }
 }
@@ -130,6 +133,7 @@ skin_pic_ratio = {spr}
 skin_inertia = {si}
 tension_damping = {td}
 coupling = "{cp}"
+max_capillary_ratio = {mcr}
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -148,6 +152,11 @@ radius = {r}
             si = self.skin_inertia,
             td = self.tension_damping,
             cp = self.coupling.name(),
+            mcr = if self.max_capillary_ratio.is_finite() {
+                self.max_capillary_ratio.to_string()
+            } else {
+                "inf".to_string()
+            },
             fs = if self.ghost_fluid {
                 "ghost-fluid"
             } else {

@@ -1,11 +1,12 @@
 //! The three couplings checked against each other (paper §7): on random films (no volume) the
 //! monolithic system of eq. 24, the film-only solve and the split scheme agree to the solver
 //! tolerance; on random droplets with a volume the split scheme converges to the monolithic
-//! one as Δt → 0 and the film-only one refuses; and the monolithic solve agrees with a direct
-//! LU of the very system it assembled.
+//! one as Δt → 0 and the film-only one refuses; the monolithic solve agrees with a direct
+//! LU of the very system it assembled; and the immersed skin is the plain projection without
+//! tension and spreads the tension's whole impulse to the grid with it.
 
 use codim::coupling::{
-    Coupling, CouplingError, CouplingInput, CouplingSolvers, FilmOnly, Monolithic, Split,
+    Coupling, CouplingError, CouplingInput, CouplingSolvers, FilmOnly, Immersed, Monolithic, Split,
     SystemDump,
 };
 use codim::forces::{self, SurfaceParams, SurfaceSystem};
@@ -13,7 +14,9 @@ use codim::grid::{FluidBackend, MacBackend, Pic};
 use codim::mls::BasisKind;
 use codim::particles::Codim;
 use codim::proptest::{droplet_state, droplet_with, DropletState};
-use codim::solver::{DirectLu, LinearSolver, LinearSolverExt, Params, SolverSpec, WithFallback};
+use codim::solver::{
+    CsrMatrix, DirectLu, LinearSolver, LinearSolverExt, Params, SolverSpec, WithFallback,
+};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
@@ -73,11 +76,18 @@ fn run(
     let mut u = u0.clone();
     let mut b = backend(st);
     let volume_particles = st.particles.len() - sys.rows.len();
+    let p = &st.particles;
+    let skin: Vec<bool> = sys
+        .rows
+        .iter()
+        .map(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i])
+        .collect();
     let input = CouplingInput {
         surface: sys,
         x: &x,
         u: &mut u,
         skin_normals: None,
+        volume_skin: Some(&skin),
         density: 1000.0,
         dt,
         volume_particles,
@@ -168,10 +178,100 @@ proptest! {
         let Some(SystemDump::Coupled(k)) = out.report.system else {
             return Err(TestCaseError::fail("the coupled system is kept"));
         };
-        let (x, _) = DirectLu::default().solve(&k.matrix, &k.rhs).expect("LU");
-        let d: f64 = x.iter().zip(&k.solution).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-        let n: f64 = x.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let (d, n) = distance_to_lu(&k);
         prop_assert!(d <= 1e-8 * n, "iterative vs LU: {:e} of {:e}", d, n);
         prop_assert_eq!(k.velocities, 3 * sys.rows.len());
     }
+
+    #[test]
+    fn an_immersed_skin_without_tension_is_the_plain_projection(st in droplet_with(true)) {
+        let dt = 0.003;
+        let mut sys = surface(&st, dt);
+        let n = sys.rows.len();
+        sys.fbar.iter_mut().for_each(|f| *f = Vector3::zeros());
+        sys.lbar = CsrMatrix::from_triplets(n, n, &[]).expect("empty L̄");
+        let imm = run(&mut Immersed, &st, &sys, dt, true, false).expect("immersed");
+        prop_assert_eq!(imm.report.constraint_faces, 0);
+        let mut b = backend(&st);
+        b.project(solver().as_mut()).expect("projection");
+        let dv: Vec<f64> = (0..3)
+            .flat_map(|a| b.grid.u[a].iter().zip(&st.grid.u[a]).map(|(n, o)| n - o).collect::<Vec<_>>())
+            .collect();
+        let size = dv.iter().map(|d| d * d).sum::<f64>().sqrt();
+        let diff = dv.iter().zip(&imm.dv).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        prop_assert!(size > 0.0);
+        prop_assert!(diff <= 1e-9 * size, "immersed vs projection: {:e} of {:e}", diff, size);
+        // The skin moves with the projected grid: each component of its new velocity is a
+        // weighted mean of its trilinear stencil's face velocities, so it lies within them.
+        let mut worst: f64 = 0.0;
+        for (k, &i) in sys.rows.iter().enumerate() {
+            let u = st.particles.u[i] + imm.du[k];
+            for a in 0..3 {
+                let Some(sten) = b.grid.stencil(a, &st.particles.x[i]) else { continue };
+                let vals: Vec<f64> = (0..8).filter(|&j| sten.w[j] > 0.0).map(|j| b.grid.u[a][sten.idx[j]]).collect();
+                let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                worst = worst.max(lo - u[a]).max(u[a] - hi);
+            }
+        }
+        println!("immersed without tension: grid {diff:.1e} of {size:.1e}; skin outside its faces by {worst:.1e} m/s");
+        prop_assert!(worst <= 1e-9, "skin outside its faces' velocities by {:e} m/s", worst);
+    }
+
+    #[test]
+    fn an_immersed_skin_hands_its_tension_impulse_to_the_grid(st in droplet_with(true)) {
+        let dt = 0.003;
+        let sys = surface(&st, dt);
+        let imm = run(&mut Immersed, &st, &sys, dt, true, true).expect("immersed");
+        let Some(SystemDump::Coupled(k)) = imm.report.system else {
+            return Err(TestCaseError::fail("the coupled system is kept"));
+        };
+        // The system is well posed: the iterative answer is the direct one.
+        let (d, n) = distance_to_lu(&k);
+        prop_assert!(d <= 1e-8 * n, "iterative vs LU: {:e} of {:e}", d, n);
+        // The spread impulses sum to the tension's: Σ_f M_f ν_f = Σ_p (Δt f̄ + L̄ u)_p.
+        let start = k.cells + k.velocities + k.faces;
+        let nu = &k.solution[start..];
+        prop_assert!(!nu.is_empty());
+        let u: Vec<Vector3<f64>> = (0..sys.rows.len())
+            .map(|p| Vector3::new(k.solution[k.cells + 3 * p], k.solution[k.cells + 3 * p + 1], k.solution[k.cells + 3 * p + 2]))
+            .collect();
+        let mut tension = Vector3::zeros();
+        for p in 0..sys.rows.len() {
+            let (cols, vals) = sys.lbar.row(p);
+            let lu: Vector3<f64> = cols.iter().zip(vals).map(|(&q, &v)| v * u[q as usize]).sum();
+            tension += dt * sys.fbar[p] + lu;
+        }
+        let scale: f64 = (0..sys.rows.len()).map(|p| (dt * sys.fbar[p]).norm()).sum();
+        let spread = immersed_impulse(&k, &st, nu);
+        println!("immersed impulse {spread:?} vs tension {tension:?} (scale {scale:.2e})");
+        prop_assert!((spread - tension).norm() <= 1e-6 * scale, "{:?} vs {:?}", spread, tension);
+    }
+}
+
+/// `Σ_f M_f ν_f` per component from a kept system: the immersed faces' rows are `ν_f − … = …`
+/// with `M_f = θ ρ Δx³`; without the ghost fluid (as here) `θ = 1`.
+fn immersed_impulse(
+    k: &codim::coupling::CoupledSystem,
+    st: &DropletState,
+    nu: &[f64],
+) -> Vector3<f64> {
+    let mf = 1000.0 * st.grid.dx.powi(3);
+    let mut out = Vector3::zeros();
+    for (l, v) in nu.iter().enumerate() {
+        out[k.immersed[l].0] += mf * v;
+    }
+    out
+}
+
+/// `(|x_LU − x|, |x_LU|)` for a kept system's solution `x` against a direct LU of it.
+fn distance_to_lu(k: &codim::coupling::CoupledSystem) -> (f64, f64) {
+    let (x, _) = DirectLu::default().solve(&k.matrix, &k.rhs).expect("LU");
+    let d: f64 = x
+        .iter()
+        .zip(&k.solution)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    (d, x.iter().map(|a| a * a).sum::<f64>().sqrt())
 }

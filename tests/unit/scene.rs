@@ -323,3 +323,51 @@ fn numerics_names_are_checked_where_they_are_written() {
     let again = scene::parse(&toml::to_string(&s).expect("serialises"), "again").expect("valid");
     assert_eq!(again, s);
 }
+
+#[test]
+fn a_step_far_above_the_capillary_limit_is_refused_with_the_largest_that_passes() {
+    // Δx = 1/12 m, σ = 1000 N/m: Δt_c = √(ρ Δx³ / (2π σ)) = 9.60e-3 s, computed here.
+    let tension = |dt: &str, extra: &str| {
+        SMALL
+            .replace(
+                r#"effects = ["gravity"]"#,
+                r#"effects = ["gravity", "surface-tension"]"#,
+            )
+            .replace(
+                "density = 1000.0",
+                "density = 1000.0\nsurface_tension = 1000.0",
+            )
+            .replace("dt = 0.02", &format!("dt = {dt}"))
+            .replace("sampling = 2", &format!("sampling = 2\n{extra}"))
+    };
+    let limit = (1000.0 * (1.0f64 / 12.0).powi(3) / (2.0 * std::f64::consts::PI * 1000.0)).sqrt();
+    let s = scene::parse(&tension("0.02", ""), "t.toml").expect("parses: the check is at build");
+    match Simulation::new(s) {
+        Err(e @ SceneError::CapillaryStep { .. }) => {
+            let SceneError::CapillaryStep {
+                limit: l, largest, ..
+            } = &e
+            else {
+                unreachable!()
+            };
+            assert!((l - limit).abs() < 1e-12 * limit, "{l} vs {limit}");
+            assert!((largest - 1.5 * limit).abs() < 1e-12, "{largest}");
+            let msg = e.to_string();
+            assert!(
+                msg.contains("max_capillary_ratio") && msg.contains("2.08×"),
+                "{msg}"
+            );
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("2.08× the capillary limit must be refused"),
+    }
+    // Just inside the default 1.5×, and with the check turned off, it builds.
+    let s = scene::parse(&tension("0.0143", ""), "t.toml").unwrap();
+    assert!(Simulation::new(s).is_ok());
+    let s = scene::parse(&tension("0.02", "max_capillary_ratio = inf"), "t.toml").unwrap();
+    assert!(Simulation::new(s).is_ok());
+    // A ratio that allows no step at all is a field error.
+    let bad = tension("0.02", "max_capillary_ratio = 0.0");
+    let (_, _, field, _) = invalid(&bad);
+    assert_eq!(field, "numerics.max_capillary_ratio");
+}

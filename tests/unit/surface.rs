@@ -9,7 +9,8 @@ use codim::grid::MacGrid;
 use codim::mls::BasisKind;
 use codim::particles::{Codim, ParticleInit, Particles};
 use codim::scene;
-use codim::sim::Simulation;
+use codim::scene::SceneError;
+use codim::sim::{RunError, Simulation};
 use codim::solver::{Bicgstab, LinearSolver, Params, PreconditionerKind, WithFallback};
 use codim::validate::droplet::{self, DropletParams};
 use nalgebra::Vector3;
@@ -37,6 +38,7 @@ fn input<'a>(
         x: xs,
         u: us,
         skin_normals: None,
+        volume_skin: None,
         density: 1000.0,
         dt,
         volume_particles: 0,
@@ -543,17 +545,28 @@ fn hard_droplet(p: &DropletParams) -> (f64, f64) {
 }
 
 /// σ × 100 (3 N/m) at the paper's Δt: the capillary step limit √(ρΔx³/(2πσ)) = 3.7e-4 s is
-/// exceeded 8×, yet the semi-implicit step stays bounded: pressure within 5% of 2σ/R and the
-/// largest speed below the capillary scale √(σ/(ρR)) = 0.48 m/s after 30 steps.
+/// exceeded 8×. By default the scene is refused with the limit named; with the check off the
+/// semi-implicit step of a drop at rest stays bounded for 30 steps: pressure within 5% of 2σ/R
+/// and the largest speed below the capillary scale √(σ/(ρR)) = 0.48 m/s.
 #[test]
-fn hundredfold_surface_tension_stays_bounded() {
-    let p = DropletParams {
+fn hundredfold_surface_tension_is_refused_or_stays_bounded() {
+    let mut p = DropletParams {
         resolution: 16,
         sigma: 3.0,
         duration: 0.09,
         epsilon: 0.0,
         ..DropletParams::default()
     };
+    match droplet::young_laplace(&p) {
+        Err(RunError::Scene(SceneError::CapillaryStep { limit, largest, .. })) => {
+            let dx = 4.0 * 0.0128 / 16.0;
+            let exact = (1000.0 * dx * dx * dx / (2.0 * std::f64::consts::PI * 3.0)).sqrt();
+            assert!((limit - exact).abs() < 1e-9 * exact, "{limit} vs {exact}");
+            assert!(largest < p.dt);
+        }
+        other => panic!("expected the capillary step refusal, got {:?}", other.err()),
+    }
+    p.max_capillary_ratio = f64::INFINITY;
     let (err, speed) = hard_droplet(&p);
     assert!(err.abs() < 0.05, "pressure error {err}");
     assert!(speed < (3.0f64 / (1000.0 * 0.0128)).sqrt(), "speed {speed}");
