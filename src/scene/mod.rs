@@ -440,6 +440,12 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
             "is required (N/m, > 0) when surface, rim or bud tension is enabled",
         ));
     }
+    if has(Effect::Transitions) && !has(Effect::SurfaceTension) {
+        return Err(bad(
+            vec![Key("effects")],
+            "lists `transitions` without `surface-tension`: the volume↔skin rules run with the tension's geometry and would do nothing; add `surface-tension` or remove `transitions`",
+        ));
+    }
     if has(Effect::Viscosity) && f.viscosity.is_none() {
         return Err(bad(
             vec![Key("fluid"), Key("viscosity")],

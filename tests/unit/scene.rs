@@ -371,3 +371,15 @@ fn a_step_far_above_the_capillary_limit_is_refused_with_the_largest_that_passes(
     let (_, _, field, _) = invalid(&bad);
     assert_eq!(field, "numerics.max_capillary_ratio");
 }
+
+#[test]
+fn transitions_without_surface_tension_are_refused_rather_than_ignored() {
+    let text = SMALL.replace(
+        r#"effects = ["gravity"]"#,
+        r#"effects = ["gravity", "transitions"]"#,
+    );
+    let (line, _, field, msg) = invalid(&text);
+    assert_eq!(field, "effects");
+    assert_eq!(line, line_of(&text, "effects ="));
+    assert!(msg.contains("surface-tension"), "{msg}");
+}
