@@ -206,7 +206,8 @@ pub struct Numerics {
     #[serde(default = "default_tension_damping")]
     pub tension_damping: f64,
     /// The largest `Δt` a scene with a volume and surface tension may take, as a multiple of
-    /// the explicit capillary limit `Δt_c = √(ρ Δx³ / (2π σ))` (Brackbill et al. 1992). Above
+    /// the explicit capillary limit `Δt_c = √(ρ h³ / (2π σ))` (Brackbill et al. 1992), `h = Δx`
+    /// (the skin's spacing `Δx / sampling` with the immersed coupling). Above
     /// it the scene is refused with the limit and the largest `Δt` that passes. Default 1.5:
     /// an ellipsoidal drop (40³ over 4 cm, σ = 0.05) stayed bounded to 0.5 s at 1.1× and blew
     /// up at 2× (kinetic energy 300 times the deformation's by 0.22 s,

@@ -58,7 +58,7 @@ pub enum SceneError {
         needs: String,
     },
     /// The time step is too far above the explicit capillary limit to stay stable.
-    #[error("scene `{scene}`: time.dt = {dt} s is {ratio:.2}× the explicit capillary limit √(ρΔx³/(2πσ)) = {limit:.3e} s of its grid and tension, above the {allowed}× allowed (a drop's grid-scale capillary waves blew up at 2×). Use time.dt ≤ {largest:.3e} s or a coarser grid, or raise numerics.max_capillary_ratio if you have measured that the scene stays stable", ratio = dt / limit)]
+    #[error("scene `{scene}`: time.dt = {dt} s is {ratio:.2}× the explicit capillary limit √(ρh³/(2πσ)) = {limit:.3e} s of its tension (h the cell, or the skin's spacing with the immersed coupling), above the {allowed}× allowed (drops blew up at 1.65–2×). Use time.dt ≤ {largest:.3e} s or a coarser grid, or raise numerics.max_capillary_ratio if you have measured that the scene stays stable", ratio = dt / limit)]
     CapillaryStep {
         /// Scene name.
         scene: String,
@@ -306,14 +306,23 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
     Ok(())
 }
 
-/// The explicit capillary limit `Δt_c = √(ρ Δx³ / (2π σ))` (s) of a scene whose volume carries
-/// surface tension (`None` otherwise).
+/// The explicit capillary limit `Δt_c = √(ρ h³ / (2π σ))` (s) of a scene whose volume carries
+/// surface tension (`None` otherwise), at the scale `h` of the shortest capillary wave the step
+/// leaves undamped: the cell `Δx` with the paper's skin rows (the skin's mass damps shorter
+/// ones), the skin's spacing `Δx / sampling` with the immersed skin (the grid cannot see
+/// its modes shorter than a cell, so nothing implicit holds them; measured in
+/// docs/accuracy/surface-tension.md).
 pub fn capillary_limit(s: &Scene) -> Option<f64> {
     let sigma = s.fluid.surface_tension?;
     let volume = s.has(Effect::SurfaceTension) && s.emitters.iter().any(Emitter::is_volume);
     let dx = grid_of(&s.domain).dx;
+    let h = if s.numerics.coupling == CouplingKind::Immersed {
+        dx / s.numerics.sampling as f64
+    } else {
+        dx
+    };
     (volume && sigma > 0.0)
-        .then(|| (s.fluid.density * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
+        .then(|| (s.fluid.density * h.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
 }
 
 /// `Δt ≤ numerics.max_capillary_ratio · Δt_c` for a volume with surface tension.

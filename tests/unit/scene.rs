@@ -383,3 +383,32 @@ fn transitions_without_surface_tension_are_refused_rather_than_ignored() {
     assert_eq!(line, line_of(&text, "effects ="));
     assert!(msg.contains("surface-tension"), "{msg}");
 }
+
+#[test]
+fn the_immersed_skin_takes_its_capillary_limit_at_the_particle_spacing() {
+    // σ = 10 N/m, Δx = 1/12 m, sampling 2: Δt_c = 9.60e-2 s at Δx, 3.39e-2 s at Δx/2.
+    let text = SMALL
+        .replace(
+            r#"effects = ["gravity"]"#,
+            r#"effects = ["gravity", "surface-tension"]"#,
+        )
+        .replace(
+            "density = 1000.0",
+            "density = 1000.0\nsurface_tension = 10.0",
+        )
+        .replace("dt = 0.02", "dt = 0.06")
+        .replace("duration = 0.4", "duration = 0.6");
+    let cell = (1000.0 * (1.0f64 / 12.0).powi(3) / (2.0 * std::f64::consts::PI * 10.0)).sqrt();
+    let s = scene::parse(&text, "t.toml").unwrap();
+    let at_cell = scene::capillary_limit(&s).unwrap();
+    assert!((at_cell - cell).abs() < 1e-12, "{at_cell} vs {cell}");
+    assert!(Simulation::new(s).is_ok(), "0.6× the cell's limit");
+    let imm = text.replace("sampling = 2", "sampling = 2\ncoupling = \"immersed\"");
+    let s = scene::parse(&imm, "t.toml").unwrap();
+    let spacing = scene::capillary_limit(&s).unwrap();
+    assert!((spacing - cell / 8f64.sqrt()).abs() < 1e-12, "{spacing}");
+    assert!(
+        matches!(Simulation::new(s), Err(SceneError::CapillaryStep { .. })),
+        "1.8× the spacing's"
+    );
+}
