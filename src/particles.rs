@@ -186,6 +186,12 @@ impl Particles {
             .collect()
     }
 
+    /// Is particle `i` a free-moving skin of a volume: codim 1 without film thickness, not
+    /// fixed (the particles whose mass the grid's faces already hold)?
+    pub fn is_volume_skin(&self, i: usize) -> bool {
+        self.codim[i] == Codim::Sheet && self.thickness[i] == 0.0 && !self.fixed[i]
+    }
+
     /// Indices of the particles of codimension `c`, in storage order.
     pub fn indices_of(&self, c: Codim) -> Vec<usize> {
         (0..self.len()).filter(|&i| self.codim[i] == c).collect()

@@ -26,17 +26,20 @@ use crate::grid::projection::Domain;
 use crate::grid::{FluidBackend, MacGrid};
 use nalgebra::Vector3;
 
-/// Which particles are immersed and the faces they reach.
+/// Which particles are immersed and the faces they reach. The default immerses nothing and
+/// allocates nothing (the paper's rows for every particle).
 #[derive(Debug, Clone, Default)]
 pub(super) struct Immersion {
-    /// Per subset particle: moves with the grid (every component reaches a face).
+    /// Per subset particle: moves with the grid (every component reaches a face); empty when
+    /// none does.
     pub immersed: Vec<bool>,
-    /// Unknown per face, per component (`usize::MAX` where no immersed particle reaches).
-    pub face_unknown: [Vec<usize>; 3],
+    /// Unknown per face, per component (`usize::MAX` where no immersed particle reaches);
+    /// empty when none does.
+    face_unknown: [Vec<usize>; 3],
     /// The reached faces `(component, flat face)`, in unknown order.
     pub faces: Vec<(usize, usize)>,
     /// Per `3 p + a`: `(reached face, w̃)` with `Σ w̃ = 1` (empty for particles not immersed).
-    pub spread: Vec<Vec<(usize, f64)>>,
+    spread: Vec<Vec<(usize, f64)>>,
 }
 
 impl Immersion {
@@ -91,18 +94,22 @@ impl Immersion {
         }
     }
 
-    /// No particle immersed (the paper's rows for every particle).
-    pub fn none(grid: &MacGrid, n: usize) -> Self {
-        Self {
-            immersed: vec![false; n],
-            face_unknown: [
-                vec![usize::MAX; grid.u[0].len()],
-                vec![usize::MAX; grid.u[1].len()],
-                vec![usize::MAX; grid.u[2].len()],
-            ],
-            faces: Vec::new(),
-            spread: vec![Vec::new(); 3 * n],
-        }
+    /// Does subset particle `p` move with the grid?
+    pub fn is_immersed(&self, p: usize) -> bool {
+        self.immersed.get(p).copied().unwrap_or(false)
+    }
+
+    /// The unknown of face `f` of component `a`, if an immersed particle reaches it.
+    pub fn unknown(&self, a: usize, f: usize) -> Option<usize> {
+        self.face_unknown[a]
+            .get(f)
+            .copied()
+            .filter(|&l| l != usize::MAX)
+    }
+
+    /// `(reached face, w̃)` of component `a` of particle `p` (empty if it is not immersed).
+    pub fn spread(&self, p: usize, a: usize) -> &[(usize, f64)] {
+        self.spread.get(3 * p + a).map_or(&[], Vec::as_slice)
     }
 }
 

@@ -155,6 +155,28 @@ impl Layout {
     fn offsets(&self) -> (usize, usize, usize) {
         (0, self.nc, self.nc + 3 * self.ns)
     }
+    /// Push `scale (G q)_f` into row `r`: `(q_hi − q_lo) / (θ_f Δx)` over the fluid cells on
+    /// either side of face `f` of component `a`.
+    fn push_gradient(
+        &self,
+        grid: &MacGrid,
+        r: usize,
+        a: usize,
+        f: usize,
+        scale: f64,
+        trip: &mut Vec<(usize, usize, f64)>,
+    ) {
+        let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
+        let g = scale / (self.ghost[a][f] * grid.dx);
+        for (cell, sign) in [(hi, 1.0), (lo, -1.0)] {
+            if let Some(k) = cell
+                .map(|c| self.cell_unknown[c])
+                .filter(|&k| k != usize::MAX)
+            {
+                trip.push((r, self.offsets().0 + k, sign * g));
+            }
+        }
+    }
     /// Offset of the immersed faces' unknowns `ν`.
     fn no(&self) -> usize {
         self.nc + 3 * self.ns + self.faces.len()
@@ -172,7 +194,7 @@ fn constraint_faces(
     grid: &MacGrid,
     dom: &Domain,
     x: &[Vector3<f64>],
-    skip: &[bool],
+    skip: impl Fn(usize) -> bool,
 ) -> (
     [Vec<usize>; 3],
     Vec<(usize, usize)>,
@@ -186,7 +208,7 @@ fn constraint_faces(
     let mut faces: Vec<(usize, usize)> = Vec::new();
     let mut stencils = Vec::with_capacity(x.len());
     for (p, xp) in x.iter().enumerate() {
-        if skip[p] {
+        if skip(p) {
             stencils.push([None, None, None]);
             continue;
         }
@@ -241,9 +263,10 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
     let (cell_unknown, nc) = number_fluid_cells(dom);
     let imm = match (skin, input.volume_skin) {
         (SkinRows::Immersed, Some(s)) => Immersion::new(grid, dom, input.x, s),
-        _ => Immersion::none(grid, input.x.len()),
+        _ => Immersion::default(),
     };
-    let (face_unknown, faces, stencils) = constraint_faces(grid, dom, input.x, &imm.immersed);
+    let (face_unknown, faces, stencils) =
+        constraint_faces(grid, dom, input.x, |p| imm.is_immersed(p));
     let jrows = interpolation_rows(&stencils, &face_unknown, faces.len());
     let mut ghost: [Vec<f64>; 3] = [
         vec![1.0; grid.u[0].len()],
@@ -329,8 +352,7 @@ fn cell_rows(
                         if l != usize::MAX {
                             trip.push((qo + row, mo + l, if up { t } else { -t }));
                         }
-                        let l = lay.imm.face_unknown[a][f];
-                        if l != usize::MAX {
+                        if let Some(l) = lay.imm.unknown(a, f) {
                             trip.push((qo + row, lay.no() + l, if up { t } else { -t }));
                         }
                     }
@@ -369,7 +391,7 @@ fn particle_rows(
                 rhs[r] = input.u[p][a];
                 continue;
             }
-            if lay.imm.immersed[p] {
+            if lay.imm.is_immersed(p) {
                 rhs[r] = immersed_particle_row(grid, lay, 3 * p + a, trip);
                 continue;
             }
@@ -400,20 +422,12 @@ fn constraint_rows(
     trip: &mut Vec<(usize, usize, f64)>,
     rhs: &mut [f64],
 ) {
-    let (qo, uo, mo) = lay.offsets();
+    let (_, uo, mo) = lay.offsets();
     for (l, &(a, f)) in lay.faces.iter().enumerate() {
         let r = mo + l;
-        let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
-        let gdx = lay.ghost[a][f] * grid.dx;
-        if let Some(hi) = hi.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + lay.cell_unknown[hi], -1.0 / gdx));
-        }
-        if let Some(lo) = lo.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + lay.cell_unknown[lo], 1.0 / gdx));
-        }
+        lay.push_gradient(grid, r, a, f, -1.0, trip);
         trip.push((r, r, 1.0));
-        let li = lay.imm.face_unknown[a][f];
-        if li != usize::MAX {
+        if let Some(li) = lay.imm.unknown(a, f) {
             trip.push((r, lay.no() + li, 1.0));
         }
         for &(p, w) in &lay.jrows[l] {
@@ -431,20 +445,13 @@ fn immersed_particle_row(
     pa: usize,
     trip: &mut Vec<(usize, usize, f64)>,
 ) -> f64 {
-    let (qo, uo, mo) = lay.offsets();
+    let (_, uo, mo) = lay.offsets();
     let r = uo + pa;
     trip.push((r, r, 1.0));
     let mut rhs = 0.0;
-    for &(l, w) in &lay.imm.spread[pa] {
+    for &(l, w) in lay.imm.spread(pa / 3, pa % 3) {
         let (a, f) = lay.imm.faces[l];
-        let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
-        let gdx = lay.ghost[a][f] * grid.dx;
-        if let Some(hi) = hi.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + lay.cell_unknown[hi], w / gdx));
-        }
-        if let Some(lo) = lo.filter(|&h| lay.cell_unknown[h] != usize::MAX) {
-            trip.push((r, qo + lay.cell_unknown[lo], -w / gdx));
-        }
+        lay.push_gradient(grid, r, a, f, w, trip);
         let lc = lay.face_unknown[a][f];
         if lc != usize::MAX {
             trip.push((r, mo + lc, -w));
@@ -474,10 +481,10 @@ fn immersed_face_rows(
         return;
     }
     let sys = input.surface;
-    for p in (0..lay.ns).filter(|&p| lay.imm.immersed[p]) {
+    for p in (0..lay.ns).filter(|&p| lay.imm.is_immersed(p)) {
         let (cols, vals) = sys.lbar.row(p);
         for a in 0..3 {
-            for &(l, w) in &lay.imm.spread[3 * p + a] {
+            for &(l, w) in lay.imm.spread(p, a) {
                 let (fa, ff) = lay.imm.faces[l];
                 let mf = mf0 * lay.ghost[fa][ff];
                 for (&q, &v) in cols.iter().zip(vals) {
@@ -517,8 +524,7 @@ fn apply_solution(
             if l != usize::MAX {
                 grid.u[a][f] += sol[mo + l];
             }
-            let l = lay.imm.face_unknown[a][f];
-            if l != usize::MAX {
+            if let Some(l) = lay.imm.unknown(a, f) {
                 grid.u[a][f] += sol[lay.no() + l];
             }
         }

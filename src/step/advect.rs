@@ -68,13 +68,7 @@ impl Advect {
         let mut moved = vec![false; rows.len()];
         let immersed = ctx.coupled.as_ref().map_or(&[][..], |r| &r.immersed[..]);
         let skin: Vec<usize> = (0..rows.len())
-            .filter(|&k| {
-                let i = rows[k];
-                p.codim[i] == Codim::Sheet
-                    && p.thickness[i] == 0.0
-                    && !p.fixed[i]
-                    && !immersed.get(k).copied().unwrap_or(false)
-            })
+            .filter(|&k| p.is_volume_skin(rows[k]) && !immersed.get(k).copied().unwrap_or(false))
             .collect();
         let r = ctx.config.skin_pic_ratio;
         let mut xk: Vec<Vector3<f64>> = skin.iter().map(|&k| s.x[k]).collect();

@@ -50,7 +50,7 @@ impl Couple {
             .system
             .rows
             .iter()
-            .map(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i])
+            .map(|&i| p.is_volume_skin(i))
             .collect();
         // Only a FLIP skin needs the grid's change through the solve.
         if grid && ctx.config.skin_pic_ratio < 1.0 {

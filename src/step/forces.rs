@@ -16,7 +16,7 @@
 
 use super::{Stage, StageId, StepConfig, StepContext, StepError, SurfaceConfig, SurfaceState};
 use crate::forces::{ContactLine, ForceContext, ForceStage, Subset, SurfaceSystem};
-use crate::particles::{Codim, Particles};
+use crate::particles::Particles;
 use nalgebra::Vector3;
 
 /// The forces stage.
@@ -99,7 +99,7 @@ fn scale_skin_inertia(sys: &mut SurfaceSystem, p: &Particles, share: f64) {
         return;
     }
     for (k, &i) in sys.rows.iter().enumerate() {
-        if p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i] {
+        if p.is_volume_skin(i) {
             sys.mass[k] *= share;
         }
     }

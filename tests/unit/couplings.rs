@@ -77,11 +77,7 @@ fn run(
     let mut b = backend(st);
     let volume_particles = st.particles.len() - sys.rows.len();
     let p = &st.particles;
-    let skin: Vec<bool> = sys
-        .rows
-        .iter()
-        .map(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i])
-        .collect();
+    let skin: Vec<bool> = sys.rows.iter().map(|&i| p.is_volume_skin(i)).collect();
     let input = CouplingInput {
         surface: sys,
         x: &x,
@@ -246,6 +242,25 @@ proptest! {
         let spread = immersed_impulse(&k, &st, nu);
         println!("immersed impulse {spread:?} vs tension {tension:?} (scale {scale:.2e})");
         prop_assert!((spread - tension).norm() <= 1e-6 * scale, "{:?} vs {:?}", spread, tension);
+    }
+
+    #[test]
+    fn a_skin_particle_away_from_the_volume_keeps_its_own_rows(st in droplet_with(true)) {
+        // One skin particle moved to the box's corner cell, far from every fluid cell: no face
+        // it reaches is next to the liquid, so it cannot be immersed and keeps its own mass
+        // (and an isolated MLS neighbourhood).
+        let mut st = st;
+        let k0 = (0..st.particles.len()).find(|&i| st.particles.is_volume_skin(i)).expect("a skin");
+        st.particles.x[k0] = st.grid.origin + Vector3::repeat(0.6 * st.grid.dx);
+        let dt = 0.003;
+        let sys = surface(&st, dt);
+        let out = run(&mut Immersed, &st, &sys, dt, true, false).expect("immersed");
+        let k = sys.rows.iter().position(|&i| i == k0).expect("in the subset");
+        prop_assert!(!out.report.immersed[k], "the stray skin particle was immersed");
+        let others = out.report.immersed.iter().filter(|&&b| b).count();
+        prop_assert!(2 * others >= sys.rows.len(), "only {} of {} immersed", others, sys.rows.len());
+        prop_assert!(out.du.iter().all(|d| d.iter().all(|c| c.is_finite())));
+        prop_assert!(out.dv.iter().all(|d| d.is_finite()));
     }
 }
 
