@@ -123,6 +123,13 @@ struct DropletArgs {
     /// default the scene format's; `inf` turns the check off).
     #[arg(long)]
     max_capillary_ratio: Option<f64>,
+    /// The grid's viscous term with `--viscosity` (numerics.grid_viscosity; default the scene
+    /// format's).
+    #[arg(long, value_enum)]
+    grid_viscosity: Option<codim::grid::viscosity::ViscosityForm>,
+    /// Leave the `transitions` effect off (no codim changes during the run).
+    #[arg(long)]
+    no_transitions: bool,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -156,6 +163,8 @@ impl DropletArgs {
             tension_damping: self.tension_damping.unwrap_or(base.tension_damping),
             viscosity: self.viscosity,
             max_capillary_ratio: self.max_capillary_ratio.unwrap_or(base.max_capillary_ratio),
+            transitions: !self.no_transitions,
+            grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),
         }
     }
 }

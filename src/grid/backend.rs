@@ -14,6 +14,7 @@ use super::extrapolate::{extrapolate, velocity_change};
 use super::mac::{Lattice, MacGrid};
 use super::projection::{project_with_target, Domain, SolidPhi};
 use super::transfer::GridTransfer;
+use super::viscosity::ViscosityForm;
 use super::volume::{cell_fill, volume_target};
 use crate::solver::{LinearSolver, SolveError, SolveInfo};
 use nalgebra::Vector3;
@@ -132,6 +133,8 @@ pub struct MacBackend<T: GridTransfer = Box<dyn GridTransfer>> {
     pub grid: MacGrid,
     /// The particle↔grid transfer.
     pub transfer: T,
+    /// The viscous term's discretisation (default the decoupled one).
+    pub viscosity_form: ViscosityForm,
     domain: Option<Domain>,
     target: Option<Vec<f64>>,
     saved: Option<[Vec<f64>; 3]>,
@@ -144,6 +147,7 @@ impl<T: GridTransfer> MacBackend<T> {
         Self {
             grid,
             transfer,
+            viscosity_form: ViscosityForm::default(),
             domain: None,
             target: None,
             saved: None,
@@ -198,7 +202,18 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
             .domain
             .as_ref()
             .expect("MacBackend::classify runs before viscosity");
-        super::viscosity::apply_viscosity(&mut self.grid, dom, nu, dt, solvers)
+        match self.viscosity_form {
+            ViscosityForm::Decoupled => {
+                super::viscosity::apply_viscosity(&mut self.grid, dom, nu, dt, solvers)
+            }
+            ViscosityForm::Stress => super::stress_viscosity::apply_stress_viscosity(
+                &mut self.grid,
+                dom,
+                nu,
+                dt,
+                solvers[0].as_mut(),
+            ),
+        }
     }
     fn set_volume_target(&mut self, target: Option<VolumeTarget<'_>>) {
         self.target = target.map(|t| {

@@ -15,6 +15,7 @@ pub mod extrapolate;
 mod mac;
 pub mod projection;
 pub mod step;
+pub mod stress_viscosity;
 mod transfer;
 pub mod viscosity;
 pub mod volume;

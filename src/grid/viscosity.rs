@@ -9,6 +9,29 @@
 //! The matrix is SPD; it is built only when a scene enables viscosity.
 
 use super::mac::MacGrid;
+use serde::{Deserialize, Serialize};
+
+/// Which discretisation of the grid's viscous term a [`super::backend::MacBackend`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViscosityForm {
+    /// `(I − ν Δt ∇²) u** = u*` per component (this module; the paper's eq. 13).
+    #[default]
+    Decoupled,
+    /// `∇·(2μ D)` with all components together and a traction-free surface
+    /// ([`super::stress_viscosity`]).
+    Stress,
+}
+
+impl ViscosityForm {
+    /// The scene-file name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ViscosityForm::Decoupled => "decoupled",
+            ViscosityForm::Stress => "stress",
+        }
+    }
+}
 use super::projection::Domain;
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 

@@ -2,6 +2,7 @@
 //! kg, N/m, Pa·s. `docs/scene-format.md` documents every field; the defaults live here, in
 //! the `default_*` functions, and nowhere else.
 
+use crate::grid::viscosity::ViscosityForm;
 use crate::mls::BasisKind;
 use crate::solver::SolverSpec;
 use serde::{Deserialize, Serialize};
@@ -253,6 +254,12 @@ pub struct Numerics {
     /// or `film-only` (no volume: films and filaments alone).
     #[serde(default)]
     pub coupling: CouplingKind,
+    /// The grid's viscous term (effect `viscosity`): `decoupled`, `(I − ν Δt ∇²)` per
+    /// component (the paper's eq. 13), or `stress`, `∇·(2μ D)` with the components together
+    /// and a traction-free surface (Batty & Bridson 2008), which damps a drop's surface modes
+    /// at Lamb's rate and leaves rigid rotation alone. Default `decoupled`.
+    #[serde(default)]
+    pub grid_viscosity: ViscosityForm,
 }
 
 /// The coupling of a scene (see [`Numerics::coupling`]).
@@ -300,6 +307,7 @@ impl Default for Numerics {
             coupled_solver: default_coupled_solver(),
             free_surface: FreeSurface::default(),
             coupling: CouplingKind::default(),
+            grid_viscosity: ViscosityForm::default(),
         }
     }
 }

@@ -154,7 +154,9 @@ impl SimulationBuilder {
             let transfer = self
                 .transfer
                 .unwrap_or_else(|| transfer_kind(&scene).transfer());
-            Box::new(MacBackend::new(MacGrid::new(g.n, g.dx, g.origin), transfer))
+            let mut mac = MacBackend::new(MacGrid::new(g.n, g.dx, g.origin), transfer);
+            mac.viscosity_form = scene.numerics.grid_viscosity;
+            Box::new(mac)
         });
         let emit = Emit {
             emitters: scene.emitters.clone(),

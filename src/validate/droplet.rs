@@ -66,6 +66,10 @@ pub struct DropletParams {
     pub viscosity: f64,
     /// `numerics.max_capillary_ratio` (∞ turns the check off). Default: the scene format's.
     pub max_capillary_ratio: f64,
+    /// Enable the `transitions` effect (codim changes, paper §8). Default: on.
+    pub transitions: bool,
+    /// The grid's viscous term (`numerics.grid_viscosity`). Default: the scene format's.
+    pub grid_viscosity: crate::grid::viscosity::ViscosityForm,
 }
 
 impl Default for DropletParams {
@@ -89,6 +93,8 @@ impl Default for DropletParams {
             tension_damping: numerics.tension_damping,
             viscosity: 0.0,
             max_capillary_ratio: numerics.max_capillary_ratio,
+            transitions: true,
+            grid_viscosity: numerics.grid_viscosity,
         }
     }
 }
@@ -102,14 +108,17 @@ impl DropletParams {
         let r = self.radius;
         let l = 4.0 * r;
         let c = 2.0 * r;
-        let (effects, viscosity) = if self.viscosity > 0.0 {
-            (
-                r#""surface-tension", "transitions", "viscosity""#,
-                format!("viscosity = {}\n", self.viscosity),
-            )
+        let mut effects = vec!["\"surface-tension\""];
+        if self.transitions {
+            effects.push("\"transitions\"");
+        }
+        let viscosity = if self.viscosity > 0.0 {
+            effects.push("\"viscosity\"");
+            format!("viscosity = {}\n", self.viscosity)
         } else {
-            (r#""surface-tension", "transitions""#, String::new())
+            String::new()
         };
+        let effects = effects.join(", ");
         let text = format!(
             r#"name = "droplet-validation"
 effects = [{effects}]
@@ -134,6 +143,7 @@ skin_inertia = {si}
 tension_damping = {td}
 coupling = "{cp}"
 max_capillary_ratio = {mcr}
+grid_viscosity = "{gv}"
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -152,6 +162,7 @@ radius = {r}
             si = self.skin_inertia,
             td = self.tension_damping,
             cp = self.coupling.name(),
+            gv = self.grid_viscosity.name(),
             mcr = if self.max_capillary_ratio.is_finite() {
                 self.max_capillary_ratio.to_string()
             } else {

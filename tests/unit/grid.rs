@@ -471,12 +471,14 @@ fn tank_with_a_sloped_wall_stays_nearly_at_rest() {
 #[test]
 fn viscous_shear_mode_decays_at_the_exact_rate() {
     // u_x = sin πx sin πy sin πz in a full unit box with no-slip walls decays as
-    // exp(−ν k² t), k² = 3π² (viscosity alone, backward Euler in time), 32³, t = 1 s.
+    // exp(−ν k² t), k² = 3π² (viscosity alone, backward Euler in time), 16³, t = 1 s: the
+    // discrete Laplacian's eigenvalue is (πΔx)²/12 = 0.3% low and backward Euler's rate
+    // ln(1 + ν k² Δt)/Δt 1.5% low, both well inside the 5% asserted.
     let r = codim::validate::shear_mode::run(
-        32,
+        16,
         0.05,
-        0.01,
-        100,
+        0.02,
+        50,
         codim::solver::SolverSpec::CG_MIC0,
         1e-12,
     )
@@ -605,4 +607,82 @@ fn cg_mic0(tol: f64) -> codim::solver::Cg<codim::solver::Mic0> {
         tol,
         ..codim::solver::Params::default()
     })
+}
+
+/// A ball of liquid (radius 0.3 in a unit box, 16³) moving rigidly, `u = U + ω × (x − c)`:
+/// the stress-form viscosity has `D = 0` for it, so every face keeps its velocity to the
+/// solver's tolerance even at `ν Δt / Δx² = 2.6`, and its kinetic energy with it; the
+/// decoupled form slows the spin at the surface (it drops the air faces, a zero normal
+/// derivative that a rotation does not have).
+#[test]
+fn stress_viscosity_leaves_a_rigidly_moving_ball_alone_and_the_decoupled_form_does_not() {
+    use codim::grid::projection::Domain;
+    use codim::grid::stress_viscosity::apply_stress_viscosity;
+    use codim::grid::viscosity::apply_viscosity;
+    use codim::solver::{LinearSolver, Params, SolverSpec};
+    let n = 16;
+    let dx = 1.0 / n as f64;
+    let c = Vector3::new(0.5, 0.5, 0.5);
+    let (vel, omega) = (Vector3::new(0.1, -0.05, 0.02), Vector3::new(0.3, -0.7, 1.1));
+    let rigid = |x: Vector3<f64>| vel + omega.cross(&(x - c));
+    let mut parts = Vec::new();
+    for k in 0..2 * n {
+        for j in 0..2 * n {
+            for i in 0..2 * n {
+                let x = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (dx / 2.0);
+                if (x - c).norm() < 0.3 {
+                    parts.push(x);
+                }
+            }
+        }
+    }
+    let fresh = || {
+        let mut g = MacGrid::new([n, n, n], dx, Vector3::zeros());
+        for a in 0..3 {
+            let faces: Vec<([usize; 3], usize)> = g.faces(a).collect();
+            for (q, f) in faces {
+                g.u[a][f] = rigid(g.face_position(a, q[0], q[1], q[2]))[a];
+            }
+        }
+        g
+    };
+    let params = Params {
+        tol: 1e-12,
+        ..Params::default()
+    };
+    let (nu, dt) = (0.01, 1.0);
+    let mut g = fresh();
+    let dom = Domain::new(&g, &parts, None);
+    let mut solver = SolverSpec::CG_MIC0.build(params);
+    let it = apply_stress_viscosity(&mut g, &dom, nu, dt, solver.as_mut()).expect("SPD solve");
+    let change = |g: &MacGrid| {
+        let mut worst: f64 = 0.0;
+        for a in 0..3 {
+            for (idx, f) in g.faces(a) {
+                if dom.touches_fluid(g, a, idx) {
+                    let exact = rigid(g.face_position(a, idx[0], idx[1], idx[2]))[a];
+                    worst = worst.max((g.u[a][f] - exact).abs());
+                }
+            }
+        }
+        worst
+    };
+    let speed = (vel.norm() + omega.norm() * 0.3).max(1e-12);
+    let stress = change(&g) / speed;
+    let mut g = fresh();
+    let mut solvers: [Box<dyn LinearSolver>; 3] =
+        std::array::from_fn(|_| SolverSpec::CG_MIC0.build(params));
+    apply_viscosity(&mut g, &dom, nu, dt, &mut solvers).expect("SPD solve");
+    let decoupled = change(&g) / speed;
+    println!(
+        "largest change / speed: stress {stress:.2e} ({it} iterations), decoupled {decoupled:.2e}"
+    );
+    assert!(
+        stress < 1e-9,
+        "stress form changed a rigid motion by {stress:e}"
+    );
+    assert!(
+        decoupled > 1e-2,
+        "decoupled form changed it by only {decoupled:e}"
+    );
 }

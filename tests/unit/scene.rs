@@ -412,3 +412,21 @@ fn the_immersed_skin_takes_its_capillary_limit_at_the_particle_spacing() {
         "1.8× the spacing's"
     );
 }
+
+#[test]
+fn the_grid_viscosity_form_is_read_and_a_wrong_one_names_its_key() {
+    use codim::grid::viscosity::ViscosityForm;
+    let s = scene::parse(SMALL, "t.toml").unwrap();
+    assert_eq!(s.numerics.grid_viscosity, ViscosityForm::Decoupled);
+    let stress = SMALL.replace("sampling = 2", "sampling = 2\ngrid_viscosity = \"stress\"");
+    let s = scene::parse(&stress, "t.toml").unwrap();
+    assert_eq!(s.numerics.grid_viscosity, ViscosityForm::Stress);
+    let bad = SMALL.replace("sampling = 2", "sampling = 2\ngrid_viscosity = \"full\"");
+    match scene::parse(&bad, "t.toml") {
+        Err(SceneError::Syntax { line, msg, .. }) => {
+            assert_eq!(line, line_of(&bad, "grid_viscosity ="));
+            assert!(msg.contains("decoupled") && msg.contains("stress"), "{msg}");
+        }
+        other => panic!("expected a syntax error naming the choices, got {other:?}"),
+    }
+}

@@ -66,12 +66,15 @@ fn paper_setting_quadratic_is_reported_honestly() {
     assert!((r.temporal.max - 3.68e-4).abs() < 1e-5);
 }
 
+/// The sphere diffusion over 0.1 s (100 RK4 steps; `codim validate sphere-diffusion` runs the
+/// paper's 0.5 s).
 #[test]
 fn best_basis_meets_1e_4_spatially_and_rk4_in_total() {
     let p = Params {
         basis: BasisKind::Quartic,
         metric: MetricTerms::Full,
         integrator: Integrator::Rk4,
+        t_end: 0.1,
         ..Params::default()
     };
     let r = sphere_diffusion::run(&p).unwrap();
@@ -79,6 +82,8 @@ fn best_basis_meets_1e_4_spatially_and_rk4_in_total() {
     assert!(r.total.max <= 1e-4, "{:?}", r.total);
 }
 
+/// Crank–Nicolson at five times the step over 0.1 s (20 steps; the build of the 30k-particle
+/// operator is most of the cost).
 #[test]
 fn crank_nicolson_with_quartic_wendland_meets_1e_4_at_five_times_the_step() {
     let p = Params {
@@ -88,6 +93,7 @@ fn crank_nicolson_with_quartic_wendland_meets_1e_4_at_five_times_the_step() {
         metric: MetricTerms::Full,
         integrator: Integrator::CrankNicolson,
         dt: 5e-3,
+        t_end: 0.1,
         ..Params::default()
     };
     let r = sphere_diffusion::run(&p).unwrap();

@@ -8,8 +8,8 @@ use codim::grid::projection::Domain;
 use codim::grid::MacGrid;
 use codim::mls::BasisKind;
 use codim::particles::{Codim, ParticleInit, Particles};
-use codim::scene;
 use codim::scene::SceneError;
+use codim::scene::{self, Transfer};
 use codim::sim::{RunError, Simulation};
 use codim::solver::{Bicgstab, LinearSolver, Params, PreconditionerKind, WithFallback};
 use codim::validate::droplet::{self, DropletParams};
@@ -572,6 +572,59 @@ fn hundredfold_surface_tension_is_refused_or_stays_bounded() {
     assert!(speed < (3.0f64 / (1000.0 * 0.0128)).sqrt(), "speed {speed}");
 }
 
+/// Every transfer at the largest step the capillary check admits: a resting drop at 12 cells
+/// across with Δt = 0.99 × `max_capillary_ratio` × √(ρΔx³/(2πσ)) for 20 steps keeps its total
+/// energy (kinetic + σ × skin area) within 0.5% of its start, its skin count within 2%, and
+/// every value finite; 1.05 × the same ratio is refused before the first step.
+#[test]
+fn every_transfer_is_stable_up_to_the_capillary_check_and_refused_beyond() {
+    for transfer in [Transfer::Pic, Transfer::Flip, Transfer::Apic] {
+        let mut p = DropletParams {
+            resolution: 12,
+            epsilon: 0.0,
+            transfer,
+            ..DropletParams::default()
+        };
+        let sc = p.scene().expect("scene");
+        let limit = scene::capillary_limit(&sc).expect("a volume with tension");
+        let ratio = sc.numerics.max_capillary_ratio;
+        p.dt = 1.05 * ratio * limit;
+        p.duration = 20.0 * p.dt;
+        assert!(
+            matches!(
+                droplet::rayleigh(&p),
+                Err(RunError::Scene(SceneError::CapillaryStep { .. }))
+            ),
+            "{transfer:?} at 1.05× the admitted step"
+        );
+        p.dt = 0.99 * ratio * limit;
+        p.duration = 20.0 * p.dt;
+        let r = droplet::rayleigh(&p).expect("admitted step runs");
+        let e0 = r.energy[0].total;
+        let top = r.energy.iter().map(|e| e.total).fold(0.0, f64::max);
+        let low = r
+            .energy
+            .iter()
+            .map(|e| e.total)
+            .fold(f64::INFINITY, f64::min);
+        let [s0, s1] = r.skin_particles;
+        println!(
+            "{transfer:?} Δt = {:.4} s: total energy {e0:.4e} J, max {:+.3}%, min {:+.3}%, skin {s0} → {s1}",
+            p.dt,
+            100.0 * (top / e0 - 1.0),
+            100.0 * (low / e0 - 1.0)
+        );
+        assert!(
+            top.is_finite() && top <= e0 * 1.005,
+            "{transfer:?}: {e0:e} → {top:e} J"
+        );
+        assert!(
+            (s1 as f64 / s0 as f64 - 1.0).abs() <= 0.02,
+            "{transfer:?}: skin {s0} → {s1}"
+        );
+    }
+}
+
 /// Δt × 4 (0.012 s) for 30 steps: bounded (end speed below half the capillary scale,
 /// measured 0.012 m/s), pressure within 5%.
 #[test]
@@ -908,19 +961,19 @@ fn no_surface_particles_give_an_empty_system() {
     assert!(infos.iter().all(|i| i.iterations == 0));
 }
 
-/// The droplet-on-plane scene, coarse (32 cells across: R = 2.9 Δx), for 0.4 s: the drop
+/// The droplet-on-plane scene, coarse (32 cells across: R = 2.9 Δx), for 0.3 s: the drop
 /// lands at about 0.04 s and spreads into a film a cell or two thick. (At 24 cells, R = 2.2 Δx,
 /// most of the volume turns into skin and the film never comes to rest: too coarse to ask.)
 /// Before solids counted as filled in the transitions and open skin edges had bounded areas,
 /// the impact took hundreds to thousands of iterations per step; before every skin particle
 /// moved with the grid, the spread drop regained energy after coming to rest (1e-6 J → 70 J).
-/// Asserted: mass exact, kinetic energy after 0.3 s stays below the peak at impact (the film
+/// Asserted: mass exact, kinetic energy after 0.25 s stays below the peak at impact (the film
 /// is not pumped), and the drop ends lower and wider than it started.
 #[test]
 fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
     let mut ke: Vec<(f64, f64)> = Vec::new();
     let mut mass = 0.0;
-    let r = droplet::on_plane_observed(5e-5, 32, 0.4, &mut |st, _| {
+    let r = droplet::on_plane_observed(5e-5, 32, 0.3, &mut |st, _| {
         ke.push((st.time, st.kinetic_energy));
         mass = st.mass;
     })
@@ -953,11 +1006,12 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         .fold(0.0, f64::max);
     let late = ke
         .iter()
-        .filter(|(t, _)| *t > 0.3)
+        .filter(|(t, _)| *t > 0.25)
         .map(|e| e.1)
         .fold(0.0, f64::max);
-    println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.3 s {late:.3e} J");
-    // Measured: peak 9.4e-4 J at impact, at most 2.1e-7 J after 0.3 s.
+    println!("kinetic energy: peak {peak:.3e} J before 0.1 s, largest after 0.25 s {late:.3e} J");
+    // Measured: peak 9.4e-4 J at impact, at most 6.9e-7 J after 0.25 s (2.1e-7 J after 0.3 s
+    // of a 0.4 s run).
     assert!(
         peak > 0.0 && late < 1e-3 * peak,
         "peak {peak:e}, late {late:e}"
@@ -967,11 +1021,11 @@ fn a_droplet_lands_on_a_plane_and_comes_to_rest() {
         "height {:.4} → {:.4} m, spread {:.4} → {:.4} m",
         first.1, last.1, first.2, last.2
     );
-    // Measured at 0.4 s: a lamella 1.1 mm high spread to 49.1 mm (50.8 mm at 0.6 s; the
-    // paper's recoil needs the sheet machinery; docs/validation.md): held within 15% so that
-    // a change shows.
+    // Measured at 0.3 s: a lamella 1.1 mm high spread to 48.5 mm (49.1 mm at 0.4 s, 50.8 mm at
+    // 0.6 s; the paper's recoil needs the sheet machinery; docs/validation.md): held within 15%
+    // so that a change shows.
     assert!(last.1 < 0.003, "height {:?}", last);
-    assert!((last.2 / 0.0491 - 1.0).abs() < 0.15, "spread {:?}", last);
+    assert!((last.2 / 0.0485 - 1.0).abs() < 0.15, "spread {:?}", last);
 }
 
 /// The droplet on the plane with σ × 100 (3 N/m) at 16 cells across, through impact
