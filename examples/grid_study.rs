@@ -11,6 +11,7 @@
 //! ```
 
 use codim::grid::step::{step, FluidParams};
+use codim::grid::viscosity::ViscosityForm;
 use codim::grid::volume::volume_estimate;
 use codim::grid::{Apic, Flip, GridTransfer, MacGrid, Pic};
 use nalgebra::Vector3;
@@ -171,9 +172,17 @@ fn viscosity(short: bool) {
     println!("\n## What viscosity adds to a step (dam break, {nc}³, FLIP 0.95, {steps} steps of 1/60 s)\n");
     println!("| viscosity | ms per step | transfer | projection | viscosity | advection |");
     println!("|---|---:|---:|---:|---:|---:|");
-    for nu in [None, Some(1e-6), Some(1e-2)] {
-        let (_, t) = dam_break(nc, steps, Some(1.0), nu);
-        let label = nu.map_or("off".to_string(), |v| format!("ν = {v:e} m²/s"));
+    for (nu, form) in [
+        (None, ViscosityForm::Decoupled),
+        (Some(1e-6), ViscosityForm::Decoupled),
+        (Some(1e-2), ViscosityForm::Decoupled),
+        (Some(1e-6), ViscosityForm::Stress),
+        (Some(1e-2), ViscosityForm::Stress),
+    ] {
+        let (_, t) = dam_break_sampled(nc, 2, steps, Some(1.0), nu, form).0;
+        let label = nu.map_or("off".to_string(), |v| {
+            format!("ν = {v:e} m²/s, {}", form.name())
+        });
         println!(
             "| {label} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
             t[0], t[1], t[2], t[3], t[4]
@@ -190,7 +199,7 @@ fn dam_break(
     kappa: Option<f64>,
     nu: Option<f64>,
 ) -> ((f64, f64), [f64; 5]) {
-    dam_break_sampled(nc, 2, steps, kappa, nu).0
+    dam_break_sampled(nc, 2, steps, kappa, nu, ViscosityForm::Decoupled).0
 }
 
 /// [`dam_break`] with `per`³ particles per cell; also returns the particle count.
@@ -200,6 +209,7 @@ fn dam_break_sampled(
     steps: usize,
     kappa: Option<f64>,
     nu: Option<f64>,
+    viscosity_form: ViscosityForm,
 ) -> (((f64, f64), [f64; 5]), usize) {
     let dx = 1.0 / nc as f64;
     let rho = 1000.0;
@@ -211,6 +221,7 @@ fn dam_break_sampled(
     let params = FluidParams {
         volume_correction: kappa,
         viscosity: nu,
+        viscosity_form,
         ..FluidParams::default()
     };
     let mut flip = Flip { pic_ratio: 0.05 };
@@ -250,7 +261,8 @@ fn sampling(short: bool) {
     println!("| particles per cell edge | particles | volume range | ms per step |");
     println!("|---:|---:|---:|---:|");
     for per in [2, 3, 4] {
-        let (((lo, hi), t), n) = dam_break_sampled(nc, per, steps, Some(1.0), None);
+        let (((lo, hi), t), n) =
+            dam_break_sampled(nc, per, steps, Some(1.0), None, ViscosityForm::Decoupled);
         println!(
             "| {per} | {n} | {:+.1}% … {:+.1}% | {:.1} |",
             100.0 * lo,

@@ -34,6 +34,8 @@ pub struct FluidParams {
     /// Interior fluid cells with `r_c < 1` are pulled together at the same rate. `None` = off.
     /// Default `Some(1.0)` (see docs/accuracy/grid.md for the measured choice).
     pub volume_correction: Option<f64>,
+    /// The viscous term's discretisation. Default the decoupled one.
+    pub viscosity_form: super::viscosity::ViscosityForm,
 }
 
 impl Default for FluidParams {
@@ -46,6 +48,7 @@ impl Default for FluidParams {
             viscosity: None,
             density: 1000.0,
             volume_correction: Some(1.0),
+            viscosity_form: super::viscosity::ViscosityForm::default(),
         }
     }
 }
@@ -97,6 +100,7 @@ pub fn step<T: GridTransfer + ?Sized>(
     // in meanwhile).
     let placeholder = MacGrid::new([1, 1, 1], 1.0, Vector3::zeros());
     let mut backend = MacBackend::new(std::mem::replace(grid, placeholder), transfer);
+    backend.viscosity_form = params.viscosity_form;
     let r = volume_step(&mut backend, x, u, m, dt, params, solid_phi);
     *grid = backend.grid;
     r

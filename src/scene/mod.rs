@@ -307,11 +307,11 @@ fn validate(s: &Scene) -> Result<(), Invalid> {
 }
 
 /// The explicit capillary limit `Δt_c = √(ρ h³ / (2π σ))` (s) of a scene whose volume carries
-/// surface tension (`None` otherwise), at the scale `h` of the shortest capillary wave the step
-/// leaves undamped: the cell `Δx` with the paper's skin rows (the skin's mass damps shorter
-/// ones), the skin's spacing `Δx / sampling` with the immersed skin (the grid cannot see
-/// its modes shorter than a cell, so nothing implicit holds them; measured in
-/// docs/accuracy/surface-tension.md).
+/// surface tension (`None` otherwise), at the scale `h`: the cell `Δx` with the paper's skin
+/// rows, the skin's spacing `Δx / sampling` with the immersed skin. The second is what the
+/// immersed drops measured with the transitions on (growth at 1.65–2.2× of it, none at
+/// 0.6–1.2×); with the transitions off a 24-cell drop was bounded at 2.2× of it, so the rule
+/// is conservative there (docs/accuracy/surface-tension.md).
 pub fn capillary_limit(s: &Scene) -> Option<f64> {
     let sigma = s.fluid.surface_tension?;
     let volume = s.has(Effect::SurfaceTension) && s.emitters.iter().any(Emitter::is_volume);
