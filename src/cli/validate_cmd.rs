@@ -127,6 +127,10 @@ struct DropletArgs {
     /// format's).
     #[arg(long, value_enum)]
     grid_viscosity: Option<codim::grid::viscosity::ViscosityForm>,
+    /// Tangential redistribution of an immersed skin (numerics.skin_shift, share of h per
+    /// step; default the scene format's).
+    #[arg(long)]
+    skin_shift: Option<f64>,
     /// Leave the `transitions` effect off (no codim changes during the run).
     #[arg(long)]
     no_transitions: bool,
@@ -165,6 +169,7 @@ impl DropletArgs {
             max_capillary_ratio: self.max_capillary_ratio.unwrap_or(base.max_capillary_ratio),
             transitions: !self.no_transitions,
             grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),
+            skin_shift: self.skin_shift.unwrap_or(base.skin_shift),
         }
     }
 }

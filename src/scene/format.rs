@@ -215,6 +215,13 @@ pub struct Numerics {
     /// docs/accuracy/surface-tension.md). `inf` turns the check off.
     #[serde(default = "default_max_capillary_ratio")]
     pub max_capillary_ratio: f64,
+    /// With `coupling = "immersed"`: each step, move every immersed skin particle along the
+    /// surface by up to `skin_shift · h` away from its denser side, so the skin keeps its
+    /// spacing where the flow stretches it (the immersed skin follows the grid along itself
+    /// too, thins, and a volume particle under a thinned patch turns into skin inside the
+    /// surface). In [0, 0.2]; default 0 (off). Measured in docs/accuracy/surface-tension.md.
+    #[serde(default)]
+    pub skin_shift: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
     /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
@@ -298,6 +305,7 @@ impl Default for Numerics {
             skin_inertia: default_skin_inertia(),
             tension_damping: default_tension_damping(),
             max_capillary_ratio: default_max_capillary_ratio(),
+            skin_shift: 0.0,
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),

@@ -248,6 +248,11 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
         },
         skin_inertia: n.skin_inertia,
         tension_damping: n.tension_damping,
+        skin_shift: if n.coupling == CouplingKind::Immersed {
+            n.skin_shift
+        } else {
+            0.0
+        },
     }
 }
 

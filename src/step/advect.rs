@@ -101,6 +101,12 @@ impl Advect {
                     p.x[i] = (p.x[i] + dt * s.u[k]).sup(&lo).inf(&hi);
                 }
             }
+            let beta = ctx.config.skin_shift;
+            if beta > 0.0 {
+                let immersed = ctx.coupled.as_ref().map_or(&[][..], |r| &r.immersed[..]);
+                let h = ctx.config.surface.map_or(lat.dx, |c| c.h);
+                shift_immersed_skin(p, s, immersed, h, beta);
+            }
             for i in 0..p.len() {
                 if p.codim[i] == Codim::Droplet {
                     p.x[i] = (p.x[i] + dt * p.u[i]).sup(&lo).inf(&hi);
@@ -132,5 +138,79 @@ impl Stage for Advect {
         ctx.stats.substeps = n;
         ctx.stats.wall.advection += clock.elapsed().as_secs_f64();
         Ok(())
+    }
+}
+
+/// The tangential redistribution of a skin (`numerics.skin_shift`): the displacement of each
+/// particle `k` with `on[k]`,
+/// ```text
+/// δx_k = (I − n_k n_kᵀ) β h Σ_q w_q ê_qk / Σ_q w_q,   w_q = (1 − r_kq/h)²,  ê_qk = (x_k − x_q)/r_kq
+/// ```
+/// over its neighbours `q` with `on[q]` closer than `h` (m): away from its denser side, into
+/// a hole opening beside it, and 0 in a uniform patch; the normal part is removed, so the
+/// surface's shape is kept to second order in `|δx|/R`. `|δx| ≤ β h`.
+pub fn tangential_shift<I: IntoIterator<Item = usize>>(
+    x: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    on: &[bool],
+    neighbours: impl Fn(usize) -> I,
+    h: f64,
+    beta: f64,
+) -> Vec<Vector3<f64>> {
+    let is_on = |k: usize| on.get(k).copied().unwrap_or(false);
+    (0..x.len())
+        .map(|k| {
+            if !is_on(k) {
+                return Vector3::zeros();
+            }
+            let (mut acc, mut norm) = (Vector3::zeros(), 0.0);
+            for q in neighbours(k) {
+                if q == k || !is_on(q) {
+                    continue;
+                }
+                let d = x[k] - x[q];
+                let r = d.norm();
+                if r <= 0.0 || r >= h {
+                    continue;
+                }
+                let w = (1.0 - r / h).powi(2);
+                acc += w * d / r;
+                norm += w;
+            }
+            if norm == 0.0 {
+                return Vector3::zeros();
+            }
+            let delta = beta * h * acc / norm;
+            let n = normals.get(k).copied().unwrap_or_else(Vector3::zeros);
+            delta - n * n.dot(&delta)
+        })
+        .collect()
+}
+
+/// [`tangential_shift`] of the immersed, not fixed skin after it moved, its neighbours those
+/// of its `L̄` row and its normals the step's fitted ones.
+fn shift_immersed_skin(
+    p: &mut crate::particles::Particles,
+    s: &super::SurfaceState,
+    immersed: &[bool],
+    h: f64,
+    beta: f64,
+) {
+    let rows = &s.system.rows;
+    let x: Vec<Vector3<f64>> = rows.iter().map(|&i| p.x[i]).collect();
+    let on: Vec<bool> = (0..rows.len())
+        .map(|k| immersed.get(k).copied().unwrap_or(false) && !p.fixed[rows[k]])
+        .collect();
+    let lbar = &s.system.lbar;
+    let shift = tangential_shift(
+        &x,
+        &s.system.directions,
+        &on,
+        |k| lbar.row(k).0.iter().map(|&q| q as usize),
+        h,
+        beta,
+    );
+    for (k, d) in shift.into_iter().enumerate() {
+        p.x[rows[k]] += d;
     }
 }

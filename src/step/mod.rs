@@ -114,6 +114,9 @@ pub struct StepConfig {
     /// Damping δ of the semi-implicit tension, in [0, 1] (`numerics.tension_damping`): the
     /// coupled forces are taken at `xⁿ + Δt (uⁿ⁺¹ − (1 − δ) u**)`.
     pub tension_damping: f64,
+    /// Tangential redistribution of an immersed skin per step, as a share β of the support
+    /// `h` (`numerics.skin_shift`; 0 = off): see [`advect::tangential_shift`].
+    pub skin_shift: f64,
 }
 
 /// The linear solvers of a simulation, kept across steps so each reuses its set-up.

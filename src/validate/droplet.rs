@@ -70,6 +70,8 @@ pub struct DropletParams {
     pub transitions: bool,
     /// The grid's viscous term (`numerics.grid_viscosity`). Default: the scene format's.
     pub grid_viscosity: crate::grid::viscosity::ViscosityForm,
+    /// `numerics.skin_shift` (immersed coupling). Default: the scene format's.
+    pub skin_shift: f64,
 }
 
 impl Default for DropletParams {
@@ -95,6 +97,7 @@ impl Default for DropletParams {
             max_capillary_ratio: numerics.max_capillary_ratio,
             transitions: true,
             grid_viscosity: numerics.grid_viscosity,
+            skin_shift: numerics.skin_shift,
         }
     }
 }
@@ -144,6 +147,7 @@ tension_damping = {td}
 coupling = "{cp}"
 max_capillary_ratio = {mcr}
 grid_viscosity = "{gv}"
+skin_shift = {ss}
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -163,6 +167,7 @@ radius = {r}
             td = self.tension_damping,
             cp = self.coupling.name(),
             gv = self.grid_viscosity.name(),
+            ss = self.skin_shift,
             mcr = if self.max_capillary_ratio.is_finite() {
                 self.max_capillary_ratio.to_string()
             } else {

@@ -290,3 +290,51 @@ fn distance_to_lu(k: &codim::coupling::CoupledSystem) -> (f64, f64) {
         .sqrt();
     (d, x.iter().map(|a| a * a).sum::<f64>().sqrt())
 }
+
+/// The immersed skin's tangential redistribution on a flat square lattice (spacing `s`,
+/// `h = 4 s`, 41 × 41) with a hole of radius 1.5 s at its centre: every displacement lies in
+/// the plane (normal part removed), a uniform patch away from the hole and the lattice's edge
+/// does not move, the hole's rim moves into the hole, and no particle moves more than `β h`.
+#[test]
+fn the_tangential_shift_moves_a_skin_into_its_holes_and_leaves_a_uniform_patch() {
+    use codim::step::advect::tangential_shift;
+    let (s, n) = (1e-3, 41usize);
+    let h = 4.0 * s;
+    let c = Vector3::new(20.0 * s, 20.0 * s, 0.0);
+    let x: Vec<Vector3<f64>> = (0..n * n)
+        .map(|k| Vector3::new((k % n) as f64 * s, (k / n) as f64 * s, 0.0))
+        .filter(|x| (x - c).norm() > 1.5 * s)
+        .collect();
+    let normals = vec![Vector3::z(); x.len()];
+    let on = vec![true; x.len()];
+    let beta = 0.05;
+    let all: Vec<usize> = (0..x.len()).collect();
+    let d = tangential_shift(&x, &normals, &on, |_| all.iter().copied(), h, beta);
+    let (mut rim, mut patch) = (0, 0);
+    for (k, (xk, dk)) in x.iter().zip(&d).enumerate() {
+        assert_eq!(dk.z, 0.0, "particle {k} left the plane");
+        assert!(
+            dk.norm() <= beta * h * (1.0 + 1e-12),
+            "particle {k} moved {}",
+            dk.norm()
+        );
+        let r = (xk - c).norm();
+        let edge = [xk.x, xk.y, 40.0 * s - xk.x, 40.0 * s - xk.y]
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        if r < 2.5 * s {
+            rim += 1;
+            assert!(
+                dk.dot(&(c - xk)) > 0.1 * beta * h * r,
+                "rim particle {k} at {r:e} m moved {dk:?}, not into the hole"
+            );
+        } else if r > 1.5 * s + h && edge > h {
+            patch += 1;
+            assert!(
+                dk.norm() < 1e-12 * h,
+                "uniform patch particle {k} moved {dk:?}"
+            );
+        }
+    }
+    assert!(rim >= 8 && patch > 100, "rim {rim}, patch {patch}");
+}

@@ -414,7 +414,7 @@ fn the_immersed_skin_takes_its_capillary_limit_at_the_particle_spacing() {
 }
 
 #[test]
-fn the_grid_viscosity_form_is_read_and_a_wrong_one_names_its_key() {
+fn the_grid_viscosity_form_and_the_skin_shift_are_read_and_wrong_ones_refused() {
     use codim::grid::viscosity::ViscosityForm;
     let s = scene::parse(SMALL, "t.toml").unwrap();
     assert_eq!(s.numerics.grid_viscosity, ViscosityForm::Decoupled);
@@ -429,4 +429,13 @@ fn the_grid_viscosity_form_is_read_and_a_wrong_one_names_its_key() {
         }
         other => panic!("expected a syntax error naming the choices, got {other:?}"),
     }
+    let s = scene::parse(
+        &SMALL.replace("sampling = 2", "sampling = 2\nskin_shift = 0.05"),
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(s.numerics.skin_shift, 0.05);
+    let bad = SMALL.replace("sampling = 2", "sampling = 2\nskin_shift = 0.5");
+    let (_, _, field, _) = invalid(&bad);
+    assert_eq!(field, "numerics.skin_shift");
 }
