@@ -43,12 +43,14 @@ fn main() {
     let short = args.iter().any(|a| a == "--short");
     let threads = rayon::current_num_threads();
     println!("Measured with `cargo run --release --example grid_study` on {threads} threads.\n");
-    // `--only sampling` runs that section alone.
-    if args
-        .windows(2)
-        .any(|w| w[0] == "--only" && w[1] == "sampling")
-    {
+    // `--only sampling` or `--only viscosity` runs that section alone.
+    let only = |name: &str| args.windows(2).any(|w| w[0] == "--only" && w[1] == name);
+    if only("sampling") {
         sampling(short);
+        return;
+    }
+    if only("viscosity") {
+        viscosity_cost(short);
         return;
     }
     let nc = if short { 12 } else { 32 };
@@ -167,6 +169,11 @@ fn viscosity(short: bool) {
             r.seconds_per_solve * 1e3
         );
     }
+    viscosity_cost(short);
+}
+
+/// What viscosity adds to a dam-break step, each form of the viscous term at two viscosities.
+fn viscosity_cost(short: bool) {
     let nc = if short { 12 } else { 32 };
     let steps = if short { 5 } else { 30 };
     println!("\n## What viscosity adds to a step (dam break, {nc}³, FLIP 0.95, {steps} steps of 1/60 s)\n");
