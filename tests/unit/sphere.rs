@@ -82,12 +82,13 @@ fn best_basis_meets_1e_4_spatially_and_rk4_in_total() {
     assert!(r.total.max <= 1e-4, "{:?}", r.total);
 }
 
-/// Crank–Nicolson at five times the step over 0.1 s (20 steps; the build of the 30k-particle
-/// operator is most of the cost).
+/// Crank–Nicolson at five times the step over 0.1 s (20 steps) on 15k particles: measured
+/// total error 1.03e-6 (1.01e-6 on 30k), well inside 1e-4; forward Euler with this operator
+/// is unstable already at a fifth of the step (the test below).
 #[test]
 fn crank_nicolson_with_quartic_wendland_meets_1e_4_at_five_times_the_step() {
     let p = Params {
-        particles: 30_000,
+        particles: 15_000,
         basis: BasisKind::Quartic,
         weight: WeightKind::Wendland,
         metric: MetricTerms::Full,

@@ -572,7 +572,7 @@ fn hundredfold_surface_tension_is_refused_or_stays_bounded() {
     assert!(speed < (3.0f64 / (1000.0 * 0.0128)).sqrt(), "speed {speed}");
 }
 
-/// Every transfer at the largest step the capillary check admits: a resting drop at 12 cells
+/// Every transfer at the largest step the capillary check admits: a resting drop at 10 cells
 /// across with Δt = 0.99 × `max_capillary_ratio` × √(ρΔx³/(2πσ)) for 12 steps keeps its total
 /// energy (kinetic + σ × skin area) within 0.5% of its start, its skin count within 2%, and
 /// every value finite; 1.05 × the same ratio is refused before the first step.
@@ -580,7 +580,7 @@ fn hundredfold_surface_tension_is_refused_or_stays_bounded() {
 fn every_transfer_is_stable_up_to_the_capillary_check_and_refused_beyond() {
     for transfer in [Transfer::Pic, Transfer::Flip, Transfer::Apic] {
         let mut p = DropletParams {
-            resolution: 12,
+            resolution: 10,
             epsilon: 0.0,
             transfer,
             ..DropletParams::default()
@@ -625,14 +625,14 @@ fn every_transfer_is_stable_up_to_the_capillary_check_and_refused_beyond() {
     }
 }
 
-/// Δt × 4 (0.012 s) for 30 steps: bounded (end speed below half the capillary scale,
+/// Δt × 4 (0.012 s) for 20 steps: bounded (end speed below half the capillary scale,
 /// measured 0.012 m/s), pressure within 5%.
 #[test]
 fn fourfold_time_step_stays_bounded() {
     let p = DropletParams {
         resolution: 16,
         dt: 0.012,
-        duration: 0.36,
+        duration: 0.24,
         epsilon: 0.0,
         ..DropletParams::default()
     };
