@@ -59,17 +59,18 @@ pub trait FluidBackend: Send {
     fn add_acceleration(&mut self, g: Vector3<f64>, dt: f64);
     /// Label cells from the particles at `x` and the solids `solid` (m, > 0 outside).
     fn classify(&mut self, x: &[Vector3<f64>], solid: Option<SolidPhi<'_>>);
-    /// Implicit viscosity `(I − ν Δt ∇²) u** = u*` with kinematic viscosity `nu` (m²/s), one
-    /// solver per velocity component; returns the iterations of all three.
+    /// Implicit viscosity with kinematic viscosity `nu` (m²/s): `(I − ν Δt ∇²) u** = u*` with
+    /// one solver per velocity component, or the stress form's one system on `solvers[0]`;
+    /// returns `(solves, iterations)` over them.
     ///
     /// # Errors
-    /// [`SolveError`] from a component solve.
+    /// [`SolveError`] from a solve.
     fn viscosity(
         &mut self,
         nu: f64,
         dt: f64,
         solvers: &mut [Box<dyn LinearSolver>; 3],
-    ) -> Result<usize, SolveError>;
+    ) -> Result<(usize, usize), SolveError>;
     /// Set the volume correction's target from the grid particles `x`, `m` and the extra
     /// `sources`, at rest density `density` (kg/m³) and stiffness `kappa`; `None` clears it.
     fn set_volume_target(&mut self, target: Option<VolumeTarget<'_>>);
@@ -197,7 +198,7 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
         nu: f64,
         dt: f64,
         solvers: &mut [Box<dyn LinearSolver>; 3],
-    ) -> Result<usize, SolveError> {
+    ) -> Result<(usize, usize), SolveError> {
         let dom = self
             .domain
             .as_ref()
@@ -205,6 +206,7 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
         match self.viscosity_form {
             ViscosityForm::Decoupled => {
                 super::viscosity::apply_viscosity(&mut self.grid, dom, nu, dt, solvers)
+                    .map(|it| (3, it))
             }
             ViscosityForm::Stress => super::stress_viscosity::apply_stress_viscosity(
                 &mut self.grid,
@@ -212,7 +214,8 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
                 nu,
                 dt,
                 solvers[0].as_mut(),
-            ),
+            )
+            .map(|it| (1, it)),
         }
     }
     fn set_volume_target(&mut self, target: Option<VolumeTarget<'_>>) {

@@ -133,7 +133,7 @@ fn volume_step<T: GridTransfer + ?Sized>(
         let cv = std::time::Instant::now();
         let mut solvers: [Box<dyn LinearSolver>; 3] =
             std::array::from_fn(|_| params.solver.build(sp));
-        viscosity_iterations = b.viscosity(nu, dt, &mut solvers)?;
+        viscosity_iterations = b.viscosity(nu, dt, &mut solvers)?.1;
         viscosity_solves = 3;
         viscosity_seconds = cv.elapsed().as_secs_f64();
     }

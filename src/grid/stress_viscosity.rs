@@ -188,16 +188,16 @@ impl<'a> System<'a> {
                     let (mut ua_lo, mut ub_lo) = (e, e);
                     ua_lo[b] -= 1;
                     ub_lo[a] -= 1;
-                    let refs = [
-                        (self.face(a, e), 1.0),
-                        (self.face(a, ua_lo), -1.0),
-                        (self.face(b, e), 1.0),
-                        (self.face(b, ub_lo), -1.0),
-                    ];
-                    let term: Vec<(Value, f64)> = refs
-                        .iter()
-                        .filter_map(|&(r, s)| r.map(|(v, sign)| (v, s * sign)))
-                        .collect();
+                    // Each face is off the grid only across a wall tangential to it (mirrored).
+                    let (Some(p), Some(q), Some(r), Some(s)) = (
+                        self.face(a, e),
+                        self.face(a, ua_lo),
+                        self.face(b, e),
+                        self.face(b, ub_lo),
+                    ) else {
+                        continue;
+                    };
+                    let term = [(p.0, p.1), (q.0, -q.1), (r.0, r.1), (s.0, -s.1)];
                     self.add(0.5 * w * share, &term);
                 }
             }

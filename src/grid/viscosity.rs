@@ -9,6 +9,8 @@
 //! The matrix is SPD; it is built only when a scene enables viscosity.
 
 use super::mac::MacGrid;
+use super::projection::Domain;
+use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 use serde::{Deserialize, Serialize};
 
 /// Which discretisation of the grid's viscous term a [`super::backend::MacBackend`] uses.
@@ -32,8 +34,6 @@ impl ViscosityForm {
         }
     }
 }
-use super::projection::Domain;
-use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 
 /// Apply implicit viscosity with kinematic viscosity `nu` (m²/s) over `dt` (s), component `a`
 /// solved by `solvers[a]` (one per component: their patterns differ, so each keeps its own

@@ -263,8 +263,10 @@ pub struct Numerics {
     pub coupling: CouplingKind,
     /// The grid's viscous term (effect `viscosity`): `decoupled`, `(I − ν Δt ∇²)` per
     /// component (the paper's eq. 13), or `stress`, `∇·(2μ D)` with the components together
-    /// and a traction-free surface (Batty & Bridson 2008), which damps a drop's surface modes
-    /// at Lamb's rate and leaves rigid rotation alone. Default `decoupled`.
+    /// and a traction-free surface (Batty & Bridson 2008), which leaves rigid rotation alone
+    /// and damps a drop's surface mode closer to Lamb's rate (measured 51% below it, the
+    /// decoupled form 65%: the viscosity step is still split from the pressure). Costs about
+    /// 4× the decoupled solve (docs/accuracy/grid.md). Default `decoupled`.
     #[serde(default)]
     pub grid_viscosity: ViscosityForm,
 }

@@ -20,13 +20,13 @@ impl Viscosity {
     fn grid_viscosity(ctx: &mut StepContext<'_>, nu: f64) -> Result<(), StepError> {
         let clock = std::time::Instant::now();
         let before = ctx.backend.kinetic_energy();
-        let it = ctx
-            .backend
-            .viscosity(nu, ctx.config.dt, &mut ctx.solvers.grid_viscosity)?;
+        let (solves, it) =
+            ctx.backend
+                .viscosity(nu, ctx.config.dt, &mut ctx.solvers.grid_viscosity)?;
         if let (Some(a), Some(b)) = (before, ctx.backend.kinetic_energy()) {
             ctx.stats.energy.viscous_work += b - a;
         }
-        ctx.stats.viscosity.calls += 3;
+        ctx.stats.viscosity.calls += solves;
         ctx.stats.viscosity.iterations += it;
         ctx.stats.viscosity.seconds += clock.elapsed().as_secs_f64();
         ctx.stats.wall.viscosity += clock.elapsed().as_secs_f64();

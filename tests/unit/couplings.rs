@@ -294,7 +294,8 @@ fn distance_to_lu(k: &codim::coupling::CoupledSystem) -> (f64, f64) {
 /// The immersed skin's tangential redistribution on a flat square lattice (spacing `s`,
 /// `h = 4 s`, 41 × 41) with a hole of radius 1.5 s at its centre: every displacement lies in
 /// the plane (normal part removed), a uniform patch away from the hole and the lattice's edge
-/// does not move, the hole's rim moves into the hole, and no particle moves more than `β h`.
+/// does not move, the hole's rim moves into the hole, and no particle moves more than `β h`;
+/// a coincident pair stays finite.
 #[test]
 fn the_tangential_shift_moves_a_skin_into_its_holes_and_leaves_a_uniform_patch() {
     use codim::step::advect::tangential_shift;
@@ -337,4 +338,16 @@ fn the_tangential_shift_moves_a_skin_into_its_holes_and_leaves_a_uniform_patch()
         }
     }
     assert!(rim >= 8 && patch > 100, "rim {rim}, patch {patch}");
+    // Two coincident particles (a degenerate neighbourhood): no direction between them, so
+    // they push each other nowhere, and every displacement stays finite and bounded.
+    let mut y = x.clone();
+    y.push(y[0]);
+    let normals = vec![Vector3::z(); y.len()];
+    let on = vec![true; y.len()];
+    let all: Vec<usize> = (0..y.len()).collect();
+    let e = tangential_shift(&y, &normals, &on, |_| all.iter().copied(), h, beta);
+    assert!(e
+        .iter()
+        .all(|v| v.iter().all(|c| c.is_finite()) && v.norm() <= beta * h * (1.0 + 1e-12)));
+    assert_eq!(e[0], e[y.len() - 1], "coincident particles moved apart");
 }
