@@ -11,6 +11,30 @@
 //! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) and the sheet-edge
 //! and filament rules 1 → 2 and 2 → 3 are not here yet.
 //!
+//! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
+//! cover distance `c > 0` a volume particle that has a skin particle closer than `c` stays
+//! volume whatever its cones hold. Rule (a) looks for particles inside a cone of half-angle
+//! π/3 and radius `h`; a volume particle that has come up into the skin layer between skin
+//! particles (measured on an oscillating drop at 24 cells across, `h = 3 s`: the volume
+//! particles turned into skin sat 0.5 s below the skin with the nearest skin particle at
+//! 0.17–0.40 h and 15–24 skin particles within `h`) sees its neighbours beside it, not inside
+//! the cone, and became a second skin layer under the first. A hole in the skin, the case
+//! rule (a) is for, leaves the volume particles under it farther than `c` from any skin.
+//!
+//! **Merging a crowded skin** (a rule of ours; the paper is silent): where the flow compresses
+//! a skin, its particles crowd, and neither rule gives any back to the volume (a skin particle
+//! on a compressed surface has volume on one side only), while wherever the flow stretches it
+//! rule (a) turns the volume particles under the opened gap into skin. Over an oscillation the
+//! skin only grows, a second layer forms under the first and its MLS fit turns noisy (measured
+//! on an oscillating drop at 24 cells across: 3,854 → 5,675 skin particles in three periods and
+//! the total energy +17%). With a merge distance `δ > 0` a skin particle with a skin neighbour
+//! of lower index closer than `δ`, and codim-0 particles in one of its cones of half-angle π/3,
+//! becomes volume (the lower index keeps the skin, so of a close pair exactly one goes), and a
+//! volume particle with a skin particle closer than `δ` is not turned into skin, so the merged
+//! particle does not come back on the next step. It is the removal of paper §9 (the closest
+//! neighbour below `0.1h–0.2h`) for a skin that bounds a volume: the particle and its mass stay
+//! in the liquid instead of being redistributed.
+//!
 //! A solid counts as filled: a cone whose axis enters a solid (the solid distance `φ < 0` at
 //! `h/2` or `h` along it) holds codim-0 "particles". Without this a volume resting on a wall
 //! grows a skin against the wall (measured: a droplet landing on a plane at 16 cells across
@@ -35,8 +59,11 @@ use rayon::prelude::*;
 pub struct TransitionReport {
     /// Codim-0 particles that became skin.
     pub to_sheet: usize,
-    /// Skin particles that became volume.
+    /// Skin particles that became volume (buried, or merged: see [`TransitionReport::merged`]).
     pub to_volume: usize,
+    /// Of [`TransitionReport::to_volume`], the skin particles merged into the volume because a
+    /// skin neighbour was closer than the merge distance.
+    pub merged: usize,
 }
 
 /// Do the cones of half-angle `angle` along `±axis` at `x_p` hold a particle passing `keep`
@@ -125,8 +152,20 @@ fn rule(
     i: usize,
     nb: &[usize],
     h: f64,
+    merge: f64,
+    cover: f64,
     solid: Option<SolidPhi<'_>>,
-) -> Option<(usize, Codim, Vector3<f64>)> {
+) -> Option<Change> {
+    // Is a skin particle (of index below `below`) closer than `d`?
+    let near = |below: usize, d: f64| {
+        d > 0.0
+            && nb
+                .iter()
+                .any(|&j| j < below && p.codim[j] == Codim::Sheet && (p.x[j] - p.x[i]).norm() < d)
+    };
+    if p.codim[i] == Codim::Volume && near(usize::MAX, cover.max(merge)) {
+        return None;
+    }
     let frame = pca_frame(&p.x[i], &p.x, nb, h);
     let b3: Vector3<f64> = frame.axes.column(2).into();
     match p.codim[i] {
@@ -141,7 +180,12 @@ fn rule(
                 solid,
                 h,
             );
-            (up != down).then(|| (i, Codim::Sheet, if up { -b3 } else { b3 }))
+            (up != down).then(|| Change {
+                i,
+                codim: Codim::Sheet,
+                normal: if up { -b3 } else { b3 },
+                merged: false,
+            })
         }
         _ => {
             let (up, down) = cones(
@@ -154,19 +198,59 @@ fn rule(
                 solid,
                 h,
             );
-            (up && down).then(|| (i, Codim::Volume, Vector3::zeros()))
+            if up && down {
+                return Some(Change::to_volume(i, false));
+            }
+            if near(i, merge) {
+                let (up, down) = cones(
+                    p,
+                    i,
+                    nb,
+                    &b3,
+                    std::f64::consts::FRAC_PI_3,
+                    |c| c == Codim::Volume,
+                    solid,
+                    h,
+                );
+                return (up || down).then(|| Change::to_volume(i, true));
+            }
+            None
+        }
+    }
+}
+
+/// One particle's new codim and normal.
+struct Change {
+    i: usize,
+    codim: Codim,
+    normal: Vector3<f64>,
+    /// A skin particle merged into the volume by crowding.
+    merged: bool,
+}
+
+impl Change {
+    fn to_volume(i: usize, merged: bool) -> Self {
+        Self {
+            i,
+            codim: Codim::Volume,
+            normal: Vector3::zeros(),
+            merged,
         }
     }
 }
 
 /// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
 /// volume and skin particles of `p` (films, `thickness > 0`, and fixed particles are left
-/// alone). Both rules look at the state before either is applied. `grid` gives the cells for
+/// alone), with the skin merged at distance `merge` and covering volume particles within
+/// `cover` (m; 0 = off; see the module docs). The rules look at the state before any is
+/// applied. `grid` gives the cells for
 /// the surface-band test; `solid` the solids' signed distance (m, > 0 outside), which count as
 /// filled. New skin particles get the outward normal; buried ones lose theirs.
 pub fn volume_transitions(
     p: &mut Particles,
     h: f64,
+    merge: f64,
+    cover: f64,
     grid: &Lattice,
     solid: Option<SolidPhi<'_>>,
 ) -> TransitionReport {
@@ -176,25 +260,26 @@ pub fn volume_transitions(
     }
     let search = CellGrid::new(&p.x, h);
     let pr: &Particles = p;
-    let changes: Vec<(usize, Codim, Vector3<f64>)> = candidates
+    let changes: Vec<Change> = candidates
         .par_iter()
         .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
             nb.clear();
             search.within(&pr.x[i], h, nb);
             nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
-            rule(pr, i, nb, h, solid)
+            rule(pr, i, nb, h, merge, cover, solid)
         })
         .flatten()
         .collect();
     let mut r = TransitionReport::default();
-    for (i, c, normal) in changes {
-        p.codim[i] = c;
-        p.normal[i] = normal;
-        if c == Codim::Sheet {
+    for c in changes {
+        p.codim[c.i] = c.codim;
+        p.normal[c.i] = c.normal;
+        if c.codim == Codim::Sheet {
             r.to_sheet += 1;
         } else {
-            p.area[i] = 0.0;
+            p.area[c.i] = 0.0;
             r.to_volume += 1;
+            r.merged += usize::from(c.merged);
         }
     }
     r

@@ -131,6 +131,13 @@ struct DropletArgs {
     /// step; default the scene format's).
     #[arg(long)]
     skin_shift: Option<f64>,
+    /// Merge distance of a crowded skin (numerics.skin_merge, share of h; default the scene
+    /// format's).
+    #[arg(long)]
+    skin_merge: Option<f64>,
+    /// Cover distance of a skin (numerics.skin_cover, share of h; default the scene format's).
+    #[arg(long)]
+    skin_cover: Option<f64>,
     /// Leave the `transitions` effect off (no codim changes during the run).
     #[arg(long)]
     no_transitions: bool,
@@ -170,6 +177,8 @@ impl DropletArgs {
             transitions: !self.no_transitions,
             grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),
             skin_shift: self.skin_shift.unwrap_or(base.skin_shift),
+            skin_merge: self.skin_merge.unwrap_or(base.skin_merge),
+            skin_cover: self.skin_cover.unwrap_or(base.skin_cover),
         }
     }
 }

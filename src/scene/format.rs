@@ -222,6 +222,18 @@ pub struct Numerics {
     /// surface). In [0, 0.2]; default 0 (off). Measured in docs/accuracy/surface-tension.md.
     #[serde(default)]
     pub skin_shift: f64,
+    /// With `transitions`: a skin particle closer than `skin_merge · h` to another skin
+    /// particle, with volume beneath it, becomes volume, so a skin that the flow compresses
+    /// gives its surplus back instead of growing a second layer (the removal of paper §9 for
+    /// a skin that bounds a volume; see `codim::transitions`). In [0, 0.3]; 0 = off.
+    /// Measured in docs/accuracy/surface-tension.md.
+    #[serde(default)]
+    pub skin_merge: f64,
+    /// With `transitions`: a volume particle within `skin_cover · h` of a skin particle is
+    /// covered, and rule (a) of 0 → 1 does not expose it (see `codim::transitions`). In
+    /// [0, 1]; 0 = off.
+    #[serde(default)]
+    pub skin_cover: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
     /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
@@ -265,7 +277,8 @@ pub struct Numerics {
     /// component (the paper's eq. 13), or `stress`, `∇·(2μ D)` with the components together
     /// and a traction-free surface (Batty & Bridson 2008), which leaves rigid rotation alone
     /// and damps a drop's surface mode closer to Lamb's rate (measured 51% below it, the
-    /// decoupled form 65%: the viscosity step is still split from the pressure). Costs about
+    /// decoupled form 65%; iterating viscosity and pressure to the coupled step did not move
+    /// it, docs/accuracy/surface-tension.md). Costs about
     /// 4× the decoupled solve (docs/accuracy/grid.md). Default `decoupled`.
     #[serde(default)]
     pub grid_viscosity: ViscosityForm,
@@ -308,6 +321,8 @@ impl Default for Numerics {
             tension_damping: default_tension_damping(),
             max_capillary_ratio: default_max_capillary_ratio(),
             skin_shift: 0.0,
+            skin_merge: 0.0,
+            skin_cover: 0.0,
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),

@@ -486,6 +486,8 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_inertia"), n.skin_inertia, 0.0, 1.0, true)?;
     check_range(key("tension_damping"), n.tension_damping, 0.0, 1.0, false)?;
     check_range(key("skin_shift"), n.skin_shift, 0.0, 0.2, false)?;
+    check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
+    check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
     if !(n.max_capillary_ratio > 0.0) {
         return Err(bad(
             key("max_capillary_ratio"),

@@ -315,7 +315,14 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
     }
     if let Some(sc) = config.surface {
         if scene.has(Effect::Transitions) {
-            p.push(StageId::Transitions, Box::new(Transitions { h: sc.h }));
+            p.push(
+                StageId::Transitions,
+                Box::new(Transitions {
+                    h: sc.h,
+                    merge: scene.numerics.skin_merge * sc.h,
+                    cover: scene.numerics.skin_cover * sc.h,
+                }),
+            );
         }
         p.push(
             StageId::BodyForces,

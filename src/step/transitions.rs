@@ -10,6 +10,11 @@ use crate::particles::Codim;
 pub struct Transitions {
     /// MLS support radius `h` (m).
     pub h: f64,
+    /// Distance below which a crowded skin particle merges into the volume (m; 0 = off):
+    /// see [`crate::transitions`].
+    pub merge: f64,
+    /// Distance within which a skin particle covers a volume particle (m; 0 = off).
+    pub cover: f64,
 }
 
 impl Stage for Transitions {
@@ -21,7 +26,9 @@ impl Stage for Transitions {
         let p = &mut ctx.state.particles;
         let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
         let lattice = ctx.backend.lattice();
-        let r = crate::transitions::volume_transitions(p, self.h, &lattice, ctx.solid);
+        let r = crate::transitions::volume_transitions(
+            p, self.h, self.merge, self.cover, &lattice, ctx.solid,
+        );
         if r.to_sheet + r.to_volume > 0 {
             let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
             remap_transfer_state(ctx.backend, &was, &now);

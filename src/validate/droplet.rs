@@ -72,6 +72,10 @@ pub struct DropletParams {
     pub grid_viscosity: crate::grid::viscosity::ViscosityForm,
     /// `numerics.skin_shift` (immersed coupling). Default: the scene format's.
     pub skin_shift: f64,
+    /// `numerics.skin_merge` (share of `h`). Default: the scene format's.
+    pub skin_merge: f64,
+    /// `numerics.skin_cover` (share of `h`). Default: the scene format's.
+    pub skin_cover: f64,
 }
 
 impl Default for DropletParams {
@@ -98,6 +102,8 @@ impl Default for DropletParams {
             transitions: true,
             grid_viscosity: numerics.grid_viscosity,
             skin_shift: numerics.skin_shift,
+            skin_merge: numerics.skin_merge,
+            skin_cover: numerics.skin_cover,
         }
     }
 }
@@ -148,6 +154,8 @@ coupling = "{cp}"
 max_capillary_ratio = {mcr}
 grid_viscosity = "{gv}"
 skin_shift = {ss}
+skin_merge = {sm}
+skin_cover = {sc}
 [[emitter]]
 kind = "sphere"
 center = [{c}, {c}, {c}]
@@ -168,6 +176,8 @@ radius = {r}
             cp = self.coupling.name(),
             gv = self.grid_viscosity.name(),
             ss = self.skin_shift,
+            sm = self.skin_merge,
+            sc = self.skin_cover,
             mcr = if self.max_capillary_ratio.is_finite() {
                 self.max_capillary_ratio.to_string()
             } else {
@@ -273,6 +283,10 @@ pub struct Rayleigh {
     pub energy_drift_per_period: Option<f64>,
     /// Skin particles at the start and at the end.
     pub skin_particles: [usize; 2],
+    /// Skin particles after every step.
+    pub skin_history: Vec<usize>,
+    /// Transitions over the run: volume → skin, skin → volume, and of those the merged.
+    pub transitions: [usize; 3],
     /// Particles.
     pub particles: usize,
     /// Mean wall seconds per step.
@@ -385,10 +399,17 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
     )];
     let skin0 = sim.state.particles.count_by_codim()[1];
     let mut energy = Vec::with_capacity(steps);
+    let mut skin_history = Vec::with_capacity(steps);
+    let mut transitions = [0; 3];
     for _ in 0..steps {
         let st = sim.step()?;
         obs(&st, steps as u64);
         energy.push(st.energy);
+        let t = st.transitions;
+        transitions[0] += t.to_sheet;
+        transitions[1] += t.to_volume;
+        transitions[2] += t.merged;
+        skin_history.push(sim.state.particles.count_by_codim()[1]);
         let s = &sim.state.particles;
         signal.push((sim.time(), deformation(&s.x, &s.m)));
     }
@@ -414,6 +435,8 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         energy,
         energy_drift_per_period,
         skin_particles: [skin0, sim.state.particles.count_by_codim()[1]],
+        skin_history,
+        transitions,
         particles: sim.state.particles.len(),
         seconds_per_step,
     })

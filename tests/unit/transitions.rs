@@ -1,4 +1,4 @@
-//! Volume ↔ skin transitions (paper §8) next to a solid: a wall counts as filled.
+//! Volume ↔ skin transitions (paper §8): a wall counts as filled; a crowded skin merges.
 
 use codim::grid::MacGrid;
 use codim::particles::{Codim, ParticleInit, Particles};
@@ -54,7 +54,7 @@ fn a_volume_resting_on_a_wall_grows_no_skin_against_it() {
     let bottom = bottom_inner(&free, s, h);
     assert!(bottom.len() > 50, "{} bottom particles", bottom.len());
     // Without the solid the bottom is an open surface: it becomes skin.
-    let r_free = volume_transitions(&mut free, h, &grid.lattice(), None);
+    let r_free = volume_transitions(&mut free, h, 0.0, 0.0, &grid.lattice(), None);
     let exposed = bottom
         .iter()
         .filter(|&&i| free.codim[i] == Codim::Sheet)
@@ -62,7 +62,7 @@ fn a_volume_resting_on_a_wall_grows_no_skin_against_it() {
     assert_eq!(exposed, bottom.len(), "{r_free:?}");
     // With the wall the bottom stays volume, while the top still becomes skin.
     let (mut wall, ..) = block_on_a_plane();
-    let r_wall = volume_transitions(&mut wall, h, &grid.lattice(), Some(&plane));
+    let r_wall = volume_transitions(&mut wall, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
     let exposed = bottom
         .iter()
         .filter(|&&i| wall.codim[i] == Codim::Sheet)
@@ -85,8 +85,110 @@ fn a_skin_pressed_between_volume_and_wall_becomes_volume() {
         p.normal[i] = Vector3::new(0.0, 0.0, -1.0);
     }
     let mut free = p.clone();
-    volume_transitions(&mut free, h, &grid.lattice(), None);
+    volume_transitions(&mut free, h, 0.0, 0.0, &grid.lattice(), None);
     assert!(bottom.iter().all(|&i| free.codim[i] == Codim::Sheet));
-    volume_transitions(&mut p, h, &grid.lattice(), Some(&plane));
+    volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
     assert!(bottom.iter().all(|&i| p.codim[i] == Codim::Volume));
+}
+
+#[test]
+fn a_crowded_skin_gives_one_of_each_close_pair_to_the_volume_and_keeps_it_there() {
+    let (mut p, grid, s, h) = block_on_a_plane();
+    let plane = |x: &Vector3<f64>| x.z;
+    volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
+    // The top layer is skin now; crowd it: a second skin particle 0.2 s beside each of
+    // some top particles away from the block's sides.
+    let top: Vec<usize> = (0..p.len())
+        .filter(|&i| {
+            let x = p.x[i];
+            x.z > 11.0 * s && (x.x - 0.02).abs() < 0.003 && (x.y - 0.02).abs() < 0.003
+        })
+        .collect();
+    assert!(top.len() >= 16, "{} top particles", top.len());
+    assert!(top.iter().all(|&i| p.codim[i] == Codim::Sheet));
+    let first_new = p.len();
+    for &i in &top {
+        p.push(ParticleInit {
+            m: p.m[i],
+            r: p.r[i],
+            ..ParticleInit::at(p.x[i] + Vector3::new(0.2 * s, 0.0, 0.0), Codim::Sheet)
+        });
+        let k = p.len() - 1;
+        p.normal[k] = Vector3::z();
+    }
+    let skin = |p: &Particles| p.codim.iter().filter(|c| **c == Codim::Sheet).count();
+    let before = skin(&p);
+    let (mass, x) = (p.m.clone(), p.x.clone());
+    // Without merging the pairs stay: neither rule sees them.
+    let mut off = p.clone();
+    let r_off = volume_transitions(&mut off, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
+    assert_eq!(skin(&off), before, "{r_off:?}");
+    // Merging at 0.1 h = 0.4 s: the newer of each pair becomes volume, nothing else moves.
+    let r = volume_transitions(&mut p, h, 0.1 * h, 0.0, &grid.lattice(), Some(&plane));
+    assert_eq!(r.merged, top.len(), "{r:?}");
+    assert_eq!(r.to_sheet, 0, "{r:?}");
+    assert!((first_new..p.len()).all(|i| p.codim[i] == Codim::Volume));
+    assert!(top.iter().all(|&i| p.codim[i] == Codim::Sheet));
+    assert_eq!(skin(&p), before - top.len());
+    assert_eq!((p.m.clone(), p.x.clone()), (mass, x));
+    // And the merged particles stay volume: the next call changes nothing.
+    let again = volume_transitions(&mut p, h, 0.1 * h, 0.0, &grid.lattice(), Some(&plane));
+    assert_eq!(again.to_sheet + again.to_volume, 0, "{again:?}");
+}
+
+#[test]
+fn a_covered_volume_particle_stays_volume_while_a_hole_in_the_skin_is_still_exposed() {
+    let (block, grid, s, h) = block_on_a_plane();
+    let plane = |x: &Vector3<f64>| x.z;
+    let centre = Vector3::new(0.02, 0.02, 0.0);
+    let lateral = |x: &Vector3<f64>| (x - centre).xy().norm();
+    let hole = 1.5 * h;
+    // The top layer is skin, with a hole of radius 1.5 h in it.
+    let mut p = Particles::new();
+    for i in 0..block.len() {
+        let x = block.x[i];
+        let top = x.z > 11.0 * s;
+        if top && lateral(&x) < hole {
+            continue;
+        }
+        p.push(ParticleInit {
+            m: block.m[i],
+            r: block.r[i],
+            ..ParticleInit::at(x, if top { Codim::Sheet } else { Codim::Volume })
+        });
+        if top {
+            let k = p.len() - 1;
+            p.normal[k] = Vector3::z();
+        }
+    }
+    // A volume particle inside the skin layer, in the middle of a square of skin particles
+    // 0.71 s away, far from the hole: its outward cone is empty, yet it is not exposed.
+    let inside = p.len();
+    let x = Vector3::new(0.008 + 4.0 * s, 0.008 + 4.0 * s, 11.5 * s);
+    p.push(ParticleInit {
+        m: p.m[0],
+        r: p.r[0],
+        ..ParticleInit::at(x, Codim::Volume)
+    });
+    let under_hole: Vec<usize> = (0..p.len())
+        .filter(|&i| (p.x[i].z - 10.5 * s).abs() < 0.1 * s && lateral(&p.x[i]) < 4.0 * s)
+        .collect();
+    let far: Vec<usize> = (0..p.len())
+        .filter(|&i| (p.x[i].z - 10.5 * s).abs() < 0.1 * s && lateral(&p.x[i]) > 8.0 * s)
+        .collect();
+    assert!(under_hole.len() >= 40 && far.len() > 100);
+    let mut bare = p.clone();
+    volume_transitions(&mut bare, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
+    assert_eq!(
+        bare.codim[inside],
+        Codim::Sheet,
+        "without a cover distance it is exposed"
+    );
+    let r = volume_transitions(&mut p, h, 0.0, 0.4 * h, &grid.lattice(), Some(&plane));
+    assert_eq!(p.codim[inside], Codim::Volume, "{r:?}");
+    assert!(
+        under_hole.iter().all(|&i| p.codim[i] == Codim::Sheet),
+        "{r:?}"
+    );
+    assert!(far.iter().all(|&i| p.codim[i] == Codim::Volume), "{r:?}");
 }
