@@ -276,9 +276,9 @@ pub struct Numerics {
     /// The grid's viscous term (effect `viscosity`): `decoupled`, `(I − ν Δt ∇²)` per
     /// component (the paper's eq. 13), or `stress`, `∇·(2μ D)` with the components together
     /// and a traction-free surface (Batty & Bridson 2008), which leaves rigid rotation alone
-    /// and damps a drop's surface mode closer to Lamb's rate (measured 51% below it, the
-    /// decoupled form 65%; iterating viscosity and pressure to the coupled step did not move
-    /// it, docs/accuracy/surface-tension.md). Costs about
+    /// and damps a drop's surface mode closer to Lamb's rate (measured 51% below it at 4 cells
+    /// per radius, 37% at 6, the decoupled form 65% at 4; iterating viscosity and pressure to
+    /// the coupled step did not move it, docs/accuracy/surface-tension.md). Costs about
     /// 4× the decoupled solve (docs/accuracy/grid.md). Default `decoupled`.
     #[serde(default)]
     pub grid_viscosity: ViscosityForm,
