@@ -53,6 +53,7 @@ use crate::neighbors::{CellGrid, NeighborSearch};
 use crate::particles::{Codim, Particles};
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_4};
 
 /// What [`volume_transitions`] changed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -64,6 +65,14 @@ pub struct TransitionReport {
     /// Of [`TransitionReport::to_volume`], the skin particles merged into the volume because a
     /// skin neighbour was closer than the merge distance.
     pub merged: usize,
+}
+
+impl std::ops::AddAssign for TransitionReport {
+    fn add_assign(&mut self, o: Self) {
+        self.to_sheet += o.to_sheet;
+        self.to_volume += o.to_volume;
+        self.merged += o.merged;
+    }
 }
 
 /// Do the cones of half-angle `angle` along `±axis` at `x_p` hold a particle passing `keep`
@@ -168,18 +177,11 @@ fn rule(
     }
     let frame = pca_frame(&p.x[i], &p.x, nb, h);
     let b3: Vector3<f64> = frame.axes.column(2).into();
+    let volume_cones = |angle: f64| cones(p, i, nb, &b3, angle, |c| c == Codim::Volume, solid, h);
     match p.codim[i] {
         Codim::Volume => {
-            let (up, down) = cones(
-                p,
-                i,
-                nb,
-                &b3,
-                std::f64::consts::FRAC_PI_3,
-                |c| matches!(c, Codim::Volume | Codim::Sheet),
-                solid,
-                h,
-            );
+            let filled = |c| matches!(c, Codim::Volume | Codim::Sheet);
+            let (up, down) = cones(p, i, nb, &b3, FRAC_PI_3, filled, solid, h);
             (up != down).then(|| Change {
                 i,
                 codim: Codim::Sheet,
@@ -188,30 +190,12 @@ fn rule(
             })
         }
         _ => {
-            let (up, down) = cones(
-                p,
-                i,
-                nb,
-                &b3,
-                std::f64::consts::FRAC_PI_4,
-                |c| c == Codim::Volume,
-                solid,
-                h,
-            );
+            let (up, down) = volume_cones(FRAC_PI_4);
             if up && down {
                 return Some(Change::to_volume(i, false));
             }
             if near(i, merge) {
-                let (up, down) = cones(
-                    p,
-                    i,
-                    nb,
-                    &b3,
-                    std::f64::consts::FRAC_PI_3,
-                    |c| c == Codim::Volume,
-                    solid,
-                    h,
-                );
+                let (up, down) = volume_cones(FRAC_PI_3);
                 return (up || down).then(|| Change::to_volume(i, true));
             }
             None

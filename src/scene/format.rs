@@ -231,7 +231,7 @@ pub struct Numerics {
     pub skin_merge: f64,
     /// With `transitions`: a volume particle within `skin_cover · h` of a skin particle is
     /// covered, and rule (a) of 0 → 1 does not expose it (see `codim::transitions`). In
-    /// [0, 1]; 0 = off.
+    /// [0, 1]; 0 = off. Measured in docs/accuracy/surface-tension.md.
     #[serde(default)]
     pub skin_cover: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact

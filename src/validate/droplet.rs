@@ -285,8 +285,8 @@ pub struct Rayleigh {
     pub skin_particles: [usize; 2],
     /// Skin particles after every step.
     pub skin_history: Vec<usize>,
-    /// Transitions over the run: volume → skin, skin → volume, and of those the merged.
-    pub transitions: [usize; 3],
+    /// Transitions summed over the run.
+    pub transitions: crate::transitions::TransitionReport,
     /// Particles.
     pub particles: usize,
     /// Mean wall seconds per step.
@@ -400,16 +400,13 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
     let skin0 = sim.state.particles.count_by_codim()[1];
     let mut energy = Vec::with_capacity(steps);
     let mut skin_history = Vec::with_capacity(steps);
-    let mut transitions = [0; 3];
+    let mut transitions = crate::transitions::TransitionReport::default();
     for _ in 0..steps {
         let st = sim.step()?;
         obs(&st, steps as u64);
         energy.push(st.energy);
-        let t = st.transitions;
-        transitions[0] += t.to_sheet;
-        transitions[1] += t.to_volume;
-        transitions[2] += t.merged;
-        skin_history.push(sim.state.particles.count_by_codim()[1]);
+        transitions += st.transitions;
+        skin_history.push(st.particles[1]);
         let s = &sim.state.particles;
         signal.push((sim.time(), deformation(&s.x, &s.m)));
     }

@@ -116,6 +116,15 @@ fn a_crowded_skin_gives_one_of_each_close_pair_to_the_volume_and_keeps_it_there(
         let k = p.len() - 1;
         p.normal[k] = Vector3::z();
     }
+    // And one coincident with a top particle (distance 0: a degenerate pair).
+    p.push(ParticleInit {
+        m: p.m[top[0]],
+        r: p.r[top[0]],
+        ..ParticleInit::at(p.x[top[0]], Codim::Sheet)
+    });
+    let k = p.len() - 1;
+    p.normal[k] = Vector3::z();
+    let added = p.len() - first_new;
     let skin = |p: &Particles| p.codim.iter().filter(|c| **c == Codim::Sheet).count();
     let before = skin(&p);
     let (mass, x) = (p.m.clone(), p.x.clone());
@@ -123,13 +132,15 @@ fn a_crowded_skin_gives_one_of_each_close_pair_to_the_volume_and_keeps_it_there(
     let mut off = p.clone();
     let r_off = volume_transitions(&mut off, h, 0.0, 0.0, &grid.lattice(), Some(&plane));
     assert_eq!(skin(&off), before, "{r_off:?}");
-    // Merging at 0.1 h = 0.4 s: the newer of each pair becomes volume, nothing else moves.
+    // Merging at 0.1 h = 0.4 s: the newer of each pair becomes volume (the coincident one
+    // too), nothing else moves.
     let r = volume_transitions(&mut p, h, 0.1 * h, 0.0, &grid.lattice(), Some(&plane));
-    assert_eq!(r.merged, top.len(), "{r:?}");
+    assert_eq!(r.merged, added, "{r:?}");
     assert_eq!(r.to_sheet, 0, "{r:?}");
     assert!((first_new..p.len()).all(|i| p.codim[i] == Codim::Volume));
     assert!(top.iter().all(|&i| p.codim[i] == Codim::Sheet));
-    assert_eq!(skin(&p), before - top.len());
+    assert_eq!(skin(&p), before - added);
+    assert!(p.x.iter().all(|x| x.iter().all(|c| c.is_finite())));
     assert_eq!((p.m.clone(), p.x.clone()), (mass, x));
     // And the merged particles stay volume: the next call changes nothing.
     let again = volume_transitions(&mut p, h, 0.1 * h, 0.0, &grid.lattice(), Some(&plane));
