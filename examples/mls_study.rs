@@ -296,87 +296,92 @@ fn plot(
     ks: &[f64],
     bases: &[BasisKind],
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let root = BitMapBackend::new(path, (1400, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((1, 2));
-    let colors = [RED, BLUE, GREEN, MAGENTA];
-    for (pi, (panel, title)) in panels
-        .iter()
-        .zip([
-            "sphere diffusion: spatial max error",
-            "mean curvature: max relative error",
-        ])
-        .enumerate()
+    let (w, h) = (1400u32, 600u32);
+    let mut buf = vec![0u8; 3 * (w * h) as usize];
     {
-        let get = |r: &Row| {
-            if pi == 0 {
-                (r.diff_time, r.diff_err)
-            } else {
-                (r.curv_time, r.curv_err)
-            }
-        };
-        let ok = |r: &&Row| get(r).1.is_finite();
-        let (tmin, tmax) = rows
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((1, 2));
+        let colors = [RED, BLUE, GREEN, MAGENTA];
+        for (pi, (panel, title)) in panels
             .iter()
-            .filter(ok)
-            .map(|r| get(r).0)
-            .fold((f64::MAX, 0.0f64), |a, t| (a.0.min(t), a.1.max(t)));
-        let (emin, emax) = rows
-            .iter()
-            .filter(ok)
-            .map(|r| get(r).1)
-            .fold((f64::MAX, 0.0f64), |a, e| (a.0.min(e), a.1.max(e)));
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                (tmin * 0.7..tmax * 1.4).log_scale(),
-                (emin * 0.5..emax * 2.0).log_scale(),
-            )?;
-        chart
-            .configure_mesh()
-            .x_desc("wall time (s)")
-            .y_desc("error")
-            .x_label_formatter(&|v| format!("{v:.2}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()?;
-        for (bi, &basis) in bases.iter().enumerate() {
-            for (ki, &k) in ks.iter().enumerate() {
-                let pts: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter(|r| r.basis == basis && r.k == k)
-                    .filter(ok)
-                    .map(get)
-                    .collect();
-                let c = colors[bi % colors.len()];
-                let style = if ki == 0 {
-                    c.stroke_width(2)
+            .zip([
+                "sphere diffusion: spatial max error",
+                "mean curvature: max relative error",
+            ])
+            .enumerate()
+        {
+            let get = |r: &Row| {
+                if pi == 0 {
+                    (r.diff_time, r.diff_err)
                 } else {
-                    c.mix(0.5).stroke_width(2)
-                };
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), style))?
-                    .label(format!("{basis:?}, {k:.0} neighbours"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                if ki == 0 {
-                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
-                } else {
-                    chart.draw_series(
-                        pts.iter()
-                            .map(|&p| TriangleMarker::new(p, 5, c.mix(0.5).filled())),
-                    )?;
+                    (r.curv_time, r.curv_err)
+                }
+            };
+            let ok = |r: &&Row| get(r).1.is_finite();
+            let (tmin, tmax) = rows
+                .iter()
+                .filter(ok)
+                .map(|r| get(r).0)
+                .fold((f64::MAX, 0.0f64), |a, t| (a.0.min(t), a.1.max(t)));
+            let (emin, emax) = rows
+                .iter()
+                .filter(ok)
+                .map(|r| get(r).1)
+                .fold((f64::MAX, 0.0f64), |a, e| (a.0.min(e), a.1.max(e)));
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(
+                    (tmin * 0.7..tmax * 1.4).log_scale(),
+                    (emin * 0.5..emax * 2.0).log_scale(),
+                )?;
+            chart
+                .configure_mesh()
+                .x_desc("wall time (s)")
+                .y_desc("error")
+                .x_label_formatter(&|v| format!("{v:.2}"))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()?;
+            for (bi, &basis) in bases.iter().enumerate() {
+                for (ki, &k) in ks.iter().enumerate() {
+                    let pts: Vec<(f64, f64)> = rows
+                        .iter()
+                        .filter(|r| r.basis == basis && r.k == k)
+                        .filter(ok)
+                        .map(get)
+                        .collect();
+                    let c = colors[bi % colors.len()];
+                    let style = if ki == 0 {
+                        c.stroke_width(2)
+                    } else {
+                        c.mix(0.5).stroke_width(2)
+                    };
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), style))?
+                        .label(format!("{basis:?}, {k:.0} neighbours"))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                    if ki == 0 {
+                        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
+                    } else {
+                        chart.draw_series(
+                            pts.iter()
+                                .map(|&p| TriangleMarker::new(p, 5, c.mix(0.5).filled())),
+                        )?;
+                    }
                 }
             }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        root.present()?;
     }
-    root.present()?;
+    codim::viz::png::write_rgb(path, w, h, &buf)?;
     Ok(())
 }

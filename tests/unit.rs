@@ -23,4 +23,5 @@ mod unit {
     mod surface;
     mod threads;
     mod transitions;
+    mod viscous_drop;
 }

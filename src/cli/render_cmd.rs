@@ -136,10 +136,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         cam.fov_deg = f;
     }
     let (pixels, seen) = render(&x, &r, &codim, &cam, w, h);
-    let img = image::RgbImage::from_raw(w as u32, h as u32, pixels)
-        .context("image buffer has the wrong size")?;
-    img.save(&a.out)
-        .with_context(|| format!("cannot write {}", a.out.display()))?;
+    codim::viz::png::write_rgb(&a.out, w as u32, h as u32, &pixels)?;
     eprintln!(
         "wrote {} ({w}×{h}): frame {frame}, {seen} of {n} particles in view",
         a.out.display()

@@ -116,7 +116,7 @@ struct DropletArgs {
     #[arg(long)]
     tension_damping: Option<f64>,
     /// Dynamic viscosity μ (Pa·s) of the drop; 0 = inviscid (rayleigh-oscillation compares
-    /// the damping with Lamb's rate).
+    /// the damping with Lamb's rate and with the exact mode of the linear theory).
     #[arg(long, default_value_t = 0.0)]
     viscosity: f64,
     /// Largest Δt as a multiple of the explicit capillary limit (numerics.max_capillary_ratio;
@@ -523,6 +523,14 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
                 "  damping rate {g:.4} 1/s against Lamb's 5μ/(ρR²) = {lamb:.4} 1/s ({:+.1}%)",
                 100.0 * (g - lamb) / lamb
             );
+            if let Some(m) = r.viscous_mode {
+                println!(
+                    "  against the exact linear mode's {:.4} 1/s ({:+.1}%; period {:.4} s)",
+                    m.rate,
+                    100.0 * (g - m.rate) / m.rate,
+                    std::f64::consts::TAU / m.omega
+                );
+            }
         }
         if let Some(d) = r.energy_drift_per_period {
             let e0 = r.energy.first().map_or(0.0, |e| e.total);

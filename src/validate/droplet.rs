@@ -220,9 +220,12 @@ radius = {r}
 
     /// The exact Rayleigh period `2π/√(8σ/(ρR³))` (s) at ρ = 1000 kg/m³.
     pub fn rayleigh_period(&self) -> f64 {
-        rayleigh_period(1000.0, self.sigma, self.radius)
+        rayleigh_period(DENSITY, self.sigma, self.radius)
     }
 }
+
+/// The validation drops' density (kg/m³): water, the scene default.
+const DENSITY: f64 = 1000.0;
 
 /// Rayleigh's `l = 2` period `2π √(ρR³/(8σ))` (s) of a drop of density `rho` (kg/m³),
 /// tension `sigma` (N/m) and radius `r` (m).
@@ -272,6 +275,10 @@ pub struct Rayleigh {
     /// Lamb's viscous decay rate of the `l = 2` mode, `(l − 1)(2l + 1) μ/(ρR²) = 5μ/(ρR²)`
     /// (1/s); `None` for an inviscid drop.
     pub lamb_rate: Option<f64>,
+    /// The viscous drop's exact `l = 2` normal mode of the linear theory
+    /// ([`super::viscous_drop`]): Lamb's rate with the correction of the vortical surface layer
+    /// (−16.6% at μ = 0.05 Pa·s here); `None` for an inviscid drop.
+    pub viscous_mode: Option<super::viscous_drop::Mode>,
     /// Relative volume change at the end (half-full estimate).
     pub volume_drift: f64,
     /// `(t, d(t))` samples (s, m²).
@@ -418,7 +425,12 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         (Some(t), Some(l)) if l < 1.0 => Some(-(1.0 - l).ln() / t),
         _ => None,
     };
-    let lamb_rate = (p.viscosity > 0.0).then(|| 5.0 * p.viscosity / (1000.0 * p.radius * p.radius));
+    let viscous = p.viscosity > 0.0;
+    let lamb_rate =
+        viscous.then(|| super::viscous_drop::lamb_rate(2, p.radius, DENSITY, p.viscosity));
+    let viscous_mode = viscous
+        .then(|| super::viscous_drop::viscous_mode(2, p.radius, p.sigma, DENSITY, p.viscosity))
+        .flatten();
     Ok(Rayleigh {
         params: p.clone(),
         expected_period: expected,
@@ -427,6 +439,7 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         amplitude_loss_per_period: loss,
         damping_rate,
         lamb_rate,
+        viscous_mode,
         volume_drift: (volume(&sim) - vol0) / vol0,
         signal,
         energy,

@@ -3,3 +3,4 @@
 pub mod droplet;
 pub mod shear_mode;
 pub mod sphere_diffusion;
+pub mod viscous_drop;

@@ -2,4 +2,5 @@
 //! ([`render`]) and plots of `stats.jsonl` ([`plot`]). Pure Rust.
 
 pub mod plot;
+pub mod png;
 pub mod render;

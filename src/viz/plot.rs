@@ -75,7 +75,29 @@ fn range(v: &[f64]) -> (f64, f64) {
 /// # Errors
 /// A message from the drawing backend.
 pub fn plot(series: &Series, out: &Path, title: &str) -> Result<(), String> {
-    let root = BitMapBackend::new(out, (1000, 1000)).into_drawing_area();
+    to_png(out, (1000, 1000), |root| panels(series, title, root))
+}
+
+/// Draw into a `size` pixel buffer with `draw`, then write it as a PNG at `out`.
+fn to_png(
+    out: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> Result<(), String>,
+) -> Result<(), String> {
+    let mut buf = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    super::png::write_rgb(out, size.0, size.1, &buf).map_err(|e| e.to_string())
+}
+
+/// A drawing area of the pixel buffer.
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// The three panels of [`plot`].
+fn panels(series: &Series, title: &str, root: &Area<'_>) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let root = root
         .titled(title, ("sans-serif", 24))
@@ -83,7 +105,7 @@ pub fn plot(series: &Series, out: &Path, title: &str) -> Result<(), String> {
     let panels = root.split_evenly((3, 1));
     let t = &series.time;
     let (t0, t1) = range(t);
-    let draw = |area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    let draw = |area: &Area<'_>,
                 caption: &str,
                 ylabel: &str,
                 lines: &[(&str, &Vec<f64>, RGBColor)]|
@@ -155,9 +177,7 @@ pub fn plot(series: &Series, out: &Path, title: &str) -> Result<(), String> {
         .filter(|&c| series.counts[c].iter().any(|v| *v > 0.0))
         .map(|c| (names[c], &series.counts[c], colours[c]))
         .collect();
-    draw(&panels[2], "particles per codimension", "count", &lines)?;
-    root.present().map_err(|e| e.to_string())?;
-    Ok(())
+    draw(&panels[2], "particles per codimension", "count", &lines)
 }
 
 /// A line series for [`plot_lines`]: name, `(x, y)` points, colour.
@@ -181,9 +201,22 @@ pub fn plot_lines(
     }
     let (x0, x1) = range(&xs);
     let (y0, y1) = range(&ys);
-    let root = BitMapBackend::new(out, (1000, 500)).into_drawing_area();
+    to_png(out, (1000, 500), |root| {
+        line_panel(root, title, xlabel, ylabel, lines, (x0, x1, y0, y1))
+    })
+}
+
+/// The panel of [`plot_lines`] over the box `(x0, x1, y0, y1)`.
+fn line_panel(
+    root: &Area<'_>,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    lines: &[Line<'_>],
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(35)
@@ -218,5 +251,5 @@ pub fn plot_lines(
         .border_style(BLACK)
         .draw()
         .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    Ok(())
 }

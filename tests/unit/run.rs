@@ -263,11 +263,11 @@ fn render_and_plot_draw_a_run() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let img = image::open(&png).unwrap().to_rgb8();
-    assert_eq!(img.dimensions(), (320, 240));
+    let (w, h, img) = codim::viz::png::read_rgb(&png).unwrap();
+    assert_eq!((w, h), (320, 240));
     // Some pixels are the codim-0 blue or codim-1 orange family (shaded), not background.
     let coloured = img
-        .pixels()
+        .chunks_exact(3)
         .filter(|p| (p[2] as i32 - p[0] as i32).abs() > 40)
         .count();
     assert!(coloured > 500, "only {coloured} particle pixels");
@@ -280,7 +280,7 @@ fn render_and_plot_draw_a_run() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(image::open(&plot).unwrap().width(), 1000);
+    assert_eq!(codim::viz::png::read_rgb(&plot).unwrap().0, 1000);
 }
 
 #[test]
