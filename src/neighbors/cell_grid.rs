@@ -4,15 +4,47 @@
 use super::NeighborSearch;
 use nalgebra::Vector3;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// Hashed uniform grid of cubic cells.
 pub struct CellGrid {
     cell: f64,
-    points: Vec<Vector3<f64>>,
-    /// Point indices sorted by cell key.
+    /// Point indices sorted by cell key (ascending within a cell).
     order: Vec<usize>,
+    /// The points in the order of `order`, so a cell's points are contiguous in memory.
+    sorted: Vec<Vector3<f64>>,
     /// Cell key → range into `order`.
-    cells: HashMap<[i64; 3], (usize, usize)>,
+    cells: HashMap<[i64; 3], (usize, usize), BuildHasherDefault<CellHasher>>,
+    len: usize,
+}
+
+/// A multiply–rotate hash of the three cell coordinates (the keys are small integers from
+/// this process, so the default hasher's resistance to chosen keys buys nothing here and
+/// cost a tenth of a step's neighbour queries).
+#[derive(Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        // `[i64; 3]` hashes as its 24 bytes in one call: three words.
+        for c in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..c.len()].copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
 }
 
 impl CellGrid {
@@ -37,7 +69,7 @@ impl CellGrid {
             .map(|(i, x)| (key(x), i))
             .collect();
         keyed.sort_unstable();
-        let mut cells = HashMap::with_capacity(keyed.len() / 4 + 1);
+        let mut cells = HashMap::with_capacity_and_hasher(keyed.len() / 4 + 1, Default::default());
         let mut start = 0;
         while start < keyed.len() {
             let k = keyed[start].0;
@@ -50,9 +82,10 @@ impl CellGrid {
         }
         Self {
             cell,
-            points: points.to_vec(),
+            sorted: keyed.iter().map(|&(_, i)| points[i]).collect(),
             order: keyed.into_iter().map(|(_, i)| i).collect(),
             cells,
+            len: points.len(),
         }
     }
 }
@@ -89,8 +122,8 @@ impl NeighborSearch for CellGrid {
             for j in -k..=k {
                 for l in -k..=k {
                     if let Some(&(s, e)) = self.cells.get(&[c[0] + i, c[1] + j, c[2] + l]) {
-                        for &q in &self.order[s..e] {
-                            if (self.points[q] - center).norm_squared() < r2 {
+                        for (x, &q) in self.sorted[s..e].iter().zip(&self.order[s..e]) {
+                            if (x - center).norm_squared() < r2 {
                                 out.push(q);
                             }
                         }
@@ -102,6 +135,6 @@ impl NeighborSearch for CellGrid {
     }
 
     fn len(&self) -> usize {
-        self.points.len()
+        self.len
     }
 }

@@ -128,20 +128,59 @@ impl CsrMatrix {
         )
     }
 
-    /// From triplets `(row, col, value)`, duplicates summed.
+    /// From triplets `(row, col, value)`, duplicates summed in the order given (so the result
+    /// is the same on every run and thread count).
     ///
     /// # Errors
-    /// As [`CsrMatrix::from_parts`].
+    /// [`SolveError::Dimension`] for a row or column index out of range; as
+    /// [`CsrMatrix::from_parts`].
     pub fn from_triplets(
         nrows: usize,
         ncols: usize,
         t: &[(usize, usize, f64)],
     ) -> Result<Self, SolveError> {
-        let mut tri = sprs::TriMat::with_capacity((nrows, ncols), t.len());
-        for &(i, j, v) in t {
-            tri.add_triplet(i, j, v);
+        if ncols > u32::MAX as usize || t.iter().any(|&(i, j, _)| i >= nrows || j >= ncols) {
+            return Err(SolveError::Dimension {
+                rows: nrows,
+                cols: ncols,
+                rhs: 0,
+                x: t.len(),
+            });
         }
-        Self::from_sprs(&tri.to_csr())
+        // Bucket by row (a counting sort), then order each row by column, summing duplicates
+        // in the order they were given.
+        let mut start = vec![0usize; nrows + 1];
+        for &(i, _, _) in t {
+            start[i + 1] += 1;
+        }
+        for i in 0..nrows {
+            start[i + 1] += start[i];
+        }
+        let mut next = start.clone();
+        let mut bucket = vec![(0u32, 0.0f64); t.len()];
+        for &(i, j, v) in t {
+            bucket[next[i]] = (j as u32, v);
+            next[i] += 1;
+        }
+        let mut indptr = Vec::with_capacity(nrows + 1);
+        let mut indices = Vec::with_capacity(t.len());
+        let mut values = Vec::with_capacity(t.len());
+        indptr.push(0);
+        for i in 0..nrows {
+            let row = &mut bucket[start[i]..start[i + 1]];
+            row.sort_by_key(|e| e.0);
+            let first = indices.len();
+            for &(j, v) in row.iter() {
+                if indices.len() > first && indices.last() == Some(&j) {
+                    *values.last_mut().expect("non-empty") += v;
+                } else {
+                    indices.push(j);
+                    values.push(v);
+                }
+            }
+            indptr.push(indices.len());
+        }
+        Self::from_parts(nrows, ncols, indptr, indices, values)
     }
 
     /// Rows.
