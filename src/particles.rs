@@ -5,6 +5,9 @@
 //! Boundary (solid) particles are static and only enter MLS stencils as Dirichlet neighbours;
 //! they are flagged by [`Particles::fixed`].
 
+pub mod edit;
+
+pub use edit::{EditError, EditReport, Insertion, Origin, Removal};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -68,7 +71,7 @@ pub struct Particles {
 }
 
 /// Initial attributes of one particle for [`Particles::push`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParticleInit {
     /// Position, m.
     pub x: Vector3<f64>,

@@ -5,6 +5,7 @@ mod unit {
     mod basis;
     mod cli;
     mod couplings;
+    mod edit;
     mod energy;
     mod forces;
     mod frames;

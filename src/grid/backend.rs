@@ -16,6 +16,7 @@ use super::projection::{project_with_target, Domain, SolidPhi};
 use super::transfer::GridTransfer;
 use super::viscosity::ViscosityForm;
 use super::volume::{cell_fill, volume_target};
+use crate::particles::Origin;
 use crate::solver::{LinearSolver, SolveError, SolveInfo};
 use nalgebra::Vector3;
 
@@ -294,6 +295,22 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
 /// say whether particle `i` was and is transferred to the grid; a particle that joined starts
 /// with zeros. A state whose length does not fit `was` (a stateless transfer) is left alone.
 pub fn remap_transfer_state(backend: &mut dyn FluidBackend, was: &[bool], now: &[bool]) {
+    let origin: Vec<Origin> = (0..now.len()).map(Origin::Kept).collect();
+    remap_transfer_state_edited(backend, was, now, &origin);
+}
+
+/// [`remap_transfer_state`] across a [`Particles::edit`](crate::particles::Particles::edit):
+/// `was` is over the particles before it, `now` and `origin` over those after. A kept grid
+/// particle keeps its state; an inserted one gets its donors' states in their shares (for
+/// APIC the donors' mean affine field, so an inserted particle carries the local velocity
+/// gradient instead of none), counting a donor that was not on the grid as zeros; a fresh or
+/// newly carried particle starts with zeros.
+pub fn remap_transfer_state_edited(
+    backend: &mut dyn FluidBackend,
+    was: &[bool],
+    now: &[bool],
+    origin: &[Origin],
+) {
     let st = backend.transfer_state();
     let before = was.iter().filter(|v| **v).count();
     if st.is_empty() || before == 0 || !st.len().is_multiple_of(before) {
@@ -309,12 +326,24 @@ pub fn remap_transfer_state(backend: &mut dyn FluidBackend, was: &[bool], now: &
         }
     }
     let mut next = Vec::with_capacity(st.len());
-    for (i, n) in now.iter().enumerate() {
-        if *n {
-            match per[i] {
-                Some(v) => next.extend_from_slice(v),
-                None => next.extend(std::iter::repeat_n(0.0, k)),
+    for (n, o) in now.iter().zip(origin) {
+        if !*n {
+            continue;
+        }
+        let start = next.len();
+        next.extend(std::iter::repeat_n(0.0, k));
+        let mut add = |i: usize, w: f64| {
+            if let Some(v) = per.get(i).copied().flatten() {
+                next[start..]
+                    .iter_mut()
+                    .zip(v)
+                    .for_each(|(a, b)| *a += w * b);
             }
+        };
+        match o {
+            Origin::Kept(i) => add(*i, 1.0),
+            Origin::Mixed(d) => d.iter().for_each(|&(i, w)| add(i, w)),
+            Origin::Fresh => {}
         }
     }
     // A state of the right shape is always accepted; nothing to report otherwise.

@@ -42,10 +42,11 @@ pub use stats::{EffectStats, SolverReuse, SolverStats, StepStats, Wall};
 
 use crate::coupling::{Coupling, CouplingError, CouplingReport};
 use crate::forces::{Force, ForceError, SurfaceSystem};
+use crate::grid::backend::remap_transfer_state_edited;
 use crate::grid::projection::SolidPhi;
 use crate::grid::FluidBackend;
 use crate::mls::BasisKind;
-use crate::particles::Particles;
+use crate::particles::{Codim, EditError, EditReport, Insertion, Particles, Removal};
 use crate::scene::format::FreeSurface;
 use crate::solver::{LinearSolver, SolveError};
 use nalgebra::Vector3;
@@ -225,6 +226,35 @@ impl StepContext<'_> {
     /// Is the grid in use this step (some particle on it)?
     pub fn has_grid(&self) -> bool {
         !self.grid.index.is_empty()
+    }
+
+    /// Does the grid carry particle `i` of `p`: codim 0 with codim-1/2 forces on, every
+    /// particle without (the rule of [`to_grid::ToGrid`]).
+    pub fn carried(&self, p: &Particles) -> Vec<bool> {
+        let surface = self.config.surface.is_some();
+        p.codim
+            .iter()
+            .map(|c| !surface || *c == Codim::Volume)
+            .collect()
+    }
+
+    /// Insert and remove particles ([`Particles::edit`]: mass and momentum conserved), the
+    /// transfer's per-particle state following its particles
+    /// ([`remap_transfer_state_edited`]). For a stage before [`StageId::ToGrid`] (the grid's
+    /// particles are copied out there).
+    ///
+    /// # Errors
+    /// [`EditError`]; the particles are then unchanged.
+    pub fn edit_particles(
+        &mut self,
+        insert: &[Insertion],
+        remove: &[Removal],
+    ) -> Result<EditReport, EditError> {
+        let was = self.carried(&self.state.particles);
+        let r = self.state.particles.edit(insert, remove)?;
+        let now = self.carried(&self.state.particles);
+        remap_transfer_state_edited(self.backend, &was, &now, &r.origin);
+        Ok(r)
     }
 }
 

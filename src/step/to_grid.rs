@@ -4,7 +4,6 @@
 
 use super::{GridParticles, Stage, StageId, StepContext, StepError};
 use crate::grid::{VolumeSources, VolumeTarget};
-use crate::particles::Codim;
 
 /// The particles → grid stage.
 #[derive(Debug, Clone, Copy, Default)]
@@ -15,11 +14,12 @@ impl ToGrid {
     /// without (then a volume's skin is carried as part of it).
     fn carried(ctx: &StepContext<'_>) -> GridParticles {
         let p = &ctx.state.particles;
-        let index: Vec<usize> = if ctx.config.surface.is_some() {
-            p.indices_of(Codim::Volume)
-        } else {
-            (0..p.len()).collect()
-        };
+        let index: Vec<usize> = ctx
+            .carried(p)
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| c.then_some(i))
+            .collect();
         GridParticles {
             x: index.iter().map(|&i| p.x[i]).collect(),
             u: index.iter().map(|&i| p.u[i]).collect(),
