@@ -164,8 +164,8 @@ impl Effect {
             | Effect::SurfaceTension
             | Effect::RimTension
             | Effect::BudTension
-            | Effect::Transitions => None,
-            Effect::Reseeding => Some("reseeding (paper §9)"),
+            | Effect::Transitions
+            | Effect::Reseeding => None,
             Effect::Wind => Some("wind drag on films"),
         }
     }
@@ -234,6 +234,11 @@ pub struct Numerics {
     /// [0, 1]; 0 = off. Measured in docs/accuracy/surface-tension.md.
     #[serde(default)]
     pub skin_cover: f64,
+    /// With `reseeding`: a sheet particle's closest sheet neighbour closer than
+    /// `reseed_removal · h` is removed, its mass and momentum going to the particle (paper §9:
+    /// a threshold in [0.1, 0.2]; see `codim::reseed`).
+    #[serde(default = "default_reseed_removal")]
+    pub reseed_removal: f64,
     /// Line tension `σ l_p` on a volume skin's open edge within `h` of a solid (a contact
     /// line, the rim of a drop's spreading lamella), along the skin's inward conormal: the
     /// boundary part of `∫ σ ∇²x dA` that a one-sided MLS fit cannot see (paper §6 gives it to
@@ -323,6 +328,7 @@ impl Default for Numerics {
             skin_shift: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,
+            reseed_removal: default_reseed_removal(),
             solver: default_solver(),
             tolerance: default_tolerance(),
             max_cfl: default_max_cfl(),
@@ -553,6 +559,9 @@ pub enum Solid {
     },
 }
 
+fn default_reseed_removal() -> f64 {
+    0.15
+}
 fn default_frame_rate() -> f64 {
     30.0
 }

@@ -488,6 +488,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_shift"), n.skin_shift, 0.0, 0.2, false)?;
     check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
     check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
+    check_range(key("reseed_removal"), n.reseed_removal, 0.1, 0.2, false)?;
     if !(n.max_capillary_ratio > 0.0) {
         return Err(bad(
             key("max_capillary_ratio"),

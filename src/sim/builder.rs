@@ -25,6 +25,7 @@ use crate::step::{
     couple::Couple,
     emit::Emit,
     forces::Forces,
+    reseed::Reseeding,
     to_grid::ToGrid,
     transitions::Transitions,
     viscosity::Viscosity,
@@ -321,6 +322,15 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     h: sc.h,
                     merge: scene.numerics.skin_merge * sc.h,
                     cover: scene.numerics.skin_cover * sc.h,
+                }),
+            );
+        }
+        if scene.has(Effect::Reseeding) {
+            p.push(
+                StageId::Reseeding,
+                Box::new(Reseeding {
+                    h: sc.h,
+                    delta: scene.numerics.reseed_removal * sc.h,
                 }),
             );
         }

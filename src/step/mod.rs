@@ -7,7 +7,7 @@
 //! |---|---|---|---|
 //! | [`StageId::Emit`] | [`emit`] | (sources) | the scene has jets |
 //! | [`StageId::Transitions`] | [`transitions`] | 2 | `transitions` with codim-1/2 forces |
-//! | reseeding slot | — | 3 | a stage inserted after [`StageId::Transitions`] |
+//! | [`StageId::Reseeding`] | [`reseed`] | 3 | `reseeding` with codim-1/2 forces |
 //! | [`StageId::BodyForces`] | [`body_forces`] | 4 | codim-1/2 forces are on |
 //! | [`StageId::ToGrid`] | [`to_grid`] | 4–5 | always (skipped while no particle is on the grid) |
 //! | [`StageId::Viscosity`] | [`viscosity`] | 6 | `viscosity` |
@@ -32,6 +32,7 @@ pub mod couple;
 pub mod emit;
 pub mod energy;
 pub mod forces;
+pub mod reseed;
 pub mod stats;
 pub mod to_grid;
 pub mod transitions;
@@ -274,8 +275,10 @@ pub trait Stage: Send {
 pub enum StageId {
     /// New particles from jets.
     Emit,
-    /// Codimension transitions (after it: the reseeding slot).
+    /// Codimension transitions.
     Transitions,
+    /// Codim-1 reseeding.
+    Reseeding,
     /// Body forces on the particles the grid does not carry.
     BodyForces,
     /// Particles → grid, gravity on the grid, labels, volume target.
@@ -298,6 +301,7 @@ impl StageId {
         match self {
             StageId::Emit => "emit",
             StageId::Transitions => "transitions",
+            StageId::Reseeding => "reseeding",
             StageId::BodyForces => "body-forces",
             StageId::ToGrid => "to-grid",
             StageId::Viscosity => "viscosity",

@@ -40,6 +40,8 @@ pub struct StepStats {
     pub mls_builds: u64,
     /// Codimension transitions this step (zero when transitions are off).
     pub transitions: TransitionReport,
+    /// Codim-1 particles inserted and removed by reseeding this step (zero when off).
+    pub reseeding: crate::reseed::ReseedReport,
     /// Codim-1/2 particles whose MLS Laplacian row had a non-negative centre weight this step
     /// (no diffusion stencil): they got no surface tension (see
     /// [`crate::forces::SurfaceSystem::non_diffusive`]). Zero without surface tension.

@@ -18,6 +18,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("integrate", 2),
     ("forces", 3),
     ("transitions", 3),
+    ("reseed", 3),
     ("scene", 3),
     ("coupling", 4),
     ("step", 5),

@@ -215,7 +215,7 @@ fn bad_scene_files_exit_non_zero_and_write_nothing() {
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("reseeding"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("wind"));
     assert!(!dir.path().join("out-dc").exists());
     // A missing file.
     let o = codim()

@@ -68,10 +68,13 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         if runnable.contains(&file) {
             assert!(missing.is_empty(), "{file} should run: {missing:?}");
         } else {
-            assert!(!missing.is_empty(), "{file} needs reseeding at least");
+            assert!(
+                !missing.is_empty(),
+                "{file} needs the sheet transitions at least"
+            );
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
-                    assert!(needs.contains("reseeding"), "{file}: {needs}")
+                    assert!(needs.contains("1 → 2"), "{file}: {needs}")
                 }
                 Ok(_) => panic!("{file} must not run yet"),
                 Err(e) => panic!("{file}: {e}"),

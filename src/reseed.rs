@@ -1,0 +1,326 @@
+//! Reseeding of codim-1 particles (paper §9, Fig. 14): a sheet that stretches opens gaps and
+//! one that is compressed crowds; insertion fills the gaps, removal thins the crowds, with mass
+//! and momentum conserved ([`crate::particles::edit`]).
+//!
+//! **Insertion.** At each sheet particle `p` the sheet neighbours within `h` are projected onto
+//! a 5 × 5 grid of cells of edge `0.4h` in the tangent plane `(b1, b2)` of `p`'s weighted-PCA
+//! frame (paper App. A), centred at `x_p`. Every empty cell of the inner 3 × 3 whose eight
+//! neighbouring cells all hold a particle gets a new particle, placed at the centroid of those
+//! neighbours' particles in the tangent plane (the centre of the gap they ring, which the
+//! cell's centre is not where the grid is not aligned with the gap) and lifted onto the local
+//! MLS surface: the weighted least-squares quadratic height
+//! `z(ξ, η) = c₀ + c₁ξ + c₂η + c₃ξ² + c₄ξη + c₅η²` of the neighbours over the tangent plane
+//! (weights `(1 − d²/h²)³`; the tangent plane through `x_p` when fewer than six neighbours
+//! or a singular fit), its normal the surface's there. Its mass comes from the particles of
+//! the eight surrounding cells (its donors), each giving `m_k/(n + 1)`, so a hole ringed by `n`
+//! equal particles leaves all `n + 1` equal; its velocity is its donors' (momentum exact), its
+//! thickness, radius and area their mean. Decisions of ours, where the paper is silent:
+//! - a candidate closer than `0.3h` (three quarters of a cell) to a sheet particle is dropped:
+//!   the grid turns with the frame, and a uniform sheet of spacing `s` (a volume's skin has
+//!   `s = h/3`) leaves a cell empty wherever the cell's diagonal lines up across the lattice,
+//!   while no point is farther than `s/√2` = 0.24h from it; without this such a skin would
+//!   grow particles it does not need. A missing particle leaves a gap of `s` ≥ 0.3h;
+//! - two particles that see the same hole from their own grids propose two candidates, so of
+//!   candidates closer than `0.3h` only the first in index order is inserted;
+//! - a candidate that would take a donor below half its mass is dropped.
+//!
+//! **Removal.** For every sheet particle in index order, its closest sheet neighbour closer
+//! than `δ` (the paper's threshold, in `[0.1h, 0.2h]`) is removed and its mass and momentum
+//! go to that particle, which is then kept for the rest of the pass (so of a close pair one
+//! goes, and a heir is never removed after it inherited). Insertion runs first; removal sees
+//! the inserted particles.
+//!
+//! Films and skins are reseeded alike (both codim 1); fixed particles are neither donors,
+//! heirs nor removed. Codim-2 reseeding (the same on a 1-D grid along a filament) is not here
+//! yet.
+
+use crate::mls::frame::pca_frame;
+use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::particles::{Codim, Insertion, ParticleInit, Particles, Removal};
+use nalgebra::{Matrix6, Vector3, Vector6};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Edge of the tangent grid's cells, as a share of `h` (paper §9).
+pub const CELL: f64 = 0.4;
+/// Candidates closer than this share of `h` are one hole.
+pub const SAME_HOLE: f64 = 0.3;
+
+/// What a reseeding pass did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct ReseedReport {
+    /// Particles inserted.
+    pub inserted: usize,
+    /// Particles removed.
+    pub removed: usize,
+}
+
+fn member(p: &Particles, i: usize) -> bool {
+    p.codim[i] == Codim::Sheet && !p.fixed[i]
+}
+
+/// The insertions of one pass at support `h` (m), in a deterministic order.
+pub fn plan_insertions(p: &Particles, h: f64) -> Vec<Insertion> {
+    let sheet: Vec<usize> = (0..p.len()).filter(|&i| member(p, i)).collect();
+    if sheet.len() < 9 || !(h > 0.0) {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = sheet.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    let proposals: Vec<Vec<Insertion>> = (0..sheet.len())
+        .into_par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, k| {
+            search.within(&xs[k], h, nb);
+            holes(p, &sheet, &xs, k, nb, h)
+        })
+        .collect();
+    accept(p, proposals.into_iter().flatten().collect(), h)
+}
+
+/// The candidates around sheet particle `sheet[k]` with sheet neighbours `nb` (indices into
+/// `xs`, itself included).
+fn holes(
+    p: &Particles,
+    sheet: &[usize],
+    xs: &[Vector3<f64>],
+    k: usize,
+    nb: &[usize],
+    h: f64,
+) -> Vec<Insertion> {
+    if nb.len() < 9 {
+        return Vec::new();
+    }
+    let c = xs[k];
+    let frame = pca_frame(&c, xs, nb, h);
+    let (b1, b2, b3): (Vector3<f64>, Vector3<f64>, Vector3<f64>) = (
+        frame.axes.column(0).into(),
+        frame.axes.column(1).into(),
+        frame.axes.column(2).into(),
+    );
+    let cell = CELL * h;
+    // Occupants of the 5 × 5 cells (indices into `xs`), cell (a, b) for a, b in −2..=2.
+    let mut grid: [[Vec<usize>; 5]; 5] = Default::default();
+    for &j in nb {
+        let d = xs[j] - c;
+        let (a, b) = ((d.dot(&b1) / cell).round(), (d.dot(&b2) / cell).round());
+        if a.abs() <= 2.0 && b.abs() <= 2.0 {
+            grid[(a + 2.0) as usize][(b + 2.0) as usize].push(j);
+        }
+    }
+    let fit = height_fit(xs, nb, &c, [&b1, &b2, &b3], h);
+    let mut out = Vec::new();
+    for a in 1..4 {
+        for b in 1..4 {
+            if !grid[a][b].is_empty() {
+                continue;
+            }
+            let ring: Vec<usize> = [
+                (0, 1),
+                (2, 1),
+                (1, 0),
+                (1, 2),
+                (0, 0),
+                (0, 2),
+                (2, 0),
+                (2, 2),
+            ]
+            .iter()
+            .map(|&(da, db)| (a + da - 1, b + db - 1))
+            .flat_map(|(ra, rb)| grid[ra][rb].iter().copied())
+            .collect();
+            let filled = (a - 1..=a + 1)
+                .flat_map(|ra| (b - 1..=b + 1).map(move |rb| (ra, rb)))
+                .filter(|&(ra, rb)| (ra, rb) != (a, b))
+                .all(|(ra, rb)| !grid[ra][rb].is_empty());
+            if !filled {
+                continue;
+            }
+            // At the centroid of the ring's particles in the tangent plane (the centre of the
+            // gap they surround, where the cell's centre need not be).
+            let mean: Vector3<f64> =
+                ring.iter().map(|&j| xs[j] - c).sum::<Vector3<f64>>() / ring.len() as f64;
+            let (xi, eta) = (mean.dot(&b1), mean.dot(&b2));
+            let (z, zx, zy) = eval(&fit, xi, eta);
+            let x = c + b1 * xi + b2 * eta + b3 * z;
+            if nb.iter().any(|&j| (xs[j] - x).norm() < SAME_HOLE * h) {
+                continue;
+            }
+            let mut n = (b3 - b1 * zx - b2 * zy).normalize();
+            if n.dot(&p.normal[sheet[k]]) < 0.0 {
+                n = -n;
+            }
+            out.push(insertion(p, sheet, &ring, x, n));
+        }
+    }
+    out
+}
+
+/// The insertion at `x` with normal `n` taking its mass from the ring's particles.
+fn insertion(
+    p: &Particles,
+    sheet: &[usize],
+    ring: &[usize],
+    x: Vector3<f64>,
+    n: Vector3<f64>,
+) -> Insertion {
+    let donors: Vec<usize> = ring.iter().map(|&j| sheet[j]).collect();
+    let total: f64 = donors.iter().map(|&i| p.m[i]).sum();
+    let count = donors.len() as f64;
+    let mean = |f: &dyn Fn(usize) -> f64| donors.iter().map(|&i| f(i)).sum::<f64>() / count;
+    Insertion {
+        particle: ParticleInit {
+            x,
+            u: Vector3::zeros(),
+            m: total / (count + 1.0),
+            r: mean(&|i| p.r[i]),
+            codim: Codim::Sheet,
+        },
+        normal: n,
+        thickness: mean(&|i| p.thickness[i]),
+        area: mean(&|i| p.area[i]),
+        donors: donors.iter().map(|&i| (i, p.m[i])).collect(),
+    }
+}
+
+/// The first of candidates closer than [`SAME_HOLE`]` h`, and none that would take a donor
+/// below half its mass.
+fn accept(p: &Particles, cands: Vec<Insertion>, h: f64) -> Vec<Insertion> {
+    let r = SAME_HOLE * h;
+    let key = |x: &Vector3<f64>| {
+        [
+            (x.x / r).floor() as i64,
+            (x.y / r).floor() as i64,
+            (x.z / r).floor() as i64,
+        ]
+    };
+    let mut taken: HashMap<[i64; 3], Vec<Vector3<f64>>> = HashMap::new();
+    let mut asked = vec![0.0; p.len()];
+    let mut out = Vec::new();
+    for c in cands {
+        let x = c.particle.x;
+        let k = key(&x);
+        let near = (-1..=1).any(|i| {
+            (-1..=1).any(|j| {
+                (-1..=1).any(|l| {
+                    taken
+                        .get(&[k[0] + i, k[1] + j, k[2] + l])
+                        .is_some_and(|v| v.iter().any(|y| (y - x).norm() < r))
+                })
+            })
+        });
+        let total: f64 = c.donors.iter().map(|d| d.1).sum();
+        let share = |w: f64| w / total * c.particle.m;
+        let light = c
+            .donors
+            .iter()
+            .any(|&(i, w)| asked[i] + share(w) > 0.5 * p.m[i]);
+        if near || light || !(total > 0.0) {
+            continue;
+        }
+        for &(i, w) in &c.donors {
+            asked[i] += share(w);
+        }
+        taken.entry(k).or_default().push(x);
+        out.push(c);
+    }
+    out
+}
+
+/// `(c₀ … c₅)` of the weighted quadratic height over `(b1, b2)` at `c`, or the plane.
+fn height_fit(
+    xs: &[Vector3<f64>],
+    nb: &[usize],
+    c: &Vector3<f64>,
+    [b1, b2, b3]: [&Vector3<f64>; 3],
+    h: f64,
+) -> Vector6<f64> {
+    if nb.len() < 6 {
+        return Vector6::zeros();
+    }
+    let mut a = Matrix6::zeros();
+    let mut rhs = Vector6::zeros();
+    for &j in nb {
+        let d = xs[j] - c;
+        let q = 1.0 - d.norm_squared() / (h * h);
+        if q <= 0.0 {
+            continue;
+        }
+        let w = q * q * q;
+        let (u, v) = (d.dot(b1) / h, d.dot(b2) / h);
+        let phi = Vector6::new(1.0, u, v, u * u, u * v, v * v);
+        a += phi * phi.transpose() * w;
+        rhs += phi * (w * d.dot(b3));
+    }
+    // Fitted in coordinates scaled by h; back to metres in `eval`.
+    match a.cholesky() {
+        Some(ch) if a.diagonal().iter().all(|d| *d > 1e-12 * a[(0, 0)]) => {
+            let s = ch.solve(&rhs);
+            let ok = s.iter().all(|v| v.is_finite());
+            if ok {
+                Vector6::new(
+                    s[0],
+                    s[1] / h,
+                    s[2] / h,
+                    s[3] / (h * h),
+                    s[4] / (h * h),
+                    s[5] / (h * h),
+                )
+            } else {
+                Vector6::zeros()
+            }
+        }
+        _ => Vector6::zeros(),
+    }
+}
+
+/// Height and slopes `(z, ∂z/∂ξ, ∂z/∂η)` of the fit at `(ξ, η)` (m).
+fn eval(c: &Vector6<f64>, xi: f64, eta: f64) -> (f64, f64, f64) {
+    (
+        c[0] + c[1] * xi + c[2] * eta + c[3] * xi * xi + c[4] * xi * eta + c[5] * eta * eta,
+        c[1] + 2.0 * c[3] * xi + c[4] * eta,
+        c[2] + c[4] * xi + 2.0 * c[5] * eta,
+    )
+}
+
+/// The removals of one pass: each sheet particle's closest sheet neighbour closer than
+/// `delta` (m), given to it.
+pub fn plan_removals(p: &Particles, delta: f64) -> Vec<Removal> {
+    let sheet: Vec<usize> = (0..p.len()).filter(|&i| member(p, i)).collect();
+    if sheet.len() < 2 || !(delta > 0.0) {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = sheet.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, delta);
+    let near: Vec<Vec<usize>> = (0..sheet.len())
+        .into_par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, k| {
+            search.within(&xs[k], delta, nb);
+            let mut v: Vec<usize> = nb.iter().copied().filter(|&j| j != k).collect();
+            v.sort_by(|&a, &b| {
+                let (da, db) = ((xs[a] - xs[k]).norm(), (xs[b] - xs[k]).norm());
+                da.total_cmp(&db).then(a.cmp(&b))
+            });
+            v
+        })
+        .collect();
+    let mut gone = vec![false; sheet.len()];
+    let mut heir = vec![false; sheet.len()];
+    let mut out = Vec::new();
+    for k in 0..sheet.len() {
+        if gone[k] {
+            continue;
+        }
+        if let Some(&j) = near[k].iter().find(|&&j| !gone[j]) {
+            if heir[j] {
+                continue;
+            }
+            gone[j] = true;
+            heir[k] = true;
+            out.push(Removal {
+                index: sheet[j],
+                heirs: vec![(sheet[k], 1.0)],
+            });
+        }
+    }
+    out
+}

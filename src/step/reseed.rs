@@ -1,0 +1,35 @@
+//! Reseeding (paper Alg. 1 step 3, §9): codim-1 particles inserted into a sheet's gaps and
+//! removed from its crowds ([`crate::reseed`]), mass, momentum and the transfer's state kept
+//! ([`StepContext::edit_particles`]).
+
+use super::{Stage, StageId, StepContext, StepError};
+use crate::reseed::{plan_insertions, plan_removals, ReseedReport};
+
+/// The reseeding stage at support `h` (m), removing below `delta` (m).
+#[derive(Debug, Clone, Copy)]
+pub struct Reseeding {
+    /// MLS support radius `h` (m).
+    pub h: f64,
+    /// Removal distance `δ` (m; the paper's `0.1h–0.2h`).
+    pub delta: f64,
+}
+
+impl Stage for Reseeding {
+    fn name(&self) -> &'static str {
+        StageId::Reseeding.name()
+    }
+    fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        let clock = std::time::Instant::now();
+        let fail = |e: crate::particles::EditError| StepError::Stage {
+            stage: StageId::Reseeding.name(),
+            message: e.to_string(),
+        };
+        let ins = plan_insertions(&ctx.state.particles, self.h);
+        let inserted = ctx.edit_particles(&ins, &[]).map_err(fail)?.inserted;
+        let rem = plan_removals(&ctx.state.particles, self.delta);
+        let removed = ctx.edit_particles(&[], &rem).map_err(fail)?.removed;
+        ctx.stats.reseeding = ReseedReport { inserted, removed };
+        ctx.stats.wall.surface += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}

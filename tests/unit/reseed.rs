@@ -1,0 +1,224 @@
+//! Codim-1 reseeding (`codim::reseed`, paper §9): a hole in a sheet gets one particle, on the
+//! sheet's surface, with mass and momentum exact; a uniform sheet gets none; a crowded pair
+//! loses one member to the other.
+
+use codim::particles::{Codim, ParticleInit, Particles};
+use codim::reseed::{plan_insertions, plan_removals};
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+const H: f64 = 0.01;
+
+fn totals(p: &Particles) -> (f64, Vector3<f64>) {
+    let m: f64 = p.m.iter().sum();
+    (m, p.m.iter().zip(&p.u).map(|(m, u)| u * *m).sum())
+}
+
+/// A square `n × n` sheet of spacing `s` on the height field `z(x, y)`, centred at the origin,
+/// without the particles `holes` (lattice indices), velocities varying across it.
+fn sheet(n: i32, s: f64, z: impl Fn(f64, f64) -> f64, holes: &[(i32, i32)]) -> Particles {
+    let mut p = Particles::new();
+    for i in 0..n {
+        for j in 0..n {
+            if holes.contains(&(i, j)) {
+                continue;
+            }
+            let (x, y) = ((i - n / 2) as f64 * s, (j - n / 2) as f64 * s);
+            let k = p.push(ParticleInit {
+                x: Vector3::new(x, y, z(x, y)),
+                u: Vector3::new(1.0 + x / s, 0.5 * y / s, -0.2),
+                m: 1e-6 * (1.0 + 0.01 * (i + j) as f64),
+                r: 0.0,
+                codim: Codim::Sheet,
+            });
+            p.normal[k] = Vector3::z();
+        }
+    }
+    p
+}
+
+#[test]
+fn a_uniform_skin_is_left_alone() {
+    for s in [H / 3.0, 0.4 * H] {
+        let p = sheet(15, s, |_, _| 0.0, &[]);
+        assert!(plan_insertions(&p, H).is_empty(), "spacing {s}: inserted");
+        assert!(
+            plan_removals(&p, 0.15 * H).is_empty(),
+            "spacing {s}: removed"
+        );
+    }
+}
+
+#[test]
+fn a_hole_in_a_flat_sheet_gets_one_particle_with_mass_and_momentum_kept() {
+    let s = H / 3.0;
+    let mut p = sheet(15, s, |_, _| 0.0, &[(7, 7)]);
+    let (m0, q0) = totals(&p);
+    let ins = plan_insertions(&p, H);
+    assert_eq!(ins.len(), 1, "{} insertions", ins.len());
+    let x = ins[0].particle.x;
+    assert!(x.z.abs() < 1e-12, "off the plane: {x}");
+    assert!(
+        x.xy().norm() < 0.25 * s,
+        "far from the hole at the origin: {x}"
+    );
+    assert!((ins[0].normal.z.abs() - 1.0).abs() < 1e-9 && ins[0].normal.z > 0.0);
+    let r = p.edit(&ins, &[]).expect("edit");
+    let (m1, q1) = totals(&p);
+    assert_eq!(r.inserted, 1);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-14 * q0.norm());
+    // The new particle takes a share like its ring's: between the lightest and heaviest.
+    let k = p.len() - 1;
+    assert!(p.m[k] > 0.8e-6 && p.m[k] < 1.2e-6, "mass {}", p.m[k]);
+    // Filled: a second pass inserts nothing.
+    assert!(plan_insertions(&p, H).is_empty());
+}
+
+/// On a paraboloid of radius of curvature 3h the new particle lies on the surface (the
+/// tangent plane through a neighbour would miss it by about 0.03h).
+#[test]
+fn an_inserted_particle_is_lifted_onto_a_curved_sheet() {
+    let s = H / 3.0;
+    let z = |x: f64, y: f64| (x * x + y * y) / (2.0 * 3.0 * H);
+    let p = sheet(15, s, z, &[(8, 7)]);
+    let ins = plan_insertions(&p, H);
+    assert_eq!(ins.len(), 1);
+    let x = ins[0].particle.x;
+    let off = (x.z - z(x.x, x.y)).abs();
+    println!("inserted {off:e} m off the surface");
+    assert!(off < 3e-3 * H, "{off} m off the paraboloid");
+    assert!((x.xy() - Vector3::new(s, 0.0, 0.0).xy()).norm() < 0.3 * s);
+}
+
+#[test]
+fn of_a_crowded_pair_one_goes_to_the_other() {
+    let s = H / 3.0;
+    let mut p = sheet(9, s, |_, _| 0.0, &[]);
+    let k = p.push(ParticleInit {
+        x: Vector3::new(0.05 * H, 0.0, 0.0),
+        u: Vector3::new(3.0, 0.0, 0.0),
+        m: 2e-6,
+        r: 0.0,
+        codim: Codim::Sheet,
+    });
+    let (m0, q0) = totals(&p);
+    let rem = plan_removals(&p, 0.15 * H);
+    assert_eq!(rem.len(), 1);
+    let centre = (0..k)
+        .find(|&i| p.x[i].norm() < 1e-12)
+        .expect("centre particle");
+    // The lower index (the lattice's centre) keeps, and inherits the newcomer.
+    assert_eq!(
+        (rem[0].index, rem[0].heirs.clone()),
+        (k, vec![(centre, 1.0)])
+    );
+    p.edit(&[], &rem).expect("edit");
+    let (m1, q1) = totals(&p);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-14 * q0.norm());
+    assert!(plan_removals(&p, 0.15 * H).is_empty());
+}
+
+#[test]
+fn fixed_and_volume_particles_are_not_reseeded() {
+    let mut p = sheet(15, H / 3.0, |_, _| 0.0, &[(7, 7)]);
+    p.codim.iter_mut().for_each(|c| *c = Codim::Volume);
+    assert!(plan_insertions(&p, H).is_empty());
+    let mut p = sheet(9, H / 3.0, |_, _| 0.0, &[]);
+    let k = p.push(ParticleInit::at(
+        Vector3::new(0.05 * H, 0.0, 0.0),
+        Codim::Sheet,
+    ));
+    p.fixed[k] = true;
+    assert!(plan_removals(&p, 0.15 * H).is_empty());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// A jittered sheet with random holes and crowds: both passes keep mass and momentum, and
+    /// no inserted particle comes closer than 0.3h to another particle.
+    #[test]
+    fn reseeding_keeps_mass_and_momentum(seed in any::<u64>(), holes in 0usize..6) {
+        let mut rng = seed;
+        let mut next = || { rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); (rng >> 11) as f64 / (1u64 << 53) as f64 };
+        let gone: Vec<(i32, i32)> = (0..holes).map(|_| (2 + (next() * 11.0) as i32, 2 + (next() * 11.0) as i32)).collect();
+        let mut p = sheet(15, H / 3.0, |x, y| 0.2 * (x * x - y * y) / H, &gone);
+        for i in 0..p.len() {
+            let j = Vector3::new(next() - 0.5, next() - 0.5, next() - 0.5) * (0.1 * H / 3.0);
+            p.x[i] += j;
+        }
+        let (m0, q0) = totals(&p);
+        let n0 = p.len();
+        let ins = plan_insertions(&p, H);
+        let r1 = p.edit(&ins, &[]).expect("insertions");
+        for a in n0..p.len() {
+            for b in 0..p.len() {
+                prop_assert!(a == b || (p.x[a] - p.x[b]).norm() >= 0.3 * H - 1e-12 || b >= n0 && b > a);
+            }
+        }
+        let rem = plan_removals(&p, 0.15 * H);
+        let r2 = p.edit(&[], &rem).expect("removals");
+        let (m1, q1) = totals(&p);
+        prop_assert_eq!(p.len(), n0 + r1.inserted - r2.removed);
+        prop_assert!((m1 - m0).abs() <= 1e-13 * m0);
+        prop_assert!((q1 - q0).norm() <= 1e-12 * q0.norm());
+    }
+}
+
+/// A closed film collapsing under its tension compresses its particles; with `reseeding` the
+/// crowd is thinned (removals counted in the step's statistics) and the film's mass is kept
+/// exactly; without it none is removed.
+#[test]
+fn a_collapsing_film_is_thinned_and_keeps_its_mass() {
+    let scene = |effects: &str| {
+        format!(
+            r#"name = "film"
+effects = [{effects}]
+[domain]
+min = [-0.024, -0.024, -0.024]
+max = [0.024, 0.024, 0.024]
+cell_size = 0.002
+[time]
+dt = 0.002
+duration = 0.1
+[fluid]
+surface_tension = 0.01
+[numerics]
+sampling = 3
+[[emitter]]
+kind = "sphere-membrane"
+center = [0.0, 0.0, 0.0]
+radius = 0.012
+thickness = 1e-4
+"#
+        )
+    };
+    let mut counts = Vec::new();
+    for effects in [r#""surface-tension""#, r#""surface-tension", "reseeding""#] {
+        let sc = codim::scene::parse(&scene(effects), "film").expect("scene");
+        let mut sim = codim::sim::Simulation::new(sc).expect("runnable");
+        let (m0, n0) = (
+            sim.state.particles.m.iter().sum::<f64>(),
+            sim.state.particles.len(),
+        );
+        let (mut removed, mut inserted, mut steps) = (0, 0, 0);
+        while sim.state.particles.x.iter().map(|x| x.norm()).sum::<f64>()
+            / (sim.state.particles.len() as f64)
+            > 0.004
+            && steps < 40
+        {
+            let st = sim.step().expect("step");
+            removed += st.reseeding.removed;
+            inserted += st.reseeding.inserted;
+            steps += 1;
+        }
+        let p = &sim.state.particles;
+        let m1: f64 = p.m.iter().sum();
+        println!("{effects}: {steps} steps, {n0} → {} particles, {inserted} inserted, {removed} removed, mass {m0:e} → {m1:e}", p.len());
+        assert!((m1 - m0).abs() <= 1e-12 * m0, "mass {m0} → {m1}");
+        assert!(p.x.iter().all(|x| x.iter().all(|v| v.is_finite())));
+        assert_eq!(p.len(), n0 + inserted - removed);
+        counts.push(removed);
+    }
+    assert_eq!(counts[0], 0);
+    assert!(counts[1] > 0, "nothing removed from the compressed film");
+}
