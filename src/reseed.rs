@@ -1,14 +1,14 @@
-//! Reseeding of codim-1 particles (paper §9, Fig. 14): a sheet that stretches opens gaps and
+//! Reseeding of codim-1 and codim-2 particles (paper §9, Fig. 14): a sheet that stretches opens gaps and
 //! one that is compressed crowds; insertion fills the gaps, removal thins the crowds, with mass
 //! and momentum conserved ([`crate::particles::edit`]).
 //!
 //! **Insertion.** At each sheet particle `p` the sheet neighbours within `h` are projected onto
 //! a 5 × 5 grid of cells of edge `0.4h` in the tangent plane `(b1, b2)` of `p`'s weighted-PCA
 //! frame (paper App. A), centred at `x_p`. Every empty cell of the inner 3 × 3 whose eight
-//! neighbouring cells all hold a particle gets a new particle, placed at the centroid of those
-//! neighbours' particles in the tangent plane (the centre of the gap they ring, which the
-//! cell's centre is not where the grid is not aligned with the gap) and lifted onto the local
-//! MLS surface: the weighted least-squares quadratic height
+//! neighbouring cells all hold a particle gets a new particle, placed at the centroid (in the
+//! tangent plane) of the particle of each of those cells nearest to the empty cell, i.e. at the
+//! centre of the gap they ring, which the cell's centre is not where the grid is not aligned
+//! with the gap, and lifted onto the local MLS surface: the weighted least-squares quadratic height
 //! `z(ξ, η) = c₀ + c₁ξ + c₂η + c₃ξ² + c₄ξη + c₅η²` of the neighbours over the tangent plane
 //! (weights `(1 − d²/h²)³`; the tangent plane through `x_p` when fewer than six neighbours
 //! or a singular fit), its normal the surface's there. Its mass comes from the particles of
@@ -30,9 +30,15 @@
 //! goes, and a heir is never removed after it inherited). Insertion runs first; removal sees
 //! the inserted particles.
 //!
-//! Films and skins are reseeded alike (both codim 1); fixed particles are neither donors,
-//! heirs nor removed. Codim-2 reseeding (the same on a 1-D grid along a filament) is not here
-//! yet.
+//! **Codim 2** (the paper's "similar process" on a one-dimensional grid): five cells of `0.4h`
+//! along a filament particle's `b1`; an empty cell next to it whose far neighbour cell is filled
+//! gets a particle midway between the two particles bounding the gap (the nearest of each
+//! neighbour cell), lifted onto the weighted
+//! quadratic curve of the neighbours (its tangent the curve's), mass and velocity as above;
+//! removal as for sheets. Each codim sees only its own particles.
+//!
+//! Films and skins are reseeded alike (both codim 1); fixed particles (a ring's) are neither
+//! donors, heirs nor removed.
 
 use crate::mls::frame::pca_frame;
 use crate::neighbors::{CellGrid, NeighborSearch};
@@ -55,26 +61,136 @@ pub struct ReseedReport {
     pub removed: usize,
 }
 
-fn member(p: &Particles, i: usize) -> bool {
-    p.codim[i] == Codim::Sheet && !p.fixed[i]
+fn member(p: &Particles, i: usize, codim: Codim) -> bool {
+    p.codim[i] == codim && !p.fixed[i]
 }
 
-/// The insertions of one pass at support `h` (m), in a deterministic order.
+/// The insertions of one pass at support `h` (m), in a deterministic order: the sheets'
+/// (codim 1), then the filaments' (codim 2), each seeing only particles of its own codim.
 pub fn plan_insertions(p: &Particles, h: f64) -> Vec<Insertion> {
-    let sheet: Vec<usize> = (0..p.len()).filter(|&i| member(p, i)).collect();
-    if sheet.len() < 9 || !(h > 0.0) {
+    let mut out = plan_codim(p, h, Codim::Sheet);
+    out.extend(plan_codim(p, h, Codim::Filament));
+    out
+}
+
+fn plan_codim(p: &Particles, h: f64, codim: Codim) -> Vec<Insertion> {
+    let own: Vec<usize> = (0..p.len()).filter(|&i| member(p, i, codim)).collect();
+    let least = if codim == Codim::Sheet { 9 } else { 3 };
+    if own.len() < least || !(h > 0.0) {
         return Vec::new();
     }
-    let xs: Vec<Vector3<f64>> = sheet.iter().map(|&i| p.x[i]).collect();
+    let xs: Vec<Vector3<f64>> = own.iter().map(|&i| p.x[i]).collect();
     let search = CellGrid::new(&xs, h);
-    let proposals: Vec<Vec<Insertion>> = (0..sheet.len())
+    let proposals: Vec<Vec<Insertion>> = (0..own.len())
         .into_par_iter()
         .map_init(Vec::new, |nb: &mut Vec<usize>, k| {
             search.within(&xs[k], h, nb);
-            holes(p, &sheet, &xs, k, nb, h)
+            if codim == Codim::Sheet {
+                holes(p, &own, &xs, k, nb, h)
+            } else {
+                gaps(p, &own, &xs, k, nb, h)
+            }
         })
         .collect();
     accept(p, proposals.into_iter().flatten().collect(), h)
+}
+
+/// The candidates along filament particle `own[k]` with filament neighbours `nb` (indices
+/// into `xs`): the 1-D grid of five cells of `0.4h` along its frame's `b1`; an empty cell next
+/// to `x_p` whose other neighbour cell is filled gets a particle midway between the particles
+/// bounding the gap, lifted onto the weighted quadratic curve of the neighbours.
+fn gaps(
+    p: &Particles,
+    own: &[usize],
+    xs: &[Vector3<f64>],
+    k: usize,
+    nb: &[usize],
+    h: f64,
+) -> Vec<Insertion> {
+    if nb.len() < 3 {
+        return Vec::new();
+    }
+    let c = xs[k];
+    let frame = pca_frame(&c, xs, nb, h);
+    let axes: [Vector3<f64>; 3] = [
+        frame.axes.column(0).into(),
+        frame.axes.column(1).into(),
+        frame.axes.column(2).into(),
+    ];
+    let cell = CELL * h;
+    let mut grid: [Vec<usize>; 5] = Default::default();
+    for &j in nb {
+        let a = ((xs[j] - c).dot(&axes[0]) / cell).round();
+        if a.abs() <= 2.0 {
+            grid[(a + 2.0) as usize].push(j);
+        }
+    }
+    let fit = curve_fit(xs, nb, &c, &axes, h);
+    let mut out = Vec::new();
+    for a in [1usize, 3] {
+        if !grid[a].is_empty() || grid[a - 1].is_empty() || grid[a + 1].is_empty() {
+            continue;
+        }
+        // The particles bounding the gap: the nearest of each neighbour cell to it.
+        let centre = axes[0] * ((a as f64 - 2.0) * cell);
+        let ring: Vec<usize> = [&grid[a - 1], &grid[a + 1]]
+            .iter()
+            .filter_map(|g| nearest(g, xs, &c, &centre))
+            .collect();
+        let mean: Vector3<f64> =
+            ring.iter().map(|&j| xs[j] - c).sum::<Vector3<f64>>() / ring.len() as f64;
+        let xi = mean.dot(&axes[0]);
+        let at = |f: &[f64; 3]| (f[0] + f[1] * xi + f[2] * xi * xi, f[1] + 2.0 * f[2] * xi);
+        let ((y, dy), (z, dz)) = (at(&fit[0]), at(&fit[1]));
+        let x = c + axes[0] * xi + axes[1] * y + axes[2] * z;
+        if nb.iter().any(|&j| (xs[j] - x).norm() < SAME_HOLE * h) {
+            continue;
+        }
+        let mut t = (axes[0] + axes[1] * dy + axes[2] * dz).normalize();
+        if t.dot(&p.normal[own[k]]) < 0.0 {
+            t = -t;
+        }
+        out.push(insertion(p, own, &ring, x, t, Codim::Filament));
+    }
+    out
+}
+
+/// The two transverse coordinates (along `b2`, `b3`) of a filament's neighbours as weighted
+/// least-squares quadratics in `ξ` along `b1`: `[c₀, c₁, c₂]` each (m, 1, 1/m); a straight
+/// line through `c` when fewer than three neighbours or a singular fit.
+fn curve_fit(
+    xs: &[Vector3<f64>],
+    nb: &[usize],
+    c: &Vector3<f64>,
+    axes: &[Vector3<f64>; 3],
+    h: f64,
+) -> [[f64; 3]; 2] {
+    let mut a = nalgebra::Matrix3::zeros();
+    let (mut ry, mut rz) = (Vector3::zeros(), Vector3::zeros());
+    for &j in nb {
+        let d = xs[j] - c;
+        let q = 1.0 - d.norm_squared() / (h * h);
+        if q <= 0.0 {
+            continue;
+        }
+        let w = q * q * q;
+        let u = d.dot(&axes[0]) / h;
+        let phi = Vector3::new(1.0, u, u * u);
+        a += phi * phi.transpose() * w;
+        ry += phi * (w * d.dot(&axes[1]));
+        rz += phi * (w * d.dot(&axes[2]));
+    }
+    let solved = a
+        .cholesky()
+        .filter(|_| nb.len() >= 3 && a.diagonal().iter().all(|d| *d > 1e-12 * a[(0, 0)]))
+        .map(|ch| (ch.solve(&ry), ch.solve(&rz)));
+    match solved {
+        Some((y, z)) if y.iter().chain(z.iter()).all(|v| v.is_finite()) => [
+            [y[0], y[1] / h, y[2] / (h * h)],
+            [z[0], z[1] / h, z[2] / (h * h)],
+        ],
+        _ => [[0.0; 3]; 2],
+    }
 }
 
 /// The candidates around sheet particle `sheet[k]` with sheet neighbours `nb` (indices into
@@ -114,6 +230,8 @@ fn holes(
             if !grid[a][b].is_empty() {
                 continue;
             }
+            // Of each ring cell, the particle nearest the empty cell's centre.
+            let centre = b1 * ((a as f64 - 2.0) * cell) + b2 * ((b as f64 - 2.0) * cell);
             let ring: Vec<usize> = [
                 (0, 1),
                 (2, 1),
@@ -125,8 +243,7 @@ fn holes(
                 (2, 2),
             ]
             .iter()
-            .map(|&(da, db)| (a + da - 1, b + db - 1))
-            .flat_map(|(ra, rb)| grid[ra][rb].iter().copied())
+            .filter_map(|&(da, db)| nearest(&grid[a + da - 1][b + db - 1], xs, &c, &centre))
             .collect();
             let filled = (a - 1..=a + 1)
                 .flat_map(|ra| (b - 1..=b + 1).map(move |rb| (ra, rb)))
@@ -135,7 +252,7 @@ fn holes(
             if !filled {
                 continue;
             }
-            // At the centroid of the ring's particles in the tangent plane (the centre of the
+            // At the centroid of those in the tangent plane (the centre of the
             // gap they surround, where the cell's centre need not be).
             let mean: Vector3<f64> =
                 ring.iter().map(|&j| xs[j] - c).sum::<Vector3<f64>>() / ring.len() as f64;
@@ -149,19 +266,35 @@ fn holes(
             if n.dot(&p.normal[sheet[k]]) < 0.0 {
                 n = -n;
             }
-            out.push(insertion(p, sheet, &ring, x, n));
+            out.push(insertion(p, sheet, &ring, x, n, Codim::Sheet));
         }
     }
     out
 }
 
-/// The insertion at `x` with normal `n` taking its mass from the ring's particles.
+/// Of the particles `cell` (indices into `xs`), the one nearest to `c + centre` (ties to
+/// the lower index).
+fn nearest(
+    cell: &[usize],
+    xs: &[Vector3<f64>],
+    c: &Vector3<f64>,
+    centre: &Vector3<f64>,
+) -> Option<usize> {
+    cell.iter().copied().min_by(|&i, &j| {
+        let (di, dj) = ((xs[i] - c - centre).norm(), (xs[j] - c - centre).norm());
+        di.total_cmp(&dj).then(i.cmp(&j))
+    })
+}
+
+/// The insertion of codim `codim` at `x` with normal (or tangent) `n` taking its mass from
+/// the ring's particles.
 fn insertion(
     p: &Particles,
     sheet: &[usize],
     ring: &[usize],
     x: Vector3<f64>,
     n: Vector3<f64>,
+    codim: Codim,
 ) -> Insertion {
     let donors: Vec<usize> = ring.iter().map(|&j| sheet[j]).collect();
     let total: f64 = donors.iter().map(|&i| p.m[i]).sum();
@@ -173,7 +306,7 @@ fn insertion(
             u: Vector3::zeros(),
             m: total / (count + 1.0),
             r: mean(&|i| p.r[i]),
-            codim: Codim::Sheet,
+            codim,
         },
         normal: n,
         thickness: mean(&|i| p.thickness[i]),
@@ -282,10 +415,16 @@ fn eval(c: &Vector6<f64>, xi: f64, eta: f64) -> (f64, f64, f64) {
     )
 }
 
-/// The removals of one pass: each sheet particle's closest sheet neighbour closer than
-/// `delta` (m), given to it.
+/// The removals of one pass: each sheet (and filament) particle's closest neighbour of its
+/// own codim closer than `delta` (m), given to it.
 pub fn plan_removals(p: &Particles, delta: f64) -> Vec<Removal> {
-    let sheet: Vec<usize> = (0..p.len()).filter(|&i| member(p, i)).collect();
+    let mut out = removals_codim(p, delta, Codim::Sheet);
+    out.extend(removals_codim(p, delta, Codim::Filament));
+    out
+}
+
+fn removals_codim(p: &Particles, delta: f64, codim: Codim) -> Vec<Removal> {
+    let sheet: Vec<usize> = (0..p.len()).filter(|&i| member(p, i, codim)).collect();
     if sheet.len() < 2 || !(delta > 0.0) {
         return Vec::new();
     }

@@ -116,8 +116,10 @@ impl SimulationBuilder {
         self
     }
 
-    /// Run `stage` right after the built-in stage `after` each step (a reseeding stage goes
-    /// after [`StageId::Transitions`]).
+    /// Run `stage` right after the built-in stage `after` each step (a stage of the user's
+    /// that adds or removes particles goes before [`StageId::ToGrid`], e.g. after
+    /// [`StageId::Transitions`], and edits them through
+    /// [`crate::step::StepContext::edit_particles`]).
     pub fn stage_after(mut self, after: StageId, stage: impl Stage + 'static) -> Self {
         self.stages.push((after, Box::new(stage)));
         self

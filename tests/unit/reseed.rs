@@ -222,3 +222,68 @@ thickness = 1e-4
     assert_eq!(counts[0], 0);
     assert!(counts[1] > 0, "nothing removed from the compressed film");
 }
+
+/// A filament along a curve `x(t)`, spacing `s` in `t`, without the particles `holes`.
+fn filament(n: i32, s: f64, curve: impl Fn(f64) -> Vector3<f64>, holes: &[i32]) -> Particles {
+    let mut p = Particles::new();
+    for i in (0..n).filter(|i| !holes.contains(i)) {
+        let t = (i - n / 2) as f64 * s;
+        let k = p.push(ParticleInit {
+            x: curve(t),
+            u: Vector3::new(0.3, 1.0 + t / s, 0.0),
+            m: 1e-7 * (1.0 + 0.02 * i as f64),
+            r: 1e-4,
+            codim: Codim::Filament,
+        });
+        p.normal[k] = (curve(t + 1e-6) - curve(t - 1e-6)).normalize();
+    }
+    p
+}
+
+#[test]
+fn a_gap_in_a_filament_gets_one_particle_on_its_curve() {
+    let s = H / 3.0;
+    let straight = |t: f64| Vector3::new(t, 0.0, 0.0);
+    assert!(plan_insertions(&filament(21, s, straight, &[]), H).is_empty());
+    assert!(plan_removals(&filament(21, s, straight, &[]), 0.15 * H).is_empty());
+    let mut p = filament(21, s, straight, &[10]);
+    let (m0, q0) = totals(&p);
+    let ins = plan_insertions(&p, H);
+    assert_eq!(ins.len(), 1, "{} insertions", ins.len());
+    assert!(
+        ins[0].particle.x.norm() < 1e-12,
+        "not at the gap: {}",
+        ins[0].particle.x
+    );
+    assert_eq!(ins[0].particle.codim, Codim::Filament);
+    assert!(
+        (ins[0].normal - Vector3::x()).norm() < 1e-9,
+        "tangent {}",
+        ins[0].normal
+    );
+    p.edit(&ins, &[]).expect("edit");
+    let (m1, q1) = totals(&p);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-14 * q0.norm());
+    assert!(plan_insertions(&p, H).is_empty());
+    // On a circle of radius 3h the new particle lies on the circle.
+    let rr = 3.0 * H;
+    let circle = |t: f64| Vector3::new(rr * (t / rr).sin(), rr * (1.0 - (t / rr).cos()), 0.0);
+    let p = filament(21, s, circle, &[11]);
+    let ins = plan_insertions(&p, H);
+    assert_eq!(ins.len(), 1);
+    let x = ins[0].particle.x;
+    let off = ((x - Vector3::new(0.0, rr, 0.0)).norm() - rr).abs();
+    println!("on the circle: {off:e} m off");
+    assert!(off < 3e-3 * H, "{off} m off the circle");
+}
+
+/// Sheets and filaments are reseeded apart: a filament's particles do not fill a sheet's hole.
+#[test]
+fn a_filament_does_not_fill_a_sheets_hole() {
+    let mut p = sheet(15, H / 3.0, |_, _| 0.0, &[(7, 7)]);
+    let k = p.push(ParticleInit::at(Vector3::zeros(), Codim::Filament));
+    p.normal[k] = Vector3::x();
+    let ins = plan_insertions(&p, H);
+    assert_eq!(ins.len(), 1);
+    assert_eq!(ins[0].particle.codim, Codim::Sheet);
+}
