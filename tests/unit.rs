@@ -17,6 +17,7 @@ mod unit {
     mod operators;
     mod pipeline;
     mod ply;
+    mod readers;
     mod reseed;
     mod run;
     mod scene;

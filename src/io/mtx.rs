@@ -38,6 +38,7 @@ enum Symmetry {
 }
 
 /// What a MatrixMarket file held.
+#[derive(Debug, Clone)]
 pub enum MtxData {
     /// A sparse matrix (CSR).
     Sparse(CsMat<f64>),
@@ -190,6 +191,12 @@ pub fn read_from<R: BufRead>(r: R, name: &str) -> Result<MtxData, MtxError> {
     }
 }
 
+/// The most rows or columns a file may declare (the solvers index columns with `u32`, and a
+/// compressed matrix holds `rows + 1` offsets whatever the file's length).
+pub const MAX_DIM: usize = 1 << 28;
+/// The most entries reserved before they are read.
+const RESERVE: usize = 1 << 20;
+
 /// `nnz` entries `i j [v]` of a `rows × cols` coordinate matrix (mirrored when symmetric).
 fn read_coordinate(
     body: &mut Lines<'_>,
@@ -199,14 +206,21 @@ fn read_coordinate(
     cols: usize,
     nnz: usize,
 ) -> Result<MtxData, MtxError> {
-    let mut tri = TriMat::with_capacity(
-        (rows, cols),
-        if b.sym == Symmetry::General {
-            nnz
-        } else {
-            2 * nnz
-        },
-    );
+    if rows > MAX_DIM || cols > MAX_DIM {
+        return Err(body.err(
+            size_line,
+            format!("{rows} × {cols} is beyond this reader's {MAX_DIM} rows or columns"),
+        ));
+    }
+    // Reserve for what the size line claims only up to a bound: the file may be truncated or
+    // hostile (a claim of 10¹² entries is an error when the entries run out, not an
+    // allocation of 24 TB).
+    let claimed = if b.sym == Symmetry::General {
+        nnz
+    } else {
+        nnz.saturating_mul(2)
+    };
+    let mut tri = TriMat::with_capacity((rows, cols), claimed.min(RESERVE));
     for k in 0..nnz {
         let (ln, l) = body
             .next()?
@@ -254,14 +268,20 @@ fn read_array(
     rows: usize,
     cols: usize,
 ) -> Result<MtxData, MtxError> {
-    let mut values = Vec::with_capacity(rows * cols);
-    for k in 0..rows * cols {
-        let (ln, l) = body.next()?.ok_or_else(|| {
+    let total = rows
+        .checked_mul(cols)
+        .filter(|_| rows <= MAX_DIM && cols <= MAX_DIM)
+        .ok_or_else(|| {
             body.err(
                 size_line,
-                format!("truncated: {k} of {} values", rows * cols),
+                format!("{rows} × {cols} is beyond this reader's {MAX_DIM} rows or columns"),
             )
         })?;
+    let mut values = Vec::with_capacity(total.min(RESERVE));
+    for k in 0..total {
+        let (ln, l) = body
+            .next()?
+            .ok_or_else(|| body.err(size_line, format!("truncated: {k} of {total} values")))?;
         let v: f64 = l
             .split_whitespace()
             .next()
