@@ -8,8 +8,12 @@
 //! - **1 → 0**, cones of half-angle π/4: both cones hold codim-0 particles: the skin particle
 //!   is buried, e.g. where two droplets have merged, and becomes volume.
 //!
+//! - **2 → 3** ([`filament_transitions`]): a filament particle with no other filament particle
+//!   within `h` is a droplet (paper §8); fixed particles (a ring's) stay. Nothing turns a
+//!   droplet back (the paper has no 3 → 2 rule), so it cannot flicker.
+//!
 //! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) and the sheet-edge
-//! and filament rules 1 → 2 and 2 → 3 are not here yet.
+//! rule 1 → 2 are not here yet.
 //!
 //! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
 //! cover distance `c > 0` a volume particle that has a skin particle closer than `c` stays
@@ -65,6 +69,8 @@ pub struct TransitionReport {
     /// Of [`TransitionReport::to_volume`], the skin particles merged into the volume because a
     /// skin neighbour was closer than the merge distance.
     pub merged: usize,
+    /// Filament particles with no filament neighbour within `h` that became droplets (2 → 3).
+    pub to_droplet: usize,
 }
 
 impl std::ops::AddAssign for TransitionReport {
@@ -72,6 +78,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.to_sheet += o.to_sheet;
         self.to_volume += o.to_volume;
         self.merged += o.merged;
+        self.to_droplet += o.to_droplet;
     }
 }
 
@@ -267,4 +274,30 @@ pub fn volume_transitions(
         }
     }
     r
+}
+
+/// The 2 → 3 rule at support `h` (m): every free filament particle with no other filament
+/// particle (fixed ones included) closer than `h` becomes a droplet, losing its tangent and
+/// area (its mass, radius and velocity stay). Returns how many changed.
+pub fn filament_transitions(p: &mut Particles, h: f64) -> usize {
+    let fil: Vec<usize> = p.indices_of(Codim::Filament);
+    if fil.is_empty() || !(h > 0.0) {
+        return 0;
+    }
+    let xs: Vec<Vector3<f64>> = fil.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    let lonely: Vec<usize> = (0..fil.len())
+        .into_par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, k| {
+            search.within(&xs[k], h, nb);
+            (!p.fixed[fil[k]] && nb.iter().all(|&j| j == k)).then_some(fil[k])
+        })
+        .flatten()
+        .collect();
+    for &i in &lonely {
+        p.codim[i] = Codim::Droplet;
+        p.normal[i] = Vector3::zeros();
+        p.area[i] = 0.0;
+    }
+    lonely.len()
 }

@@ -763,8 +763,8 @@ impl Scene {
             .filter_map(|e| e.missing())
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
-        // Of paper §8 only the volume↔skin rules (0 → 1, 1 → 0) exist: films, rings, jets
-        // and rim or bud tension need the sheet-edge and filament ones.
+        // Of paper §8 the volume↔skin rules (0 → 1, 1 → 0) and the filament's 2 → 3 exist:
+        // films, rings, jets and rim or bud tension need the sheet edge's 1 → 2 too.
         let sheets = self.emitters.iter().any(|e| {
             matches!(
                 e,
@@ -777,7 +777,7 @@ impl Scene {
         }) || self.has(Effect::RimTension)
             || self.has(Effect::BudTension);
         if self.has(Effect::Transitions) && sheets {
-            v.push("sheet-edge and filament transitions 1 → 2, 2 → 3 (paper §8)");
+            v.push("the sheet-edge transition 1 → 2 (paper §8)");
         }
         v.sort_unstable();
         v.dedup();

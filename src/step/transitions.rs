@@ -33,6 +33,9 @@ impl Stage for Transitions {
             let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
             remap_transfer_state(ctx.backend, &was, &now);
         }
+        let mut r = r;
+        // Filament particles are not on the grid: no transfer state to remap.
+        r.to_droplet = crate::transitions::filament_transitions(p, self.h);
         ctx.stats.transitions = r;
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();
         Ok(())

@@ -203,3 +203,54 @@ fn a_covered_volume_particle_stays_volume_while_a_hole_in_the_skin_is_still_expo
     );
     assert!(far.iter().all(|&i| p.codim[i] == Codim::Volume), "{r:?}");
 }
+
+/// 2 → 3 (paper §8): a filament particle with no filament neighbour within `h` becomes a
+/// droplet (tangent and area dropped, mass and velocity kept); a filament at spacing `h/3`
+/// keeps every particle, and a fixed (ring) particle stays whatever its neighbours.
+#[test]
+fn a_lonely_filament_particle_becomes_a_droplet() {
+    use codim::transitions::filament_transitions;
+    let h = 0.01;
+    let mut p = Particles::new();
+    for i in 0..10 {
+        let k = p.push(ParticleInit::at(
+            Vector3::new(i as f64 * h / 3.0, 0.0, 0.0),
+            Codim::Filament,
+        ));
+        p.normal[k] = Vector3::x();
+        p.area[k] = 1e-6;
+    }
+    // Two lonely ones: 1.5 h and 3 h beyond the filament's end; a lonely fixed one.
+    for (x, fixed) in [
+        (3.0 * h + 1.5 * h, false),
+        (3.0 * h + 3.0 * h, false),
+        (-2.0 * h, true),
+    ] {
+        let k = p.push(ParticleInit {
+            x: Vector3::new(x, 0.0, 0.0),
+            u: Vector3::new(0.0, 1.0, 0.0),
+            m: 2e-7,
+            r: 1e-4,
+            codim: Codim::Filament,
+        });
+        p.normal[k] = Vector3::x();
+        p.area[k] = 1e-6;
+        p.fixed[k] = fixed;
+    }
+    let n = filament_transitions(&mut p, h);
+    assert_eq!(n, 2);
+    assert!(p.codim[..10].iter().all(|c| *c == Codim::Filament));
+    assert_eq!(
+        &p.codim[10..],
+        &[Codim::Droplet, Codim::Droplet, Codim::Filament]
+    );
+    for i in 10..12 {
+        assert_eq!(
+            (p.normal[i], p.area[i], p.m[i], p.r[i]),
+            (Vector3::zeros(), 0.0, 2e-7, 1e-4)
+        );
+        assert_eq!(p.u[i], Vector3::new(0.0, 1.0, 0.0));
+    }
+    // Droplets do not come back.
+    assert_eq!(filament_transitions(&mut p, h), 0);
+}
