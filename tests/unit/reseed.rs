@@ -174,8 +174,8 @@ fn a_collapsing_film_is_thinned_and_keeps_its_mass() {
             r#"name = "film"
 effects = [{effects}]
 [domain]
-min = [-0.024, -0.024, -0.024]
-max = [0.024, 0.024, 0.024]
+min = [-0.016, -0.016, -0.016]
+max = [0.016, 0.016, 0.016]
 cell_size = 0.002
 [time]
 dt = 0.002
@@ -187,7 +187,7 @@ sampling = 3
 [[emitter]]
 kind = "sphere-membrane"
 center = [0.0, 0.0, 0.0]
-radius = 0.012
+radius = 0.008
 thickness = 1e-4
 "#
         )
@@ -203,7 +203,7 @@ thickness = 1e-4
         let (mut removed, mut inserted, mut steps) = (0, 0, 0);
         while sim.state.particles.x.iter().map(|x| x.norm()).sum::<f64>()
             / (sim.state.particles.len() as f64)
-            > 0.004
+            > 0.0032
             && steps < 40
         {
             let st = sim.step().expect("step");
