@@ -141,6 +141,9 @@ struct DropletArgs {
     /// Leave the `transitions` effect off (no codim changes during the run).
     #[arg(long)]
     no_transitions: bool,
+    /// Turn the `reseeding` effect on (paper §9: sheet particles inserted and removed).
+    #[arg(long)]
+    reseeding: bool,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -175,6 +178,7 @@ impl DropletArgs {
             viscosity: self.viscosity,
             max_capillary_ratio: self.max_capillary_ratio.unwrap_or(base.max_capillary_ratio),
             transitions: !self.no_transitions,
+            reseeding: self.reseeding,
             grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),
             skin_shift: self.skin_shift.unwrap_or(base.skin_shift),
             skin_merge: self.skin_merge.unwrap_or(base.skin_merge),

@@ -68,6 +68,8 @@ pub struct DropletParams {
     pub max_capillary_ratio: f64,
     /// Enable the `transitions` effect (codim changes, paper §8). Default: on.
     pub transitions: bool,
+    /// Enable the `reseeding` effect (paper §9). Default: off.
+    pub reseeding: bool,
     /// The grid's viscous term (`numerics.grid_viscosity`). Default: the scene format's.
     pub grid_viscosity: crate::grid::viscosity::ViscosityForm,
     /// `numerics.skin_shift` (immersed coupling). Default: the scene format's.
@@ -100,6 +102,7 @@ impl Default for DropletParams {
             viscosity: 0.0,
             max_capillary_ratio: numerics.max_capillary_ratio,
             transitions: true,
+            reseeding: false,
             grid_viscosity: numerics.grid_viscosity,
             skin_shift: numerics.skin_shift,
             skin_merge: numerics.skin_merge,
@@ -120,6 +123,9 @@ impl DropletParams {
         let mut effects = vec!["\"surface-tension\""];
         if self.transitions {
             effects.push("\"transitions\"");
+        }
+        if self.reseeding {
+            effects.push("\"reseeding\"");
         }
         let viscosity = if self.viscosity > 0.0 {
             effects.push("\"viscosity\"");
@@ -294,6 +300,8 @@ pub struct Rayleigh {
     pub skin_history: Vec<usize>,
     /// Transitions summed over the run.
     pub transitions: crate::transitions::TransitionReport,
+    /// Reseeding summed over the run (zero when off).
+    pub reseeding: crate::reseed::ReseedReport,
     /// Particles.
     pub particles: usize,
     /// Mean wall seconds per step.
@@ -408,11 +416,14 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
     let mut energy = Vec::with_capacity(steps);
     let mut skin_history = Vec::with_capacity(steps);
     let mut transitions = crate::transitions::TransitionReport::default();
+    let mut reseeding = crate::reseed::ReseedReport::default();
     for _ in 0..steps {
         let st = sim.step()?;
         obs(&st, steps as u64);
         energy.push(st.energy);
         transitions += st.transitions;
+        reseeding.inserted += st.reseeding.inserted;
+        reseeding.removed += st.reseeding.removed;
         skin_history.push(st.particles[1]);
         let s = &sim.state.particles;
         signal.push((sim.time(), deformation(&s.x, &s.m)));
@@ -447,6 +458,7 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         skin_particles: [skin0, sim.state.particles.count_by_codim()[1]],
         skin_history,
         transitions,
+        reseeding,
         particles: sim.state.particles.len(),
         seconds_per_step,
     })

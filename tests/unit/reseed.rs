@@ -287,3 +287,28 @@ fn a_filament_does_not_fill_a_sheets_hole() {
     assert_eq!(ins.len(), 1);
     assert_eq!(ins[0].particle.codim, Codim::Sheet);
 }
+
+/// A drop's skin as the scenes sample it (concentric shells, spacing `h/3`) is left alone at
+/// every resolution the validations use: reseeding neither inserts into nor removes from it.
+#[test]
+fn a_drops_sampled_skin_is_left_alone() {
+    use codim::validate::droplet::DropletParams;
+    for (resolution, epsilon) in [(12, 0.0), (16, 0.05), (24, 0.0)] {
+        let d = DropletParams {
+            resolution,
+            epsilon,
+            ..DropletParams::default()
+        };
+        let sim = d.simulation().expect("drop");
+        let h = sim.lattice().dx;
+        let p = &sim.state.particles;
+        let (ins, rem) = (plan_insertions(p, h), plan_removals(p, 0.15 * h));
+        println!(
+            "{resolution} cells, ε {epsilon}: {} skin, {} insertions, {} removals",
+            p.count_by_codim()[1],
+            ins.len(),
+            rem.len()
+        );
+        assert!(ins.is_empty() && rem.is_empty());
+    }
+}
