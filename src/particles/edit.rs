@@ -134,6 +134,21 @@ fn normalised(
     Ok(list.iter().map(|&(i, w)| (i, w / total)).collect())
 }
 
+/// An edit checked against the particles: shares normalised, what each donor gives.
+struct Plan {
+    gone: Vec<bool>,
+    heirs: Vec<Vec<(usize, f64)>>,
+    donors: Vec<Vec<(usize, f64)>>,
+    asked: Vec<f64>,
+}
+
+/// Mass and momentum that left (positive) or arrived (negative) without heirs or donors.
+#[derive(Default)]
+struct Outflow {
+    mass: f64,
+    momentum: Vector3<f64>,
+}
+
 impl Particles {
     /// Insert and remove particles with mass and momentum conserved (module docs).
     ///
@@ -144,6 +159,37 @@ impl Particles {
         insert: &[Insertion],
         remove: &[Removal],
     ) -> Result<EditReport, EditError> {
+        let plan = self.plan(insert, remove)?;
+        let mut out = Outflow::default();
+        let fresh = self.take_for_insertions(insert, &plan, &mut out);
+        self.hand_to_heirs(remove, &plan, &mut out);
+        let mut origin = self.drop_removed(&plan.gone);
+        for ((s, p), d) in insert.iter().zip(fresh).zip(plan.donors) {
+            let i = self.push(p);
+            self.normal[i] = s.normal;
+            self.thickness[i] = s.thickness;
+            self.area[i] = if p.codim == Codim::Volume {
+                0.0
+            } else {
+                s.area
+            };
+            origin.push(if d.is_empty() {
+                Origin::Fresh
+            } else {
+                Origin::Mixed(d)
+            });
+        }
+        Ok(EditReport {
+            origin,
+            removed: remove.len(),
+            inserted: insert.len(),
+            mass_out: out.mass,
+            momentum_out: out.momentum,
+        })
+    }
+
+    /// Check the edit against the particles as they are.
+    fn plan(&self, insert: &[Insertion], remove: &[Removal]) -> Result<Plan, EditError> {
         let len = self.len();
         let mut gone = vec![false; len];
         for r in remove {
@@ -182,31 +228,50 @@ impl Particles {
                 has: self.m[k],
             });
         }
-        // Checked: apply. New particles from the state before the edit.
-        let mut mass_out = 0.0;
-        let mut momentum_out = Vector3::zeros();
-        let fresh: Vec<ParticleInit> = insert
+        Ok(Plan {
+            gone,
+            heirs,
+            donors,
+            asked,
+        })
+    }
+
+    /// The new particles, their velocity from the donors as they were; the donors give their
+    /// mass.
+    fn take_for_insertions(
+        &mut self,
+        insert: &[Insertion],
+        plan: &Plan,
+        out: &mut Outflow,
+    ) -> Vec<ParticleInit> {
+        let fresh = insert
             .iter()
-            .zip(&donors)
+            .zip(&plan.donors)
             .map(|(s, d)| {
                 let mut p = s.particle;
                 if d.is_empty() {
-                    mass_out -= p.m;
-                    momentum_out -= p.m * p.u;
+                    out.mass -= p.m;
+                    out.momentum -= p.m * p.u;
                 } else {
                     p.u = d.iter().map(|&(k, w)| self.u[k] * w).sum();
                 }
                 p
             })
             .collect();
-        for k in 0..len {
-            self.m[k] -= asked[k];
-        }
-        for (r, h) in remove.iter().zip(&heirs) {
+        self.m
+            .iter_mut()
+            .zip(&plan.asked)
+            .for_each(|(m, a)| *m -= a);
+        fresh
+    }
+
+    /// Each removed particle's mass and momentum to its heirs (or out).
+    fn hand_to_heirs(&mut self, remove: &[Removal], plan: &Plan, out: &mut Outflow) {
+        for (r, h) in remove.iter().zip(&plan.heirs) {
             let (mp, up) = (self.m[r.index], self.u[r.index]);
             if h.is_empty() {
-                mass_out += mp;
-                momentum_out += mp * up;
+                out.mass += mp;
+                out.momentum += mp * up;
             }
             for &(j, w) in h {
                 let dm = w * mp;
@@ -214,30 +279,14 @@ impl Particles {
                 self.m[j] += dm;
             }
         }
-        let keep: Vec<usize> = (0..len).filter(|&i| !gone[i]).collect();
-        *self = self.select(&keep);
-        let mut origin: Vec<Origin> = keep.into_iter().map(Origin::Kept).collect();
-        for ((s, p), d) in insert.iter().zip(fresh).zip(donors) {
-            let i = self.push(p);
-            self.normal[i] = s.normal;
-            self.thickness[i] = s.thickness;
-            self.area[i] = if p.codim == Codim::Volume {
-                0.0
-            } else {
-                s.area
-            };
-            origin.push(if d.is_empty() {
-                Origin::Fresh
-            } else {
-                Origin::Mixed(d)
-            });
+    }
+
+    /// Drop the removed particles (no copy when there are none); where each survivor came from.
+    fn drop_removed(&mut self, gone: &[bool]) -> Vec<Origin> {
+        let keep: Vec<usize> = (0..gone.len()).filter(|&i| !gone[i]).collect();
+        if keep.len() < gone.len() {
+            *self = self.select(&keep);
         }
-        Ok(EditReport {
-            origin,
-            removed: remove.len(),
-            inserted: insert.len(),
-            mass_out,
-            momentum_out,
-        })
+        keep.into_iter().map(Origin::Kept).collect()
     }
 }

@@ -24,10 +24,16 @@ impl Stage for Reseeding {
             stage: StageId::Reseeding.name(),
             message: e.to_string(),
         };
+        // An empty plan (the usual step) edits nothing and remaps no transfer state.
         let ins = plan_insertions(&ctx.state.particles, self.h);
-        let inserted = ctx.edit_particles(&ins, &[]).map_err(fail)?.inserted;
+        if !ins.is_empty() {
+            ctx.edit_particles(&ins, &[]).map_err(fail)?;
+        }
         let rem = plan_removals(&ctx.state.particles, self.delta);
-        let removed = ctx.edit_particles(&[], &rem).map_err(fail)?.removed;
+        if !rem.is_empty() {
+            ctx.edit_particles(&[], &rem).map_err(fail)?;
+        }
+        let (inserted, removed) = (ins.len(), rem.len());
         ctx.stats.reseeding = ReseedReport { inserted, removed };
         ctx.stats.wall.surface += clock.elapsed().as_secs_f64();
         Ok(())

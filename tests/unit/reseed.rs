@@ -312,3 +312,34 @@ fn a_drops_sampled_skin_is_left_alone() {
         assert!(ins.is_empty() && rem.is_empty());
     }
 }
+
+/// Hard case: a particle coincident with a sheet particle, and a hole ringed by coincident
+/// pairs: the pair loses one member, nothing inserted is non-finite.
+#[test]
+fn coincident_sheet_particles_are_merged_and_stay_finite() {
+    let mut p = sheet(15, H / 3.0, |_, _| 0.0, &[(7, 7)]);
+    for i in 0..p.len() {
+        if p.x[i].norm() < 0.4 * H {
+            let mut q = ParticleInit::at(p.x[i], Codim::Sheet);
+            q.m = p.m[i];
+            p.push(q);
+        }
+    }
+    let ins = plan_insertions(&p, H);
+    assert!(ins
+        .iter()
+        .all(|s| s.particle.x.iter().all(|v| v.is_finite())
+            && s.normal.iter().all(|v| v.is_finite())
+            && s.particle.m > 0.0));
+    p.edit(&ins, &[]).expect("insertions");
+    let (m0, q0) = totals(&p);
+    let rem = plan_removals(&p, 0.15 * H);
+    assert!(!rem.is_empty());
+    p.edit(&[], &rem).expect("removals");
+    let (m1, q1) = totals(&p);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-14 * q0.norm());
+    assert!(
+        plan_removals(&p, 0.15 * H).is_empty(),
+        "a coincident pair is left"
+    );
+}
