@@ -54,8 +54,8 @@ pub fn load_scene(path: Option<&PathBuf>) -> Result<Scene> {
 pub fn run_cmd(a: RunArgs) -> Result<()> {
     let scene = load_scene(a.scene.as_ref())?;
     let name = scene.name.clone();
-    let spf = scene.steps_per_frame();
     let mut sim = Simulation::new(scene)?;
+    let spf = sim.scene.steps_per_frame();
     if let Some(k) = a.dump_system {
         if !sim.scene.has(codim::scene::Effect::SurfaceTension) {
             anyhow::bail!(
@@ -74,8 +74,15 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     let lat = sim.lattice();
     let g = lat.n;
     let tty = std::io::stderr().is_terminal();
+    let substeps = match sim.capillary_substeps {
+        1 => String::new(),
+        k => format!(
+            " (the file's {} s in {k} capillary substeps: numerics.capillary_step = \"substep\")",
+            sim.scene.time.dt * k as f64
+        ),
+    };
     eprintln!(
-        "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s, a frame every {spf} steps, output {}",
+        "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s{substeps}, a frame every {spf} steps, output {}",
         g[0],
         g[1],
         g[2],

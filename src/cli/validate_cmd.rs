@@ -123,6 +123,10 @@ struct DropletArgs {
     /// default the scene format's; `inf` turns the check off).
     #[arg(long)]
     max_capillary_ratio: Option<f64>,
+    /// What a Δt above that check does (numerics.capillary_step): refuse the run, or take
+    /// each step in as many equal substeps as pass it.
+    #[arg(long, value_enum)]
+    capillary_step: Option<codim::scene::CapillaryStep>,
     /// The grid's viscous term with `--viscosity` (numerics.grid_viscosity; default the scene
     /// format's).
     #[arg(long, value_enum)]
@@ -177,6 +181,7 @@ impl DropletArgs {
             tension_damping: self.tension_damping.unwrap_or(base.tension_damping),
             viscosity: self.viscosity,
             max_capillary_ratio: self.max_capillary_ratio.unwrap_or(base.max_capillary_ratio),
+            capillary_step: self.capillary_step.unwrap_or(base.capillary_step),
             transitions: !self.no_transitions,
             reseeding: self.reseeding,
             grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),

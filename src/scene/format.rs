@@ -215,6 +215,13 @@ pub struct Numerics {
     /// docs/accuracy/surface-tension.md). `inf` turns the check off.
     #[serde(default = "default_max_capillary_ratio")]
     pub max_capillary_ratio: f64,
+    /// What a `Δt` above `max_capillary_ratio · Δt_c` does: `refuse` (default) stops the
+    /// scene at build with the limit and the largest `Δt` that passes; `substep` takes each
+    /// step of the file in `k = ⌈Δt / (max_capillary_ratio · Δt_c)⌉` equal steps, so a scene
+    /// written at the paper's step runs as written, at `k` times the cost (frames, duration
+    /// and emission keep the file's times; `stats.jsonl` has a line per step taken).
+    #[serde(default)]
+    pub capillary_step: CapillaryStep,
     /// With `coupling = "immersed"`: each step, move every immersed skin particle along the
     /// surface by up to `skin_shift · h` away from its denser side, so the skin keeps its
     /// spacing where the flow stretches it (the immersed skin follows the grid along itself
@@ -304,6 +311,18 @@ pub enum CouplingKind {
     FilmOnly,
 }
 
+/// What a scene does with a time step above the capillary limit (see
+/// [`Numerics::capillary_step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum CapillaryStep {
+    /// Refuse the scene at build, naming the limit and the largest `Δt` that passes.
+    #[default]
+    Refuse,
+    /// Take each step in as many equal steps as keep `Δt ≤ max_capillary_ratio · Δt_c`.
+    Substep,
+}
+
 /// Free-surface treatment of the coupled pressure solve (see `docs/validation.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -325,6 +344,7 @@ impl Default for Numerics {
             skin_inertia: default_skin_inertia(),
             tension_damping: default_tension_damping(),
             max_capillary_ratio: default_max_capillary_ratio(),
+            capillary_step: CapillaryStep::default(),
             skin_shift: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,

@@ -6,7 +6,8 @@ pub mod emit;
 pub mod format;
 
 pub use format::{
-    CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid, Time, Transfer,
+    CapillaryStep, CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid,
+    Time, Transfer,
 };
 
 use nalgebra::Vector3;
@@ -58,7 +59,7 @@ pub enum SceneError {
         needs: String,
     },
     /// The time step is too far above the explicit capillary limit to stay stable.
-    #[error("scene `{scene}`: time.dt = {dt} s is {ratio:.2}× the explicit capillary limit √(ρh³/(2πσ)) = {limit:.3e} s of its tension (h the cell, or the skin's spacing with the immersed coupling), above the {allowed}× allowed (drops blew up at 1.65–2×). Use time.dt ≤ {largest:.3e} s or a coarser grid, or raise numerics.max_capillary_ratio if you have measured that the scene stays stable", ratio = dt / limit)]
+    #[error("scene `{scene}`: time.dt = {dt} s is {ratio:.2}× the explicit capillary limit √(ρh³/(2πσ)) = {limit:.3e} s of its tension (h the cell, or the skin's spacing with the immersed coupling), above the {allowed}× allowed (drops blew up at 1.65–2×). Use time.dt ≤ {largest:.3e} s or a coarser grid, set numerics.capillary_step = \"substep\" to take each step in smaller ones, or raise numerics.max_capillary_ratio if you have measured that the scene stays stable", ratio = dt / limit)]
     CapillaryStep {
         /// Scene name.
         scene: String,
@@ -69,6 +70,18 @@ pub enum SceneError {
         /// `numerics.max_capillary_ratio`.
         allowed: f64,
         /// The largest Δt that passes (s).
+        largest: f64,
+    },
+    /// `capillary_step = "substep"` would need more steps per step than a run can take.
+    #[error("scene `{scene}`: time.dt = {dt} s would take {substeps} capillary substeps of at most {largest:.3e} s each (more than {MAX_CAPILLARY_SUBSTEPS}); the tension is too stiff for this grid: lower time.dt, coarsen the grid, or check fluid.surface_tension")]
+    TooManySubsteps {
+        /// Scene name.
+        scene: String,
+        /// The scene's Δt (s).
+        dt: f64,
+        /// Substeps it would need.
+        substeps: f64,
+        /// `max_capillary_ratio · Δt_c` (s).
         largest: f64,
     },
 }
@@ -325,6 +338,9 @@ pub fn capillary_limit(s: &Scene) -> Option<f64> {
         .then(|| (s.fluid.density * h.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
 }
 
+/// The most steps [`capillary_substeps`] divides a step into.
+pub const MAX_CAPILLARY_SUBSTEPS: usize = 1000;
+
 /// `Δt ≤ numerics.max_capillary_ratio · Δt_c` for a volume with surface tension.
 ///
 /// # Errors
@@ -344,6 +360,37 @@ pub fn check_capillary_step(s: &Scene) -> Result<(), SceneError> {
         allowed: ratio,
         largest: ratio * limit,
     })
+}
+
+/// How many equal steps each of the file's steps is taken in: 1 within the capillary check
+/// (or without a volume carrying tension), `k = ⌈Δt / (max_capillary_ratio · Δt_c)⌉` above it
+/// with `numerics.capillary_step = "substep"`.
+///
+/// # Errors
+/// [`SceneError::CapillaryStep`] above the check with `capillary_step = "refuse"`;
+/// [`SceneError::TooManySubsteps`] when `k` would exceed [`MAX_CAPILLARY_SUBSTEPS`].
+pub fn capillary_substeps(s: &Scene) -> Result<usize, SceneError> {
+    match check_capillary_step(s) {
+        Ok(()) => Ok(1),
+        Err(e @ SceneError::CapillaryStep { .. })
+            if s.numerics.capillary_step == CapillaryStep::Refuse =>
+        {
+            Err(e)
+        }
+        Err(SceneError::CapillaryStep { dt, largest, .. }) => {
+            let k = (dt / largest).ceil();
+            if k > MAX_CAPILLARY_SUBSTEPS as f64 {
+                return Err(SceneError::TooManySubsteps {
+                    scene: s.name.clone(),
+                    dt,
+                    substeps: k,
+                    largest,
+                });
+            }
+            Ok(k as usize)
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// `[domain]`: finite corners, exactly one of `cell_size` and `resolution`, a grid that fits.

@@ -130,9 +130,12 @@ impl SimulationBuilder {
     ///
     /// # Errors
     /// [`SceneError::NotRunnable`] when the scene needs physics not built yet;
-    /// [`SceneError::CapillaryStep`] when its Δt is too far above the capillary limit.
+    /// [`SceneError::CapillaryStep`] when its Δt is too far above the capillary limit (with
+    /// `numerics.capillary_step = "substep"` the step is divided instead, see
+    /// [`Simulation::capillary_substeps`]); [`SceneError::TooManySubsteps`] when that would
+    /// take more than [`crate::scene::MAX_CAPILLARY_SUBSTEPS`] steps per step.
     pub fn build(self) -> Result<Simulation, SceneError> {
-        let scene = self.scene;
+        let mut scene = self.scene;
         let missing = scene.missing_physics();
         if !missing.is_empty() {
             return Err(SceneError::NotRunnable {
@@ -140,7 +143,8 @@ impl SimulationBuilder {
                 needs: missing.join("; "),
             });
         }
-        crate::scene::check_capillary_step(&scene)?;
+        let capillary_substeps = crate::scene::capillary_substeps(&scene)?;
+        scene.time.dt /= capillary_substeps as f64;
         let g = grid_of(&scene.domain);
         let spacing = g.dx / scene.numerics.sampling as f64;
         let config = step_config(&scene, g.dx, !self.forces.is_empty());
@@ -190,6 +194,7 @@ impl SimulationBuilder {
                 ..State::default()
             },
             spacing,
+            capillary_substeps,
             scene,
         };
         sim.place_initial_particles();

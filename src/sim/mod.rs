@@ -70,8 +70,12 @@ struct Undo {
 
 /// A scene being simulated.
 pub struct Simulation {
-    /// The scene.
+    /// The scene, as stepped: with `numerics.capillary_step = "substep"` its `time.dt` is the
+    /// file's divided by [`Simulation::capillary_substeps`].
     pub scene: Scene,
+    /// Steps taken per step of the scene file (1 unless the file's `Δt` was above the
+    /// capillary check and `capillary_step = "substep"`).
+    pub capillary_substeps: usize,
     /// Particle spacing `s = Δx / sampling` (m).
     pub spacing: f64,
     /// Steps taken, frames written, particles.

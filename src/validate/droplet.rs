@@ -66,6 +66,9 @@ pub struct DropletParams {
     pub viscosity: f64,
     /// `numerics.max_capillary_ratio` (∞ turns the check off). Default: the scene format's.
     pub max_capillary_ratio: f64,
+    /// `numerics.capillary_step`: refuse a `Δt` above the check, or take it in substeps.
+    /// Default: the scene format's (refuse).
+    pub capillary_step: crate::scene::CapillaryStep,
     /// Enable the `transitions` effect (codim changes, paper §8). Default: on.
     pub transitions: bool,
     /// Enable the `reseeding` effect (paper §9). Default: off.
@@ -101,6 +104,7 @@ impl Default for DropletParams {
             tension_damping: numerics.tension_damping,
             viscosity: 0.0,
             max_capillary_ratio: numerics.max_capillary_ratio,
+            capillary_step: numerics.capillary_step,
             transitions: true,
             reseeding: false,
             grid_viscosity: numerics.grid_viscosity,
@@ -158,6 +162,7 @@ skin_inertia = {si}
 tension_damping = {td}
 coupling = "{cp}"
 max_capillary_ratio = {mcr}
+capillary_step = "{cs}"
 grid_viscosity = "{gv}"
 skin_shift = {ss}
 skin_merge = {sm}
@@ -188,6 +193,10 @@ radius = {r}
                 self.max_capillary_ratio.to_string()
             } else {
                 "inf".to_string()
+            },
+            cs = match self.capillary_step {
+                crate::scene::CapillaryStep::Refuse => "refuse",
+                crate::scene::CapillaryStep::Substep => "substep",
             },
             fs = if self.ghost_fluid {
                 "ghost-fluid"
@@ -340,7 +349,7 @@ pub fn young_laplace_observed(
     let mut q = p.clone();
     q.epsilon = 0.0;
     let mut sim = q.simulation()?;
-    let steps = q.scene()?.total_steps() as u64;
+    let steps = sim.scene.total_steps() as u64;
     let clock = std::time::Instant::now();
     let mut vmax: f64 = 0.0;
     let mut vlast = 0.0;
@@ -403,9 +412,8 @@ pub fn rayleigh(p: &DropletParams) -> Result<Rayleigh, RunError> {
 /// # Errors
 /// As [`rayleigh`].
 pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleigh, RunError> {
-    let scene = p.scene()?;
-    let steps = scene.total_steps();
     let mut sim = p.simulation()?;
+    let steps = sim.scene.total_steps();
     let vol0 = volume(&sim);
     let clock = std::time::Instant::now();
     let mut signal = vec![(

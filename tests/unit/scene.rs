@@ -375,6 +375,57 @@ fn a_step_far_above_the_capillary_limit_is_refused_with_the_largest_that_passes(
     assert_eq!(field, "numerics.max_capillary_ratio");
 }
 
+/// `capillary_step = "substep"`: the same 2.08× step is taken in ⌈2.08 / 1.5⌉ = 2 steps of
+/// half the file's Δt; the duration and the frames keep the file's times; a tension so stiff
+/// that it would take more than a thousand substeps is refused, naming the count.
+#[test]
+fn a_step_above_the_capillary_check_is_substepped_when_the_scene_asks() {
+    let tension = |sigma: &str| {
+        SMALL
+            .replace(
+                r#"effects = ["gravity"]"#,
+                r#"effects = ["gravity", "surface-tension"]"#,
+            )
+            .replace(
+                "density = 1000.0",
+                &format!("density = 1000.0\nsurface_tension = {sigma}"),
+            )
+            .replace("sampling = 2", "sampling = 2\ncapillary_step = \"substep\"")
+    };
+    let file = scene::parse(&tension("1000.0"), "t.toml").expect("parses");
+    assert_eq!(file.numerics.capillary_step, scene::CapillaryStep::Substep);
+    let mut sim = Simulation::new(file.clone()).expect("substepped, not refused");
+    assert_eq!(sim.capillary_substeps, 2);
+    assert!(
+        (sim.scene.time.dt - 0.01).abs() < 1e-15,
+        "{}",
+        sim.scene.time.dt
+    );
+    assert!(sim.scene.time.dt <= 1.5 * scene::capillary_limit(&file).unwrap());
+    assert_eq!(sim.scene.time.duration, file.time.duration);
+    assert_eq!(sim.scene.total_steps(), 2 * file.total_steps());
+    assert_eq!(sim.scene.steps_per_frame(), 2 * file.steps_per_frame());
+    let st = sim.step().expect("a substep");
+    assert!((st.time - 0.01).abs() < 1e-15, "{}", st.time);
+    // Within the check nothing is divided.
+    let calm = scene::parse(&tension("100.0"), "t.toml").unwrap();
+    let sim = Simulation::new(calm).unwrap();
+    assert_eq!((sim.capillary_substeps, sim.scene.time.dt), (1, 0.02));
+    // σ = 1e9 N/m: Δt_c = √(ρΔx³/(2πσ)) = 9.60e-6 s, so 0.02 s would take
+    // ⌈0.02 / (1.5 Δt_c)⌉ = 1,390 substeps.
+    let stiff = scene::parse(&tension("1e9"), "t.toml").unwrap();
+    let limit = (1000.0 * (1.0f64 / 12.0).powi(3) / (2.0 * std::f64::consts::PI * 1e9)).sqrt();
+    let k = (0.02 / (1.5 * limit)).ceil();
+    assert_eq!(k, 1390.0);
+    match Simulation::new(stiff) {
+        Err(e @ SceneError::TooManySubsteps { .. }) => {
+            assert!(e.to_string().contains("1390"), "{e}")
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("a thousand substeps must be refused"),
+    }
+}
+
 #[test]
 fn transitions_without_surface_tension_are_refused_rather_than_ignored() {
     let text = SMALL.replace(

@@ -575,7 +575,9 @@ fn hundredfold_surface_tension_is_refused_or_stays_bounded() {
 /// Every transfer at the largest step the capillary check admits: a resting drop at 10 cells
 /// across with Δt = 0.99 × `max_capillary_ratio` × √(ρΔx³/(2πσ)) for 12 steps keeps its total
 /// energy (kinetic + σ × skin area) within 0.5% of its start, its skin count within 2%, and
-/// every value finite; 1.05 × the same ratio is refused before the first step.
+/// every value finite; 1.05 × the same ratio is refused before the first step, and at 2× the
+/// limit (the paper's droplets) `capillary_step = "substep"` runs it in two steps each, within
+/// the same bounds.
 #[test]
 fn every_transfer_is_stable_up_to_the_capillary_check_and_refused_beyond() {
     for transfer in [Transfer::Pic, Transfer::Flip, Transfer::Apic] {
@@ -621,6 +623,29 @@ fn every_transfer_is_stable_up_to_the_capillary_check_and_refused_beyond() {
         assert!(
             (s1 as f64 / s0 as f64 - 1.0).abs() <= 0.02,
             "{transfer:?}: skin {s0} → {s1}"
+        );
+        // At the paper's 2× with `capillary_step = "substep"`: 6 steps of the file taken
+        // as 12, with the same bounds.
+        p.capillary_step = codim::scene::CapillaryStep::Substep;
+        p.dt = 2.0 * limit;
+        p.duration = 6.0 * p.dt;
+        let r = droplet::rayleigh(&p).expect("substepped step runs");
+        assert_eq!(r.energy.len(), 12, "{transfer:?}: two substeps per step");
+        let e0 = r.energy[0].total;
+        let top = r.energy.iter().map(|e| e.total).fold(0.0, f64::max);
+        let [s0, s1] = r.skin_particles;
+        println!(
+            "{transfer:?} Δt = {:.4} s in 2 substeps: max {:+.3}%, skin {s0} → {s1}",
+            p.dt,
+            100.0 * (top / e0 - 1.0)
+        );
+        assert!(
+            top.is_finite() && top <= e0 * 1.005,
+            "{transfer:?} substepped: {e0:e} → {top:e} J"
+        );
+        assert!(
+            (s1 as f64 / s0 as f64 - 1.0).abs() <= 0.02,
+            "{transfer:?} substepped: skin {s0} → {s1}"
         );
     }
 }
