@@ -327,22 +327,26 @@ fn numerics_names_are_checked_where_they_are_written() {
     assert_eq!(again, s);
 }
 
+/// [`SMALL`] with surface tension `sigma` (N/m), step `dt` (s) and `extra` lines in
+/// `[numerics]`.
+fn with_tension(sigma: &str, dt: &str, extra: &str) -> String {
+    SMALL
+        .replace(
+            r#"effects = ["gravity"]"#,
+            r#"effects = ["gravity", "surface-tension"]"#,
+        )
+        .replace(
+            "density = 1000.0",
+            &format!("density = 1000.0\nsurface_tension = {sigma}"),
+        )
+        .replace("dt = 0.02", &format!("dt = {dt}"))
+        .replace("sampling = 2", &format!("sampling = 2\n{extra}"))
+}
+
 #[test]
 fn a_step_far_above_the_capillary_limit_is_refused_with_the_largest_that_passes() {
     // Δx = 1/12 m, σ = 1000 N/m: Δt_c = √(ρ Δx³ / (2π σ)) = 9.60e-3 s, computed here.
-    let tension = |dt: &str, extra: &str| {
-        SMALL
-            .replace(
-                r#"effects = ["gravity"]"#,
-                r#"effects = ["gravity", "surface-tension"]"#,
-            )
-            .replace(
-                "density = 1000.0",
-                "density = 1000.0\nsurface_tension = 1000.0",
-            )
-            .replace("dt = 0.02", &format!("dt = {dt}"))
-            .replace("sampling = 2", &format!("sampling = 2\n{extra}"))
-    };
+    let tension = |dt: &str, extra: &str| with_tension("1000.0", dt, extra);
     let limit = (1000.0 * (1.0f64 / 12.0).powi(3) / (2.0 * std::f64::consts::PI * 1000.0)).sqrt();
     let s = scene::parse(&tension("0.02", ""), "t.toml").expect("parses: the check is at build");
     match Simulation::new(s) {
@@ -380,18 +384,7 @@ fn a_step_far_above_the_capillary_limit_is_refused_with_the_largest_that_passes(
 /// that it would take more than a thousand substeps is refused, naming the count.
 #[test]
 fn a_step_above_the_capillary_check_is_substepped_when_the_scene_asks() {
-    let tension = |sigma: &str| {
-        SMALL
-            .replace(
-                r#"effects = ["gravity"]"#,
-                r#"effects = ["gravity", "surface-tension"]"#,
-            )
-            .replace(
-                "density = 1000.0",
-                &format!("density = 1000.0\nsurface_tension = {sigma}"),
-            )
-            .replace("sampling = 2", "sampling = 2\ncapillary_step = \"substep\"")
-    };
+    let tension = |sigma: &str| with_tension(sigma, "0.02", "capillary_step = \"substep\"");
     let file = scene::parse(&tension("1000.0"), "t.toml").expect("parses");
     assert_eq!(file.numerics.capillary_step, scene::CapillaryStep::Substep);
     let mut sim = Simulation::new(file.clone()).expect("substepped, not refused");
