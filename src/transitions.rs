@@ -12,8 +12,26 @@
 //!   within `h` is a droplet (paper §8); fixed particles (a ring's) stay. Nothing turns a
 //!   droplet back (the paper has no 3 → 2 rule), so it cannot flicker.
 //!
-//! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) and the sheet-edge
-//! rule 1 → 2 are not here yet.
+//! - **1 → 2** ([`sheet_edge_transitions`]), cones of half-angle π/6 along `±b2` of the
+//!   frame fitted to a film particle's codim-1/2 neighbours (on a sheet `b3` is its normal and
+//!   `b2` the in-plane axis of least spread, across an edge): exactly one cone holds codim-1 or
+//!   codim-2 particles (or enters a solid): the particle is on the sheet's free edge and becomes
+//!   a rim particle, with its mass, velocity and position kept, its tangent `b1` along the edge
+//!   and the radius `r_p = √(m / (ρ π l_p))` of a tube holding its mass over the length
+//!   `l_p = √(m / (ρ τ))` of the film patch it carried (App. D: a filament particle's mass is
+//!   `ρ π r_p² l_p`).
+//!
+//! Decided where the paper is silent: only **films** (codim-1 particles with a thickness) are
+//! tested for 1 → 2. A volume's skin (thickness 0) bounds liquid; an opening in it is a hole
+//! that rule (a) closes from the volume beneath, and where it ends on a solid (a contact line)
+//! the solid fills its cone. A film particle with a fixed particle (a ring) within `h` is held
+//! by its frame and stays film: a catenoid's film ends on its rings in the same plane as
+//! them, beside its outward cone rather than in it, and without this its two end circles
+//! turned into rim at the first step. A rim particle does not turn back into film (the paper has no
+//! 2 → 1 rule either): a rim that the film closes over stays a filament particle, so no
+//! particle can flicker between the two.
+//!
+//! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) is not here yet.
 //!
 //! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
 //! cover distance `c > 0` a volume particle that has a skin particle closer than `c` stays
@@ -57,7 +75,7 @@ use crate::neighbors::{CellGrid, NeighborSearch};
 use crate::particles::{Codim, Particles};
 use nalgebra::Vector3;
 use rayon::prelude::*;
-use std::f64::consts::{FRAC_PI_3, FRAC_PI_4};
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_4, FRAC_PI_6, PI};
 
 /// What [`volume_transitions`] changed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -69,6 +87,8 @@ pub struct TransitionReport {
     /// Of [`TransitionReport::to_volume`], the skin particles merged into the volume because a
     /// skin neighbour was closer than the merge distance.
     pub merged: usize,
+    /// Film particles at a sheet's edge that became rim (filament) particles (1 → 2).
+    pub to_filament: usize,
     /// Filament particles with no filament neighbour within `h` that became droplets (2 → 3).
     pub to_droplet: usize,
 }
@@ -78,6 +98,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.to_sheet += o.to_sheet;
         self.to_volume += o.to_volume;
         self.merged += o.merged;
+        self.to_filament += o.to_filament;
         self.to_droplet += o.to_droplet;
     }
 }
@@ -274,6 +295,56 @@ pub fn volume_transitions(
         }
     }
     r
+}
+
+/// The 1 → 2 rule at support `h` (m) for liquid of density `rho` (kg/m³): every free film
+/// particle (codim 1, `thickness > 0`, not fixed, no fixed particle within `h`) whose cones of half-angle π/6 along `±b2`
+/// (the frame of its codim-1/2 neighbours within `h`) are filled on one side only becomes a
+/// rim particle (see the module docs); `solid` (signed distance, m, > 0 outside) counts as
+/// filled. The rule looks at the state before any particle changes. Returns how many changed.
+pub fn sheet_edge_transitions(
+    p: &mut Particles,
+    h: f64,
+    rho: f64,
+    solid: Option<SolidPhi<'_>>,
+) -> usize {
+    let films: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+        .collect();
+    if films.is_empty() || !(h > 0.0) || !(rho > 0.0) {
+        return 0;
+    }
+    let thin = |c: Codim| matches!(c, Codim::Sheet | Codim::Filament);
+    let search = CellGrid::new(&p.x, h);
+    let pr: &Particles = p;
+    let edges: Vec<(usize, Vector3<f64>)> = films
+        .par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
+            nb.clear();
+            search.within(&pr.x[i], h, nb);
+            nb.retain(|&j| thin(pr.codim[j]));
+            // A lone particle has no edge to speak of (the 2 → 3 rule's business once a rim);
+            // a film held by a ring (a fixed particle within `h`) ends on its frame, not free.
+            if nb.len() < 3 || nb.iter().any(|&j| pr.fixed[j]) {
+                return None;
+            }
+            let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
+            let b1: Vector3<f64> = frame.axes.column(0).into();
+            let b2: Vector3<f64> = frame.axes.column(1).into();
+            let (fwd, back) = cones(pr, i, nb, &b2, FRAC_PI_6, thin, solid, h);
+            (fwd != back).then_some((i, b1))
+        })
+        .flatten()
+        .collect();
+    for &(i, b1) in &edges {
+        let m = p.m[i];
+        let l = (m / (rho * p.thickness[i])).sqrt();
+        p.codim[i] = Codim::Filament;
+        p.normal[i] = b1;
+        p.r[i] = (m / (rho * PI * l)).sqrt();
+        p.thickness[i] = 0.0;
+    }
+    edges.len()
 }
 
 /// The 2 → 3 rule at support `h` (m): every free filament particle with no other filament

@@ -810,21 +810,16 @@ impl Scene {
             .filter_map(|e| e.missing())
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
-        // Of paper §8 the volume↔skin rules (0 → 1, 1 → 0) and the filament's 2 → 3 exist:
-        // films, rings, jets and rim or bud tension need the sheet edge's 1 → 2 too.
-        let sheets = self.emitters.iter().any(|e| {
-            matches!(
-                e,
-                Emitter::DiscMembrane { .. }
-                    | Emitter::SphereMembrane { .. }
-                    | Emitter::CylinderMembrane { .. }
-                    | Emitter::Ring { .. }
-                    | Emitter::Jet { .. }
-            )
-        }) || self.has(Effect::RimTension)
-            || self.has(Effect::BudTension);
-        if self.has(Effect::Transitions) && sheets {
-            v.push("the sheet-edge transition 1 → 2 (paper §8)");
+        // Of paper §8 the volume↔skin rules (0 → 1 (a), 1 → 0), a film's edge (1 → 2) and the
+        // filament's 2 → 3 exist: films and rings run. A jet's sheets are thinned volume, made
+        // by rule (b) of 0 → 1, and move off the volume with their own velocity: neither
+        // exists yet.
+        let jets = self
+            .emitters
+            .iter()
+            .any(|e| matches!(e, Emitter::Jet { .. }));
+        if self.has(Effect::Transitions) && jets {
+            v.push("rule (b) of 0 → 1, a volume thinner than the support becoming film, and films that leave the volume moving with their own velocity (paper §8)");
         }
         v.sort_unstable();
         v.dedup();

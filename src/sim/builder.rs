@@ -329,6 +329,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     h: sc.h,
                     merge: scene.numerics.skin_merge * sc.h,
                     cover: scene.numerics.skin_cover * sc.h,
+                    density: scene.fluid.density,
                 }),
             );
         }
@@ -375,7 +376,8 @@ impl Simulation {
             let u = match e {
                 Emitter::Box { velocity, .. }
                 | Emitter::Sphere { velocity, .. }
-                | Emitter::Ellipsoid { velocity, .. } => Vector3::from_column_slice(velocity),
+                | Emitter::Ellipsoid { velocity, .. }
+                | Emitter::Ring { velocity, .. } => Vector3::from_column_slice(velocity),
                 _ => Vector3::zeros(),
             };
             let (thickness, fixed) = match e {

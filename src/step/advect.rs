@@ -87,8 +87,9 @@ impl Advect {
         moved
     }
 
-    /// Codim-1/2 particles take `uⁿ⁺¹` and, unless fixed or already moved with the grid,
-    /// `x += Δt uⁿ⁺¹`; codim 3 moves ballistically. Both stay inside the grid's box.
+    /// Codim-1/2 particles take `uⁿ⁺¹` and, unless already moved with the grid,
+    /// `x += Δt uⁿ⁺¹` (a fixed particle's `uⁿ⁺¹` is its prescribed velocity, a ring's
+    /// `velocity`); codim 3 moves ballistically. All stay inside the grid's box.
     fn own_velocity(ctx: &mut StepContext<'_>, moved: &[bool]) {
         let dt = ctx.config.dt;
         let lat = ctx.backend.lattice();
@@ -97,7 +98,7 @@ impl Advect {
         if let Some(s) = ctx.surface.as_ref() {
             for (k, &i) in s.system.rows.iter().enumerate() {
                 p.u[i] = s.u[k];
-                if !p.fixed[i] && !moved.get(k).copied().unwrap_or(false) {
+                if !moved.get(k).copied().unwrap_or(false) {
                     p.x[i] = (p.x[i] + dt * s.u[k]).sup(&lo).inf(&hi);
                 }
             }

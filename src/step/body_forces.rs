@@ -1,12 +1,14 @@
 //! Body forces on the particles the grid does not carry (paper Alg. 1 step 4): gravity on
-//! codim 1–3 (`u* = uⁿ + g Δt`), and fixed (boundary) codim-1/2 particles held at rest. The
+//! free codim 1–3 (`u* = uⁿ + g Δt`). Fixed (boundary) codim-1/2 particles, a ring's, feel
+//! nothing: they keep the velocity they were emitted with (the ring's `velocity`, zero for a
+//! ring at rest), which the solves take as Dirichlet values and advection moves them by. The
 //! grid's particles get gravity on the grid ([`super::to_grid`]).
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::particles::Codim;
 use nalgebra::Vector3;
 
-/// Gravity `g` (m/s², when enabled) on codim 1–3; fixed codim-1/2 particles at rest.
+/// Gravity `g` (m/s², when enabled) on free codim 1–3; fixed particles keep their velocity.
 #[derive(Debug, Clone, Copy)]
 pub struct BodyForces {
     /// Gravity (m/s²).
@@ -22,15 +24,10 @@ impl Stage for BodyForces {
         let dt = ctx.config.dt;
         let p = &mut ctx.state.particles;
         if let Some(g) = self.gravity {
-            for (u, c) in p.u.iter_mut().zip(&p.codim) {
-                if *c != Codim::Volume {
+            for ((u, c), fixed) in p.u.iter_mut().zip(&p.codim).zip(&p.fixed) {
+                if *c != Codim::Volume && !fixed {
                     *u += g * dt;
                 }
-            }
-        }
-        for (i, c) in p.codim.iter().enumerate() {
-            if p.fixed[i] && *c != Codim::Volume {
-                p.u[i] = Vector3::zeros();
             }
         }
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();

@@ -1,5 +1,6 @@
 //! Codimension transitions (paper Alg. 1 step 2, §8): the volume↔skin rules, keeping the
-//! transfer's per-particle state with its particles.
+//! transfer's per-particle state with its particles, then a film's edge turning into rim
+//! (1 → 2) and a lone filament particle into a droplet (2 → 3).
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
@@ -15,6 +16,8 @@ pub struct Transitions {
     pub merge: f64,
     /// Distance within which a skin particle covers a volume particle (m; 0 = off).
     pub cover: f64,
+    /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
+    pub density: f64,
 }
 
 impl Stage for Transitions {
@@ -34,7 +37,9 @@ impl Stage for Transitions {
             remap_transfer_state(ctx.backend, &was, &now);
         }
         let mut r = r;
-        // Filament particles are not on the grid: no transfer state to remap.
+        // Film and filament particles are not on the grid: no transfer state to remap.
+        r.to_filament =
+            crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
         r.to_droplet = crate::transitions::filament_transitions(p, self.h);
         ctx.stats.transitions = r;
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();

@@ -323,3 +323,77 @@ fn a_thousandfold_lighter_skin_stays_finite() {
         .all(|v| v.iter().all(|c| c.is_finite())));
     assert!(top <= 1.01 * e0, "energy rose from {e0:e} to {top:e} J");
 }
+
+/// A ring moves with its `velocity` and drags its film: a disc film (radius 10 mm, σ = 0.03,
+/// τ = 0.1 mm) on a ring moving at 0.05 m/s along the normal for 20 steps of 1 ms. The ring's
+/// particles are exactly `t v` from where they started; the film, whose capillary waves cross
+/// it in `a / √(2σ/(ρτ))` = 13 ms, has followed: its mean displacement along the normal is
+/// positive and of the ring's order, and nothing has moved across the normal.
+#[test]
+fn a_moving_ring_carries_its_film() {
+    let text = r#"name = "moving-ring"
+effects = ["surface-tension", "transitions"]
+[domain]
+min = [-0.012, -0.012, -0.012]
+max = [0.012, 0.012, 0.012]
+cell_size = 0.001
+[time]
+dt = 0.001
+duration = 0.02
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "disc-membrane"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = 0.01
+thickness = 1e-4
+[[emitter]]
+kind = "ring"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = 0.0105
+velocity = [0.0, 0.0, 0.05]
+"#;
+    let s = scene::parse(text, "moving-ring").expect("scene");
+    let steps = s.total_steps();
+    let mut sim = Simulation::new(s).expect("simulation");
+    let p0 = sim.state.particles.clone();
+    let ring: Vec<usize> = (0..p0.len()).filter(|&i| p0.fixed[i]).collect();
+    let film = p0.indices_of(Codim::Sheet);
+    assert!(!ring.is_empty() && !film.is_empty());
+    for _ in 0..steps {
+        sim.step().expect("step");
+    }
+    let p = &sim.state.particles;
+    let t = sim.time();
+    for &i in &ring {
+        let d = p.x[i] - p0.x[i];
+        assert!(
+            (d - Vector3::new(0.0, 0.0, 0.05 * t)).norm() < 1e-12,
+            "ring particle moved by {d}"
+        );
+    }
+    let mean =
+        |f: &dyn Fn(usize) -> f64| film.iter().map(|&i| f(i)).sum::<f64>() / film.len() as f64;
+    let dz = mean(&|i| p.x[i].z - p0.x[i].z);
+    let dxy = mean(&|i| (p.x[i] - p0.x[i]).xy().norm());
+    println!(
+        "ring moved {:.3e} m; film mean {dz:.3e} m along the normal, {dxy:.3e} m across; codims {:?}",
+        0.05 * t,
+        p.count_by_codim()
+    );
+    assert!(
+        dz > 0.2 * 0.05 * t && dz < 2.0 * 0.05 * t,
+        "film moved {dz} m with the ring's {} m",
+        0.05 * t
+    );
+    assert!(dxy < 0.1 * dz, "film slid {dxy} m across the normal");
+    assert_eq!(
+        p.count_by_codim()[2],
+        ring.len(),
+        "the film's edge on the ring is no rim"
+    );
+}

@@ -61,6 +61,8 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         "viscous-drop.toml",
         "droplet-collision.toml",
         "droplet-on-plane.toml",
+        "film-catenoid.toml",
+        "bursting-bubble.toml",
     ];
     for (file, text) in scene::BUILTIN {
         let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
@@ -68,13 +70,12 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         if runnable.contains(&file) {
             assert!(missing.is_empty(), "{file} should run: {missing:?}");
         } else {
-            assert!(
-                !missing.is_empty(),
-                "{file} needs the sheet transitions at least"
-            );
+            assert!(!missing.is_empty(), "{file} needs wind or thin volumes");
+            let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
-                    assert!(needs.contains("1 → 2"), "{file}: {needs}")
+                    let says = if jets { "rule (b) of 0 → 1" } else { "wind" };
+                    assert!(needs.contains(says), "{file}: {needs}")
                 }
                 Ok(_) => panic!("{file} must not run yet"),
                 Err(e) => panic!("{file}: {e}"),

@@ -254,3 +254,147 @@ fn a_lonely_filament_particle_becomes_a_droplet() {
     // Droplets do not come back.
     assert_eq!(filament_transitions(&mut p, h), 0);
 }
+
+/// A flat film of thickness `tau` (m) sampled on a square lattice of spacing `s` (m), in the
+/// plane spanned by `e1, e2`, at the points `(i s, j s)` that `keep` accepts; mass `ρ τ s²`.
+fn lattice_film(
+    s: f64,
+    tau: f64,
+    n: i32,
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    keep: impl Fn(f64, f64) -> bool,
+) -> Particles {
+    let mut p = Particles::new();
+    for i in -n..=n {
+        for j in -n..=n {
+            let (a, b) = (i as f64 * s, j as f64 * s);
+            if !keep(a, b) {
+                continue;
+            }
+            let k = p.push(ParticleInit {
+                x: a * e1 + b * e2,
+                u: Vector3::new(0.1, -0.2, 0.3),
+                m: 1000.0 * tau * s * s,
+                r: 0.5 * s,
+                codim: Codim::Sheet,
+            });
+            p.thickness[k] = tau;
+            p.normal[k] = e1.cross(&e2);
+            p.area[k] = s * s;
+        }
+    }
+    p
+}
+
+/// 1 → 2 on a tilted disc film (radius 12 s, `h = 3 s`): every particle within 0.4 s of the
+/// edge (no lattice point fits in its outward cone) becomes rim and none farther in than 1.5 s
+/// does; a rim particle keeps its position, velocity and mass, its tangent lies along the edge
+/// and in the plane, and its tube `ρ π r_p² l_p` holds exactly its mass. Nothing changes on a
+/// second pass, and a filament particle inside the film stays one (no 2 → 1).
+#[test]
+fn a_films_edge_becomes_rim_and_its_inside_stays_film() {
+    use codim::transitions::sheet_edge_transitions;
+    let (s, tau) = (1e-3, 1e-4);
+    let h = 3.0 * s;
+    let big = 12.0 * s;
+    let e1 = Vector3::new(1.0, 0.2, -0.1).normalize();
+    let e2 = e1.cross(&Vector3::new(0.3, 1.0, 0.5)).normalize();
+    let normal = e1.cross(&e2);
+    let mut p = lattice_film(s, tau, 12, e1, e2, |a, b| a.hypot(b) <= big + 1e-12);
+    let centre = p.len() / 2;
+    p.codim[centre] = Codim::Filament;
+    let before = p.clone();
+    let n = sheet_edge_transitions(&mut p, h, 1000.0, None);
+    let mut rims = 0;
+    for i in 0..p.len() {
+        let d = p.x[i];
+        let radial = big - d.norm();
+        if i == centre {
+            assert_eq!(p.codim[i], Codim::Filament, "no 2 → 1");
+            continue;
+        }
+        match p.codim[i] {
+            Codim::Filament => {
+                rims += 1;
+                assert!(radial < 1.5 * s, "rim {:.2} s inside the edge", radial / s);
+                assert_eq!(
+                    (p.x[i], p.u[i], p.m[i]),
+                    (before.x[i], before.u[i], before.m[i])
+                );
+                let l = (p.m[i] / (1000.0 * tau)).sqrt();
+                let tube = 1000.0 * std::f64::consts::PI * p.r[i] * p.r[i] * l;
+                assert!(
+                    (tube / p.m[i] - 1.0).abs() < 1e-12,
+                    "tube {tube} vs {}",
+                    p.m[i]
+                );
+                assert_eq!(p.thickness[i], 0.0);
+                let t = p.normal[i];
+                assert!((t.norm() - 1.0).abs() < 1e-9);
+                assert!(t.dot(&normal).abs() < 0.05, "tangent off the plane: {t}");
+                assert!(
+                    t.dot(&d.normalize()).abs() < 0.35,
+                    "tangent across the edge: {t}"
+                );
+            }
+            Codim::Sheet => assert!(
+                radial > 0.4 * s,
+                "edge particle {:.2} s in stayed film",
+                radial / s
+            ),
+            c => panic!("{c:?}"),
+        }
+    }
+    assert_eq!(n, rims);
+    // About the perimeter over the spacing (2π · 12 = 75), not a second layer.
+    assert!((60..=150).contains(&rims), "{rims} rim particles");
+    assert_eq!(sheet_edge_transitions(&mut p, h, 1000.0, None), 0);
+}
+
+/// A film's edge on a solid is a contact line, not a rim: a square film whose `+e1` edge lies
+/// 0.3 s short of a wall keeps that edge film, while its three free edges turn to rim; held
+/// there by a ring instead, it keeps it too; a volume's skin (no thickness) with the same free
+/// edges stays skin.
+#[test]
+fn a_film_edge_on_a_solid_and_a_skins_edge_stay_sheet() {
+    use codim::transitions::sheet_edge_transitions;
+    let (s, tau) = (1e-3, 1e-4);
+    let h = 3.0 * s;
+    let (e1, e2) = (Vector3::x(), Vector3::y());
+    let square = |_: f64, _: f64| true;
+    let wall = |x: &Vector3<f64>| 10.3 * s - x.x;
+    let mut p = lattice_film(s, tau, 10, e1, e2, square);
+    let n = sheet_edge_transitions(&mut p, h, 1000.0, Some(&wall));
+    assert!(n > 0, "the free edges turn");
+    for i in 0..p.len() {
+        let x = p.x[i];
+        let inner_y = x.y.abs() < 10.0 * s - 3.0 * s - 1e-9;
+        if x.x > 9.5 * s && inner_y {
+            assert_eq!(p.codim[i], Codim::Sheet, "contact line at {x}");
+        }
+        if x.x < -9.5 * s || (x.y.abs() > 9.5 * s && x.x < 7.0 * s) {
+            assert_eq!(p.codim[i], Codim::Filament, "free edge at {x}");
+        }
+    }
+    // The same film held along its +e1 edge by a ring's fixed particles in its plane, beside
+    // the edge particles (half a spacing along the edge), not in their outward cones.
+    let mut held = lattice_film(s, tau, 10, e1, e2, square);
+    for j in -10..10 {
+        let k = held.push(ParticleInit::at(
+            Vector3::new(10.0 * s, (j as f64 + 0.5) * s, 0.0),
+            Codim::Filament,
+        ));
+        held.fixed[k] = true;
+    }
+    sheet_edge_transitions(&mut held, h, 1000.0, None);
+    for i in 0..held.len() {
+        let x = held.x[i];
+        if !held.fixed[i] && x.x > 9.5 * s && x.y.abs() < 7.0 * s {
+            assert_eq!(held.codim[i], Codim::Sheet, "held edge at {x}");
+        }
+    }
+    let mut skin = lattice_film(s, tau, 10, e1, e2, square);
+    skin.thickness.iter_mut().for_each(|t| *t = 0.0);
+    assert_eq!(sheet_edge_transitions(&mut skin, h, 1000.0, None), 0);
+}
