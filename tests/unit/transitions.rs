@@ -398,3 +398,76 @@ fn a_film_edge_on_a_solid_and_a_skins_edge_stay_sheet() {
     skin.thickness.iter_mut().for_each(|t| *t = 0.0);
     assert_eq!(sheet_edge_transitions(&mut skin, h, 1000.0, None), 0);
 }
+
+/// A free disc film (radius 10 mm, τ = 0.1 mm, σ = 0.03 N/m) retracts from its edge once the
+/// edge has turned into rim: after 5 steps of 0.5 ms its edge (the outermost film or rim
+/// particle) has moved in by the Taylor–Culick distance `√(2σ/(ρτ)) t` = 1.94 mm within 25%,
+/// mass exact, everything finite. Without rim tension the edge moves a quarter of that at
+/// most.
+#[test]
+fn a_free_films_edge_retracts_at_about_the_taylor_culick_speed() {
+    use codim::scene;
+    use codim::sim::Simulation;
+    let run = |effects: &str| {
+        let text = format!(
+            r#"name = "culick"
+effects = [{effects}]
+[domain]
+min = [-0.012, -0.012, -0.012]
+max = [0.012, 0.012, 0.012]
+cell_size = 0.001
+[time]
+dt = 0.0005
+duration = 0.0025
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "disc-membrane"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = 0.01
+thickness = 1e-4
+"#
+        );
+        let s = scene::parse(&text, "culick").expect("scene");
+        let steps = s.total_steps();
+        let mut sim = Simulation::new(s).expect("simulation");
+        let m0: f64 = sim.state.particles.m.iter().sum();
+        for _ in 0..steps {
+            sim.step().expect("step");
+        }
+        let p = &sim.state.particles;
+        assert!(p
+            .x
+            .iter()
+            .chain(&p.u)
+            .all(|v| v.iter().all(|c| c.is_finite())));
+        let m1: f64 = p.m.iter().sum();
+        assert!((m1 - m0).abs() < 1e-12 * m0, "mass {m0} → {m1}");
+        let edge = (0..p.len())
+            .filter(|&i| matches!(p.codim[i], Codim::Sheet | Codim::Filament))
+            .map(|i| p.x[i].xy().norm())
+            .fold(0.0, f64::max);
+        (0.01 - edge, sim.time(), p.count_by_codim())
+    };
+    let culick = (2.0 * 0.03 / (1000.0 * 1e-4_f64)).sqrt();
+    let (moved, t, codims) = run(r#""surface-tension", "rim-tension", "transitions""#);
+    println!(
+        "edge moved {moved:.3e} m in {t} s, Taylor–Culick {:.3e} m; codims {codims:?}",
+        culick * t
+    );
+    assert!(codims[2] > 0, "the edge turned into rim");
+    assert!(
+        (moved / (culick * t) - 1.0).abs() < 0.25,
+        "edge moved {moved} m, Taylor–Culick {} m",
+        culick * t
+    );
+    let (still, _, _) = run(r#""surface-tension", "transitions""#);
+    println!("without rim tension the edge moved {still:.3e} m");
+    assert!(
+        still < 0.25 * moved,
+        "without rim tension the edge moved {still} m"
+    );
+}
