@@ -111,7 +111,7 @@ fn gaps(
         return Vec::new();
     }
     let c = xs[k];
-    let axes = frame_axes(&c, xs, nb, h);
+    let axes = pca_frame(&c, xs, nb, h).basis();
     let cell = CELL * h;
     let mut grid: [Vec<usize>; 5] = Default::default();
     for &j in nb {
@@ -188,16 +188,6 @@ fn curve_fit(
     }
 }
 
-/// `b1, b2, b3` of the weighted-PCA frame of `nb` at `c` (paper App. A).
-fn frame_axes(c: &Vector3<f64>, xs: &[Vector3<f64>], nb: &[usize], h: f64) -> [Vector3<f64>; 3] {
-    let f = pca_frame(c, xs, nb, h);
-    [
-        f.axes.column(0).into(),
-        f.axes.column(1).into(),
-        f.axes.column(2).into(),
-    ]
-}
-
 /// The candidates around sheet particle `sheet[k]` with sheet neighbours `nb` (indices into
 /// `xs`, itself included).
 fn holes(
@@ -212,7 +202,7 @@ fn holes(
         return Vec::new();
     }
     let c = xs[k];
-    let [b1, b2, b3] = frame_axes(&c, xs, nb, h);
+    let [b1, b2, b3] = pca_frame(&c, xs, nb, h).basis();
     let cell = CELL * h;
     // Occupants of the 5 × 5 cells (indices into `xs`), cell (a, b) for a, b in −2..=2.
     let mut grid: [[Vec<usize>; 5]; 5] = Default::default();

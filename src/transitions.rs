@@ -204,7 +204,7 @@ fn rule(
         return None;
     }
     let frame = pca_frame(&p.x[i], &p.x, nb, h);
-    let b3: Vector3<f64> = frame.axes.column(2).into();
+    let b3 = frame.axis(2);
     let volume_cones = |angle: f64| cones(p, i, nb, &b3, angle, |c| c == Codim::Volume, solid, h);
     match p.codim[i] {
         Codim::Volume => {
@@ -298,8 +298,9 @@ pub fn volume_transitions(
 }
 
 /// The 1 → 2 rule at support `h` (m) for liquid of density `rho` (kg/m³): every free film
-/// particle (codim 1, `thickness > 0`, not fixed, no fixed particle within `h`) whose cones of half-angle π/6 along `±b2`
-/// (the frame of its codim-1/2 neighbours within `h`) are filled on one side only becomes a
+/// particle (codim 1, `thickness > 0`, not fixed, no fixed particle within `h`) whose cones
+/// of half-angle π/6 along `±b2` (the frame of its codim-1/2 neighbours within `h`) are
+/// filled on one side only becomes a
 /// rim particle (see the module docs); `solid` (signed distance, m, > 0 outside) counts as
 /// filled. The rule looks at the state before any particle changes. Returns how many changed.
 pub fn sheet_edge_transitions(
@@ -315,33 +316,36 @@ pub fn sheet_edge_transitions(
         return 0;
     }
     let thin = |c: Codim| matches!(c, Codim::Sheet | Codim::Filament);
-    let search = CellGrid::new(&p.x, h);
+    // Only codim-1/2 particles enter the cones and the frame: search those alone.
+    let own: Vec<usize> = (0..p.len()).filter(|&i| thin(p.codim[i])).collect();
+    let xs: Vec<Vector3<f64>> = own.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
     let pr: &Particles = p;
     let edges: Vec<(usize, Vector3<f64>)> = films
         .par_iter()
         .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
             nb.clear();
             search.within(&pr.x[i], h, nb);
-            nb.retain(|&j| thin(pr.codim[j]));
+            nb.iter_mut().for_each(|j| *j = own[*j]);
             // A lone particle has no edge to speak of (the 2 → 3 rule's business once a rim);
             // a film held by a ring (a fixed particle within `h`) ends on its frame, not free.
             if nb.len() < 3 || nb.iter().any(|&j| pr.fixed[j]) {
                 return None;
             }
             let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
-            let b1: Vector3<f64> = frame.axes.column(0).into();
-            let b2: Vector3<f64> = frame.axes.column(1).into();
-            let (fwd, back) = cones(pr, i, nb, &b2, FRAC_PI_6, thin, solid, h);
-            (fwd != back).then_some((i, b1))
+            let (fwd, back) = cones(pr, i, nb, &frame.axis(1), FRAC_PI_6, thin, solid, h);
+            (fwd != back).then(|| (i, frame.axis(0)))
         })
         .flatten()
         .collect();
     for &(i, b1) in &edges {
-        let m = p.m[i];
-        let l = (m / (rho * p.thickness[i])).sqrt();
+        // `ρ π r_p² l_p = m` with `l_p = √(m/(ρτ))`: `r_p = √(τ l_p / π)` (0 for a massless
+        // particle, never 0/0).
+        let tau = p.thickness[i];
+        let l = (p.m[i] / (rho * tau)).sqrt();
         p.codim[i] = Codim::Filament;
         p.normal[i] = b1;
-        p.r[i] = (m / (rho * PI * l)).sqrt();
+        p.r[i] = (tau * l / PI).sqrt();
         p.thickness[i] = 0.0;
     }
     edges.len()

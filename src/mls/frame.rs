@@ -52,6 +52,11 @@ impl Frame {
         self.axes.column(i).into_owned()
     }
 
+    /// The axes `[b1, b2, b3]`.
+    pub fn basis(&self) -> [Vector3<f64>; 3] {
+        [self.axis(0), self.axis(1), self.axis(2)]
+    }
+
     /// Local coordinates `ξ = Rᵀ (x − origin)`.
     pub fn to_local(&self, x: &Vector3<f64>, origin: &Vector3<f64>) -> Vector3<f64> {
         self.axes.tr_mul(&(x - origin))

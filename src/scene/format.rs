@@ -375,6 +375,16 @@ pub enum Transfer {
     Apic,
 }
 
+impl CapillaryStep {
+    /// The scene-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            CapillaryStep::Refuse => "refuse",
+            CapillaryStep::Substep => "substep",
+        }
+    }
+}
+
 impl CouplingKind {
     /// The scene-file spelling.
     pub fn name(self) -> &'static str {

@@ -370,14 +370,9 @@ pub fn check_capillary_step(s: &Scene) -> Result<(), SceneError> {
 /// [`SceneError::CapillaryStep`] above the check with `capillary_step = "refuse"`;
 /// [`SceneError::TooManySubsteps`] when `k` would exceed [`MAX_CAPILLARY_SUBSTEPS`].
 pub fn capillary_substeps(s: &Scene) -> Result<usize, SceneError> {
-    match check_capillary_step(s) {
-        Ok(()) => Ok(1),
-        Err(e @ SceneError::CapillaryStep { .. })
-            if s.numerics.capillary_step == CapillaryStep::Refuse =>
-        {
-            Err(e)
-        }
-        Err(SceneError::CapillaryStep { dt, largest, .. }) => {
+    match (check_capillary_step(s), s.numerics.capillary_step) {
+        (Ok(()), _) => Ok(1),
+        (Err(SceneError::CapillaryStep { dt, largest, .. }), CapillaryStep::Substep) => {
             let k = (dt / largest).ceil();
             if k > MAX_CAPILLARY_SUBSTEPS as f64 {
                 return Err(SceneError::TooManySubsteps {
@@ -389,7 +384,7 @@ pub fn capillary_substeps(s: &Scene) -> Result<usize, SceneError> {
             }
             Ok(k as usize)
         }
-        Err(e) => Err(e),
+        (Err(e), _) => Err(e),
     }
 }
 

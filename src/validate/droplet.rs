@@ -194,10 +194,7 @@ radius = {r}
             } else {
                 "inf".to_string()
             },
-            cs = match self.capillary_step {
-                crate::scene::CapillaryStep::Refuse => "refuse",
-                crate::scene::CapillaryStep::Substep => "substep",
-            },
+            cs = self.capillary_step.name(),
             fs = if self.ghost_fluid {
                 "ghost-fluid"
             } else {

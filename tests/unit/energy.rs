@@ -324,22 +324,20 @@ fn a_thousandfold_lighter_skin_stays_finite() {
     assert!(top <= 1.01 * e0, "energy rose from {e0:e} to {top:e} J");
 }
 
-/// A ring moves with its `velocity` and drags its film: a disc film (radius 10 mm, σ = 0.03,
-/// τ = 0.1 mm) on a ring moving at 0.05 m/s along the normal for 20 steps of 1 ms. The ring's
-/// particles are exactly `t v` from where they started; the film, whose capillary waves cross
-/// it in `a / √(2σ/(ρτ))` = 13 ms, has followed: its mean displacement along the normal is
-/// positive and of the ring's order, and nothing has moved across the normal.
-#[test]
-fn a_moving_ring_carries_its_film() {
-    let text = r#"name = "moving-ring"
-effects = ["surface-tension", "transitions"]
+/// A free disc film of radius 10 mm and thickness 0.1 mm in the z = 0 plane (σ = 0.03 N/m,
+/// Δx = 1 mm, sampling 2), with `effects` (their TOML list's items), step `dt` and `duration`
+/// (s), and `extra` emitters.
+pub fn disc_film(effects: &str, dt: f64, duration: f64, extra: &str) -> String {
+    format!(
+        r#"name = "disc-film"
+effects = [{effects}]
 [domain]
 min = [-0.012, -0.012, -0.012]
 max = [0.012, 0.012, 0.012]
 cell_size = 0.001
 [time]
-dt = 0.001
-duration = 0.02
+dt = {dt}
+duration = {duration}
 [fluid]
 surface_tension = 0.03
 [numerics]
@@ -350,14 +348,26 @@ center = [0.0, 0.0, 0.0]
 normal = [0.0, 0.0, 1.0]
 radius = 0.01
 thickness = 1e-4
-[[emitter]]
+{extra}"#
+    )
+}
+
+/// A ring moves with its `velocity` and drags its film: a disc film (radius 10 mm, σ = 0.03,
+/// τ = 0.1 mm) on a ring moving at 0.05 m/s along the normal for 20 steps of 1 ms. The ring's
+/// particles are exactly `t v` from where they started; the film, whose capillary waves cross
+/// it in `a / √(2σ/(ρτ))` = 13 ms, has followed: its mean displacement along the normal is
+/// positive and of the ring's order, and nothing has moved across the normal.
+#[test]
+fn a_moving_ring_carries_its_film() {
+    let ring = r#"[[emitter]]
 kind = "ring"
 center = [0.0, 0.0, 0.0]
 normal = [0.0, 0.0, 1.0]
 radius = 0.0105
 velocity = [0.0, 0.0, 0.05]
 "#;
-    let s = scene::parse(text, "moving-ring").expect("scene");
+    let text = disc_film(r#""surface-tension", "transitions""#, 0.001, 0.02, ring);
+    let s = scene::parse(&text, "moving-ring").expect("scene");
     let steps = s.total_steps();
     let mut sim = Simulation::new(s).expect("simulation");
     let p0 = sim.state.particles.clone();

@@ -409,28 +409,7 @@ fn a_free_films_edge_retracts_at_about_the_taylor_culick_speed() {
     use codim::scene;
     use codim::sim::Simulation;
     let run = |effects: &str| {
-        let text = format!(
-            r#"name = "culick"
-effects = [{effects}]
-[domain]
-min = [-0.012, -0.012, -0.012]
-max = [0.012, 0.012, 0.012]
-cell_size = 0.001
-[time]
-dt = 0.0005
-duration = 0.0025
-[fluid]
-surface_tension = 0.03
-[numerics]
-sampling = 2
-[[emitter]]
-kind = "disc-membrane"
-center = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-radius = 0.01
-thickness = 1e-4
-"#
-        );
+        let text = super::energy::disc_film(effects, 0.0005, 0.0025, "");
         let s = scene::parse(&text, "culick").expect("scene");
         let steps = s.total_steps();
         let mut sim = Simulation::new(s).expect("simulation");
@@ -470,4 +449,49 @@ thickness = 1e-4
         still < 0.25 * moved,
         "without rim tension the edge moved {still} m"
     );
+}
+
+/// Degenerate neighbourhoods for 1 → 2: a film of two particles, five coincident film
+/// particles and a film particle of zero mass on a film's edge. The first two change nothing
+/// (no edge to speak of, no direction to a neighbour); the massless one becomes rim with
+/// radius 0; every value stays finite.
+#[test]
+fn sheet_edges_of_degenerate_films_stay_finite() {
+    use codim::transitions::sheet_edge_transitions;
+    let (s, tau) = (1e-3, 1e-4);
+    let h = 3.0 * s;
+    let mut two = lattice_film(s, tau, 1, Vector3::x(), Vector3::y(), |a, b| {
+        b == 0.0 && a >= 0.0
+    });
+    assert_eq!(two.len(), 2);
+    assert_eq!(sheet_edge_transitions(&mut two, h, 1000.0, None), 0);
+    let mut same = lattice_film(s, tau, 0, Vector3::x(), Vector3::y(), |_, _| true);
+    for _ in 0..4 {
+        let k = same.push(ParticleInit {
+            x: same.x[0],
+            u: same.u[0],
+            m: same.m[0],
+            r: same.r[0],
+            codim: Codim::Sheet,
+        });
+        same.thickness[k] = tau;
+    }
+    assert_eq!(sheet_edge_transitions(&mut same, h, 1000.0, None), 0);
+    let mut film = lattice_film(s, tau, 6, Vector3::x(), Vector3::y(), |_, _| true);
+    let corner = (0..film.len())
+        .max_by(|&i, &j| {
+            film.x[i]
+                .x
+                .total_cmp(&film.x[j].x)
+                .then(film.x[i].y.total_cmp(&film.x[j].y))
+        })
+        .unwrap();
+    film.m[corner] = 0.0;
+    assert!(sheet_edge_transitions(&mut film, h, 1000.0, None) > 0);
+    assert_eq!(film.codim[corner], Codim::Filament);
+    assert_eq!(film.r[corner], 0.0);
+    for p in [&two, &same, &film] {
+        assert!(p.r.iter().chain(&p.thickness).all(|v| v.is_finite()));
+        assert!(p.normal.iter().all(|n| n.iter().all(|c| c.is_finite())));
+    }
 }
