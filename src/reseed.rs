@@ -4,25 +4,41 @@
 //!
 //! **Insertion.** At each sheet particle `p` the sheet neighbours within `h` are projected onto
 //! a 5 × 5 grid of cells of edge `0.4h` in the tangent plane `(b1, b2)` of `p`'s weighted-PCA
-//! frame (paper App. A), centred at `x_p`. Every empty cell of the inner 3 × 3 whose eight
-//! neighbouring cells all hold a particle gets a new particle, placed at the centroid (in the
-//! tangent plane) of the particle of each of those cells nearest to the empty cell, i.e. at the
-//! centre of the gap they ring, which the cell's centre is not where the grid is not aligned
-//! with the gap, and lifted onto the local MLS surface: the weighted least-squares quadratic height
-//! `z(ξ, η) = c₀ + c₁ξ + c₂η + c₃ξ² + c₄ξη + c₅η²` of the neighbours over the tangent plane
-//! (weights `(1 − d²/h²)³`; the tangent plane through `x_p` when fewer than six neighbours
-//! or a singular fit), its normal the surface's there. Its mass comes from the particles of
-//! the eight surrounding cells (its donors), each giving `m_k/(n + 1)`, so a hole ringed by `n`
-//! equal particles leaves all `n + 1` equal; its velocity is its donors' (momentum exact), its
-//! thickness, radius and area their mean. Decisions of ours, where the paper is silent:
-//! - a candidate closer than `0.3h` (three quarters of a cell) to a sheet particle is dropped:
-//!   the grid turns with the frame, and a uniform sheet of spacing `s` (a volume's skin has
-//!   `s = h/3`) leaves a cell empty wherever the cell's diagonal lines up across the lattice,
-//!   while no point is farther than `s/√2` = 0.24h from it; without this such a skin would
-//!   grow particles it does not need. A missing particle leaves a gap of `s` ≥ 0.3h;
+//! frame (paper App. A), centred at `x_p`. Every empty cell of the inner 3 × 3 that is
+//! surrounded by filled cells gets a new particle, placed at the centroid (in the tangent
+//! plane) of the particle of each filled neighbouring cell nearest to the empty cell, i.e. at
+//! the centre of the gap they ring, which the cell's centre is not where the grid is not
+//! aligned with the gap, and lifted onto the local MLS surface: the weighted least-squares
+//! quadratic height `z(ξ, η) = c₀ + c₁ξ + c₂η + c₃ξ² + c₄ξη + c₅η²` of the neighbours over the
+//! tangent plane (weights `(1 − d²/h²)³`; the tangent plane through `x_p` when fewer than six
+//! neighbours or a singular fit), its normal the surface's there. Its mass comes from the
+//! particles of the filled neighbouring cells (its donors), each giving `m_k/(n + 1)`, so a
+//! hole ringed by `n` equal particles leaves all `n + 1` equal; its velocity is its donors'
+//! (momentum exact), its thickness, radius and area their mean. Decisions of ours, where the
+//! paper is silent or its rule fails a test:
+//! - "surrounded" is read as: the directions from the empty cell to the filled cells of the
+//!   5 × 5 grid leave no open angle of `3π/4` or more ([`OPEN_ANGLE`]). The literal reading,
+//!   all eight neighbouring cells filled, never holds in a sheet stretched along one
+//!   direction: its gaps open between rows of particles, and each empty cell of a gap has
+//!   empty cells beside it along the row. With it, a sphere of 5,000 particles in LeVeque's
+//!   deformation field (`cos(πt/T)`, `T` = 1.22 s; area ×1.29 at `T/2`) went down to 4,896
+//!   particles and had holes of 0.95h at `T/2`; with ours it has 6,204 and 0.32h
+//!   (docs/accuracy/reseeding.md). At a sheet's edge the filled cells lie on one side
+//!   (an open angle of π or more), so edges do not grow;
+//! - a candidate closer than `0.3h` (three quarters of a cell) to a sheet particle is moved to
+//!   the empty cell's centre, and dropped if that is as close: the grid turns with the frame,
+//!   and a uniform sheet of spacing `s` (a volume's skin has `s = h/3`) leaves a cell empty
+//!   wherever the cell's diagonal lines up across the lattice, while no point is farther than
+//!   `s/√2` = 0.24h from it; without this such a skin would grow particles it does not need;
 //! - two particles that see the same hole from their own grids propose two candidates, so of
 //!   candidates closer than `0.3h` only the first in index order is inserted;
-//! - a candidate that would take a donor below half its mass is dropped.
+//! - a candidate that would take a donor below half its mass is dropped;
+//! - no insertion around a particle whose neighbours the height fit misses by more than
+//!   `0.05h` (weighted rms, [`MAX_RESIDUAL`]): two sheets within `h` of each other (a fold, a
+//!   film over a film) are no single height, and their gap would look like a hole;
+//! - a fit that puts the particle farther than `0.1h` from its ring's mean height (a
+//!   one-sided, stretched neighbourhood) is not trusted: the particle goes into the ring's
+//!   mean plane.
 //!
 //! **Removal.** For every sheet particle in index order, its closest sheet neighbour closer
 //! than `δ` (the paper's threshold, in `[0.1h, 0.2h]`) is removed and its mass and momentum
@@ -51,6 +67,12 @@ use std::collections::HashMap;
 pub const CELL: f64 = 0.4;
 /// Candidates closer than this share of `h` are one hole.
 pub const SAME_HOLE: f64 = 0.3;
+/// The largest weighted rms miss of the local height fit, as a share of `h`, at which a
+/// particle's neighbourhood still counts as one sheet (no insertion beyond it).
+pub const MAX_RESIDUAL: f64 = 0.05;
+/// The widest open angle (rad) the filled cells around an empty cell may leave for it to
+/// count as inside the sheet ([`surrounded`]).
+pub const OPEN_ANGLE: f64 = 0.75 * std::f64::consts::PI;
 
 /// What a reseeding pass did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -162,13 +184,7 @@ fn curve_fit(
 ) -> [[f64; 3]; 2] {
     let mut a = nalgebra::Matrix3::zeros();
     let (mut ry, mut rz) = (Vector3::zeros(), Vector3::zeros());
-    for &j in nb {
-        let d = xs[j] - c;
-        let q = 1.0 - d.norm_squared() / (h * h);
-        if q <= 0.0 {
-            continue;
-        }
-        let w = q * q * q;
+    for (d, w) in weighted(xs, nb, c, h) {
         let u = d.dot(&axes[0]) / h;
         let phi = Vector3::new(1.0, u, u * u);
         a += phi * phi.transpose() * w;
@@ -214,44 +230,51 @@ fn holes(
         }
     }
     let fit = height_fit(xs, nb, &c, [&b1, &b2, &b3], h);
+    // Two sheets within `h` of each other (a fold, a film over a film) are no single height
+    // over the tangent plane: their gap would look like a hole. No insertion where the fit
+    // misses its neighbours by more than `MAX_RESIDUAL h` (weighted rms).
+    if residual(&fit, xs, nb, &c, [&b1, &b2, &b3], h) > MAX_RESIDUAL * h {
+        return Vec::new();
+    }
     let mut out = Vec::new();
     for a in 1..4 {
         for b in 1..4 {
-            if !grid[a][b].is_empty() {
+            if !grid[a][b].is_empty() || !surrounded(&grid, a, b) {
                 continue;
             }
-            // Of each ring cell, the particle nearest the empty cell's centre.
+            // Of each filled neighbour cell, the particle nearest the empty cell's centre.
             let centre = b1 * ((a as f64 - 2.0) * cell) + b2 * ((b as f64 - 2.0) * cell);
-            let ring: Vec<usize> = [
-                (0, 1),
-                (2, 1),
-                (1, 0),
-                (1, 2),
-                (0, 0),
-                (0, 2),
-                (2, 0),
-                (2, 2),
-            ]
-            .iter()
-            .filter_map(|&(da, db)| nearest(&grid[a + da - 1][b + db - 1], xs, &c, &centre))
-            .collect();
-            let filled = (a - 1..=a + 1)
+            let ring: Vec<usize> = (a - 1..=a + 1)
                 .flat_map(|ra| (b - 1..=b + 1).map(move |rb| (ra, rb)))
-                .filter(|&(ra, rb)| (ra, rb) != (a, b))
-                .all(|(ra, rb)| !grid[ra][rb].is_empty());
-            if !filled {
+                .filter(|&cell| cell != (a, b))
+                .filter_map(|(ra, rb)| nearest(&grid[ra][rb], xs, &c, &centre))
+                .collect();
+            if ring.len() < 3 {
                 continue;
             }
-            // At the centroid of those in the tangent plane (the centre of the
-            // gap they surround, where the cell's centre need not be).
+            // At the centroid of those in the tangent plane (the centre of the gap they
+            // surround, where the cell's centre need not be); at the cell's centre where the
+            // centroid is no gap (the ring lies on one side, as beside a wide gap).
             let mean: Vector3<f64> =
                 ring.iter().map(|&j| xs[j] - c).sum::<Vector3<f64>>() / ring.len() as f64;
-            let (xi, eta) = (mean.dot(&b1), mean.dot(&b2));
-            let (z, zx, zy) = eval(&fit, xi, eta);
-            let x = c + b1 * xi + b2 * eta + b3 * z;
-            if nb.iter().any(|&j| (xs[j] - x).norm() < SAME_HOLE * h) {
+            let lifted = |xi: f64, eta: f64| {
+                let (mut z, mut zx, mut zy) = eval(&fit, xi, eta);
+                // The fit is trusted only near the ring's own heights: where it strays
+                // farther than `0.1h` (a fit over a stretched, one-sided neighbourhood) the
+                // particle goes into the ring's mean plane instead.
+                if (z - mean.dot(&b3)).abs() > 0.1 * h {
+                    (z, zx, zy) = (mean.dot(&b3), 0.0, 0.0);
+                }
+                (c + b1 * xi + b2 * eta + b3 * z, zx, zy)
+            };
+            let clear = |x: &Vector3<f64>| nb.iter().all(|&j| (xs[j] - x).norm() >= SAME_HOLE * h);
+            let at_mean = lifted(mean.dot(&b1), mean.dot(&b2));
+            let Some((x, zx, zy)) = [at_mean, lifted(centre.dot(&b1), centre.dot(&b2))]
+                .into_iter()
+                .find(|(x, _, _)| clear(x))
+            else {
                 continue;
-            }
+            };
             let mut n = (b3 - b1 * zx - b2 * zy).normalize();
             if n.dot(&p.normal[sheet[k]]) < 0.0 {
                 n = -n;
@@ -260,6 +283,26 @@ fn holes(
         }
     }
     out
+}
+
+/// Whether the empty cell `(a, b)` of the 5 × 5 grid lies inside the sheet: the directions
+/// from its centre to the filled cells' centres leave no open angle of [`OPEN_ANGLE`] or more.
+/// At a sheet's edge the filled cells lie on one side (an open angle of π or more); a gap
+/// between two rows of particles, the way a sheet stretched along one direction opens, is
+/// surrounded (an open angle near π/2), as is an isolated hole.
+fn surrounded(grid: &[[Vec<usize>; 5]; 5], a: usize, b: usize) -> bool {
+    let mut angles: Vec<f64> = (0..5)
+        .flat_map(|ra| (0..5).map(move |rb| (ra, rb)))
+        .filter(|&(ra, rb)| !grid[ra][rb].is_empty())
+        .map(|(ra, rb)| (rb as f64 - b as f64).atan2(ra as f64 - a as f64))
+        .collect();
+    if angles.len() < 3 {
+        return false;
+    }
+    angles.sort_by(f64::total_cmp);
+    let wrap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
+    let widest = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+    widest < OPEN_ANGLE
 }
 
 /// Of the particles `cell` (indices into `xs`), the one nearest to `c + centre` (ties to
@@ -362,13 +405,7 @@ fn height_fit(
     }
     let mut a = Matrix6::zeros();
     let mut rhs = Vector6::zeros();
-    for &j in nb {
-        let d = xs[j] - c;
-        let q = 1.0 - d.norm_squared() / (h * h);
-        if q <= 0.0 {
-            continue;
-        }
-        let w = q * q * q;
+    for (d, w) in weighted(xs, nb, c, h) {
         let (u, v) = (d.dot(b1) / h, d.dot(b2) / h);
         let phi = Vector6::new(1.0, u, v, u * u, u * v, v * v);
         a += phi * phi.transpose() * w;
@@ -393,6 +430,44 @@ fn height_fit(
             }
         }
         _ => Vector6::zeros(),
+    }
+}
+
+/// The neighbours `nb` of `c` within `h` as offsets `x_j − c` (m) with the fits' weights
+/// `(1 − d²/h²)³`.
+fn weighted<'a>(
+    xs: &'a [Vector3<f64>],
+    nb: &'a [usize],
+    c: &'a Vector3<f64>,
+    h: f64,
+) -> impl Iterator<Item = (Vector3<f64>, f64)> + 'a {
+    nb.iter().filter_map(move |&j| {
+        let d = xs[j] - c;
+        let q = 1.0 - d.norm_squared() / (h * h);
+        (q > 0.0).then_some((d, q * q * q))
+    })
+}
+
+/// The weighted rms (m) of the neighbours' heights over `(b1, b2)` from the fit `f`, with the
+/// fit's weights `(1 − d²/h²)³`.
+fn residual(
+    f: &Vector6<f64>,
+    xs: &[Vector3<f64>],
+    nb: &[usize],
+    c: &Vector3<f64>,
+    [b1, b2, b3]: [&Vector3<f64>; 3],
+    h: f64,
+) -> f64 {
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for (d, w) in weighted(xs, nb, c, h) {
+        let miss = d.dot(b3) - eval(f, d.dot(b1), d.dot(b2)).0;
+        sum += w * miss * miss;
+        weight += w;
+    }
+    if weight > 0.0 {
+        (sum / weight).sqrt()
+    } else {
+        0.0
     }
 }
 

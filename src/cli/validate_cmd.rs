@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
-use codim::validate::{droplet, sphere_diffusion};
+use codim::validate::{droplet, sphere_deformation, sphere_diffusion};
 
 #[derive(Args)]
 pub struct ValidateArgs {
@@ -16,6 +16,9 @@ pub struct ValidateArgs {
 enum Which {
     /// Diffusion of cos φ on the unit sphere (paper §10.1), against e^{−2t} cos φ.
     SphereDiffusion(SphereArgs),
+    /// A sphere of sheet particles through LeVeque's deformation field and back (paper §10.1,
+    /// Fig. 15), reseeded every step: particle counts, shape error, spacing and holes.
+    SphereDeformation(DeformationArgs),
     /// A droplet at rest in zero gravity: interior pressure against 2σ/R, spurious speed.
     YoungLaplace(DropletArgs),
     /// A droplet with an l = 2 perturbation: oscillation period against Rayleigh's.
@@ -24,6 +27,47 @@ enum Which {
     DropletCollision(CollisionArgs),
     /// The paper's droplet-on-plane scene at one or more viscosities: height and spread.
     DropletOnPlane(PlaneArgs),
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Reversal {
+    Step,
+    Cosine,
+}
+
+#[derive(Args)]
+struct DeformationArgs {
+    /// Particles at the start (the paper's about 50k).
+    #[arg(long, default_value_t = 50_000)]
+    particles: usize,
+    /// Sphere radius R (m; LeVeque's 0.15 in the unit cube).
+    #[arg(long, default_value_t = 0.15)]
+    radius: f64,
+    /// Period T (s) of the field's reversal cos(πt/T); the run ends at T (the paper's 1.22).
+    #[arg(long, default_value_t = 1.22)]
+    period: f64,
+    /// How the field turns back at T/2: `step` (g = ±1, the paper's "inverse flow field") or
+    /// `cosine` (LeVeque's g = cos(πt/T)).
+    #[arg(long, value_enum, default_value_t = Reversal::Step)]
+    reversal: Reversal,
+    /// Time step (s; the paper's 0.01).
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Support radius h as a multiple of the starting spacing √(4πR²/N).
+    #[arg(long, default_value_t = 3.0)]
+    h_factor: f64,
+    /// Removal distance δ as a share of h (the paper's 0.1–0.2).
+    #[arg(long, default_value_t = 0.15)]
+    remove: f64,
+    /// Advect without reseeding, for comparison.
+    #[arg(long)]
+    no_reseeding: bool,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Also draw the particle count over time into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
 }
 
 #[derive(Args)]
@@ -231,6 +275,21 @@ struct SphereArgs {
 
 /// Per-step observer of a validation run: a progress bar on a terminal, and each step's
 /// statistics appended to `stats` (one JSON object per line) when given.
+/// A progress bar of steps on a terminal's stderr; none when stderr is not a terminal.
+fn bar() -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40.cyan/blue} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    })
+}
+
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
     out: Option<std::io::BufWriter<std::fs::File>>,
@@ -240,23 +299,13 @@ struct Progress {
 
 impl Progress {
     fn new(stats: Option<&std::path::Path>) -> Result<Self> {
-        use std::io::IsTerminal;
         let out = match stats {
             Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p).map_err(
                 |e| anyhow::anyhow!("cannot create the stats file {}: {e}", p.display()),
             )?)),
             None => None,
         };
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = indicatif::ProgressBar::new(0);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40.cyan/blue} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
+        let bar = bar();
         Ok(Self {
             bar,
             out,
@@ -359,6 +408,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::YoungLaplace(d) => young_laplace(d),
         Which::RayleighOscillation(d) => rayleigh(d),
         Which::SphereDiffusion(s) => sphere(s),
+        Which::SphereDeformation(d) => deformation(d),
     }
 }
 
@@ -550,6 +600,88 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
         }
         println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
         println!("  {:.3} s per step", r.seconds_per_step);
+    }
+    Ok(())
+}
+
+fn deformation(a: DeformationArgs) -> Result<()> {
+    let p = sphere_deformation::Params {
+        particles: a.particles,
+        radius: a.radius,
+        period: a.period,
+        reversal: match a.reversal {
+            Reversal::Step => sphere_deformation::Reversal::Step,
+            Reversal::Cosine => sphere_deformation::Reversal::Cosine,
+        },
+        dt: a.dt,
+        h_factor: a.h_factor,
+        remove: a.remove,
+        reseeding: !a.no_reseeding,
+    };
+    let bar = bar();
+    let r = sphere_deformation::run(&p, &mut |s, n| {
+        if let Some(b) = &bar {
+            b.set_length(n as u64);
+            b.inc(1);
+            b.set_message(format!("{} particles", s.particles));
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    if let Some(png) = &a.plot {
+        let counts: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .map(|s| (s.t, s.particles as f64))
+            .collect();
+        let dense: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .map(|s| (s.t, r.start as f64 * s.area_ratio))
+            .collect();
+        codim::viz::plot::plot_lines(
+            png,
+            &format!(
+                "sphere deformation: N = {}, h = {:.2}·spacing, δ = {}h, Δt = {} s, T = {} s",
+                p.particles, p.h_factor, p.remove, p.dt, p.period
+            ),
+            "time (s)",
+            "particles",
+            &[
+                ("particles", counts, codim::viz::plot::RGBColor(200, 60, 40)),
+                (
+                    "start count × area of the exact surface / its start",
+                    dense,
+                    codim::viz::plot::RGBColor(40, 90, 200),
+                ),
+            ],
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "sphere deformation: R = {} m, T = {} s ({:?} reversal), Δt = {} s, h = {:.3e} m ({}·spacing), δ = {}h, reseeding {}",
+            p.radius, p.period, p.reversal, p.dt, r.h, p.h_factor, p.remove, if p.reseeding { "on" } else { "off" }
+        );
+        println!(
+            "  particles: {} at the start, {} at T/2, {} at the end (most {})",
+            r.start, r.stretched, r.end, r.most
+        );
+        println!(
+            "  at T/2: exact surface's area ×{:.3} (constant density: {:.0} particles); largest hole {:.3}h, smallest spacing {:.3}h",
+            r.stretch, r.start as f64 * r.stretch, r.stretched_hole, r.stretched_min_spacing
+        );
+        println!(
+            "  at the end, in units of h: shape error max {:.4}, rms {:.4}; smallest spacing {:.3} (start {:.3}); largest hole {:.3} (start {:.3})",
+            r.shape_error, r.shape_rms, r.min_spacing, r.start_min_spacing, r.largest_hole, r.start_largest_hole
+        );
+        println!(
+            "  mass {:.12} → {:.12}; wall time: advection {:.2} s, reseeding {:.2} s",
+            r.mass.0, r.mass.1, r.advect_seconds, r.reseed_seconds
+        );
     }
     Ok(())
 }

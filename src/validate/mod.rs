@@ -2,5 +2,6 @@
 
 pub mod droplet;
 pub mod shear_mode;
+pub mod sphere_deformation;
 pub mod sphere_diffusion;
 pub mod viscous_drop;

@@ -343,3 +343,115 @@ fn coincident_sheet_particles_are_merged_and_stay_finite() {
         "a coincident pair is left"
     );
 }
+
+/// A rectangular flat sheet with spacings `sx` along x and `sy` along y (`nx × ny` particles),
+/// at height `z0`, centred at the origin.
+fn stretched(nx: i32, ny: i32, sx: f64, sy: f64, z0: f64) -> Particles {
+    let mut p = Particles::new();
+    for i in 0..nx {
+        for j in 0..ny {
+            let x = Vector3::new((i - nx / 2) as f64 * sx, (j - ny / 2) as f64 * sy, z0);
+            let k = p.push(ParticleInit {
+                u: Vector3::new(0.1 * i as f64, 0.0, 0.0),
+                m: 1e-6,
+                ..ParticleInit::at(x, Codim::Sheet)
+            });
+            p.normal[k] = Vector3::z();
+        }
+    }
+    p
+}
+
+/// The largest distance from a point of the square `[−l, l]²` (probed at `l/20`) to the
+/// nearest of `p`'s particles, in the plane.
+fn largest_gap(p: &Particles, l: f64) -> f64 {
+    let mut worst = 0.0f64;
+    for i in -20..=20 {
+        for j in -20..=20 {
+            let q = Vector3::new(i as f64 * l / 20.0, j as f64 * l / 20.0, 0.0);
+            let d =
+                p.x.iter()
+                    .map(|x| (x.xy() - q.xy()).norm())
+                    .fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+        }
+    }
+    worst
+}
+
+/// A sheet stretched along one direction opens gaps between rows, not isolated holes: each
+/// empty cell of a gap has empty cells beside it along the row, so "every neighbour cell
+/// filled" never holds there. The rows' gaps are filled (largest gap from 0.35h down to
+/// below 0.3h), mass and momentum exact, and the sheet's edges do not grow: every inserted
+/// particle lies within the starting rectangle, on its plane.
+#[test]
+fn the_gaps_between_the_rows_of_a_stretched_sheet_are_filled() {
+    let (sx, sy) = (H / 3.0, 0.7 * H);
+    let mut p = stretched(21, 11, sx, sy, 0.0);
+    let (lo, hi) = (
+        Vector3::new(-10.0 * sx, -5.0 * sy, 0.0),
+        Vector3::new(10.0 * sx, 5.0 * sy, 0.0),
+    );
+    let before = largest_gap(&p, 2.0 * H);
+    let (m0, q0) = totals(&p);
+    let mut inserted = 0;
+    for _ in 0..4 {
+        let ins = plan_insertions(&p, H);
+        if ins.is_empty() {
+            break;
+        }
+        inserted += ins.len();
+        p.edit(&ins, &[]).expect("insertions");
+    }
+    let after = largest_gap(&p, 2.0 * H);
+    let (m1, q1) = totals(&p);
+    println!(
+        "{inserted} inserted; largest gap {:.3}h → {:.3}h",
+        before / H,
+        after / H
+    );
+    assert!(
+        before > 0.34 * H && after < 0.3 * H,
+        "gap {before} → {after}"
+    );
+    assert!((m1 - m0).abs() <= 1e-14 * m0 && (q1 - q0).norm() <= 1e-13 * q0.norm());
+    for x in &p.x {
+        assert!(x.z.abs() < 1e-12, "off the plane: {x}");
+        assert!(
+            (0..2).all(|a| x[a] >= lo[a] - 1e-12 && x[a] <= hi[a] + 1e-12),
+            "outside the sheet: {x}"
+        );
+    }
+}
+
+/// Two sparse sheets 0.5h apart (a fold, a film over a film): seen from one of them the
+/// other's particles fill the tangent plane's cells, and a fit through both would put a new
+/// particle between the sheets. Nothing is inserted off either sheet, while each sheet alone
+/// does get its gaps filled.
+#[test]
+fn nothing_is_inserted_between_two_sheets_closer_than_h() {
+    let s = 0.6 * H;
+    let alone = plan_insertions(&stretched(9, 9, s, s, 0.0), H);
+    assert!(
+        !alone.is_empty(),
+        "a sheet of spacing 0.6h alone gets no insertion"
+    );
+    let mut p = stretched(9, 9, s, s, 0.0);
+    let upper = stretched(9, 9, s, s, 0.5 * H);
+    for i in 0..upper.len() {
+        let k = p.push(ParticleInit {
+            x: upper.x[i] + Vector3::new(0.5 * s, 0.5 * s, 0.0),
+            ..ParticleInit::at(upper.x[i], Codim::Sheet)
+        });
+        p.normal[k] = Vector3::z();
+    }
+    let ins = plan_insertions(&p, H);
+    for i in &ins {
+        let z = i.particle.x.z;
+        assert!(
+            z.abs() < 0.05 * H || (z - 0.5 * H).abs() < 0.05 * H,
+            "inserted between the sheets at z = {:.3}h",
+            z / H
+        );
+    }
+}

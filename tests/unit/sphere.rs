@@ -178,3 +178,47 @@ fn surface_divergence_of_position_is_two_and_of_a_rotation_is_zero() {
         );
     }
 }
+
+/// The paper's sphere deformation (§10.1, Fig. 15) at 2,500 particles: through LeVeque's field
+/// and back, reseeding keeps the stretched sphere covered (largest hole below 0.45h at T/2,
+/// where the same particles without reseeding leave holes over h), grows the count with
+/// the surface (at least half the count a constant density would need), keeps the mass
+/// exactly, and the returned sphere's particles within 0.02h rms of it.
+#[test]
+fn reseeding_keeps_a_deformed_sphere_covered() {
+    use codim::validate::sphere_deformation::{run, Params};
+    let base = Params {
+        particles: 2500,
+        ..Params::default()
+    };
+    let on = run(&base, &mut |_, _| {}).expect("reseeded run");
+    let off = run(
+        &Params {
+            reseeding: false,
+            ..base
+        },
+        &mut |_, _| {},
+    )
+    .expect("plain run");
+    println!(
+        "counts {} → {} → {} (constant density {:.0}); hole at T/2 {:.3}h (without reseeding {:.3}h); end rms {:.4}h, max {:.3}h",
+        on.start,
+        on.stretched,
+        on.end,
+        on.start as f64 * on.stretch,
+        on.stretched_hole,
+        off.stretched_hole,
+        on.shape_rms,
+        on.shape_error
+    );
+    assert!(
+        on.stretch > 1.5,
+        "the field barely stretches: ×{}",
+        on.stretch
+    );
+    assert!(off.stretched_hole > 1.0 && on.stretched_hole < 0.45);
+    assert!(on.stretched as f64 > 0.5 * on.start as f64 * on.stretch);
+    assert!(on.end < on.stretched, "compression removed nothing");
+    assert!((on.mass.1 - on.mass.0).abs() <= 1e-12 * on.mass.0);
+    assert!(on.shape_rms < 0.02 && on.largest_hole < 0.45);
+}
