@@ -31,6 +31,9 @@
 //! 2 → 1 rule either): a rim that the film closes over stays a filament particle, so no
 //! particle can flicker between the two.
 //!
+//! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
+//!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
+//!
 //! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) is not here yet.
 //!
 //! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
@@ -91,6 +94,8 @@ pub struct TransitionReport {
     pub to_filament: usize,
     /// Filament particles with no filament neighbour within `h` that became droplets (2 → 3).
     pub to_droplet: usize,
+    /// Film particles a rim reached and absorbed ([`rim_accretion`]).
+    pub accreted: usize,
 }
 
 impl std::ops::AddAssign for TransitionReport {
@@ -100,6 +105,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.merged += o.merged;
         self.to_filament += o.to_filament;
         self.to_droplet += o.to_droplet;
+        self.accreted += o.accreted;
     }
 }
 
@@ -349,6 +355,135 @@ pub fn sheet_edge_transitions(
         p.thickness[i] = 0.0;
     }
     edges.len()
+}
+
+/// A rim gathers the film it reaches and closes into one tube (paper App. D: the rim is the
+/// film's edge; the Taylor–Culick speed `√(2σ/(ρτ))` is the momentum balance of a rim that
+/// takes up the film it sweeps, an inelastic merge). Two rules, one edit:
+///
+/// - **across the rim**: the 1 → 2 rule turns a band of the edge into rim together (a few
+///   particles across), and a band is no tube: each of its rows would carry the rim's whole
+///   tension. Of two free rim particles closer than `h/2` whose offset makes an angle of more
+///   than π/3 with the tangent of the heavier (side by side rather than along the rim), the
+///   lighter goes into the heavier (ties: into the lower index), heaviest first, each particle
+///   gathering or gathered once per call;
+/// - **film into rim**: every free film particle (codim 1, `thickness > 0`, not fixed) closer
+///   to a free rim particle than [`REACH`] times its own patch length `l_p = √(m/(ρτ))` (its
+///   spacing in the film) goes into the nearest one (or into whatever that one goes into).
+///
+/// Each gathering rim particle keeps its position (a move to the centre of mass shifts the
+/// rim's front by the gathered offset at every step, a speed no particle has:
+/// docs/validation.md) and its radius grows as `√m` at its own length (`ρ π r_p² l_p = m`).
+/// The returned removals hand the gathered particles' mass and momentum to their rim particle
+/// ([`Particles::edit`] sums them, so mass and momentum are exact; the centre of mass moves by
+/// at most the reach); the caller applies them.
+///
+/// Without this the rim's particles, pulled by the rim tension `2σ l_p` alone, overtake the
+/// film instead of gathering it (measured on a disc film, τ = 0.1 mm, σ = 0.03 N/m: rim at 1.7
+/// times the Culick speed, docs/validation.md).
+pub fn rim_accretion(p: &mut Particles, h: f64, rho: f64) -> Vec<crate::particles::Removal> {
+    let rims: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Filament && !p.fixed[i])
+        .collect();
+    if rims.is_empty() || !(rho > 0.0) || !(h > 0.0) {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = rims.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    let into = close_rim(p, &rims, &xs, &search, 0.5 * h);
+    let mut taken: Vec<(usize, usize)> = into.iter().map(|(&i, &j)| (i, j)).collect();
+    taken.extend(
+        gather_film(p, &rims, &xs, &search, rho)
+            .into_iter()
+            .map(|(i, j)| (i, *into.get(&j).unwrap_or(&j))),
+    );
+    // Each rim particle's gathering: mass, first moment.
+    let mut gathered: std::collections::BTreeMap<usize, (f64, Vector3<f64>)> = Default::default();
+    for &(i, j) in &taken {
+        let e = gathered.entry(j).or_insert((0.0, Vector3::zeros()));
+        e.0 += p.m[i];
+        e.1 += p.x[i] * p.m[i];
+    }
+    for (&j, &(dm, dx)) in &gathered {
+        let m = p.m[j];
+        if !(m > 0.0) || !(dm > 0.0) {
+            continue;
+        }
+        let _ = dx;
+        p.r[j] *= ((m + dm) / m).sqrt();
+    }
+    taken.sort_unstable();
+    taken
+        .into_iter()
+        .map(|(index, j)| crate::particles::Removal {
+            index,
+            heirs: vec![(j, 1.0)],
+        })
+        .collect()
+}
+
+/// The share of a film particle's patch length `l_p` within which a rim takes it up.
+pub const REACH: f64 = 0.75;
+
+/// The rule across the rim of [`rim_accretion`]: `gathered → gatherer` (particle indices).
+fn close_rim(
+    p: &Particles,
+    rims: &[usize],
+    xs: &[Vector3<f64>],
+    search: &CellGrid,
+    reach: f64,
+) -> std::collections::BTreeMap<usize, usize> {
+    let mut order: Vec<usize> = (0..rims.len()).collect();
+    order.sort_by(|&a, &b| p.m[rims[b]].total_cmp(&p.m[rims[a]]).then(a.cmp(&b)));
+    let mut done = vec![false; rims.len()];
+    let mut into = std::collections::BTreeMap::new();
+    let mut nb = Vec::new();
+    for &k in &order {
+        if done[k] {
+            continue;
+        }
+        done[k] = true;
+        let t = p.normal[rims[k]];
+        search.within(&xs[k], reach, &mut nb);
+        for &j in &nb {
+            let d = xs[j] - xs[k];
+            let across = d.dot(&t).abs() < 0.5 * d.norm();
+            if !done[j] && across {
+                done[j] = true;
+                into.insert(rims[j], rims[k]);
+            }
+        }
+    }
+    into
+}
+
+/// The film rule of [`rim_accretion`]: `(film particle, nearest rim particle)`.
+fn gather_film(
+    p: &Particles,
+    rims: &[usize],
+    xs: &[Vector3<f64>],
+    search: &CellGrid,
+    rho: f64,
+) -> Vec<(usize, usize)> {
+    let reach = |i: usize| REACH * (p.m[i] / (rho * p.thickness[i])).sqrt();
+    let films: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+        .filter(|&i| reach(i).is_finite() && reach(i) > 0.0)
+        .collect();
+    films
+        .par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
+            search.within(&p.x[i], reach(i), nb);
+            nb.iter()
+                .copied()
+                .min_by(|&a, &b| {
+                    let (da, db) = ((xs[a] - p.x[i]).norm(), (xs[b] - p.x[i]).norm());
+                    da.total_cmp(&db).then(a.cmp(&b))
+                })
+                .map(|k| (i, rims[k]))
+        })
+        .flatten()
+        .collect()
 }
 
 /// The 2 → 3 rule at support `h` (m): every free filament particle with no other filament

@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
-use codim::validate::{droplet, sphere_deformation, sphere_diffusion};
+use codim::validate::{droplet, sphere_deformation, sphere_diffusion, taylor_culick};
 
 #[derive(Args)]
 pub struct ValidateArgs {
@@ -19,6 +19,9 @@ enum Which {
     /// A sphere of sheet particles through LeVeque's deformation field and back (paper §10.1,
     /// Fig. 15), reseeded every step: particle counts, shape error, spacing and holes.
     SphereDeformation(DeformationArgs),
+    /// A free circular film retracting from its edge: the rim's speed against Culick's
+    /// √(2σ/(ρτ)) (paper §8, App. D).
+    TaylorCulick(CulickArgs),
     /// A droplet at rest in zero gravity: interior pressure against 2σ/R, spurious speed.
     YoungLaplace(DropletArgs),
     /// A droplet with an l = 2 perturbation: oscillation period against Rayleigh's.
@@ -27,6 +30,37 @@ enum Which {
     DropletCollision(CollisionArgs),
     /// The paper's droplet-on-plane scene at one or more viscosities: height and spread.
     DropletOnPlane(PlaneArgs),
+}
+
+#[derive(Args)]
+struct CulickArgs {
+    /// Film thickness τ (m).
+    #[arg(long, default_value_t = 1e-4)]
+    thickness: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Film radius R (m).
+    #[arg(long, default_value_t = 0.01)]
+    radius: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 2)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 5e-4)]
+    dt: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw the rim's radius against Culick's line into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -347,6 +381,28 @@ impl Progress {
     }
 }
 
+/// One panel, a validation's measured series (red) beside its exact answer (blue), into `png`.
+fn measured_and_exact(
+    png: &std::path::Path,
+    title: &str,
+    (xlabel, ylabel): (&str, &str),
+    (measured_name, measured): (&str, Vec<(f64, f64)>),
+    (exact_name, exact): (&str, Vec<(f64, f64)>),
+) -> Result<()> {
+    use codim::viz::plot::RGBColor;
+    codim::viz::plot::plot_lines(
+        png,
+        title,
+        xlabel,
+        ylabel,
+        &[
+            (measured_name, measured, RGBColor(200, 60, 40)),
+            (exact_name, exact, RGBColor(40, 90, 200)),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))
+}
+
 /// Spread and height (mm) over time for each viscosity, beside the reference maximal spread.
 fn plot_on_plane(png: &std::path::Path, all: &[droplet::OnPlane]) -> Result<()> {
     use codim::viz::plot::RGBColor;
@@ -409,6 +465,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::RayleighOscillation(d) => rayleigh(d),
         Which::SphereDiffusion(s) => sphere(s),
         Which::SphereDeformation(d) => deformation(d),
+        Which::TaylorCulick(c) => culick(c),
     }
 }
 
@@ -531,28 +588,16 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
             .iter()
             .map(|&(t, _)| (t, d0 * (w * t).cos()))
             .collect();
-        codim::viz::plot::plot_lines(
+        measured_and_exact(
             png,
             &format!(
                 "Rayleigh l = 2 oscillation: {} cells across, sampling {}, dt {} s",
                 r.params.resolution, r.params.sampling, r.params.dt
             ),
-            "time (s)",
-            "d = <x²> − (<y²> + <z²>)/2 (m²)",
-            &[
-                (
-                    "simulated",
-                    r.signal.clone(),
-                    codim::viz::plot::RGBColor(200, 60, 40),
-                ),
-                (
-                    "undamped, exact period 2π/√(8σ/ρR³)",
-                    exact,
-                    codim::viz::plot::RGBColor(40, 90, 200),
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+            ("time (s)", "d = <x²> − (<y²> + <z²>)/2 (m²)"),
+            ("simulated", r.signal.clone()),
+            ("undamped, exact period 2π/√(8σ/ρR³)", exact),
+        )?;
     }
     if d.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -604,6 +649,70 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
     Ok(())
 }
 
+fn culick(a: CulickArgs) -> Result<()> {
+    let p = taylor_culick::Params {
+        thickness: a.thickness,
+        sigma: a.sigma,
+        radius: a.radius,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        ..taylor_culick::Params::default()
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = taylor_culick::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if let Some(png) = &a.plot {
+        let rim: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .filter(|s| s.rim_radius > 0.0)
+            .map(|s| (s.t, s.rim_radius))
+            .collect();
+        let line: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .map(|s| (s.t, p.radius - r.culick * s.t))
+            .filter(|q| q.1 > 0.0)
+            .collect();
+        measured_and_exact(
+            png,
+            &format!(
+                "Taylor–Culick: τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s",
+                p.thickness, p.sigma, p.cell, p.sampling, p.dt
+            ),
+            ("time (s)", "distance from the axis (m)"),
+            ("rim (mass-weighted mean)", rim),
+            ("R − √(2σ/(ρτ)) t", line),
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "taylor-culick: τ = {} m, σ = {} N/m, R = {} m, Δx = {} m, sampling {}, Δt = {} s, {} particles, rim Courant number V Δt / s = {:.2}",
+        p.thickness, p.sigma, p.radius, p.cell, p.sampling, p.dt, r.particles, r.courant
+    );
+    match (r.rim_speed, r.relative_error, r.window) {
+        (Some(v), Some(e), Some((t0, t1))) => println!(
+            "  rim speed {v:.4} m/s against Culick's {:.4} m/s ({:+.2}%), from {t0:.4} s to {t1:.4} s; the rim particles' own {:.4} m/s",
+            r.culick,
+            100.0 * e,
+            r.material_speed.unwrap_or(f64::NAN)
+        ),
+        _ => println!(
+            "  no rim speed: the rim did not cross 0.8 R … 0.3 R in three steps or more (Culick's {:.4} m/s)",
+            r.culick
+        ),
+    }
+    println!(
+        "  mass {:.6e} → {:.6e} kg; kinetic energy {:.2} of the surface energy released (Culick: 0.5); {:.3} s/step",
+        r.mass.0, r.mass.1, r.kinetic_share, r.seconds_per_step
+    );
+    Ok(())
+}
+
 fn deformation(a: DeformationArgs) -> Result<()> {
     let p = sphere_deformation::Params {
         particles: a.particles,
@@ -640,24 +749,16 @@ fn deformation(a: DeformationArgs) -> Result<()> {
             .iter()
             .map(|s| (s.t, r.start as f64 * s.area_ratio))
             .collect();
-        codim::viz::plot::plot_lines(
+        measured_and_exact(
             png,
             &format!(
                 "sphere deformation: N = {}, h = {:.2}·spacing, δ = {}h, Δt = {} s, T = {} s",
                 p.particles, p.h_factor, p.remove, p.dt, p.period
             ),
-            "time (s)",
-            "particles",
-            &[
-                ("particles", counts, codim::viz::plot::RGBColor(200, 60, 40)),
-                (
-                    "start count × area of the exact surface / its start",
-                    dense,
-                    codim::viz::plot::RGBColor(40, 90, 200),
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+            ("time (s)", "particles"),
+            ("particles", counts),
+            ("start count × area of the exact surface / its start", dense),
+        )?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);

@@ -7,8 +7,9 @@
 //!   neighbours (at most `h`, see [`voronoi_bound`]), so an open edge's cell stays the size of
 //!   its neighbours' instead of reaching out to `h`. A free film (`thickness > 0`, not the skin of a volume) has tension
 //!   on both sides: its area is doubled.
-//! - **Codim 2**: a tube of radius `r_p` and length `l_p`, the mean distance to the particle's
-//!   two closest neighbours of codim 2 (`= s` on a uniformly sampled filament): `S = 2π r_p l_p`.
+//! - **Codim 2**: a tube of radius `r_p` and length `l_p`, half the distance along its tangent
+//!   between its nearest codim-2 neighbours ahead and behind (`= s` on a uniformly sampled
+//!   filament; see [`filament_length`]): `S = 2π r_p l_p`.
 //! - **Rim** (a codim-2 particle on a sheet's edge, Bush and Hasha 2004): the rim-tension area
 //!   `S_r = 2 r_p l_p` (the tube's section) and the filament area `S_f = 2(π − 1) r_p l_p`.
 //! - **Bud** (a filament's end): `S_b = π r_p²`.
@@ -122,18 +123,7 @@ pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
                     }
                 }
                 Codim::Filament => {
-                    let mut d: Vec<f64> = nb
-                        .iter()
-                        .filter(|&&j| j != i && p.codim[j] == Codim::Filament)
-                        .map(|&j| (p.x[j] - p.x[i]).norm())
-                        .filter(|d| *d > 0.0)
-                        .collect();
-                    d.sort_by(f64::total_cmp);
-                    let l = match d.len() {
-                        0 => 2.0 * r,
-                        1 => d[0],
-                        _ => 0.5 * (d[0] + d[1]),
-                    };
+                    let l = filament_length(p, i, nb, r);
                     if rim[i] {
                         Areas {
                             surface: 2.0 * (std::f64::consts::PI - 1.0) * r * l,
@@ -152,6 +142,50 @@ pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
             }
         })
         .collect()
+}
+
+/// The length `l_p` (m) of filament particle `i` with neighbours `nb` and radius `r`: half the
+/// distance, along its tangent `t` (its `normal`), between the nearest codim-2 neighbour ahead
+/// and the nearest behind, `½ (min_{s_j > 0} s_j + min_{s_j < 0} |s_j|)` with
+/// `s_j = (x_j − x_p)·t`; the one side's at an end; `2 r_p` with no neighbour. On a filament
+/// sampled at spacing `s` this is `s`. A rim a few particles thick (a film's edge band turned
+/// into rim together) shares its length: its particles' projections interleave, so the
+/// lengths add up to the rim's and not to a multiple of it (with the distance to the two
+/// closest neighbours each row counted the whole rim again, and the rim tension `2σ l_p`,
+/// summed, pulled with twice the edge's `2σ` per length). Without a tangent, the mean distance
+/// to the two closest neighbours.
+fn filament_length(p: &Particles, i: usize, nb: &[usize], r: f64) -> f64 {
+    let others = nb
+        .iter()
+        .filter(|&&j| j != i && p.codim[j] == Codim::Filament);
+    let t = p.normal[i];
+    if t.norm_squared() > 0.5 {
+        let (mut ahead, mut behind) = (f64::INFINITY, f64::INFINITY);
+        for &j in others {
+            let s = (p.x[j] - p.x[i]).dot(&t);
+            if s > 0.0 {
+                ahead = ahead.min(s);
+            } else if s < 0.0 {
+                behind = behind.min(-s);
+            }
+        }
+        return match (ahead.is_finite(), behind.is_finite()) {
+            (true, true) => 0.5 * (ahead + behind),
+            (true, false) => ahead,
+            (false, true) => behind,
+            (false, false) => 2.0 * r,
+        };
+    }
+    let mut d: Vec<f64> = others
+        .map(|&j| (p.x[j] - p.x[i]).norm())
+        .filter(|d| *d > 0.0)
+        .collect();
+    d.sort_by(f64::total_cmp);
+    match d.len() {
+        0 => 2.0 * r,
+        1 => d[0],
+        _ => 0.5 * (d[0] + d[1]),
+    }
 }
 
 /// Half-side (m) of the square that bounds a codim-1 Voronoi cell: the mean tangent-plane

@@ -23,6 +23,26 @@ fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize
     };
 }
 
+/// A free film keeps only the normal part of the solve's change of its velocity:
+/// `u ← u** + n (n · (u − u**))` for every free film row `(k, n, u**)`.
+///
+/// With a uniform σ the capillary force on a sheet is `σ κ n` (the exact `∇²x = κ n`): it has
+/// no part in the sheet's plane, and what the MLS `∇²x` has there is the error of the fit,
+/// largest where a neighbourhood is irregular or one-sided. Next to a rim it was not small: on
+/// a retracting disc film (τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm) the film ahead of the rim
+/// moved inwards at 0.2–0.3 m/s before the rim reached it, the rim gathered film that was
+/// already moving, and the rim ran 26% above the Taylor–Culick speed with 86% of the
+/// released surface energy in motion (Culick: 50%); with the projection it runs at +1.3%
+/// (docs/validation.md). A volume's skin (thickness 0) is not touched: it follows the grid.
+fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vector3<f64>)]) {
+    for &(k, n, before) in films {
+        if n.norm_squared() > 0.5 {
+            let du = u[k] - before;
+            u[k] = before + n * n.dot(&du);
+        }
+    }
+}
+
 impl Couple {
     /// Outward unit normals of a volume's skin, subset order (zero for films and filaments).
     fn skin_normals(ctx: &StepContext<'_>, rows: &[usize]) -> Vec<Vector3<f64>> {
@@ -56,6 +76,15 @@ impl Couple {
         if grid && ctx.config.skin_pic_ratio < 1.0 {
             ctx.backend.save_velocity();
         }
+        // A free film's rows before the solve, for `keep_normal_change` after it.
+        let films: Vec<(usize, Vector3<f64>, Vector3<f64>)> = surface
+            .system
+            .rows
+            .iter()
+            .enumerate()
+            .filter(|&(_, &i)| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+            .map(|(k, &i)| (k, p.normal[i], surface.u[k]))
+            .collect();
         let input = CouplingInput {
             surface: &surface.system,
             x: &surface.x,
@@ -76,6 +105,7 @@ impl Couple {
                 coupled: ctx.solvers.coupled.as_mut(),
             },
         )?;
+        keep_normal_change(&mut surface.u, &films);
         if grid {
             ctx.backend.extrapolate();
         }

@@ -1,6 +1,7 @@
 //! Codimension transitions (paper Alg. 1 step 2, §8): the volume↔skin rules, keeping the
 //! transfer's per-particle state with its particles, then a film's edge turning into rim
-//! (1 → 2) and a lone filament particle into a droplet (2 → 3).
+//! (1 → 2), the rim gathering the film it reaches (its mass and momentum, through
+//! [`StepContext::edit_particles`]), and a lone filament particle into a droplet (2 → 3).
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
@@ -40,6 +41,16 @@ impl Stage for Transitions {
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
+        let gathered = crate::transitions::rim_accretion(p, self.h, self.density);
+        if !gathered.is_empty() {
+            ctx.edit_particles(&[], &gathered)
+                .map_err(|e| StepError::Stage {
+                    stage: StageId::Transitions.name(),
+                    message: e.to_string(),
+                })?;
+        }
+        r.accreted = gathered.len();
+        let p = &mut ctx.state.particles;
         r.to_droplet = crate::transitions::filament_transitions(p, self.h);
         ctx.stats.transitions = r;
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();

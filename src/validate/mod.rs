@@ -4,4 +4,5 @@ pub mod droplet;
 pub mod shear_mode;
 pub mod sphere_deformation;
 pub mod sphere_diffusion;
+pub mod taylor_culick;
 pub mod viscous_drop;

@@ -164,3 +164,42 @@ fn an_open_edge_keeps_a_cell_the_size_of_its_neighbours() {
     assert!((at(1, 0) - s * s).abs() < 1e-12, "{}", at(1, 0));
     assert!((at(5, 3) - s * s).abs() < 1e-12, "{}", at(5, 3));
 }
+
+/// A rim two particles thick (two rows of spacing `s` along x, offset by `s/2` along the rows
+/// and 0.3 s across, tangents along x) shares its length: every particle's `l_p` is `s/2`, so
+/// the lengths add up to the rim's once, not once per row (the distance to the two closest
+/// neighbours gives each row the whole length, 0.6 s across being closer than s along).
+#[test]
+fn a_rim_two_particles_thick_counts_its_length_once() {
+    let s = 1e-3;
+    let mut p = Particles::new();
+    for row in 0..2 {
+        for k in 0..40 {
+            let x = Vector3::new((k as f64 + 0.5 * row as f64) * s, 0.6 * s * row as f64, 0.0);
+            let i = p.push(ParticleInit {
+                r: 1e-4,
+                ..ParticleInit::at(x, Codim::Filament)
+            });
+            p.normal[i] = Vector3::x();
+        }
+    }
+    let a = control_areas(&p, 2.0 * s, &vec![true; p.len()]);
+    // Away from the two ends.
+    for (i, ai) in a.iter().enumerate() {
+        let k = i % 40;
+        if (2..38).contains(&k) {
+            assert!(
+                (ai.length - 0.5 * s).abs() < 1e-9 * s,
+                "particle {i}: l = {}",
+                ai.length
+            );
+        }
+    }
+    let total: f64 = a.iter().map(|ai| ai.length).sum();
+    println!(
+        "summed length {:.3} s for a rim of {:.1} s",
+        total / s,
+        39.5
+    );
+    assert!((total / s - 40.0).abs() < 1.0);
+}

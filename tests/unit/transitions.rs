@@ -400,10 +400,10 @@ fn a_film_edge_on_a_solid_and_a_skins_edge_stay_sheet() {
 }
 
 /// A free disc film (radius 10 mm, τ = 0.1 mm, σ = 0.03 N/m) retracts from its edge once the
-/// edge has turned into rim: after 5 steps of 0.5 ms its edge (the outermost film or rim
-/// particle) has moved in by the Taylor–Culick distance `√(2σ/(ρτ)) t` = 1.94 mm within 25%,
-/// mass exact, everything finite. Without rim tension the edge moves a quarter of that at
-/// most.
+/// edge has turned into rim: after 5 steps of 0.5 ms, the transient in which the rim starts
+/// from rest, its edge (the outermost film or rim particle) has moved in by the Taylor–Culick
+/// distance `√(2σ/(ρτ)) t` = 1.94 mm within 25% (measured 1.54 mm), mass exact, everything
+/// finite. Without rim tension the edge moves a quarter of that at most (measured 0.12 mm).
 #[test]
 fn a_free_films_edge_retracts_at_about_the_taylor_culick_speed() {
     use codim::scene;
@@ -493,5 +493,99 @@ fn sheet_edges_of_degenerate_films_stay_finite() {
     for p in [&two, &same, &film] {
         assert!(p.r.iter().chain(&p.thickness).all(|v| v.is_finite()));
         assert!(p.normal.iter().all(|n| n.iter().all(|c| c.is_finite())));
+    }
+}
+
+/// A rim gathers the film it reaches: a straight rim of 10 particles along x at y = 0 beside a
+/// film of spacing `s` (τ = 0.1 mm, so `l_p = s`) at y = 0.5 s, s, 1.5 s, … Film particles
+/// closer than 0.75 `l_p` to a rim particle go into the nearest one: the first film row
+/// (0.5 s away) and no other; mass, momentum and the particle count add up exactly; a rim
+/// particle's radius grows as the square root of its mass; nothing else moves.
+#[test]
+fn a_rim_takes_up_the_film_it_reaches_with_mass_and_momentum_exact() {
+    use codim::transitions::rim_accretion;
+    let (s, tau, rho) = (5e-4, 1e-4, 1000.0);
+    let m = rho * tau * s * s;
+    let mut p = Particles::new();
+    for k in 0..10 {
+        let i = p.push(ParticleInit {
+            u: Vector3::new(0.0, 0.8, 0.0),
+            m: 4.0 * m,
+            r: 1e-4,
+            ..ParticleInit::at(Vector3::new(k as f64 * s, 0.0, 0.0), Codim::Filament)
+        });
+        p.normal[i] = Vector3::x();
+    }
+    for row in 0..4 {
+        for k in 0..10 {
+            let x = Vector3::new(k as f64 * s, (0.5 + row as f64) * s, 0.0);
+            let i = p.push(ParticleInit {
+                u: Vector3::new(0.0, -0.1, 0.0),
+                m,
+                ..ParticleInit::at(x, Codim::Sheet)
+            });
+            p.thickness[i] = tau;
+            p.normal[i] = Vector3::z();
+        }
+    }
+    let (m0, q0) = (
+        p.m.iter().sum::<f64>(),
+        p.m.iter()
+            .zip(&p.u)
+            .map(|(m, u)| u * *m)
+            .sum::<Vector3<f64>>(),
+    );
+    let before = p.clone();
+    let gathered = rim_accretion(&mut p, 2.0 * s, rho);
+    assert_eq!(gathered.len(), 10, "one film row");
+    assert!(gathered
+        .iter()
+        .all(|g| (before.x[g.index].y - 0.5 * s).abs() < 1e-12));
+    for k in 0..10 {
+        assert!(
+            (p.r[k] - 1e-4 * (5.0f64 / 4.0).sqrt()).abs() < 1e-12,
+            "radius {}",
+            p.r[k]
+        );
+        assert_eq!(p.x[k], before.x[k], "a rim particle moved");
+    }
+    p.edit(&[], &gathered).expect("edit");
+    let (m1, q1) = (
+        p.m.iter().sum::<f64>(),
+        p.m.iter()
+            .zip(&p.u)
+            .map(|(m, u)| u * *m)
+            .sum::<Vector3<f64>>(),
+    );
+    assert_eq!(p.len(), 40);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-12 * q0.norm());
+    // Each rim particle: (4 m · 0.8 − m · 0.1) / 5 m.
+    assert!((p.u[0].y - (3.2 - 0.1) / 5.0).abs() < 1e-12, "{}", p.u[0].y);
+}
+
+/// The rim of a retracting free film (`codim validate taylor-culick`'s default: disc of 10 mm,
+/// τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.5 ms, and σ = 0.01 N/m) moves at
+/// Culick's `√(2σ/(ρτ))` within 5% between 0.8 R and 0.3 R, the mass exactly kept, and about
+/// half the released surface energy in motion (Culick's inelastic rim: half).
+#[test]
+fn a_free_films_rim_retracts_at_the_taylor_culick_speed() {
+    use codim::validate::taylor_culick::{run, Params};
+    for sigma in [0.03, 0.01] {
+        let p = Params {
+            sigma,
+            ..Params::default()
+        };
+        let r = run(&p, &mut |_, _| {}).expect("retraction");
+        let e = r.relative_error.expect("a rim speed");
+        println!(
+            "σ = {sigma}: rim {:.4} m/s, Culick {:.4} m/s ({:+.2}%), kinetic share {:.2}",
+            r.rim_speed.unwrap_or(0.0),
+            r.culick,
+            100.0 * e,
+            r.kinetic_share
+        );
+        assert!(e.abs() < 0.05, "σ = {sigma}: {:+.2}%", 100.0 * e);
+        assert!((r.mass.1 - r.mass.0).abs() <= 1e-12 * r.mass.0);
+        assert!(r.kinetic_share > 0.35 && r.kinetic_share < 0.75);
     }
 }
