@@ -31,6 +31,7 @@
 //! 2 → 1 rule either): a rim that the film closes over stays a filament particle, so no
 //! particle can flicker between the two.
 //!
+//! - **A balled-up filament piece** ([`filament_pieces_to_droplets`]) becomes one droplet.
 //! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
 //!
@@ -96,6 +97,9 @@ pub struct TransitionReport {
     pub to_droplet: usize,
     /// Film particles a rim reached and absorbed ([`rim_accretion`]).
     pub accreted: usize,
+    /// Filament particles merged into a droplet with their piece
+    /// ([`filament_pieces_to_droplets`]; the droplets made are in `to_droplet`).
+    pub balled: usize,
 }
 
 impl std::ops::AddAssign for TransitionReport {
@@ -106,6 +110,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.to_filament += o.to_filament;
         self.to_droplet += o.to_droplet;
         self.accreted += o.accreted;
+        self.balled += o.balled;
     }
 }
 
@@ -510,4 +515,90 @@ pub fn filament_transitions(p: &mut Particles, h: f64) -> usize {
         p.area[i] = 0.0;
     }
     lonely.len()
+}
+
+/// A free filament piece that has drawn itself into a ball becomes one droplet (2 → 3; a rule
+/// of ours, the paper is silent). Pieces: the free filament particles
+/// ([`crate::forces::filament::free_filaments`]) joined by links shorter than `h` (m). A piece
+/// of `n ≥ 2` particles of total mass `M` whose particles all lie within the radius
+/// `R = (3M/(4πρ))^(1/3)` of a ball of its mass (ρ in kg/m³) around its centre of mass is a
+/// drop, not a tube: its heaviest particle (the lowest index of equals) moves to the centre
+/// of mass, takes the radius `R` and becomes a droplet, and the returned removals hand it the
+/// others' mass and momentum (mass, momentum and the centre of mass exact). Without this a
+/// pinched-off piece stays a cluster of codim-2 particles at a spacing far below the
+/// support, which no 2 → 3 rule (no filament neighbour within `h`) ever turns into a droplet.
+pub fn filament_pieces_to_droplets(
+    p: &mut Particles,
+    h: f64,
+    rho: f64,
+) -> Vec<crate::particles::Removal> {
+    let free = crate::forces::filament::free_filaments(p, h);
+    if free.len() < 2 || !(rho > 0.0) {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = free.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    // Union–find over links shorter than h.
+    let mut parent: Vec<usize> = (0..free.len()).collect();
+    fn root(parent: &mut [usize], mut a: usize) -> usize {
+        while parent[a] != a {
+            parent[a] = parent[parent[a]];
+            a = parent[a];
+        }
+        a
+    }
+    let mut nb = Vec::new();
+    for a in 0..free.len() {
+        nb.clear();
+        search.within(&xs[a], h, &mut nb);
+        for &b in &nb {
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let mut pieces: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for a in 0..free.len() {
+        let r = root(&mut parent, a);
+        pieces.entry(r).or_default().push(a);
+    }
+    let mut out = Vec::new();
+    for piece in pieces.values().filter(|v| v.len() >= 2) {
+        let mass: f64 = piece.iter().map(|&a| p.m[free[a]]).sum();
+        if !(mass > 0.0) {
+            continue;
+        }
+        let c = piece
+            .iter()
+            .map(|&a| p.m[free[a]] * xs[a])
+            .sum::<Vector3<f64>>()
+            / mass;
+        let ball = (3.0 * mass / (4.0 * std::f64::consts::PI * rho)).cbrt();
+        if piece.iter().any(|&a| (xs[a] - c).norm() > ball) {
+            continue;
+        }
+        let heir = piece
+            .iter()
+            .map(|&a| free[a])
+            .max_by(|&i, &j| p.m[i].total_cmp(&p.m[j]).then(j.cmp(&i)))
+            .unwrap_or(free[piece[0]]);
+        p.x[heir] = c;
+        p.r[heir] = ball;
+        p.codim[heir] = Codim::Droplet;
+        p.normal[heir] = Vector3::zeros();
+        p.area[heir] = 0.0;
+        out.extend(
+            piece
+                .iter()
+                .map(|&a| free[a])
+                .filter(|&i| i != heir)
+                .map(|index| crate::particles::Removal {
+                    index,
+                    heirs: vec![(heir, 1.0)],
+                }),
+        );
+    }
+    out.sort_unstable_by_key(|r| r.index);
+    out
 }

@@ -7,6 +7,7 @@ mod unit {
     mod couplings;
     mod edit;
     mod energy;
+    mod filament;
     mod forces;
     mod frames;
     mod grid;

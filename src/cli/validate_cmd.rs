@@ -4,7 +4,9 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
-use codim::validate::{droplet, sphere_deformation, sphere_diffusion, taylor_culick};
+use codim::validate::{
+    droplet, filament_breakup, sphere_deformation, sphere_diffusion, taylor_culick,
+};
 
 #[derive(Args)]
 pub struct ValidateArgs {
@@ -22,6 +24,9 @@ enum Which {
     /// A free circular film retracting from its edge: the rim's speed against Culick's
     /// √(2σ/(ρτ)) (paper §8, App. D).
     TaylorCulick(CulickArgs),
+    /// A free liquid filament: the Rayleigh–Plateau growth rate of varicose waves against
+    /// Rayleigh's, then a randomly perturbed filament breaking into droplets.
+    FilamentBreakup(BreakupArgs),
     /// A droplet at rest in zero gravity: interior pressure against 2σ/R, spurious speed.
     YoungLaplace(DropletArgs),
     /// A droplet with an l = 2 perturbation: oscillation period against Rayleigh's.
@@ -59,6 +64,49 @@ struct CulickArgs {
     #[arg(long)]
     stats: Option<std::path::PathBuf>,
     /// Also draw the rim's radius against Culick's line into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+struct BreakupArgs {
+    /// Filament radius r₀ (m).
+    #[arg(long, default_value_t = 1e-3)]
+    radius: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge (spacing Δx / sampling along the filament).
+    #[arg(long, default_value_t = 2)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 2e-4)]
+    dt: f64,
+    /// Relative amplitude ε of the initial perturbation.
+    #[arg(long, default_value_t = 0.01)]
+    amplitude: f64,
+    /// The waves x = k r₀ whose growth is measured (comma-separated; `--waves` alone: none).
+    #[arg(long, value_delimiter = ',', num_args = 0.., default_values_t = vec![0.3, 0.5, 0.7, 0.9])]
+    waves: Vec<f64>,
+    /// Length of the breakup run's filament (m; 0: skip it).
+    #[arg(long, default_value_t = 0.1)]
+    length: f64,
+    /// Seed of the breakup run's perturbation.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// End of the breakup run, in capillary times √(ρr₀³/σ).
+    #[arg(long, default_value_t = 40.0)]
+    t_max: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw the measured growth rates against Rayleigh's curve into this PNG.
     #[arg(long)]
     plot: Option<std::path::PathBuf>,
 }
@@ -466,6 +514,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::SphereDiffusion(s) => sphere(s),
         Which::SphereDeformation(d) => deformation(d),
         Which::TaylorCulick(c) => culick(c),
+        Which::FilamentBreakup(b) => filament(b),
     }
 }
 
@@ -832,6 +881,129 @@ fn sphere(s: SphereArgs) -> Result<()> {
                 r.solver_iterations
             );
         }
+    }
+    Ok(())
+}
+
+fn filament(a: BreakupArgs) -> Result<()> {
+    let p = filament_breakup::Params {
+        radius: a.radius,
+        sigma: a.sigma,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        amplitude: a.amplitude,
+        length: a.length,
+        seed: a.seed,
+        t_max: a.t_max,
+        ..filament_breakup::Params::default()
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let mut growth = Vec::new();
+    for &x in &a.waves {
+        growth.push(filament_breakup::growth(&p, x, &mut |st, n| {
+            pr.step(st, n)
+        })?);
+    }
+    let breakup = if a.length > 0.0 {
+        Some(filament_breakup::breakup(&p, &mut |st, n| pr.step(st, n))?)
+    } else {
+        None
+    };
+    pr.finish()?;
+    if let (Some(png), false) = (&a.plot, growth.is_empty()) {
+        let tc = p.capillary_time();
+        let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+            (1..100)
+                .map(|k| 0.01 * f64::from(k))
+                .map(|x| (x, f(x) * tc))
+                .collect()
+        };
+        let measured: Vec<(f64, f64)> = growth
+            .iter()
+            .filter_map(|g| g.measured.map(|m| (g.x, m * tc)))
+            .collect();
+        use codim::viz::plot::RGBColor;
+        codim::viz::plot::plot_lines(
+            png,
+            &format!(
+                "Rayleigh–Plateau: r₀ = {} m, σ = {} N/m, spacing r₀/{:.1}, Δt = {} s",
+                p.radius,
+                p.sigma,
+                p.radius * p.sampling as f64 / p.cell,
+                p.dt
+            ),
+            "x = k r₀",
+            "growth rate ω √(ρr₀³/σ)",
+            &[
+                (
+                    "particles (filament pressure)",
+                    measured,
+                    RGBColor(200, 60, 40),
+                ),
+                (
+                    "Rayleigh 1879 (inviscid)",
+                    curve(&|x| p.rayleigh(x)),
+                    RGBColor(40, 90, 200),
+                ),
+                (
+                    "slender jet",
+                    curve(&|x| p.slender(x)),
+                    RGBColor(120, 120, 120),
+                ),
+            ],
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "params": p,
+                "capillary_time": p.capillary_time(),
+                "growth": growth,
+                "breakup": breakup,
+            }))?
+        );
+        return Ok(());
+    }
+    println!(
+        "filament-breakup: r₀ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, ε = {}, capillary time √(ρr₀³/σ) = {:.3e} s",
+        p.radius, p.sigma, p.cell, p.sampling, p.dt, p.amplitude, p.capillary_time()
+    );
+    for g in &growth {
+        match (g.measured, g.error_rayleigh, g.error_slender) {
+            (Some(m), er, es) => println!(
+                "  x = {:.2}: growth {:.2}/s, Rayleigh {:.2}/s ({}), slender jet {:.2}/s ({}); {} particles, energy gain {:+.2}%",
+                g.x,
+                m,
+                g.rayleigh,
+                er.map_or("-".into(), |e| format!("{:+.1}%", 100.0 * e)),
+                g.slender,
+                es.map_or("-".into(), |e| format!("{:+.1}%", 100.0 * e)),
+                g.particles,
+                100.0 * g.energy_gain
+            ),
+            (None, ..) => println!("  x = {:.2}: no growth window (Rayleigh {:.2}/s)", g.x, g.rayleigh),
+        }
+    }
+    if let Some(b) = &breakup {
+        println!(
+            "  breakup of {} m ({} particles): first pinch at {}, end {:.4} s; {} drops ({:.1} expected at λ* = 9.02 r₀), {} satellites, {} filament particles left; drop spacing {} λ*",
+            p.length,
+            b.particles,
+            b.first_pinch.map_or("never".into(), |t| format!("{t:.4} s")),
+            b.end,
+            b.drops,
+            b.expected_drops,
+            b.satellites,
+            b.filament_left,
+            b.spacing_ratio.map_or("-".into(), |r| format!("{r:.2}"))
+        );
+        println!(
+            "  mass {:.6e} → {:.6e} kg; energy {:.4e} J at the start, at most {:.4e}, {:.4e} at the end; {:.4} s/step",
+            b.mass.0, b.mass.1, b.energy.0, b.energy.1, b.energy.2, b.seconds_per_step
+        );
     }
     Ok(())
 }

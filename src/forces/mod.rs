@@ -20,6 +20,7 @@
 
 pub mod area;
 mod contact_line;
+pub mod filament;
 pub mod geometry;
 mod rim;
 pub mod system;

@@ -75,6 +75,15 @@ pub fn bounds(e: &Emitter) -> (Vector3<f64>, Vector3<f64>) {
             radius,
             ..
         } => disc(center, normal, *radius),
+        Emitter::Filament {
+            center,
+            direction,
+            length,
+            ..
+        } => {
+            let ext = (0.5 * length * v3(direction).normalize()).abs();
+            (v3(center) - ext, v3(center) + ext)
+        }
         Emitter::CylinderMembrane {
             center,
             axis,
@@ -191,7 +200,48 @@ pub fn sample(e: &Emitter, s: f64, anchor: Vector3<f64>) -> Vec<Sample> {
             radius,
             ..
         } => ring(v3(center), v3(normal).normalize(), *radius, s),
+        Emitter::Filament {
+            center,
+            direction,
+            length,
+            ..
+        } => filament(v3(center), v3(direction).normalize(), *length, s),
     }
+}
+
+/// A straight filament's particles, `s` apart and centred on `c`, tangent `t`.
+fn filament(c: Vector3<f64>, t: Vector3<f64>, length: f64, s: f64) -> Vec<Sample> {
+    let count = ((length / s).round() as usize).max(1);
+    (0..count)
+        .map(|k| Sample {
+            x: c + t * ((k as f64 + 0.5) * s - 0.5 * count as f64 * s),
+            codim: Codim::Filament,
+            normal: t,
+        })
+        .collect()
+}
+
+/// Mass (kg) and radius (m) of a filament emitter's particle at `x`, spacing `s` (m), density
+/// `ρ` (kg/m³): the tube `ρ π r(z)² s` of the emitter's (perturbed) radius `r(z)`.
+pub fn filament_particle(e: &Emitter, x: &Vector3<f64>, s: f64, rho: f64) -> Option<(f64, f64)> {
+    let Emitter::Filament {
+        center,
+        direction,
+        radius,
+        amplitude,
+        wavelength,
+        ..
+    } = e
+    else {
+        return None;
+    };
+    let z = (x - v3(center)).dot(&v3(direction).normalize());
+    let r = if *amplitude > 0.0 && *wavelength > 0.0 {
+        radius * (1.0 + amplitude * (std::f64::consts::TAU * z / wavelength).cos())
+    } else {
+        *radius
+    };
+    Some((rho * std::f64::consts::PI * r * r * s, r))
 }
 
 /// A volume particle, or a skin particle on the outermost layer (its normal set by the

@@ -116,6 +116,10 @@ pub enum Effect {
     RimTension,
     /// Explicit bud tension on filament ends (paper §6).
     BudTension,
+    /// A free filament's capillary pressure along it and its radius from its mass and length
+    /// (ours: [`crate::forces::filament`]), so a straight filament pinches (Rayleigh–Plateau)
+    /// and its ends retract; replaces the bud tension.
+    FilamentPressure,
     /// Codimension transitions (paper §8).
     Transitions,
     /// Particle reseeding (paper §9).
@@ -128,12 +132,13 @@ pub enum Effect {
 
 impl Effect {
     /// All effects, in documentation order.
-    pub const ALL: [Effect; 9] = [
+    pub const ALL: [Effect; 10] = [
         Effect::Gravity,
         Effect::Viscosity,
         Effect::SurfaceTension,
         Effect::RimTension,
         Effect::BudTension,
+        Effect::FilamentPressure,
         Effect::Transitions,
         Effect::Reseeding,
         Effect::Solids,
@@ -148,6 +153,7 @@ impl Effect {
             Effect::SurfaceTension => "surface-tension",
             Effect::RimTension => "rim-tension",
             Effect::BudTension => "bud-tension",
+            Effect::FilamentPressure => "filament-pressure",
             Effect::Transitions => "transitions",
             Effect::Reseeding => "reseeding",
             Effect::Solids => "solids",
@@ -164,6 +170,7 @@ impl Effect {
             | Effect::SurfaceTension
             | Effect::RimTension
             | Effect::BudTension
+            | Effect::FilamentPressure
             | Effect::Transitions
             | Effect::Reseeding => None,
             Effect::Wind => Some("wind drag on films"),
@@ -519,6 +526,29 @@ pub enum Emitter {
         /// Film thickness (m).
         thickness: f64,
     },
+    /// A free straight filament (codim 2) of radius `radius`, its particles `s` apart along
+    /// `direction`, each the tube `ρ π r² s` of its length; `amplitude` > 0 makes its radius
+    /// `r (1 + amplitude · cos(2π z / wavelength))` along it (`z` from `center`), through the
+    /// particle masses.
+    Filament {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Direction along the filament.
+        direction: [f64; 3],
+        /// Length (m).
+        length: f64,
+        /// Radius (m).
+        radius: f64,
+        /// Relative amplitude of a varicose wave of the radius (0 = a uniform filament).
+        #[serde(default)]
+        amplitude: f64,
+        /// Its wavelength (m); needed when `amplitude` > 0.
+        #[serde(default)]
+        wavelength: f64,
+        /// Initial velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
     /// A static boundary ring (fixed codim-2 particles a film is attached to), optionally
     /// moving at constant velocity.
     Ring {
@@ -557,6 +587,7 @@ impl Emitter {
             Emitter::SphereMembrane { .. } => "sphere-membrane",
             Emitter::CylinderMembrane { .. } => "cylinder-membrane",
             Emitter::Ring { .. } => "ring",
+            Emitter::Filament { .. } => "filament",
         }
     }
 

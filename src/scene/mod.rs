@@ -91,7 +91,7 @@ pub enum SceneError {
 pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
 
 /// Every built-in scene: `(file name, TOML text)`.
-pub const BUILTIN: [(&str, &str); 12] = [
+pub const BUILTIN: [(&str, &str); 13] = [
     ("default.toml", DEFAULT_SCENE),
     (
         "dam-break.toml",
@@ -104,6 +104,10 @@ pub const BUILTIN: [(&str, &str); 12] = [
     (
         "blowing-bubble.toml",
         include_str!("../../scenes/blowing-bubble.toml"),
+    ),
+    (
+        "filament-breakup.toml",
+        include_str!("../../scenes/filament-breakup.toml"),
     ),
     (
         "film-catenoid.toml",
@@ -484,11 +488,24 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
         Effect::SurfaceTension,
         Effect::RimTension,
         Effect::BudTension,
+        Effect::FilamentPressure,
     ];
     if needs_sigma.iter().any(|e| has(*e)) && f.surface_tension.is_none() {
         return Err(bad(
             vec![Key("fluid"), Key("surface_tension")],
             "is required (N/m, > 0) when surface, rim or bud tension is enabled",
+        ));
+    }
+    if has(Effect::FilamentPressure) && !has(Effect::SurfaceTension) {
+        return Err(bad(
+            vec![Key("effects")],
+            "lists `filament-pressure` without `surface-tension`: it acts on the velocities the tension's solve gives the filaments; add `surface-tension`",
+        ));
+    }
+    if has(Effect::FilamentPressure) && has(Effect::BudTension) {
+        return Err(bad(
+            vec![Key("effects")],
+            "lists both `filament-pressure` and `bud-tension`: the filament pressure already pulls a filament's end in with σπr, the bud tension's force; keep one",
         ));
     }
     if has(Effect::Transitions) && !has(Effect::SurfaceTension) {
@@ -729,6 +746,31 @@ fn validate_film_emitter(e: &Emitter, p: &dyn Fn(&'static str) -> Vec<Seg>) -> R
             check_positive(p("radius"), *radius, "m")?;
             check_positive(p("length"), *length, "m")?;
             check_positive(p("thickness"), *thickness, "m")
+        }
+        Emitter::Filament {
+            center,
+            direction,
+            length,
+            radius,
+            amplitude,
+            wavelength,
+            velocity,
+        } => {
+            finite_at(p, "center", center)?;
+            check_vector(p("direction"), direction)?;
+            check_positive(p("length"), *length, "m")?;
+            check_positive(p("radius"), *radius, "m")?;
+            finite_at(p, "velocity", velocity)?;
+            if !(amplitude.is_finite() && (0.0..1.0).contains(amplitude)) {
+                return Err(bad(
+                    p("amplitude"),
+                    format!("is {amplitude}; allowed range [0, 1) (a share of the radius)"),
+                ));
+            }
+            if *amplitude > 0.0 {
+                check_positive(p("wavelength"), *wavelength, "m")?;
+            }
+            Ok(())
         }
         Emitter::Ring {
             center,

@@ -24,6 +24,7 @@ use crate::step::{
     body_forces::BodyForces,
     couple::Couple,
     emit::Emit,
+    filament::FilamentPressure,
     forces::Forces,
     reseed::Reseeding,
     to_grid::ToGrid,
@@ -261,6 +262,7 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
         } else {
             0.0
         },
+        filament_pressure: scene.has(Effect::FilamentPressure),
     }
 }
 
@@ -363,6 +365,17 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
         p.push(StageId::Forces, Box::new(Forces { surface: sc }));
     }
     p.push(StageId::Couple, Box::new(Couple));
+    if let (Some(sc), true) = (config.surface, config.filament_pressure) {
+        p.push(
+            StageId::FilamentPressure,
+            Box::new(FilamentPressure {
+                h: sc.h,
+                // Required by validation when enabled.
+                sigma: scene.fluid.surface_tension.unwrap_or(0.0),
+                density: scene.fluid.density,
+            }),
+        );
+    }
     p.push(StageId::ToParticles, Box::new(ToParticles));
     p.push(StageId::Advect, Box::new(Advect));
     p
@@ -377,7 +390,8 @@ impl Simulation {
                 Emitter::Box { velocity, .. }
                 | Emitter::Sphere { velocity, .. }
                 | Emitter::Ellipsoid { velocity, .. }
-                | Emitter::Ring { velocity, .. } => Vector3::from_column_slice(velocity),
+                | Emitter::Ring { velocity, .. }
+                | Emitter::Filament { velocity, .. } => Vector3::from_column_slice(velocity),
                 _ => Vector3::zeros(),
             };
             let (thickness, fixed) = match e {
@@ -387,8 +401,17 @@ impl Simulation {
                 Emitter::Ring { .. } => (None, true),
                 _ => (None, false),
             };
+            let first = self.state.particles.len();
             self.emit
                 .add(&mut self.state.particles, &samples, u, thickness, fixed);
+            let p = &mut self.state.particles;
+            for i in first..p.len() {
+                if let Some((m, r)) =
+                    emit::filament_particle(e, &p.x[i], self.spacing, self.scene.fluid.density)
+                {
+                    (p.m[i], p.r[i]) = (m, r);
+                }
+            }
         }
     }
 }

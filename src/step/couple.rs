@@ -43,6 +43,26 @@ fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vec
     }
 }
 
+/// A free filament keeps only the part of the solve's change of its velocity across its
+/// tangent: `u ← u − t (t · (u − u**))` for every free filament row `(k, t, u**)`, when the
+/// filament pressure ([`crate::forces::filament`]) moves it along itself.
+///
+/// The paper's filament tension `σ κ n S` is normal to the filament, and `L̄` acts on the three
+/// velocity components alike: along a filament it diffuses the velocity with a viscosity of
+/// `2σΔt/(ρ r_p)` (m²/s; 6·10⁻⁶, six times water's, at σ = 0.03 N/m, Δt = 0.1 ms, r = 1 mm),
+/// which would damp the flow along the filament that the filament pressure drives.
+fn drop_tangential_change(
+    u: &mut [Vector3<f64>],
+    filaments: &[(usize, Vector3<f64>, Vector3<f64>)],
+) {
+    for &(k, t, before) in filaments {
+        if t.norm_squared() > 0.5 {
+            let du = u[k] - before;
+            u[k] -= t * t.dot(&du);
+        }
+    }
+}
+
 impl Couple {
     /// Outward unit normals of a volume's skin, subset order (zero for films and filaments).
     fn skin_normals(ctx: &StepContext<'_>, rows: &[usize]) -> Vec<Vector3<f64>> {
@@ -55,6 +75,30 @@ impl Couple {
                     Vector3::zeros()
                 }
             })
+            .collect()
+    }
+
+    /// The free filament rows `(k, tangent, u**)` when the filament pressure is on (none
+    /// otherwise: the bud tension along the tangent stays in the solve).
+    fn free_filament_rows(
+        ctx: &StepContext<'_>,
+        surface: &super::SurfaceState,
+    ) -> Vec<(usize, Vector3<f64>, Vector3<f64>)> {
+        let Some(sc) = ctx.config.surface.filter(|_| ctx.config.filament_pressure) else {
+            return Vec::new();
+        };
+        let p = &ctx.state.particles;
+        let free: std::collections::BTreeSet<usize> =
+            crate::forces::filament::free_filaments(p, sc.h)
+                .into_iter()
+                .collect();
+        surface
+            .system
+            .rows
+            .iter()
+            .enumerate()
+            .filter(|(_, i)| free.contains(i))
+            .map(|(k, &i)| (k, p.normal[i], surface.u[k]))
             .collect()
     }
 
@@ -85,6 +129,7 @@ impl Couple {
             .filter(|&(_, &i)| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
             .map(|(k, &i)| (k, p.normal[i], surface.u[k]))
             .collect();
+        let filaments = Self::free_filament_rows(ctx, &surface);
         let input = CouplingInput {
             surface: &surface.system,
             x: &surface.x,
@@ -106,6 +151,7 @@ impl Couple {
             },
         )?;
         keep_normal_change(&mut surface.u, &films);
+        drop_tangential_change(&mut surface.u, &filaments);
         if grid {
             ctx.backend.extrapolate();
         }

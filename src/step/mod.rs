@@ -31,6 +31,7 @@ pub mod body_forces;
 pub mod couple;
 pub mod emit;
 pub mod energy;
+pub mod filament;
 pub mod forces;
 pub mod reseed;
 pub mod stats;
@@ -119,6 +120,9 @@ pub struct StepConfig {
     /// Tangential redistribution of an immersed skin per step, as a share β of the support
     /// `h` (`numerics.skin_shift`; 0 = off): see [`advect::tangential_shift`].
     pub skin_shift: f64,
+    /// A free filament's own pressure along it (effect `filament-pressure`,
+    /// [`crate::forces::filament`]): the solve keeps only its change across the filament.
+    pub filament_pressure: bool,
 }
 
 /// The linear solvers of a simulation, kept across steps so each reuses its set-up.
@@ -289,6 +293,8 @@ pub enum StageId {
     Forces,
     /// The coupled solve or the projection.
     Couple,
+    /// A free filament's pressure along it.
+    FilamentPressure,
     /// Grid → particles.
     ToParticles,
     /// Advection.
@@ -307,6 +313,7 @@ impl StageId {
             StageId::Viscosity => "viscosity",
             StageId::Forces => "forces",
             StageId::Couple => "couple",
+            StageId::FilamentPressure => "filament-pressure",
             StageId::ToParticles => "to-particles",
             StageId::Advect => "advect",
         }

@@ -53,6 +53,9 @@ pub struct StepStats {
     pub force_counts: Vec<(&'static str, usize)>,
     /// Advection substeps.
     pub substeps: usize,
+    /// The largest `ω Δt` of a free filament particle's spacing wave
+    /// ([`crate::forces::filament::spacing_wave_frequency`]); 0 without the filament pressure.
+    pub filament_wave_step: f64,
 }
 
 /// Wall-clock seconds of one step, by stage.

@@ -5,7 +5,7 @@
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
-use crate::particles::Codim;
+use crate::particles::{Codim, Removal};
 
 /// The volume↔skin transitions at support `h` (m).
 #[derive(Debug, Clone, Copy)]
@@ -19,6 +19,19 @@ pub struct Transitions {
     pub cover: f64,
     /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
     pub density: f64,
+}
+
+/// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`].
+fn hand_over(ctx: &mut StepContext<'_>, removals: &[Removal]) -> Result<(), StepError> {
+    if removals.is_empty() {
+        return Ok(());
+    }
+    ctx.edit_particles(&[], removals)
+        .map(|_| ())
+        .map_err(|e| StepError::Stage {
+            stage: StageId::Transitions.name(),
+            message: e.to_string(),
+        })
 }
 
 impl Stage for Transitions {
@@ -42,16 +55,18 @@ impl Stage for Transitions {
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density);
-        if !gathered.is_empty() {
-            ctx.edit_particles(&[], &gathered)
-                .map_err(|e| StepError::Stage {
-                    stage: StageId::Transitions.name(),
-                    message: e.to_string(),
-                })?;
-        }
+        hand_over(ctx, &gathered)?;
         r.accreted = gathered.len();
         let p = &mut ctx.state.particles;
-        r.to_droplet = crate::transitions::filament_transitions(p, self.h);
+        let balled = crate::transitions::filament_pieces_to_droplets(p, self.h, self.density);
+        let made: std::collections::BTreeSet<usize> = balled
+            .iter()
+            .flat_map(|b| b.heirs.iter().map(|h| h.0))
+            .collect();
+        hand_over(ctx, &balled)?;
+        r.balled = balled.len();
+        let p = &mut ctx.state.particles;
+        r.to_droplet = made.len() + crate::transitions::filament_transitions(p, self.h);
         ctx.stats.transitions = r;
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();
         Ok(())

@@ -1,6 +1,7 @@
 //! The paper's numerical validations (paper §10.1), runnable as `codim validate NAME`.
 
 pub mod droplet;
+pub mod filament_breakup;
 pub mod shear_mode;
 pub mod sphere_deformation;
 pub mod sphere_diffusion;

@@ -63,6 +63,7 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         "droplet-on-plane.toml",
         "film-catenoid.toml",
         "bursting-bubble.toml",
+        "filament-breakup.toml",
     ];
     for (file, text) in scene::BUILTIN {
         let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));

@@ -1,0 +1,232 @@
+//! A free filament's own capillary pressure along it, and its radius from its mass and length
+//! (paper App. D: a codim-2 particle is a tube of radius `r_p` and length `l_p` holding its
+//! mass, `m_p = ρ π r_p² l_p`, with surface `2π r_p l_p`).
+//!
+//! The paper's filament tension `σ ∇²x S` (eq. 14) is the curvature vector `κ n` times an area:
+//! normal to the filament, zero on a straight one. It moves a filament sideways but never
+//! along itself, so a straight filament never pinches (the Rayleigh–Plateau instability is a
+//! flow along the filament, from its thin parts, where the pressure `σ/r` is high, to its thick
+//! parts), and its ends retract only through the bud tension. Here (an addition to the paper)
+//! the filament's surface energy is the sum of the lateral areas of the frusta between
+//! neighbours `a`, `b` at distance `d_ab`:
+//!
+//! ```text
+//! E = σ Σ_(a,b) π (r_a + r_b) √(d_ab² + (r_a − r_b)²),   r_p = √(m_p / (ρ π l_p)),
+//! l_p = ½ (d_ahead + d_behind)   (d of its one neighbour at an end),
+//! ```
+//!
+//! with `r_p` capped at `2h` (a tube thicker than its support is not resolved, and the cap
+//! keeps the energy bounded where neighbours come together, `l_p → 0`). Its exact gradient is a tension
+//! `T_ab = ∂E/∂d_ab` (N) in each link, `−∂E/∂x_p = Σ_b T_pb (x_b − x_p)/d_pb`; on a uniform
+//! filament `T = σ π r`, the tension of a liquid cylinder (`2πrσ` of surface minus `πr² σ/r`
+//! of pressure), interior particles feel nothing and an end is pulled in with `σ π r`
+//! (which is what the bud tension `σ S_b / r_p` also gives: the two are not enabled together).
+//! A small varicose wave `r = r₀(1 + ε cos kz)` on it grows at the rate of the inviscid
+//! slender-jet (one-dimensional) model, `ω² = σ/(2ρr₀³) · x²(1 − x²)` with `x = k r₀`
+//! (Eggers and Dupont 1994), the long-wave limit of Rayleigh's `ω² = σ/(ρr₀³) · x I₁(x)/I₀(x)
+//! (1 − x²)` (1879): fastest at `x = 1/√2`, where the two differ by 3% in `ω`.
+//!
+//! Only the part along each particle's tangent is kept (the sideways part is the paper's
+//! tension, already in the coupled solve). Links: each free filament particle's nearest free
+//! filament neighbour ahead and behind along its tangent, within `h`. A free filament
+//! particle is a codim-2 particle that is not fixed and has no codim-1 particle within `h`
+//! (a rim's tension is the rim tension's).
+
+use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::particles::{Codim, Particles};
+use nalgebra::Vector3;
+use std::collections::BTreeSet;
+
+/// The free filament particles of `p` at support `h` (m): codim 2, not fixed, no codim-1
+/// particle within `h`. Ascending indices.
+pub fn free_filaments(p: &Particles, h: f64) -> Vec<usize> {
+    let fil = p.indices_of(Codim::Filament);
+    if fil.is_empty() || !(h > 0.0) {
+        return Vec::new();
+    }
+    let sheets = p.indices_of(Codim::Sheet);
+    let xs: Vec<Vector3<f64>> = sheets.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    let mut nb = Vec::new();
+    fil.into_iter()
+        .filter(|&i| {
+            if p.fixed[i] {
+                return false;
+            }
+            nb.clear();
+            search.within(&p.x[i], h, &mut nb);
+            nb.is_empty()
+        })
+        .collect()
+}
+
+/// What the filament pressure computed on the free filament particles `idx` (same order).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FilamentPressure {
+    /// Particle indices (free filament particles).
+    pub idx: Vec<usize>,
+    /// Tube length `l_p` (m).
+    pub length: Vec<f64>,
+    /// Radius `r_p = √(m_p/(ρπl_p))`, capped at the ball of the particle's mass (m).
+    pub radius: Vec<f64>,
+    /// `−∂E/∂x_p` along the particle's tangent (N).
+    pub force: Vec<Vector3<f64>>,
+    /// The links `(a, b)` (positions in `idx`, `a < b`).
+    pub links: Vec<(usize, usize)>,
+    /// The surface energy `E` (J).
+    pub energy: f64,
+}
+
+/// The radius (m) of a tube of mass `m` (kg), length `l` (m), density `ρ` (kg/m³), capped at
+/// `cap` (m); and `∂r/∂l` (0 where capped).
+fn tube_radius(m: f64, l: f64, rho: f64, cap: f64) -> (f64, f64) {
+    if !(l > 0.0) {
+        return (cap, 0.0);
+    }
+    let r = (m / (rho * std::f64::consts::PI * l)).sqrt();
+    if r >= cap {
+        (cap, 0.0)
+    } else {
+        (r, -0.5 * r / l)
+    }
+}
+
+/// The filament pressure on the free filament particles `idx` of `p`, support `h` (m),
+/// surface tension `σ` (N/m), density `ρ` (kg/m³) (module docs). Particles without a tangent
+/// (`normal` of length 0) get their links from the two nearest neighbours and no force.
+pub fn filament_pressure(
+    p: &Particles,
+    idx: &[usize],
+    h: f64,
+    sigma: f64,
+    rho: f64,
+) -> FilamentPressure {
+    let n = idx.len();
+    let xs: Vec<Vector3<f64>> = idx.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h.max(f64::MIN_POSITIVE));
+    // Each particle's link ahead and behind (positions in `idx`).
+    let mut side: Vec<[Option<usize>; 2]> = vec![[None, None]; n];
+    let mut nb = Vec::new();
+    for a in 0..n {
+        nb.clear();
+        search.within(&xs[a], h, &mut nb);
+        let t = p.normal[idx[a]];
+        let mut best = [(f64::INFINITY, None), (f64::INFINITY, None)];
+        for &b in nb.iter().filter(|&&b| b != a) {
+            let d = xs[b] - xs[a];
+            let dist = d.norm();
+            if !(dist > 0.0) {
+                continue;
+            }
+            // Without a tangent, the two nearest on any side.
+            let s = if t.norm_squared() > 0.5 {
+                usize::from(d.dot(&t) < 0.0)
+            } else if best[0].0 <= best[1].0 {
+                1
+            } else {
+                0
+            };
+            if dist < best[s].0 {
+                best[s] = (dist, Some(b));
+            }
+        }
+        side[a] = [best[0].1, best[1].1];
+    }
+    let links: Vec<(usize, usize)> = side
+        .iter()
+        .enumerate()
+        .flat_map(|(a, s)| s.iter().flatten().map(move |&b| (a.min(b), a.max(b))))
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let dist = |a: usize, b: usize| (xs[b] - xs[a]).norm();
+    // l_p from the particle's own ahead/behind links; ∂l_p/∂d of each.
+    let mut length = vec![0.0; n];
+    let mut dl: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for a in 0..n {
+        let own: Vec<usize> = side[a].iter().flatten().copied().collect();
+        let w = 1.0 / own.len().max(1) as f64;
+        length[a] = own.iter().map(|&b| w * dist(a, b)).sum();
+        dl[a] = own.iter().map(|&b| (b, w)).collect();
+    }
+    let (radius, dr): (Vec<f64>, Vec<f64>) = (0..n)
+        .map(|a| {
+            if length[a] > 0.0 {
+                tube_radius(p.m[idx[a]], length[a], rho, 2.0 * h)
+            } else {
+                (p.r[idx[a]], 0.0)
+            }
+        })
+        .unzip();
+    // E and its partials: direct in d, and in each r.
+    let pi = std::f64::consts::PI;
+    let mut energy = 0.0;
+    let mut de_dd = vec![0.0; links.len()];
+    let mut de_dr = vec![0.0; n];
+    for (s, &(a, b)) in links.iter().enumerate() {
+        let (d, ra, rb) = (dist(a, b), radius[a], radius[b]);
+        let w = (d * d + (ra - rb) * (ra - rb)).sqrt();
+        energy += sigma * pi * (ra + rb) * w;
+        if !(w > 0.0) {
+            continue;
+        }
+        de_dd[s] = sigma * pi * (ra + rb) * d / w;
+        let cross = (ra + rb) * (ra - rb) / w;
+        de_dr[a] += sigma * pi * (w + cross);
+        de_dr[b] += sigma * pi * (w - cross);
+    }
+    // T_s = ∂E/∂d_s through l_p of each particle whose length reads d_s.
+    let at: std::collections::BTreeMap<(usize, usize), usize> =
+        links.iter().enumerate().map(|(s, &l)| (l, s)).collect();
+    let mut tension = de_dd;
+    for a in 0..n {
+        for &(b, w) in &dl[a] {
+            if let Some(&s) = at.get(&(a.min(b), a.max(b))) {
+                tension[s] += de_dr[a] * dr[a] * w;
+            }
+        }
+    }
+    let mut force = vec![Vector3::zeros(); n];
+    for (s, &(a, b)) in links.iter().enumerate() {
+        let d = xs[b] - xs[a];
+        let len = d.norm();
+        if !(len > 0.0) {
+            continue;
+        }
+        let f = tension[s] / len * d;
+        force[a] += f;
+        force[b] -= f;
+    }
+    for a in 0..n {
+        let t = p.normal[idx[a]];
+        force[a] = if t.norm_squared() > 0.5 {
+            t * t.dot(&force[a])
+        } else {
+            Vector3::zeros()
+        };
+    }
+    FilamentPressure {
+        idx: idx.to_vec(),
+        length,
+        radius,
+        force,
+        links,
+        energy,
+    }
+}
+
+/// The angular frequency (rad/s) of the wave of a particle's own spacing on its tube: radius
+/// `r` (m), length `l` (m), with `σ` (N/m), `ρ` (kg/m³). The slender-jet dispersion at
+/// `x = π r / l`, `ω = √(σ/(2ρr³)) · x √(x² − 1)`, 0 for `x ≤ 1` (such a wave grows, at most
+/// at `0.35 √(σ/(ρr³))`). The explicit filament pressure resolves it while `ω Δt` stays below
+/// about 1 (docs/validation.md).
+pub fn spacing_wave_frequency(r: f64, l: f64, sigma: f64, rho: f64) -> f64 {
+    if !(r > 0.0 && l > 0.0) {
+        return 0.0;
+    }
+    let x = std::f64::consts::PI * r / l;
+    if x <= 1.0 {
+        return 0.0;
+    }
+    (sigma / (2.0 * rho * r.powi(3))).sqrt() * x * (x * x - 1.0).sqrt()
+}
