@@ -32,6 +32,7 @@
 //! particle can flicker between the two.
 //!
 //! - **A balled-up filament piece** ([`filament_pieces_to_droplets`]) becomes one droplet.
+//! - **A droplet that touches the volume or a sheet** merges into it ([`droplet_merging`]).
 //! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
 //!
@@ -100,6 +101,11 @@ pub struct TransitionReport {
     /// Filament particles merged into a droplet with their piece
     /// ([`filament_pieces_to_droplets`]; the droplets made are in `to_droplet`).
     pub balled: usize,
+    /// Droplets that touched the volume or a sheet and merged into it ([`droplet_merging`]).
+    pub drops_merged: usize,
+    /// Particles that changed back to the codimension they had left at most
+    /// [`crate::step::REVERSAL_STEPS`] steps before (flicker).
+    pub reversals: usize,
 }
 
 impl std::ops::AddAssign for TransitionReport {
@@ -111,6 +117,8 @@ impl std::ops::AddAssign for TransitionReport {
         self.to_droplet += o.to_droplet;
         self.accreted += o.accreted;
         self.balled += o.balled;
+        self.reversals += o.reversals;
+        self.drops_merged += o.drops_merged;
     }
 }
 
@@ -520,9 +528,10 @@ pub fn filament_transitions(p: &mut Particles, h: f64) -> usize {
 /// A free filament piece that has drawn itself into a ball becomes one droplet (2 → 3; a rule
 /// of ours, the paper is silent). Pieces: the free filament particles
 /// ([`crate::forces::filament::free_filaments`]) joined by links shorter than `h` (m). A piece
-/// of `n ≥ 2` particles of total mass `M` whose particles all lie within the radius
-/// `R = (3M/(4πρ))^(1/3)` of a ball of its mass (ρ in kg/m³) around its centre of mass is a
-/// drop, not a tube: its heaviest particle (the lowest index of equals) moves to the centre
+/// of `n ≥ 2` particles of total mass `M` whose tubes all lie within the radius
+/// `R = (3M/(4πρ))^(1/3)` of a ball of its mass (ρ in kg/m³) around its centre of mass
+/// (`|x_p − c| + l_p/2 ≤ R`, `l_p` as in [`crate::forces::filament`]) is a drop, not a tube
+/// (two particles of a straight rim one spacing apart are not: their tubes reach past it): its heaviest particle (the lowest index of equals) moves to the centre
 /// of mass, takes the radius `R` and becomes a droplet, and the returned removals hand it the
 /// others' mass and momentum (mass, momentum and the centre of mass exact). Without this a
 /// pinched-off piece stays a cluster of codim-2 particles at a spacing far below the
@@ -537,6 +546,7 @@ pub fn filament_pieces_to_droplets(
         return Vec::new();
     }
     let xs: Vec<Vector3<f64>> = free.iter().map(|&i| p.x[i]).collect();
+    let length = crate::forces::filament::filament_pressure(p, &free, h, 0.0, rho).length;
     let search = CellGrid::new(&xs, h);
     // Union–find over links shorter than h.
     let mut parent: Vec<usize> = (0..free.len()).collect();
@@ -575,7 +585,10 @@ pub fn filament_pieces_to_droplets(
             .sum::<Vector3<f64>>()
             / mass;
         let ball = (3.0 * mass / (4.0 * std::f64::consts::PI * rho)).cbrt();
-        if piece.iter().any(|&a| (xs[a] - c).norm() > ball) {
+        if piece
+            .iter()
+            .any(|&a| (xs[a] - c).norm() + 0.5 * length[a] > ball)
+        {
             continue;
         }
         let heir = piece
@@ -600,5 +613,104 @@ pub fn filament_pieces_to_droplets(
         );
     }
     out.sort_unstable_by_key(|r| r.index);
+    out
+}
+
+/// A particle's last codimension change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CodimChange {
+    /// The codimension it left.
+    pub from: Codim,
+    /// The step it changed in.
+    pub step: u64,
+}
+
+/// A particle that changes back to the codimension it left at most this many steps before is
+/// a reversal (`transitions.reversals` in `stats.jsonl`): a flicker, unless something physical
+/// happened in between.
+pub const REVERSAL_STEPS: u64 = 10;
+
+/// Record this step's codimension changes (`start[i]` → `now[i]`, step `step`) in `changes`
+/// (one entry per particle, grown with `None` for new ones) and return the reversals: the
+/// particles that went back to the codimension they had left at most [`REVERSAL_STEPS`]
+/// steps before.
+///
+/// # Panics
+/// If `start` and `now` differ in length (a programming error).
+pub fn record_codim_changes(
+    changes: &mut Vec<Option<CodimChange>>,
+    start: &[Codim],
+    now: &[Codim],
+    step: u64,
+) -> usize {
+    assert_eq!(start.len(), now.len(), "one start codim per particle");
+    changes.resize(now.len(), None);
+    let mut reversals = 0;
+    for (i, (&from, &to)) in start.iter().zip(now).enumerate() {
+        if from == to {
+            continue;
+        }
+        if let Some(last) = changes[i] {
+            if last.from == to && step.saturating_sub(last.step) <= REVERSAL_STEPS {
+                reversals += 1;
+            }
+        }
+        changes[i] = Some(CodimChange { from, step });
+    }
+    reversals
+}
+
+/// A droplet that touches the volume or a sheet merges back into it (3 → 0/1; the paper has
+/// droplets fly ballistically, its §8 has no rule back). A free droplet (codim 3, not fixed)
+/// whose distance to a codim-0 or codim-1 particle is at most the sum of their radii goes
+/// into the nearest such particle: its mass and momentum through the returned removals (mass
+/// and momentum exact); a film heir's thickness grows with its mass at its area
+/// (`τ ← τ (m + m_d)/m`), so its patch holds the liquid it took. Droplets do not merge with
+/// filaments or with each other here: a drop balled up from a filament piece lies closer than
+/// the sum of radii to its neighbouring pieces (radius capped at `2h` against a support `h`)
+/// and would be pulled back at once. `h` (m) bounds the search (at least `2h` is searched).
+pub fn droplet_merging(p: &mut Particles, h: f64) -> Vec<crate::particles::Removal> {
+    let drops: Vec<usize> = p
+        .indices_of(Codim::Droplet)
+        .into_iter()
+        .filter(|&i| !p.fixed[i])
+        .collect();
+    if drops.is_empty() || !(h > 0.0) {
+        return Vec::new();
+    }
+    let targets: Vec<usize> = (0..p.len())
+        .filter(|&i| matches!(p.codim[i], Codim::Volume | Codim::Sheet) && p.m[i] > 0.0)
+        .collect();
+    if targets.is_empty() {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = targets.iter().map(|&i| p.x[i]).collect();
+    let r_max = targets.iter().map(|&i| p.r[i]).fold(0.0, f64::max);
+    let search = CellGrid::new(&xs, h);
+    let mut out = Vec::new();
+    let mut nb = Vec::new();
+    let mut gained: std::collections::BTreeMap<usize, f64> = Default::default();
+    for &d in &drops {
+        let reach = (p.r[d] + r_max).max(2.0 * h);
+        nb.clear();
+        search.within(&p.x[d], reach, &mut nb);
+        let hit = nb
+            .iter()
+            .map(|&k| (targets[k], (xs[k] - p.x[d]).norm()))
+            .filter(|&(j, dist)| dist <= p.r[d] + p.r[j])
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        if let Some((j, _)) = hit {
+            *gained.entry(j).or_default() += p.m[d];
+            out.push(crate::particles::Removal {
+                index: d,
+                heirs: vec![(j, 1.0)],
+            });
+        }
+    }
+    for (&j, &dm) in &gained {
+        if p.codim[j] == Codim::Sheet && p.thickness[j] > 0.0 {
+            p.thickness[j] *= (p.m[j] + dm) / p.m[j];
+        }
+    }
     out
 }

@@ -163,5 +163,6 @@ pub fn decode(bytes: &[u8], scene: u64) -> Result<State, String> {
         particles: p,
         emitted_layers,
         transfer_state,
+        codim_changes: Vec::new(),
     })
 }

@@ -39,6 +39,7 @@ pub mod to_grid;
 pub mod transitions;
 pub mod viscosity;
 
+pub use crate::transitions::{CodimChange, REVERSAL_STEPS};
 pub use energy::Energy;
 pub use stats::{EffectStats, SolverReuse, SolverStats, StepStats, Wall};
 
@@ -171,6 +172,11 @@ pub struct State {
     pub emitted_layers: Vec<u64>,
     /// Transfer state ([`FluidBackend::transfer_state`]); filled only in snapshots.
     pub transfer_state: Vec<f64>,
+    /// Each particle's last codimension change, by index (shorter than the particles: the rest
+    /// never changed), kept with its particle through every [`StepContext::edit_particles`];
+    /// the transitions count a change back within [`REVERSAL_STEPS`] as a reversal. Not in
+    /// checkpoints: a resumed run counts from its first step.
+    pub codim_changes: Vec<Option<CodimChange>>,
 }
 
 /// The particles the grid carries this step, copied out in index order (ToGrid → Advect).
@@ -259,6 +265,15 @@ impl StepContext<'_> {
         let r = self.state.particles.edit(insert, remove)?;
         let now = self.carried(&self.state.particles);
         remap_transfer_state_edited(self.backend, &was, &now, &r.origin);
+        let old = std::mem::take(&mut self.state.codim_changes);
+        self.state.codim_changes = r
+            .origin
+            .iter()
+            .map(|o| match o {
+                crate::particles::Origin::Kept(j) => old.get(*j).copied().flatten(),
+                _ => None,
+            })
+            .collect();
         Ok(r)
     }
 }

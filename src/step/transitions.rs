@@ -5,7 +5,7 @@
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
-use crate::particles::{Codim, Removal};
+use crate::particles::{Codim, Origin, Removal};
 
 /// The volume↔skin transitions at support `h` (m).
 #[derive(Debug, Clone, Copy)]
@@ -21,17 +21,33 @@ pub struct Transitions {
     pub density: f64,
 }
 
-/// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`].
-fn hand_over(ctx: &mut StepContext<'_>, removals: &[Removal]) -> Result<(), StepError> {
+/// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
+/// keeping `start` (each particle's codimension at the stage's start) with its particle.
+fn hand_over(
+    ctx: &mut StepContext<'_>,
+    removals: &[Removal],
+    start: &mut Vec<Codim>,
+) -> Result<(), StepError> {
     if removals.is_empty() {
         return Ok(());
     }
-    ctx.edit_particles(&[], removals)
-        .map(|_| ())
+    let r = ctx
+        .edit_particles(&[], removals)
         .map_err(|e| StepError::Stage {
             stage: StageId::Transitions.name(),
             message: e.to_string(),
+        })?;
+    let p = &ctx.state.particles;
+    *start = r
+        .origin
+        .iter()
+        .enumerate()
+        .map(|(i, o)| match o {
+            Origin::Kept(j) => start[*j],
+            _ => p.codim[i],
         })
+        .collect();
+    Ok(())
 }
 
 impl Stage for Transitions {
@@ -41,6 +57,7 @@ impl Stage for Transitions {
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
         let c = std::time::Instant::now();
         let p = &mut ctx.state.particles;
+        let mut start = p.codim.clone();
         let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
         let lattice = ctx.backend.lattice();
         let r = crate::transitions::volume_transitions(
@@ -55,7 +72,7 @@ impl Stage for Transitions {
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density);
-        hand_over(ctx, &gathered)?;
+        hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();
         let p = &mut ctx.state.particles;
         let balled = crate::transitions::filament_pieces_to_droplets(p, self.h, self.density);
@@ -63,10 +80,20 @@ impl Stage for Transitions {
             .iter()
             .flat_map(|b| b.heirs.iter().map(|h| h.0))
             .collect();
-        hand_over(ctx, &balled)?;
+        hand_over(ctx, &balled, &mut start)?;
         r.balled = balled.len();
         let p = &mut ctx.state.particles;
         r.to_droplet = made.len() + crate::transitions::filament_transitions(p, self.h);
+        let merged = crate::transitions::droplet_merging(p, self.h);
+        hand_over(ctx, &merged, &mut start)?;
+        r.drops_merged = merged.len();
+        let st = &mut *ctx.state;
+        r.reversals = crate::transitions::record_codim_changes(
+            &mut st.codim_changes,
+            &start,
+            &st.particles.codim,
+            st.step,
+        );
         ctx.stats.transitions = r;
         ctx.stats.wall.surface += c.elapsed().as_secs_f64();
         Ok(())

@@ -589,3 +589,108 @@ fn a_free_films_rim_retracts_at_the_taylor_culick_speed() {
         assert!(r.kinetic_share > 0.35 && r.kinetic_share < 0.75);
     }
 }
+
+#[test]
+fn a_change_back_within_ten_steps_is_a_reversal_and_a_later_one_is_not() {
+    use codim::transitions::{record_codim_changes, REVERSAL_STEPS};
+    let (v, s, f) = (Codim::Volume, Codim::Sheet, Codim::Filament);
+    let mut changes = Vec::new();
+    // Step 5: particle 0 volume → skin, particle 1 skin → rim.
+    assert_eq!(
+        record_codim_changes(&mut changes, &[v, s, v], &[s, f, v], 5),
+        0
+    );
+    // Step 6: particle 0 back to volume (a flicker); particle 1 on to droplet (no reversal).
+    assert_eq!(
+        record_codim_changes(&mut changes, &[s, f, v], &[v, Codim::Droplet, v], 6),
+        1
+    );
+    // Particle 0 back to skin, but REVERSAL_STEPS + 1 steps after it left it: not counted.
+    let late = 6 + REVERSAL_STEPS + 1;
+    assert_eq!(
+        record_codim_changes(
+            &mut changes,
+            &[v, Codim::Droplet, v],
+            &[s, Codim::Droplet, v],
+            late
+        ),
+        0
+    );
+    // A new particle (appended) has no history.
+    assert_eq!(
+        record_codim_changes(
+            &mut changes,
+            &[s, Codim::Droplet, v, v],
+            &[s, Codim::Droplet, v, s],
+            late + 1
+        ),
+        0
+    );
+    assert_eq!(changes.len(), 4);
+}
+
+#[test]
+fn a_droplet_that_touches_the_volume_or_a_film_merges_into_it_with_mass_and_momentum_exact() {
+    use codim::transitions::droplet_merging;
+    let (p0, _grid, s, h) = block_on_a_plane();
+    let mut p = p0;
+    let top = p.x.iter().map(|x| x.z).fold(f64::MIN, f64::max);
+    // A particle of the top layer: the drops go straight above it.
+    let mid =
+        *p.x.iter()
+            .filter(|x| x.z == top)
+            .nth(3)
+            .expect("a top layer");
+    let drop = |p: &mut Particles, x: Vector3<f64>, r: f64| {
+        p.push(ParticleInit {
+            m: 1000.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r,
+            r,
+            u: Vector3::new(0.0, 0.0, -0.5),
+            ..ParticleInit::at(x, Codim::Droplet)
+        });
+        p.len() - 1
+    };
+    // Touching: its centre 0.4 s + r above a top particle (radius s/2); the other farther.
+    let r = 0.4 * s;
+    let touching = drop(&mut p, Vector3::new(mid.x, mid.y, top + r + 0.4 * s), r);
+    let far = drop(
+        &mut p,
+        Vector3::new(mid.x, mid.y, top + 3.0 * r + 2.0 * s),
+        r,
+    );
+    // A film patch far from the block, and a drop touching it.
+    p.push(ParticleInit {
+        m: 1000.0 * 1e-4 * s * s,
+        r: 0.5 * s,
+        ..ParticleInit::at(Vector3::new(mid.x, mid.y, top + 10.0 * s), Codim::Sheet)
+    });
+    let film = p.len() - 1;
+    p.thickness[film] = 1e-4;
+    p.normal[film] = Vector3::z();
+    let on_film = drop(
+        &mut p,
+        Vector3::new(mid.x + 0.5 * s, mid.y, top + 10.0 * s),
+        r,
+    );
+    let m0: f64 = p.m.iter().sum();
+    let mom0: Vector3<f64> = (0..p.len()).map(|i| p.m[i] * p.u[i]).sum();
+    let (m_film, m_drop) = (p.m[film], p.m[on_film]);
+    let removals = droplet_merging(&mut p, h);
+    let gone: Vec<usize> = removals.iter().map(|r| r.index).collect();
+    assert_eq!(
+        gone,
+        vec![touching, on_film],
+        "the touching drops merge, the far one flies"
+    );
+    assert!(
+        (p.thickness[film] / 1e-4 - (m_film + m_drop) / m_film).abs() < 1e-12,
+        "the film patch thickens with the liquid it took"
+    );
+    p.edit(&[], &removals).expect("edit");
+    assert_eq!(p.indices_of(Codim::Droplet).len(), 1);
+    let _ = far;
+    let m1: f64 = p.m.iter().sum();
+    let mom1: Vector3<f64> = (0..p.len()).map(|i| p.m[i] * p.u[i]).sum();
+    assert!((m1 - m0).abs() <= 1e-14 * m0, "mass {m0:e} → {m1:e}");
+    assert!((mom1 - mom0).norm() <= 1e-12 * mom0.norm(), "momentum");
+}
