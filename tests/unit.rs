@@ -8,6 +8,7 @@ mod unit {
     mod edit;
     mod energy;
     mod filament;
+    mod film_hard_cases;
     mod forces;
     mod frames;
     mod grid;

@@ -113,8 +113,51 @@ impl Advect {
                     p.x[i] = (p.x[i] + dt * p.u[i]).sup(&lo).inf(&hi);
                 }
             }
+            if let Some(phi) = ctx.solid {
+                for (k, &i) in s.system.rows.iter().enumerate() {
+                    if !moved.get(k).copied().unwrap_or(false) && !p.fixed[i] {
+                        collide(phi, &mut p.x[i], &mut p.u[i], 0.25 * lat.dx, lat.dx);
+                    }
+                }
+                for i in 0..p.len() {
+                    if p.codim[i] == Codim::Droplet && !p.fixed[i] {
+                        collide(phi, &mut p.x[i], &mut p.u[i], 0.25 * lat.dx, lat.dx);
+                    }
+                }
+            }
         }
     }
+}
+
+/// A particle that moved on its own velocity into a solid (`φ(x) < 0`) goes back along the
+/// outward normal `n = ∇φ/|∇φ|` (central differences over `10⁻³ Δx`) to `φ = offset` (m) and
+/// loses the part of its velocity into the solid, `u ← u − n min(u·n, 0)`: no penetration,
+/// and its velocity along the wall kept (no sticking). Outside a solid nothing changes.
+fn collide(
+    phi: crate::grid::projection::SolidPhi<'_>,
+    x: &mut Vector3<f64>,
+    u: &mut Vector3<f64>,
+    offset: f64,
+    dx: f64,
+) {
+    let d = phi(x);
+    if !(d < 0.0) {
+        return;
+    }
+    let e = 1e-3 * dx;
+    let grad = Vector3::from_fn(|a, _| {
+        let (mut p, mut q) = (*x, *x);
+        p[a] += e;
+        q[a] -= e;
+        (phi(&p) - phi(&q)) / (2.0 * e)
+    });
+    let gn = grad.norm();
+    if !(gn > 0.0) {
+        return;
+    }
+    let n = grad / gn;
+    *x += n * (offset - d);
+    *u -= n * u.dot(&n).min(0.0);
 }
 
 impl Stage for Advect {

@@ -32,9 +32,8 @@ fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize
 /// a retracting disc film (τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm) the film ahead of the rim
 /// moved inwards at 0.2–0.3 m/s before the rim reached it, the rim gathered film that was
 /// already moving, and the rim ran 26% above the Taylor–Culick speed with 86% of the
-/// released surface energy in motion (Culick: 50%); with the projection it ran at +1.3% (+1.6%
-/// with the later rule that balls a detached filament piece into a droplet)
-/// (docs/validation.md). A volume's skin (thickness 0) is not touched: it follows the grid.
+/// released surface energy in motion (Culick: 50%); with the projection it ran at +1.3% when
+/// this was measured (docs/validation.md has the current figure). A volume's skin (thickness 0) is not touched: it follows the grid.
 fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vector3<f64>)]) {
     for &(k, n, before) in films {
         if n.norm_squared() > 0.5 {

@@ -54,6 +54,7 @@ impl Stage for Forces {
         if sys.areas.len() == sys.rows.len() {
             for (k, &i) in sys.rows.iter().enumerate() {
                 p.area[i] = sys.areas[k].surface;
+                film_thickness(p, i, ctx.config.density);
                 // Keep the normal's sign (outward for a volume's skin), take the fit's line.
                 let d = sys.directions[k];
                 if d != Vector3::zeros() {
@@ -101,6 +102,20 @@ fn scale_skin_inertia(sys: &mut SurfaceSystem, p: &Particles, share: f64) {
     for (k, &i) in sys.rows.iter().enumerate() {
         if p.is_volume_skin(i) {
             sys.mass[k] *= share;
+        }
+    }
+}
+
+/// A free film particle's thickness from its mass and area (paper App. D: a film particle is
+/// a patch of liquid of one-sided area `S/2`, `S` its doubled Voronoi area):
+/// `τ = 2 m / (ρ S)` (m), so a film that stretches thins and one that gathers liquid thickens.
+/// A volume's skin (thickness 0), a fixed particle and an area of 0 are left as they are.
+fn film_thickness(p: &mut Particles, i: usize, rho: f64) {
+    use crate::particles::Codim;
+    if p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i] && p.area[i] > 0.0 {
+        let tau = 2.0 * p.m[i] / (rho * p.area[i]);
+        if tau.is_finite() && tau > 0.0 {
+            p.thickness[i] = tau;
         }
     }
 }

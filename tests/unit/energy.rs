@@ -407,3 +407,48 @@ velocity = [0.0, 0.0, 0.05]
         "the film's edge on the ring is no rim"
     );
 }
+
+/// A film's thickness follows from its mass and area: a disc film stretched in its plane by
+/// 1.2 before a step has, after it, the thickness `τ₀/1.44` of the same mass on 1.44 times the
+/// area (inner particles, against their local Voronoi areas; mass exact), and an unstretched
+/// one keeps `τ₀`.
+#[test]
+fn a_stretched_film_thins_with_its_area() {
+    for stretch in [1.0, 1.2] {
+        let text = disc_film(r#""surface-tension""#, 1e-4, 1e-4, "");
+        let s = scene::parse(&text, "stretch").expect("scene");
+        let mut sim = Simulation::new(s).expect("simulation");
+        for x in &mut sim.state.particles.x {
+            x.x *= stretch;
+            x.y *= stretch;
+        }
+        let m0: f64 = sim.state.particles.m.iter().sum();
+        sim.step().expect("step");
+        let p = &sim.state.particles;
+        let want = 1e-4 / (stretch * stretch);
+        let inner: Vec<usize> = (0..p.len())
+            .filter(|&i| p.x[i].xy().norm() < 0.6 * 0.01 * stretch)
+            .collect();
+        assert!(inner.len() > 100);
+        // The local Voronoi areas scatter (the centre particle's first ring is a hexagon,
+        // area √3/2 s²): the mean to 1%, nine in ten to 4%, all to 20%.
+        let ratios: Vec<f64> = inner.iter().map(|&i| p.thickness[i] / want).collect();
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        assert!((mean - 1.0).abs() < 0.01, "stretch {stretch}: mean {mean}");
+        let close = ratios.iter().filter(|r| (*r - 1.0).abs() < 0.04).count();
+        assert!(
+            close * 10 >= ratios.len() * 9,
+            "stretch {stretch}: {close} of {} within 4%",
+            ratios.len()
+        );
+        assert!(
+            ratios.iter().all(|r| (r - 1.0).abs() < 0.2),
+            "stretch {stretch}: {:?}",
+            ratios
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, r| (a.0.min(*r), a.1.max(*r)))
+        );
+        let m1: f64 = p.m.iter().sum();
+        assert!((m1 - m0).abs() <= 1e-15 * m0);
+    }
+}
