@@ -73,7 +73,7 @@ fn a_film_thinning_to_nothing_stays_finite_with_mass_exact() {
         x.x *= 10.0;
         x.y *= 10.0;
     }
-    assert!(run_checked(&mut s, 6) >= 1);
+    assert_eq!(run_checked(&mut s, 6), 6);
     let p = &s.state.particles;
     let films: Vec<usize> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0)
@@ -105,7 +105,7 @@ thickness = 1e-4
     for i in 0..p.len() {
         p.u[i] = Vector3::new(0.0, 0.0, if p.x[i].z > 0.001 { -1.0 } else { 1.0 });
     }
-    assert!(run_checked(&mut s, 8) >= 2);
+    assert_eq!(run_checked(&mut s, 8), 8);
 }
 
 #[test]
@@ -190,8 +190,7 @@ normal = [0.0, 0.0, 1.0]
     for u in &mut s.state.particles.u {
         *u = Vector3::new(0.0, 0.0, -5.0);
     }
-    let steps = run_checked(&mut s, 20);
-    assert!(steps >= 1);
+    assert_eq!(run_checked(&mut s, 20), 20);
     let p = &s.state.particles;
     let lowest = p.x.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
     assert!(
