@@ -36,7 +36,8 @@
 //! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
 //!
-//! Rule (b) of 0 → 1 (two skins closer than a threshold: a thin volume) is not here yet.
+//! - **Rule (b) of 0 → 1** ([`thin_volume_transitions`]): a volume particle between two skins
+//!   closer than a threshold lies in a thin sheet of liquid; it and those skins become film.
 //!
 //! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
 //! cover distance `c > 0` a volume particle that has a skin particle closer than `c` stays
@@ -103,6 +104,9 @@ pub struct TransitionReport {
     pub balled: usize,
     /// Droplets that touched the volume or a sheet and merged into it ([`droplet_merging`]).
     pub drops_merged: usize,
+    /// Volume and skin particles of liquid thinner than the threshold that became film (rule
+    /// (b) of 0 → 1, [`thin_volume_transitions`]).
+    pub to_film: usize,
     /// Particles that changed back to the codimension they had left at most
     /// [`crate::step::REVERSAL_STEPS`] steps before (flicker).
     pub reversals: usize,
@@ -119,6 +123,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.balled += o.balled;
         self.reversals += o.reversals;
         self.drops_merged += o.drops_merged;
+        self.to_film += o.to_film;
     }
 }
 
@@ -713,4 +718,85 @@ pub fn droplet_merging(p: &mut Particles, h: f64) -> Vec<crate::particles::Remov
         }
     }
     out
+}
+
+/// Rule (b) of 0 → 1 at support `h` (m), threshold `thin` (m; paper §8: "the volume becomes
+/// sufficiently thin"): a volume particle whose two cones of half-angle π/3 and radius `h`
+/// along `±b3` (the weighted-PCA frame of its codim-0/1 neighbours within `h`, whose `b3` is
+/// across a slab) both hold skin particles, with a pair from the two sets closer than `thin`
+/// whose outward normals are more than 2π/3 apart (two faces of one sheet of liquid: at a
+/// volume's edge or corner `b3` can lie along the surface and both cones hold the same skin),
+/// lies in liquid thinner than `thin`: it becomes film (codim 1) of thickness `d`, the
+/// smallest distance between the two sets, normal `b3`, and so do the skin particles of both
+/// cones (a volume's skin bounds liquid that is now a film; their thickness `d` marks them
+/// film, and the forces stage then sets every film particle's `τ = 2m/(ρS)` from its mass and
+/// area, so the layers' thicknesses add up to the slab's). Mass, momentum and positions stay.
+/// Returns how many particles became film.
+pub fn thin_volume_transitions(p: &mut Particles, h: f64, thin: f64) -> usize {
+    if !(h > 0.0 && thin > 0.0) {
+        return 0;
+    }
+    let vol: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Volume && !p.fixed[i])
+        .collect();
+    if vol.is_empty() {
+        return 0;
+    }
+    let search = CellGrid::new(&p.x, h);
+    let pr: &Particles = p;
+    let cos = FRAC_PI_3.cos();
+    let hits: Vec<(usize, f64, Vector3<f64>, Vec<usize>)> = vol
+        .par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
+            nb.clear();
+            search.within(&pr.x[i], h, nb);
+            nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
+            if nb.len() < 4 {
+                return None;
+            }
+            let b3 = pca_frame(&pr.x[i], &pr.x, nb, h).axis(2);
+            let (mut up, mut down) = (Vec::new(), Vec::new());
+            for &j in nb.iter().filter(|&&j| pr.codim[j] == Codim::Sheet) {
+                let d = pr.x[j] - pr.x[i];
+                let r = d.norm();
+                if !(r > 0.0) || r > h {
+                    continue;
+                }
+                let c = d.dot(&b3) / r;
+                if c >= cos {
+                    up.push(j);
+                } else if c <= -cos {
+                    down.push(j);
+                }
+            }
+            // Two skins facing away from each other (outward normals more than 2π/3 apart):
+            // at a volume's edge or corner both cones can hold the same skin.
+            let d = up
+                .iter()
+                .flat_map(|&a| down.iter().map(move |&b| (a, b)))
+                .filter(|&(a, b)| pr.normal[a].dot(&pr.normal[b]) < -0.5)
+                .map(|(a, b)| (pr.x[a] - pr.x[b]).norm())
+                .fold(f64::INFINITY, f64::min);
+            (d < thin).then(|| {
+                up.extend(down);
+                (i, d, b3, up)
+            })
+        })
+        .flatten()
+        .collect();
+    let mut changed = std::collections::BTreeSet::new();
+    for (i, d, b3, skins) in &hits {
+        for &j in std::iter::once(i).chain(skins) {
+            if changed.insert(j) {
+                p.codim[j] = Codim::Sheet;
+                p.thickness[j] = *d;
+                if p.normal[j].norm_squared() < 0.5 {
+                    p.normal[j] = *b3;
+                }
+            } else {
+                p.thickness[j] = p.thickness[j].min(*d);
+            }
+        }
+    }
+    changed.len()
 }

@@ -168,10 +168,19 @@ fn disc_points(c: Vector3<f64>, n: Vector3<f64>, r: f64, s: f64) -> Vec<(Vector3
 /// `anchor` (the domain's lower corner).
 pub fn sample(e: &Emitter, s: f64, anchor: Vector3<f64>) -> Vec<Sample> {
     match e {
-        Emitter::Box { min, max, .. } => box_lattice(v3(min), v3(max), s, anchor)
-            .into_iter()
-            .map(|(x, o)| volume_sample(x, o))
-            .collect(),
+        Emitter::Box { min, max, .. } => {
+            let (lo, hi) = (v3(min), v3(max));
+            box_lattice(lo, hi, s, anchor)
+                .into_iter()
+                .map(|(x, o)| {
+                    let mut smp = volume_sample(x, o);
+                    if o {
+                        smp.normal = box_normal(&x, &lo, &hi, s);
+                    }
+                    smp
+                })
+                .collect()
+        }
         Emitter::Ellipsoid { center, radii, .. } => ellipsoid(v3(center), v3(radii), s, anchor),
         Emitter::Sphere { center, radius, .. } => sphere(v3(center), *radius, s),
         Emitter::Jet { .. } => Vec::new(),
@@ -242,6 +251,20 @@ pub fn filament_particle(e: &Emitter, x: &Vector3<f64>, s: f64, rho: f64) -> Opt
         *radius
     };
     Some((rho * std::f64::consts::PI * r * r * s, r))
+}
+
+/// The outward normal of a box's outermost-layer point `x` (spacing `s`): the sum of the
+/// normals of the faces within `s` of it, normalised (a corner's points along the diagonal;
+/// zero where two opposite faces are both that close, a box one layer thick).
+fn box_normal(x: &Vector3<f64>, lo: &Vector3<f64>, hi: &Vector3<f64>, s: f64) -> Vector3<f64> {
+    let n = Vector3::from_fn(|a, _| {
+        f64::from(u8::from(hi[a] - x[a] < s)) - f64::from(u8::from(x[a] - lo[a] < s))
+    });
+    if n.norm_squared() > 0.0 {
+        n.normalize()
+    } else {
+        n
+    }
 }
 
 /// A volume particle, or a skin particle on the outermost layer (its normal set by the
@@ -402,12 +425,22 @@ pub fn jet_layer(
     travelled: f64,
 ) -> Vec<Sample> {
     let n = v3(direction).normalize();
-    disc_points(v3(center) + n * travelled, n, radius, s)
+    let c = v3(center) + n * travelled;
+    disc_points(c, n, radius, s)
         .into_iter()
-        .map(|(x, outer)| Sample {
-            x,
-            codim: if outer { Codim::Sheet } else { Codim::Volume },
-            normal: Vector3::zeros(),
+        .map(|(x, outer)| {
+            // The outline's outward normal: radial, across the jet.
+            let d = x - c;
+            let radial = d - n * n.dot(&d);
+            Sample {
+                x,
+                codim: if outer { Codim::Sheet } else { Codim::Volume },
+                normal: if outer && radial.norm() > 0.0 {
+                    radial.normalize()
+                } else {
+                    Vector3::zeros()
+                },
+            }
         })
         .collect()
 }

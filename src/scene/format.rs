@@ -248,6 +248,12 @@ pub struct Numerics {
     /// [0, 1]; 0 = off. Measured in docs/accuracy/surface-tension.md.
     #[serde(default)]
     pub skin_cover: f64,
+    /// With `transitions`: rule (b) of 0 → 1 (paper §8): a volume particle between two skins
+    /// closer than `thin_volume · h` becomes film, with those skins (see
+    /// `codim::transitions::thin_volume_transitions`). In [0, 1]; 0 = off (the default: the
+    /// paper gives no threshold, and no scene has been measured with it yet).
+    #[serde(default)]
+    pub thin_volume: f64,
     /// With `reseeding`: a sheet particle's closest sheet neighbour closer than
     /// `reseed_removal · h` is removed, its mass and momentum going to the particle (paper §9:
     /// a threshold in [0.1, 0.2]; see `codim::reseed`).
@@ -355,6 +361,7 @@ impl Default for Numerics {
             skin_shift: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,
+            thin_volume: 0.0,
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),
             tolerance: default_tolerance(),

@@ -547,6 +547,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_shift"), n.skin_shift, 0.0, 0.2, false)?;
     check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
     check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
+    check_range(key("thin_volume"), n.thin_volume, 0.0, 1.0, false)?;
     check_range(key("reseed_removal"), n.reseed_removal, 0.1, 0.2, false)?;
     if !(n.max_capillary_ratio > 0.0) {
         return Err(bad(
@@ -847,16 +848,16 @@ impl Scene {
             .filter_map(|e| e.missing())
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
-        // Of paper §8 the volume↔skin rules (0 → 1 (a), 1 → 0), a film's edge (1 → 2) and the
-        // filament's 2 → 3 exist: films and rings run. A jet's sheets are thinned volume, made
-        // by rule (b) of 0 → 1, and move off the volume with their own velocity: neither
-        // exists yet.
+        // Of paper §8 the volume↔skin rules (0 → 1 (a) and (b), 1 → 0), a film's edge (1 → 2)
+        // and the filament's 2 → 3 exist: films and rings run. A jet's sheets are thinned
+        // volume (rule (b), `numerics.thin_volume`) that must move off the volume with their
+        // own velocity: that hand-over does not exist yet.
         let jets = self
             .emitters
             .iter()
             .any(|e| matches!(e, Emitter::Jet { .. }));
         if self.has(Effect::Transitions) && jets {
-            v.push("rule (b) of 0 → 1, a volume thinner than the support becoming film, and films that leave the volume moving with their own velocity (paper §8)");
+            v.push("films that leave the volume moving with their own velocity (paper §8: a jet's sheet, thinned by rule (b) of 0 → 1, must leave the grid's velocity for its own)");
         }
         v.sort_unstable();
         v.dedup();

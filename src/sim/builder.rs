@@ -331,6 +331,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     h: sc.h,
                     merge: scene.numerics.skin_merge * sc.h,
                     cover: scene.numerics.skin_cover * sc.h,
+                    thin: scene.numerics.thin_volume * sc.h,
                     density: scene.fluid.density,
                 }),
             );

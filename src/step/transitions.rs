@@ -17,6 +17,8 @@ pub struct Transitions {
     pub merge: f64,
     /// Distance within which a skin particle covers a volume particle (m; 0 = off).
     pub cover: f64,
+    /// Rule (b) of 0 → 1: liquid thinner than this becomes film (m; 0 = off).
+    pub thin: f64,
     /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
     pub density: f64,
 }
@@ -68,6 +70,14 @@ impl Stage for Transitions {
             remap_transfer_state(ctx.backend, &was, &now);
         }
         let mut r = r;
+        if self.thin > 0.0 {
+            let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+            r.to_film = crate::transitions::thin_volume_transitions(p, self.h, self.thin);
+            if r.to_film > 0 {
+                let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+                remap_transfer_state(ctx.backend, &was, &now);
+            }
+        }
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);

@@ -75,7 +75,7 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
             let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
-                    let says = if jets { "rule (b) of 0 → 1" } else { "wind" };
+                    let says = if jets { "own velocity" } else { "wind" };
                     assert!(needs.contains(says), "{file}: {needs}")
                 }
                 Ok(_) => panic!("{file} must not run yet"),
@@ -487,4 +487,41 @@ fn the_grid_viscosity_form_and_the_skin_shift_are_read_and_wrong_ones_refused() 
     let bad = SMALL.replace("sampling = 2", "sampling = 2\nskin_shift = 0.5");
     let (_, _, field, _) = invalid(&bad);
     assert_eq!(field, "numerics.skin_shift");
+}
+
+#[test]
+fn box_and_jet_skins_start_with_outward_normals() {
+    // A box's outermost layer: each face's normal, a corner's along the diagonal.
+    let e = Emitter::Box {
+        min: [0.0, 0.0, 0.0],
+        max: [0.004, 0.004, 0.002],
+        velocity: [0.0; 3],
+    };
+    let samples = emit::sample(&e, 0.001, Vector3::zeros());
+    let c = Vector3::new(0.002, 0.002, 0.001);
+    let skin: Vec<_> = samples.iter().filter(|s| s.codim == Codim::Sheet).collect();
+    assert!(!skin.is_empty());
+    for s in &skin {
+        assert!(
+            (s.normal.norm() - 1.0).abs() < 1e-12,
+            "unit normal at {:?}",
+            s.x
+        );
+        assert!(s.normal.dot(&(s.x - c)) > 0.0, "outward at {:?}", s.x);
+    }
+    let corner = skin
+        .iter()
+        .find(|s| (s.x - Vector3::new(0.0005, 0.0005, 0.0005)).norm() < 1e-12)
+        .expect("a corner point");
+    assert!((corner.normal - Vector3::new(-1.0, -1.0, -1.0).normalize()).norm() < 1e-12);
+    // A jet layer's outline: radial, across the jet.
+    let layer = emit::jet_layer(&[0.0, 0.0, 0.0], &[0.0, 0.0, 1.0], 0.003, 0.001, 0.002);
+    for s in layer.iter().filter(|s| s.codim == Codim::Sheet) {
+        let radial = Vector3::new(s.x.x, s.x.y, 0.0).normalize();
+        assert!(
+            (s.normal - radial).norm() < 1e-12,
+            "jet outline normal at {:?}",
+            s.x
+        );
+    }
 }

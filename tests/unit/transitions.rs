@@ -694,3 +694,62 @@ fn a_droplet_that_touches_the_volume_or_a_film_merges_into_it_with_mass_and_mome
     assert!((m1 - m0).abs() <= 1e-14 * m0, "mass {m0:e} → {m1:e}");
     assert!((mom1 - mom0).norm() <= 1e-12 * mom0.norm(), "momentum");
 }
+
+/// A slab of liquid `layers` volume layers thick between two skins, spacing `s`, 12 × 12
+/// particles across.
+fn slab(s: f64, layers: usize) -> Particles {
+    let mut p = Particles::default();
+    for k in 0..layers + 2 {
+        let codim = if k == 0 || k == layers + 1 {
+            Codim::Sheet
+        } else {
+            Codim::Volume
+        };
+        for a in 0..12 {
+            for b in 0..12 {
+                let x = Vector3::new(a as f64 * s, b as f64 * s, k as f64 * s);
+                p.push(ParticleInit {
+                    m: 1000.0 * s * s * s,
+                    r: 0.5 * s,
+                    ..ParticleInit::at(x, codim)
+                });
+                let i = p.len() - 1;
+                if codim == Codim::Sheet {
+                    p.normal[i] = Vector3::new(0.0, 0.0, if k == 0 { -1.0 } else { 1.0 });
+                }
+            }
+        }
+    }
+    p
+}
+
+#[test]
+fn liquid_thinner_than_the_threshold_becomes_film_and_thicker_liquid_stays_volume() {
+    use codim::transitions::thin_volume_transitions;
+    let (s, h) = (0.25e-3, 1e-3);
+    // One volume layer between skins 2s = 0.5 mm apart, threshold 0.6 mm: all film, each
+    // particle marked with the slab's thickness.
+    let mut p = slab(s, 1);
+    let m0: f64 = p.m.iter().sum();
+    let x0 = p.x.clone();
+    let n = thin_volume_transitions(&mut p, h, 0.6e-3);
+    assert_eq!(n, p.len(), "the whole slab is film");
+    assert!(p.codim.iter().all(|c| *c == Codim::Sheet));
+    assert!(
+        p.thickness.iter().all(|t| (t - 2.0 * s).abs() < 1e-12),
+        "thickness {:?}",
+        p.thickness
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, t| (a.0.min(*t), a.1.max(*t)))
+    );
+    assert_eq!(p.x, x0, "positions stay");
+    assert_eq!(p.m.iter().sum::<f64>(), m0);
+    // Skins 3s = 0.75 mm apart with the same threshold: nothing changes; with 0.8 mm it does.
+    let mut p = slab(s, 2);
+    assert_eq!(thin_volume_transitions(&mut p, h, 0.6e-3), 0);
+    assert!(p.thickness.iter().all(|t| *t == 0.0));
+    assert!(thin_volume_transitions(&mut p, h, 0.8e-3) > 0);
+    // A slab thicker than the support (skins 1.5 mm apart): the cones never see both skins.
+    let mut p = slab(s, 5);
+    assert_eq!(thin_volume_transitions(&mut p, h, 1e-3), 0);
+}
