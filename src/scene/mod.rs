@@ -72,6 +72,24 @@ pub enum SceneError {
         /// The largest Δt that passes (s).
         largest: f64,
     },
+    /// A filament emitter's spacing wave is too fast for the explicit filament pressure.
+    #[error("scene `{scene}`: emitter {emitter} (filament of radius {radius} m at spacing {spacing} m) has a spacing wave of ω = {omega:.4e} rad/s under the filament pressure, ω Δt = {ratio:.2} with time.dt = {dt} s (Δt per step taken), above the 2 the explicit force allows (measured: at 2.4 the energy grew 5%, at 4.8 by 121%). Use time.dt ≤ {largest:.3e} s, a coarser spacing (numerics.sampling) or a thinner filament", ratio = dt * omega)]
+    FilamentStep {
+        /// Scene name.
+        scene: String,
+        /// Emitter index.
+        emitter: usize,
+        /// Its radius (m).
+        radius: f64,
+        /// Particle spacing (m).
+        spacing: f64,
+        /// The spacing wave's `ω` (rad/s).
+        omega: f64,
+        /// The Δt of a step taken (s).
+        dt: f64,
+        /// `2/ω` (s).
+        largest: f64,
+    },
     /// `capillary_step = "substep"` would need more steps per step than a run can take.
     #[error("scene `{scene}`: time.dt = {dt} s would take {substeps} capillary substeps of at most {largest:.3e} s each (more than {MAX_CAPILLARY_SUBSTEPS}); the tension is too stiff for this grid: lower time.dt, coarsen the grid, or check fluid.surface_tension")]
     TooManySubsteps {
@@ -340,6 +358,50 @@ pub fn capillary_limit(s: &Scene) -> Option<f64> {
     };
     (volume && sigma > 0.0)
         .then(|| (s.fluid.density * h.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
+}
+
+/// `ω Δt ≤ 2` for the spacing wave of every filament emitter when the filament pressure is
+/// on (`ω` of [`crate::forces::filament::spacing_wave_frequency`] at the emitter's radius and
+/// the particle spacing; `Δt` the file's step over `substeps`). The wave's `x = π r / s` grows
+/// with a finer spacing, so a thick, finely sampled filament needs a small step. Checked at the
+/// start only: in a run the compressed ends of a retracting filament reach 5–20 and stay
+/// bounded (docs/validation.md).
+///
+/// # Errors
+/// [`SceneError::FilamentStep`] naming the emitter, `ω` and the largest `Δt` that passes.
+pub fn check_filament_step(s: &Scene, substeps: usize) -> Result<(), SceneError> {
+    let Some(sigma) = s
+        .fluid
+        .surface_tension
+        .filter(|_| s.has(Effect::FilamentPressure))
+    else {
+        return Ok(());
+    };
+    let spacing = grid_of(&s.domain).dx / s.numerics.sampling as f64;
+    let dt = s.time.dt / substeps.max(1) as f64;
+    for (i, e) in s.emitters.iter().enumerate() {
+        if let Emitter::Filament {
+            radius, amplitude, ..
+        } = e
+        {
+            // The thickest part of a seeded wave is the stiffest.
+            let r = radius * (1.0 + amplitude);
+            let omega =
+                crate::forces::filament::spacing_wave_frequency(r, spacing, sigma, s.fluid.density);
+            if dt * omega > 2.0 {
+                return Err(SceneError::FilamentStep {
+                    scene: s.name.clone(),
+                    emitter: i,
+                    radius: *radius,
+                    spacing,
+                    omega,
+                    dt,
+                    largest: 2.0 / omega,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The most steps [`capillary_substeps`] divides a step into.

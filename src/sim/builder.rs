@@ -145,6 +145,7 @@ impl SimulationBuilder {
             });
         }
         let capillary_substeps = crate::scene::capillary_substeps(&scene)?;
+        crate::scene::check_filament_step(&scene, capillary_substeps)?;
         scene.time.dt /= capillary_substeps as f64;
         let g = grid_of(&scene.domain);
         let spacing = g.dx / scene.numerics.sampling as f64;

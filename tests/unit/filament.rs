@@ -268,3 +268,28 @@ fn a_filament_seeded_at_the_fastest_wave_pinches_into_one_drop_per_wavelength() 
         );
     }
 }
+
+#[test]
+fn a_step_too_long_for_the_filaments_spacing_wave_is_refused_with_the_largest_that_passes() {
+    use codim::scene::SceneError;
+    let params = Params::default();
+    // r₀ = 1 mm at spacing 0.5 mm: ω = 4.8e3 rad/s; 1 ms is ω Δt = 4.8 (measured: unstable).
+    let s = params.scene(0.02, (0.0, 0.0), 0.01).expect("scene");
+    let mut long = s.clone();
+    long.time.dt = 1e-3;
+    match codim::sim::Simulation::new(long) {
+        Err(SceneError::FilamentStep { largest, omega, .. }) => {
+            let x = std::f64::consts::PI * 1e-3 / 0.5e-3;
+            let want = (SIGMA / (2.0 * RHO * 1e-9)).sqrt() * x * (x * x - 1.0).sqrt();
+            assert!(
+                (omega / want - 1.0).abs() < 1e-12,
+                "ω {omega} against {want}"
+            );
+            assert!((largest - 2.0 / want).abs() < 1e-15);
+        }
+        Err(e) => panic!("refused for another reason: {e}"),
+        Ok(_) => panic!("a step of ω Δt = 4.8 must be refused"),
+    }
+    // The default 0.2 ms (ω Δt = 0.96) runs.
+    assert!(codim::sim::Simulation::new(s).is_ok());
+}
