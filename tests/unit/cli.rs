@@ -232,3 +232,46 @@ fn mls_on_a_torus_matches_its_mean_curvature() {
     }
     assert!(worst < 0.05, "worst relative curvature error {worst}");
 }
+
+#[test]
+fn validate_filament_breakup_prints_json_and_refuses_a_step_too_long() {
+    let o = codim()
+        .args([
+            "validate",
+            "filament-breakup",
+            "--waves",
+            "0.5",
+            "--length",
+            "0",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g = &v["growth"][0];
+    // Measured −1.0% against the slender jet at x = 0.5 with the defaults.
+    let e = g["error_slender"].as_f64().unwrap();
+    assert!(e.abs() < 0.03, "growth error {e}");
+    assert!(v["breakup"].is_null(), "--length 0 skips the breakup");
+    // ω Δt = 4.8 for the spacing wave: a typed refusal naming the largest step, exit ≠ 0.
+    let o = codim()
+        .args([
+            "validate",
+            "filament-breakup",
+            "--waves",
+            "0.5",
+            "--length",
+            "0",
+            "--dt",
+            "1e-3",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("spacing wave") && err.contains("time.dt ≤"),
+        "{err}"
+    );
+}
