@@ -293,3 +293,45 @@ fn a_step_too_long_for_the_filaments_spacing_wave_is_refused_with_the_largest_th
     // The default 0.2 ms (ω Δt = 0.96) runs.
     assert!(codim::sim::Simulation::new(s).is_ok());
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+    /// On any straight filament (random spacings 0.3–0.7 mm, radii 0.3–1.5 mm, all links
+    /// within h): the forces are internal, Σ F = 0 to round-off, and each is −∂E/∂x by
+    /// central differences.
+    #[test]
+    fn the_filament_pressure_is_internal_and_the_energy_gradient(
+        gaps in proptest::collection::vec(0.3e-3f64..0.7e-3, 3..14),
+        radii in proptest::collection::vec(0.3e-3f64..1.5e-3, 15),
+        probe in 0usize..14,
+    ) {
+        let h = 1e-3;
+        let n = gaps.len() + 1;
+        let mut p = filament(n, 1.0, |k| radii[k]);
+        let mut x = 0.0;
+        for k in 0..n {
+            p.x[k] = Vector3::new(x, 0.0, 0.0);
+            p.m[k] = RHO * std::f64::consts::PI * radii[k] * radii[k] * 0.5e-3;
+            if k + 1 < n {
+                x += gaps[k];
+            }
+        }
+        let idx = free_filaments(&p, h);
+        let fp = filament_pressure(&p, &idx, h, SIGMA, RHO);
+        let sum: f64 = fp.force.iter().map(|f| f.x).sum();
+        let scale: f64 = fp.force.iter().map(|f| f.x.abs()).sum::<f64>().max(1e-30);
+        proptest::prop_assert!(sum.abs() <= 1e-9 * scale, "Σ F = {sum:e} N of {scale:e}");
+        let k = probe % n;
+        let e = 1e-10;
+        let mut q = p.clone();
+        q.x[k].x += e;
+        let plus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
+        q.x[k].x -= 2.0 * e;
+        let minus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
+        let grad = (plus - minus) / (2.0 * e);
+        proptest::prop_assert!(
+            (fp.force[k].x + grad).abs() <= 1e-4 * scale,
+            "particle {k}: F = {:e} N, −∂E/∂x = {:e} N", fp.force[k].x, -grad
+        );
+    }
+}
