@@ -386,7 +386,7 @@ pub fn sheet_edge_transitions(
 ///   lighter goes into the heavier (ties: into the lower index), heaviest first, each particle
 ///   gathering or gathered once per call;
 /// - **film into rim**: every free film particle (codim 1, `thickness > 0`, not fixed) closer
-///   to a free rim particle than [`REACH`] times its own patch length `l_p = √(m/(ρτ))` (its
+///   to a free rim particle than `reach` (default [`REACH`]) times its own patch length `l_p = √(m/(ρτ))` (its
 ///   spacing in the film) goes into the nearest one (or into whatever that one goes into).
 ///
 /// Each gathering rim particle keeps its position (a move to the centre of mass shifts the
@@ -399,7 +399,12 @@ pub fn sheet_edge_transitions(
 /// Without this the rim's particles, pulled by the rim tension `2σ l_p` alone, overtake the
 /// film instead of gathering it (measured on a disc film, τ = 0.1 mm, σ = 0.03 N/m: rim at 1.7
 /// times the Culick speed, docs/validation.md).
-pub fn rim_accretion(p: &mut Particles, h: f64, rho: f64) -> Vec<crate::particles::Removal> {
+pub fn rim_accretion(
+    p: &mut Particles,
+    h: f64,
+    rho: f64,
+    reach: f64,
+) -> Vec<crate::particles::Removal> {
     let rims: Vec<usize> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Filament && !p.fixed[i])
         .collect();
@@ -411,7 +416,7 @@ pub fn rim_accretion(p: &mut Particles, h: f64, rho: f64) -> Vec<crate::particle
     let into = close_rim(p, &rims, &xs, &search, 0.5 * h);
     let mut taken: Vec<(usize, usize)> = into.iter().map(|(&i, &j)| (i, j)).collect();
     taken.extend(
-        gather_film(p, &rims, &xs, &search, rho)
+        gather_film(p, &rims, &xs, &search, rho, reach)
             .into_iter()
             .map(|(i, j)| (i, *into.get(&j).unwrap_or(&j))),
     );
@@ -440,7 +445,8 @@ pub fn rim_accretion(p: &mut Particles, h: f64, rho: f64) -> Vec<crate::particle
         .collect()
 }
 
-/// The share of a film particle's patch length `l_p` within which a rim takes it up.
+/// The share of a film particle's patch length `l_p` within which a rim takes it up, by
+/// default (`numerics.rim_reach`; its cost and accuracy: docs/accuracy/transitions.md).
 pub const REACH: f64 = 0.75;
 
 /// The rule across the rim of [`rim_accretion`]: `gathered → gatherer` (particle indices).
@@ -482,8 +488,9 @@ fn gather_film(
     xs: &[Vector3<f64>],
     search: &CellGrid,
     rho: f64,
+    share: f64,
 ) -> Vec<(usize, usize)> {
-    let reach = |i: usize| REACH * (p.m[i] / (rho * p.thickness[i])).sqrt();
+    let reach = |i: usize| share * (p.m[i] / (rho * p.thickness[i])).sqrt();
     let films: Vec<usize> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
         .filter(|&i| reach(i).is_finite() && reach(i) > 0.0)

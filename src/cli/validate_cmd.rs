@@ -57,6 +57,10 @@ struct CulickArgs {
     /// Time step (s).
     #[arg(long, default_value_t = 5e-4)]
     dt: f64,
+    /// Share of a film particle's spacing within which the rim takes it up
+    /// (numerics.rim_reach).
+    #[arg(long, default_value_t = codim::transitions::REACH)]
+    reach: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -706,6 +710,7 @@ fn culick(a: CulickArgs) -> Result<()> {
         cell: a.cell,
         sampling: a.sampling,
         dt: a.dt,
+        reach: a.reach,
         ..taylor_culick::Params::default()
     };
     let mut pr = Progress::new(a.stats.as_deref())?;

@@ -254,6 +254,12 @@ pub struct Numerics {
     /// paper gives no threshold, and no scene has been measured with it yet).
     #[serde(default)]
     pub thin_volume: f64,
+    /// With `transitions`: a free film particle closer to a free rim particle than
+    /// `rim_reach` times its patch length `√(m/(ρτ))` goes into the rim (see
+    /// `codim::transitions::rim_accretion`). In (0, 2]; default 0.75, measured in
+    /// docs/accuracy/transitions.md.
+    #[serde(default = "default_rim_reach")]
+    pub rim_reach: f64,
     /// With `reseeding`: a sheet particle's closest sheet neighbour closer than
     /// `reseed_removal · h` is removed, its mass and momentum going to the particle (paper §9:
     /// a threshold in [0.1, 0.2]; see `codim::reseed`).
@@ -362,6 +368,7 @@ impl Default for Numerics {
             skin_merge: 0.0,
             skin_cover: 0.0,
             thin_volume: 0.0,
+            rim_reach: default_rim_reach(),
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),
             tolerance: default_tolerance(),
@@ -627,6 +634,9 @@ pub enum Solid {
     },
 }
 
+fn default_rim_reach() -> f64 {
+    crate::transitions::REACH
+}
 fn default_reseed_removal() -> f64 {
     0.15
 }

@@ -610,6 +610,15 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
     check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
     check_range(key("thin_volume"), n.thin_volume, 0.0, 1.0, false)?;
+    if !(n.rim_reach > 0.0 && n.rim_reach <= 2.0) {
+        return Err(bad(
+            key("rim_reach"),
+            format!(
+                "is {}; allowed range (0, 2] (a share of a film particle's spacing)",
+                n.rim_reach
+            ),
+        ));
+    }
     check_range(key("reseed_removal"), n.reseed_removal, 0.1, 0.2, false)?;
     if !(n.max_capillary_ratio > 0.0) {
         return Err(bad(

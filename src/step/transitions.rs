@@ -19,6 +19,8 @@ pub struct Transitions {
     pub cover: f64,
     /// Rule (b) of 0 → 1: liquid thinner than this becomes film (m; 0 = off).
     pub thin: f64,
+    /// Share of a film particle's patch length within which a rim takes it up.
+    pub reach: f64,
     /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
     pub density: f64,
 }
@@ -81,7 +83,7 @@ impl Stage for Transitions {
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
-        let gathered = crate::transitions::rim_accretion(p, self.h, self.density);
+        let gathered = crate::transitions::rim_accretion(p, self.h, self.density, self.reach);
         hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();
         let p = &mut ctx.state.particles;

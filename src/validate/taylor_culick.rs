@@ -36,6 +36,9 @@ pub struct Params {
     pub dt: f64,
     /// Density `ρ` (kg/m³).
     pub density: f64,
+    /// `numerics.rim_reach`: the share of a film particle's spacing within which the rim
+    /// takes it up.
+    pub reach: f64,
 }
 
 impl Default for Params {
@@ -48,6 +51,7 @@ impl Default for Params {
             sampling: 2,
             dt: 5e-4,
             density: 1000.0,
+            reach: crate::transitions::REACH,
         }
     }
 }
@@ -82,6 +86,7 @@ density = {rho}
 surface_tension = {sigma}
 [numerics]
 sampling = {sampling}
+rim_reach = {reach}
 [[emitter]]
 kind = "disc-membrane"
 center = [0.0, 0.0, 0.0]
@@ -97,6 +102,7 @@ thickness = {tau}
             sampling = self.sampling,
             radius = self.radius,
             tau = self.thickness,
+            reach = self.reach,
         );
         scene::parse(&text, "taylor-culick")
     }

@@ -536,7 +536,7 @@ fn a_rim_takes_up_the_film_it_reaches_with_mass_and_momentum_exact() {
             .sum::<Vector3<f64>>(),
     );
     let before = p.clone();
-    let gathered = rim_accretion(&mut p, 2.0 * s, rho);
+    let gathered = rim_accretion(&mut p, 2.0 * s, rho, codim::transitions::REACH);
     assert_eq!(gathered.len(), 10, "one film row");
     assert!(gathered
         .iter()
