@@ -35,7 +35,6 @@
 //! - **A droplet that touches the volume or a sheet** merges into it ([`droplet_merging`]).
 //! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
-//!
 //! - **Rule (b) of 0 → 1** ([`thin_volume_transitions`]): a volume particle between two skins
 //!   closer than a threshold lies in a thin sheet of liquid; it and those skins become film.
 //!
@@ -108,7 +107,7 @@ pub struct TransitionReport {
     /// (b) of 0 → 1, [`thin_volume_transitions`]).
     pub to_film: usize,
     /// Particles that changed back to the codimension they had left at most
-    /// [`crate::step::REVERSAL_STEPS`] steps before (flicker).
+    /// [`REVERSAL_STEPS`] steps before (flicker).
     pub reversals: usize,
 }
 
@@ -152,19 +151,34 @@ fn cones(
         if j == i || !keep(p.codim[j]) {
             continue;
         }
-        let d = p.x[j] - p.x[i];
-        let n = d.norm();
-        if !(n > 0.0) {
-            continue;
+        match cone_side(p, i, j, axis, c) {
+            Some(true) => up = true,
+            Some(false) => down = true,
+            None => {}
         }
-        let cosang = d.dot(axis) / n;
-        up |= cosang >= c;
-        down |= cosang <= -c;
         if up && down {
             break;
         }
     }
     (up, down)
+}
+
+/// Is particle `j` in the cone along `+axis` (`Some(true)`) or `−axis` (`Some(false)`) at
+/// particle `i`, of half-angle `acos(c)`, or in neither (also when it coincides with `i`)?
+fn cone_side(p: &Particles, i: usize, j: usize, axis: &Vector3<f64>, c: f64) -> Option<bool> {
+    let d = p.x[j] - p.x[i];
+    let n = d.norm();
+    if !(n > 0.0) {
+        return None;
+    }
+    let cosang = d.dot(axis) / n;
+    if cosang >= c {
+        Some(true)
+    } else if cosang <= -c {
+        Some(false)
+    } else {
+        None
+    }
 }
 
 /// The particles the rules test: skin particles, and volume particles in the surface band
@@ -386,8 +400,9 @@ pub fn sheet_edge_transitions(
 ///   lighter goes into the heavier (ties: into the lower index), heaviest first, each particle
 ///   gathering or gathered once per call;
 /// - **film into rim**: every free film particle (codim 1, `thickness > 0`, not fixed) closer
-///   to a free rim particle than `reach` (default [`REACH`]) times its own patch length `l_p = √(m/(ρτ))` (its
-///   spacing in the film) goes into the nearest one (or into whatever that one goes into).
+///   to a free rim particle than `reach` (default [`REACH`]) times its own patch length
+///   `l_p = √(m/(ρτ))` (its spacing in the film) goes into the nearest one (or into whatever
+///   that one goes into).
 ///
 /// Each gathering rim particle keeps its position (a move to the centre of mass shifts the
 /// rim's front by the gathered offset at every step, a speed no particle has:
@@ -558,7 +573,7 @@ pub fn filament_pieces_to_droplets(
         return Vec::new();
     }
     let xs: Vec<Vector3<f64>> = free.iter().map(|&i| p.x[i]).collect();
-    let length = crate::forces::filament::filament_pressure(p, &free, h, 0.0, rho).length;
+    let length = crate::forces::filament::tube_lengths(p, &free, h);
     let search = CellGrid::new(&xs, h);
     // Union–find over links shorter than h.
     let mut parent: Vec<usize> = (0..free.len()).collect();
@@ -764,16 +779,10 @@ pub fn thin_volume_transitions(p: &mut Particles, h: f64, thin: f64) -> usize {
             let b3 = pca_frame(&pr.x[i], &pr.x, nb, h).axis(2);
             let (mut up, mut down) = (Vec::new(), Vec::new());
             for &j in nb.iter().filter(|&&j| pr.codim[j] == Codim::Sheet) {
-                let d = pr.x[j] - pr.x[i];
-                let r = d.norm();
-                if !(r > 0.0) || r > h {
-                    continue;
-                }
-                let c = d.dot(&b3) / r;
-                if c >= cos {
-                    up.push(j);
-                } else if c <= -cos {
-                    down.push(j);
+                match cone_side(pr, i, j, &b3, cos) {
+                    Some(true) => up.push(j),
+                    Some(false) => down.push(j),
+                    None => {}
                 }
             }
             // Two skins facing away from each other (outward normals more than 2π/3 apart):

@@ -917,48 +917,7 @@ fn filament(a: BreakupArgs) -> Result<()> {
     };
     pr.finish()?;
     if let (Some(png), false) = (&a.plot, growth.is_empty()) {
-        let tc = p.capillary_time();
-        let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
-            (1..100)
-                .map(|k| 0.01 * f64::from(k))
-                .map(|x| (x, f(x) * tc))
-                .collect()
-        };
-        let measured: Vec<(f64, f64)> = growth
-            .iter()
-            .filter_map(|g| g.measured.map(|m| (g.x, m * tc)))
-            .collect();
-        use codim::viz::plot::RGBColor;
-        codim::viz::plot::plot_lines(
-            png,
-            &format!(
-                "Rayleigh–Plateau: r₀ = {} m, σ = {} N/m, spacing r₀/{:.1}, Δt = {} s",
-                p.radius,
-                p.sigma,
-                p.radius * p.sampling as f64 / p.cell,
-                p.dt
-            ),
-            "x = k r₀",
-            "growth rate ω √(ρr₀³/σ)",
-            &[
-                (
-                    "particles (filament pressure)",
-                    measured,
-                    RGBColor(200, 60, 40),
-                ),
-                (
-                    "Rayleigh 1879 (inviscid)",
-                    curve(&|x| p.rayleigh(x)),
-                    RGBColor(40, 90, 200),
-                ),
-                (
-                    "slender jet",
-                    curve(&|x| p.slender(x)),
-                    RGBColor(120, 120, 120),
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+        plot_growth(png, &p, &growth)?;
     }
     if a.json {
         println!(
@@ -972,11 +931,71 @@ fn filament(a: BreakupArgs) -> Result<()> {
         );
         return Ok(());
     }
+    print_filament(&p, &growth, breakup.as_ref());
+    Ok(())
+}
+
+/// The measured growth rates beside Rayleigh's and the slender jet's curves, into `png`.
+fn plot_growth(
+    png: &std::path::Path,
+    p: &filament_breakup::Params,
+    growth: &[filament_breakup::Growth],
+) -> Result<()> {
+    let tc = p.capillary_time();
+    let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+        (1..100)
+            .map(|k| 0.01 * f64::from(k))
+            .map(|x| (x, f(x) * tc))
+            .collect()
+    };
+    let measured: Vec<(f64, f64)> = growth
+        .iter()
+        .filter_map(|g| g.measured.map(|m| (g.x, m * tc)))
+        .collect();
+    use codim::viz::plot::RGBColor;
+    codim::viz::plot::plot_lines(
+        png,
+        &format!(
+            "Rayleigh–Plateau: r₀ = {} m, σ = {} N/m, spacing r₀/{:.1}, Δt = {} s",
+            p.radius,
+            p.sigma,
+            p.radius * p.sampling as f64 / p.cell,
+            p.dt
+        ),
+        "x = k r₀",
+        "growth rate ω √(ρr₀³/σ)",
+        &[
+            (
+                "particles (filament pressure)",
+                measured,
+                RGBColor(200, 60, 40),
+            ),
+            (
+                "Rayleigh 1879 (inviscid)",
+                curve(&|x| p.rayleigh(x)),
+                RGBColor(40, 90, 200),
+            ),
+            (
+                "slender jet",
+                curve(&|x| p.slender(x)),
+                RGBColor(120, 120, 120),
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))
+}
+
+/// The summary of the growth runs and the breakup run.
+fn print_filament(
+    p: &filament_breakup::Params,
+    growth: &[filament_breakup::Growth],
+    breakup: Option<&filament_breakup::Breakup>,
+) {
     println!(
         "filament-breakup: r₀ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, ε = {}, capillary time √(ρr₀³/σ) = {:.3e} s",
         p.radius, p.sigma, p.cell, p.sampling, p.dt, p.amplitude, p.capillary_time()
     );
-    for g in &growth {
+    for g in growth {
         match (g.measured, g.error_rayleigh, g.error_slender) {
             (Some(m), er, es) => println!(
                 "  x = {:.2}: growth {:.2}/s, Rayleigh {:.2}/s ({}), slender jet {:.2}/s ({}); {} particles, energy gain {:+.2}%",
@@ -992,7 +1011,7 @@ fn filament(a: BreakupArgs) -> Result<()> {
             (None, ..) => println!("  x = {:.2}: no growth window (Rayleigh {:.2}/s)", g.x, g.rayleigh),
         }
     }
-    if let Some(b) = &breakup {
+    if let Some(b) = breakup {
         println!(
             "  breakup of {} m ({} particles): first pinch at {}, end {:.4} s; {} drops ({:.1} expected at λ* = 9.02 r₀), {} satellites, {} filament particles left; drop spacing {} λ*",
             p.length,
@@ -1010,5 +1029,4 @@ fn filament(a: BreakupArgs) -> Result<()> {
             b.mass.0, b.mass.1, b.energy.0, b.energy.1, b.energy.2, b.seconds_per_step
         );
     }
-    Ok(())
 }

@@ -101,37 +101,8 @@ pub fn filament_pressure(
     sigma: f64,
     rho: f64,
 ) -> FilamentPressure {
-    let n = idx.len();
     let xs: Vec<Vector3<f64>> = idx.iter().map(|&i| p.x[i]).collect();
-    let search = CellGrid::new(&xs, h.max(f64::MIN_POSITIVE));
-    // Each particle's link ahead and behind (positions in `idx`).
-    let mut side: Vec<[Option<usize>; 2]> = vec![[None, None]; n];
-    let mut nb = Vec::new();
-    for a in 0..n {
-        nb.clear();
-        search.within(&xs[a], h, &mut nb);
-        let t = p.normal[idx[a]];
-        let mut best = [(f64::INFINITY, None), (f64::INFINITY, None)];
-        for &b in nb.iter().filter(|&&b| b != a) {
-            let d = xs[b] - xs[a];
-            let dist = d.norm();
-            if !(dist > 0.0) {
-                continue;
-            }
-            // Without a tangent, the two nearest on any side.
-            let s = if t.norm_squared() > 0.5 {
-                usize::from(d.dot(&t) < 0.0)
-            } else if best[0].0 <= best[1].0 {
-                1
-            } else {
-                0
-            };
-            if dist < best[s].0 {
-                best[s] = (dist, Some(b));
-            }
-        }
-        side[a] = [best[0].1, best[1].1];
-    }
+    let side = sides(p, idx, &xs, h);
     let links: Vec<(usize, usize)> = side
         .iter()
         .enumerate()
@@ -139,80 +110,167 @@ pub fn filament_pressure(
         .collect::<BTreeSet<_>>()
         .into_iter()
         .collect();
-    let dist = |a: usize, b: usize| (xs[b] - xs[a]).norm();
-    // l_p from the particle's own ahead/behind links; ∂l_p/∂d of each.
-    let mut length = vec![0.0; n];
-    let mut dl: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-    for a in 0..n {
-        let own: Vec<usize> = side[a].iter().flatten().copied().collect();
-        let w = 1.0 / own.len().max(1) as f64;
-        length[a] = own.iter().map(|&b| w * dist(a, b)).sum();
-        dl[a] = own.iter().map(|&b| (b, w)).collect();
+    let t = tubes(p, idx, &xs, &side, rho, 2.0 * h);
+    let (tension, energy) = link_tensions(&xs, &side, &links, &t, sigma);
+    let force = along_tangents(p, idx, &xs, &links, &tension);
+    FilamentPressure {
+        idx: idx.to_vec(),
+        length: t.length,
+        radius: t.radius,
+        force,
+        links,
+        energy,
     }
-    let (radius, dr): (Vec<f64>, Vec<f64>) = (0..n)
+}
+
+/// The tube lengths `l_p` (m) of the free filament particles `idx` of `p`, support `h` (m):
+/// the lengths [`filament_pressure`] reads, without its forces.
+pub fn tube_lengths(p: &Particles, idx: &[usize], h: f64) -> Vec<f64> {
+    let xs: Vec<Vector3<f64>> = idx.iter().map(|&i| p.x[i]).collect();
+    let side = sides(p, idx, &xs, h);
+    (0..idx.len())
+        .map(|a| own_length(&xs, a, &side[a]))
+        .collect()
+}
+
+/// Each particle's link ahead and behind along its tangent within `h` (positions in `idx`);
+/// without a tangent, its two nearest neighbours.
+fn sides(p: &Particles, idx: &[usize], xs: &[Vector3<f64>], h: f64) -> Vec<[Option<usize>; 2]> {
+    let search = CellGrid::new(xs, h.max(f64::MIN_POSITIVE));
+    let mut nb = Vec::new();
+    (0..idx.len())
+        .map(|a| {
+            nb.clear();
+            search.within(&xs[a], h, &mut nb);
+            let t = p.normal[idx[a]];
+            let mut best = [(f64::INFINITY, None), (f64::INFINITY, None)];
+            for &b in nb.iter().filter(|&&b| b != a) {
+                let d = xs[b] - xs[a];
+                let dist = d.norm();
+                if !(dist > 0.0) {
+                    continue;
+                }
+                // Without a tangent the new one may replace the farther of the two.
+                let s = if t.norm_squared() > 0.5 {
+                    usize::from(d.dot(&t) < 0.0)
+                } else {
+                    usize::from(best[0].0 <= best[1].0)
+                };
+                if dist < best[s].0 {
+                    best[s] = (dist, Some(b));
+                }
+            }
+            [best[0].1, best[1].1]
+        })
+        .collect()
+}
+
+/// `l_p = ½ (d_ahead + d_behind)`, the one link's `d` at an end, 0 without links.
+fn own_length(xs: &[Vector3<f64>], a: usize, side: &[Option<usize>; 2]) -> f64 {
+    let own: Vec<usize> = side.iter().flatten().copied().collect();
+    let w = 1.0 / own.len().max(1) as f64;
+    own.iter().map(|&b| w * (xs[b] - xs[a]).norm()).sum()
+}
+
+/// The tubes: length `l_p`, radius `r_p` and `∂r_p/∂l_p`.
+struct Tubes {
+    length: Vec<f64>,
+    radius: Vec<f64>,
+    dr: Vec<f64>,
+}
+
+/// The tubes of the particles with links `side`, radius capped at `cap` (m).
+fn tubes(
+    p: &Particles,
+    idx: &[usize],
+    xs: &[Vector3<f64>],
+    side: &[[Option<usize>; 2]],
+    rho: f64,
+    cap: f64,
+) -> Tubes {
+    let length: Vec<f64> = side
+        .iter()
+        .enumerate()
+        .map(|(a, s)| own_length(xs, a, s))
+        .collect();
+    let (radius, dr) = (0..idx.len())
         .map(|a| {
             if length[a] > 0.0 {
-                tube_radius(p.m[idx[a]], length[a], rho, 2.0 * h)
+                tube_radius(p.m[idx[a]], length[a], rho, cap)
             } else {
                 (p.r[idx[a]], 0.0)
             }
         })
         .unzip();
-    // E and its partials: direct in d, and in each r.
+    Tubes { length, radius, dr }
+}
+
+/// The link tensions `T_s = ∂E/∂d_s` (N) and the energy `E` (J): the frusta's direct
+/// dependence on `d_s`, and through `l_p` of each particle whose length reads `d_s`
+/// (`∂l_p/∂d_s` = ½ inside, 1 at an end).
+fn link_tensions(
+    xs: &[Vector3<f64>],
+    side: &[[Option<usize>; 2]],
+    links: &[(usize, usize)],
+    t: &Tubes,
+    sigma: f64,
+) -> (Vec<f64>, f64) {
     let pi = std::f64::consts::PI;
     let mut energy = 0.0;
-    let mut de_dd = vec![0.0; links.len()];
-    let mut de_dr = vec![0.0; n];
+    let mut tension = vec![0.0; links.len()];
+    let mut de_dr = vec![0.0; xs.len()];
     for (s, &(a, b)) in links.iter().enumerate() {
-        let (d, ra, rb) = (dist(a, b), radius[a], radius[b]);
+        let (d, ra, rb) = ((xs[b] - xs[a]).norm(), t.radius[a], t.radius[b]);
         let w = (d * d + (ra - rb) * (ra - rb)).sqrt();
         energy += sigma * pi * (ra + rb) * w;
         if !(w > 0.0) {
             continue;
         }
-        de_dd[s] = sigma * pi * (ra + rb) * d / w;
+        tension[s] = sigma * pi * (ra + rb) * d / w;
         let cross = (ra + rb) * (ra - rb) / w;
         de_dr[a] += sigma * pi * (w + cross);
         de_dr[b] += sigma * pi * (w - cross);
     }
-    // T_s = ∂E/∂d_s through l_p of each particle whose length reads d_s.
-    let at: std::collections::BTreeMap<(usize, usize), usize> =
-        links.iter().enumerate().map(|(s, &l)| (l, s)).collect();
-    let mut tension = de_dd;
-    for a in 0..n {
-        for &(b, w) in &dl[a] {
-            if let Some(&s) = at.get(&(a.min(b), a.max(b))) {
-                tension[s] += de_dr[a] * dr[a] * w;
+    for (a, sd) in side.iter().enumerate() {
+        let own: Vec<usize> = sd.iter().flatten().copied().collect();
+        let w = 1.0 / own.len().max(1) as f64;
+        for b in own {
+            // `links` is sorted: every own link is in it.
+            if let Ok(s) = links.binary_search(&(a.min(b), a.max(b))) {
+                tension[s] += de_dr[a] * t.dr[a] * w;
             }
         }
     }
-    let mut force = vec![Vector3::zeros(); n];
+    (tension, energy)
+}
+
+/// `−∂E/∂x_p = Σ_b T_pb (x_b − x_p)/d_pb`, kept along each particle's tangent (zero without).
+fn along_tangents(
+    p: &Particles,
+    idx: &[usize],
+    xs: &[Vector3<f64>],
+    links: &[(usize, usize)],
+    tension: &[f64],
+) -> Vec<Vector3<f64>> {
+    let mut force = vec![Vector3::zeros(); xs.len()];
     for (s, &(a, b)) in links.iter().enumerate() {
         let d = xs[b] - xs[a];
         let len = d.norm();
-        if !(len > 0.0) {
-            continue;
+        if len > 0.0 {
+            let f = tension[s] / len * d;
+            force[a] += f;
+            force[b] -= f;
         }
-        let f = tension[s] / len * d;
-        force[a] += f;
-        force[b] -= f;
     }
-    for a in 0..n {
+    for (a, f) in force.iter_mut().enumerate() {
         let t = p.normal[idx[a]];
-        force[a] = if t.norm_squared() > 0.5 {
-            t * t.dot(&force[a])
+        *f = if t.norm_squared() > 0.5 {
+            t * t.dot(f)
         } else {
             Vector3::zeros()
         };
     }
-    FilamentPressure {
-        idx: idx.to_vec(),
-        length,
-        radius,
-        force,
-        links,
-        energy,
-    }
+    force
 }
 
 /// The angular frequency (rad/s) of the wave of a particle's own spacing on its tube: radius

@@ -46,18 +46,23 @@ fn push_out_of_solid(phi: SolidPhi<'_>, x: &mut Vector3<f64>, dx: f64) {
     if d >= 0.0 {
         return;
     }
+    if let Some(n) = solid_normal(phi, x, dx) {
+        *x += n * (0.25 * dx - d);
+    }
+}
+
+/// The solids' outward unit normal `∇φ/|∇φ|` at `x` by central differences over `10⁻³ Δx`
+/// (`None` where the gradient vanishes).
+pub fn solid_normal(phi: SolidPhi<'_>, x: &Vector3<f64>, dx: f64) -> Option<Vector3<f64>> {
     let e = 1e-3 * dx;
     let grad = Vector3::from_fn(|a, _| {
-        let mut p = *x;
-        let mut q = *x;
+        let (mut p, mut q) = (*x, *x);
         p[a] += e;
         q[a] -= e;
         (phi(&p) - phi(&q)) / (2.0 * e)
     });
     let gn = grad.norm();
-    if gn > 0.0 {
-        *x += grad / gn * (0.25 * dx - d);
-    }
+    (gn > 0.0).then(|| grad / gn)
 }
 
 /// Trilinear grid velocity at `x` (0 outside).

@@ -144,18 +144,9 @@ fn collide(
     if !(d < 0.0) {
         return;
     }
-    let e = 1e-3 * dx;
-    let grad = Vector3::from_fn(|a, _| {
-        let (mut p, mut q) = (*x, *x);
-        p[a] += e;
-        q[a] -= e;
-        (phi(&p) - phi(&q)) / (2.0 * e)
-    });
-    let gn = grad.norm();
-    if !(gn > 0.0) {
+    let Some(n) = crate::grid::advect::solid_normal(phi, x, dx) else {
         return;
-    }
-    let n = grad / gn;
+    };
     *x += n * (offset - d);
     *u -= n * u.dot(&n).min(0.0);
 }

@@ -33,7 +33,8 @@ fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize
 /// moved inwards at 0.2–0.3 m/s before the rim reached it, the rim gathered film that was
 /// already moving, and the rim ran 26% above the Taylor–Culick speed with 86% of the
 /// released surface energy in motion (Culick: 50%); with the projection it ran at +1.3% when
-/// this was measured (docs/validation.md has the current figure). A volume's skin (thickness 0) is not touched: it follows the grid.
+/// this was measured (docs/validation.md has the current figure). A volume's skin (thickness
+/// 0) is not touched: it follows the grid.
 fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vector3<f64>)]) {
     for &(k, n, before) in films {
         if n.norm_squared() > 0.5 {
@@ -88,16 +89,16 @@ impl Couple {
             return Vec::new();
         };
         let p = &ctx.state.particles;
-        let free: std::collections::BTreeSet<usize> =
-            crate::forces::filament::free_filaments(p, sc.h)
-                .into_iter()
-                .collect();
+        let mut free = vec![false; p.len()];
+        for i in crate::forces::filament::free_filaments(p, sc.h) {
+            free[i] = true;
+        }
         surface
             .system
             .rows
             .iter()
             .enumerate()
-            .filter(|(_, i)| free.contains(i))
+            .filter(|(_, &i)| free[i])
             .map(|(k, &i)| (k, p.normal[i], surface.u[k]))
             .collect()
     }

@@ -30,18 +30,13 @@ impl Stage for FilamentPressure {
         }
         let fp = filament_pressure(p, &free, self.h, self.sigma, self.density);
         let dt = ctx.config.dt;
-        let row: std::collections::BTreeMap<usize, usize> = ctx
-            .surface
-            .as_ref()
-            .map(|s| {
-                s.system
-                    .rows
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &i)| (i, k))
-                    .collect()
-            })
-            .unwrap_or_default();
+        // Each particle's row in the solve's subset (the velocities the solve wrote).
+        let mut row = vec![None; p.len()];
+        if let Some(s) = ctx.surface.as_ref() {
+            for (k, &i) in s.system.rows.iter().enumerate() {
+                row[i] = Some(k);
+            }
+        }
         let p = &mut ctx.state.particles;
         for (a, &i) in fp.idx.iter().enumerate() {
             if !fp.radius[a].is_finite() || !(fp.radius[a] > 0.0) {
@@ -58,8 +53,8 @@ impl Stage for FilamentPressure {
                 continue;
             }
             let du = dt * fp.force[a] / p.m[i];
-            match (ctx.surface.as_mut(), row.get(&i)) {
-                (Some(s), Some(&k)) => s.u[k] += du,
+            match (ctx.surface.as_mut(), row[i]) {
+                (Some(s), Some(k)) => s.u[k] += du,
                 _ => p.u[i] += du,
             }
         }

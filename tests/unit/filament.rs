@@ -26,6 +26,16 @@ fn filament(n: usize, s: f64, r: impl Fn(usize) -> f64) -> Particles {
     p
 }
 
+/// `∂E/∂x` of particle `k` (J/m) by central differences of step `e` (m).
+fn energy_slope(p: &Particles, idx: &[usize], h: f64, k: usize, e: f64) -> f64 {
+    let mut q = p.clone();
+    q.x[k].x += e;
+    let plus = filament_pressure(&q, idx, h, SIGMA, RHO).energy;
+    q.x[k].x -= 2.0 * e;
+    let minus = filament_pressure(&q, idx, h, SIGMA, RHO).energy;
+    (plus - minus) / (2.0 * e)
+}
+
 #[test]
 fn the_force_is_minus_the_gradient_of_the_frusta_area() {
     let (s, h) = (0.5e-3, 1e-3);
@@ -38,13 +48,7 @@ fn the_force_is_minus_the_gradient_of_the_frusta_area() {
     assert_eq!(idx.len(), 12, "all free");
     let fp = filament_pressure(&p, &idx, h, SIGMA, RHO);
     for k in [0, 3, 6, 11] {
-        let e = 1e-9;
-        let mut q = p.clone();
-        q.x[k].x += e;
-        let plus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
-        q.x[k].x -= 2.0 * e;
-        let minus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
-        let grad = (plus - minus) / (2.0 * e);
+        let grad = energy_slope(&p, &idx, h, k, 1e-9);
         let f = fp.force[k].x;
         assert!(
             (f + grad).abs() <= 1e-5 * grad.abs().max(1e-9),
@@ -322,16 +326,38 @@ proptest::proptest! {
         let scale: f64 = fp.force.iter().map(|f| f.x.abs()).sum::<f64>().max(1e-30);
         proptest::prop_assert!(sum.abs() <= 1e-9 * scale, "Σ F = {sum:e} N of {scale:e}");
         let k = probe % n;
-        let e = 1e-10;
-        let mut q = p.clone();
-        q.x[k].x += e;
-        let plus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
-        q.x[k].x -= 2.0 * e;
-        let minus = filament_pressure(&q, &idx, h, SIGMA, RHO).energy;
-        let grad = (plus - minus) / (2.0 * e);
+        let grad = energy_slope(&p, &idx, h, k, 1e-10);
         proptest::prop_assert!(
             (fp.force[k].x + grad).abs() <= 1e-4 * scale,
             "particle {k}: F = {:e} N, −∂E/∂x = {:e} N", fp.force[k].x, -grad
         );
     }
+}
+
+#[test]
+fn coincident_and_lone_filament_particles_give_finite_pressure() {
+    let h = 1e-3;
+    // Two particles on top of each other inside a filament, one far from all others, and a
+    // massless one: finite lengths, radii and forces, none NaN.
+    let mut p = filament(8, 0.5e-3, |_| 0.5e-3);
+    p.x[4] = p.x[3];
+    p.x[7].x += 5e-3;
+    p.m[5] = 0.0;
+    let idx = free_filaments(&p, h);
+    let fp = filament_pressure(&p, &idx, h, SIGMA, RHO);
+    for a in 0..idx.len() {
+        assert!(
+            fp.length[a].is_finite() && fp.length[a] >= 0.0,
+            "length {a}"
+        );
+        assert!(
+            fp.radius[a].is_finite() && fp.radius[a] >= 0.0,
+            "radius {a}"
+        );
+        assert!(fp.force[a].iter().all(|c| c.is_finite()), "force {a}");
+    }
+    assert!(fp.energy.is_finite());
+    // The lone particle has no link and feels nothing.
+    let lone = idx.iter().position(|&i| i == 7).expect("free");
+    assert_eq!(fp.force[lone], Vector3::zeros());
 }
