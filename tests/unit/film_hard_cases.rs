@@ -199,3 +199,21 @@ normal = [0.0, 0.0, 1.0]
         -0.003 - lowest
     );
 }
+
+#[test]
+fn a_film_under_a_hundred_times_the_tension_stays_finite_with_mass_exact() {
+    // σ = 3 N/m on τ = 0.1 mm: the rim would cross almost eight film spacings a step
+    // (Courant 7.7) at Δt = 0.5 ms; the film is slow and wrong then, but it must not blow up.
+    let text = disc_film(
+        r#""surface-tension", "rim-tension", "transitions""#,
+        5e-4,
+        0.01,
+        "",
+    )
+    .replace("surface_tension = 0.03", "surface_tension = 3.0");
+    let mut s = sim(&text);
+    assert_eq!(run_checked(&mut s, 20), 20);
+    let p = &s.state.particles;
+    let fastest = p.u.iter().map(|u| u.norm()).fold(0.0, f64::max);
+    assert!(fastest < 100.0, "a particle at {fastest} m/s");
+}
