@@ -3,6 +3,7 @@
 mod unit {
     mod areas;
     mod basis;
+    mod capillary;
     mod cli;
     mod couplings;
     mod edit;

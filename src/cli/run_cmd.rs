@@ -106,7 +106,12 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
         resume: a.resume,
         quiet: false,
     };
+    let (mut divided, mut most) = (0u64, 1usize);
     let summary = run(&mut sim, &a.out, &opts, |step, total, st| {
+        if st.film_substeps > 1 {
+            divided += 1;
+            most = most.max(st.film_substeps);
+        }
         if let Some(b) = &bar {
             b.set_length(total);
             b.set_position(step);
@@ -136,6 +141,12 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     }
     if let Some(s) = summary.resumed_from {
         eprintln!("resumed from step {s}");
+    }
+    if divided > 0 {
+        eprintln!(
+            "{divided} steps were divided for their free films (up to {most} substeps: a film particle crossed more than numerics.max_film_courant = {} spacings a step; film_substeps in stats.jsonl)",
+            sim.scene.numerics.max_film_courant
+        );
     }
     eprintln!(
         "done: {} steps, frames 0…{} in {}, {:.1} s wall; particles per codim {:?}",

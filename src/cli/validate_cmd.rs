@@ -61,6 +61,14 @@ struct CulickArgs {
     /// (numerics.rim_reach).
     #[arg(long, default_value_t = codim::transitions::REACH)]
     reach: f64,
+    /// The most film spacings per step at Culick's speed (numerics.max_film_courant; `inf`
+    /// measures any step).
+    #[arg(long, default_value_t = 1.0)]
+    max_courant: f64,
+    /// Stop at a step above --max-courant (numerics.film_step = "refuse") instead of taking
+    /// it in equal substeps.
+    #[arg(long)]
+    refuse: bool,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -711,6 +719,8 @@ fn culick(a: CulickArgs) -> Result<()> {
         sampling: a.sampling,
         dt: a.dt,
         reach: a.reach,
+        max_courant: a.max_courant,
+        substep: !a.refuse,
         ..taylor_culick::Params::default()
     };
     let mut pr = Progress::new(a.stats.as_deref())?;

@@ -229,6 +229,22 @@ pub struct Numerics {
     /// and emission keep the file's times; `stats.jsonl` has a line per step taken).
     #[serde(default)]
     pub capillary_step: CapillaryStep,
+    /// The most film spacings a free film's capillary wave (and its rim, at Culick's speed
+    /// `√(2σ/(ρτ))`) may cross per step: each step, a free film particle of mass `m` must
+    /// have `Δt √(2σ/m) ≤ max_film_courant` (`codim::step::capillary`); above it the step is
+    /// divided or refused as `film_step` says. Default 1: the Taylor–Culick rim is within
+    /// +1.2…+4.1% up to 0.8–1.16 and 6–12% slow from 1.1 to 1.55 (84% slow at 3.1), and
+    /// within +0.9…+3.3% at all of them when divided (docs/validation.md); the film stays
+    /// stable at 7.7. `inf` turns the check off.
+    #[serde(default = "default_max_film_courant")]
+    pub max_film_courant: f64,
+    /// What a step above `max_film_courant` does: `substep` (default) takes it in
+    /// `k = ⌈C / max_film_courant⌉` equal steps (at most 100; `stats.jsonl` keeps one line per
+    /// step with `film_substeps` = k), `refuse` stops the run with the particle, its number and
+    /// the largest `Δt` that passes. The check runs before every step: reseeding's insertions
+    /// split mass and raise `C` during a run.
+    #[serde(default = "default_film_step")]
+    pub film_step: CapillaryStep,
     /// With `coupling = "immersed"`: each step, move every immersed skin particle along the
     /// surface by up to `skin_shift · h` away from its denser side, so the skin keeps its
     /// spacing where the flow stretches it (the immersed skin follows the grid along itself
@@ -335,10 +351,12 @@ pub enum CouplingKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum CapillaryStep {
-    /// Refuse the scene at build, naming the limit and the largest `Δt` that passes.
+    /// Refuse the scene at build (a film's step when it comes), naming the limit and the
+    /// largest `Δt` that passes.
     #[default]
     Refuse,
-    /// Take each step in as many equal steps as keep `Δt ≤ max_capillary_ratio · Δt_c`.
+    /// Take each step in as many equal steps as keep `Δt ≤ max_capillary_ratio · Δt_c` (or,
+    /// step by step, the free films within `max_film_courant`).
     Substep,
 }
 
@@ -364,6 +382,8 @@ impl Default for Numerics {
             tension_damping: default_tension_damping(),
             max_capillary_ratio: default_max_capillary_ratio(),
             capillary_step: CapillaryStep::default(),
+            max_film_courant: default_max_film_courant(),
+            film_step: default_film_step(),
             skin_shift: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,
@@ -664,6 +684,14 @@ fn default_skin_inertia() -> f64 {
 fn default_tension_damping() -> f64 {
     1.0
 }
+fn default_film_step() -> CapillaryStep {
+    CapillaryStep::Substep
+}
+
+fn default_max_film_courant() -> f64 {
+    1.0
+}
+
 fn default_max_capillary_ratio() -> f64 {
     1.5
 }

@@ -626,6 +626,12 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
             format!("is {}; must be > 0 (inf: no check)", n.max_capillary_ratio),
         ));
     }
+    if !(n.max_film_courant > 0.0) {
+        return Err(bad(
+            key("max_film_courant"),
+            format!("is {}; must be > 0 (inf: no check)", n.max_film_courant),
+        ));
+    }
     check_range(key("tolerance"), n.tolerance, 0.0, 0.1, true)?;
     check_range(key("max_cfl"), n.max_cfl, 0.0, 10.0, true)?;
     check_range(

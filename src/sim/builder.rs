@@ -30,7 +30,7 @@ use crate::step::{
     to_grid::ToGrid,
     transitions::Transitions,
     viscosity::Viscosity,
-    Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
+    FilmLimit, Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
 };
 use nalgebra::Vector3;
 
@@ -264,6 +264,16 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
             0.0
         },
         filament_pressure: scene.has(Effect::FilamentPressure),
+        film_limit: f
+            .surface_tension
+            .filter(|&sigma| {
+                sigma > 0.0 && scene.has(Effect::SurfaceTension) && n.max_film_courant.is_finite()
+            })
+            .map(|sigma| FilmLimit {
+                sigma,
+                max_courant: n.max_film_courant,
+                substep: n.film_step == crate::scene::CapillaryStep::Substep,
+            }),
     }
 }
 

@@ -21,6 +21,7 @@ use crate::grid::volume::volume_estimate;
 use crate::grid::{FluidBackend, Lattice};
 use crate::particles::Particles;
 use crate::scene::{emit, Scene, SceneError};
+use crate::step::capillary::{film_courant, film_substeps};
 use crate::step::{
     emit::Emit, Energy, Pipeline, Solvers, StepConfig, StepContext, StepError, SurfaceState,
 };
@@ -158,27 +159,54 @@ impl Simulation {
         let _ = self.backend.set_transfer_state(&u.transfer);
     }
 
-    /// Take one step.
+    /// Take one step: the free films' capillary limit is checked first
+    /// ([`crate::step::capillary`]), and a step above it is run as `k` equal passes of the
+    /// pipeline (`numerics.film_step = "substep"`), its statistics folded into one line.
     ///
     /// # Errors
-    /// [`RunError::Step`] when a stage fails or the state becomes non-finite: the step is not
-    /// taken, and particles, emitted layers and transfer state are exactly as before it.
+    /// [`RunError::Step`] when the films' limit refuses the step
+    /// ([`StepError::FilmCourant`]), a stage fails or the state becomes non-finite: the step is
+    /// not taken, and particles, emitted layers and transfer state are exactly as before it.
     /// [`RunError::Io`] when `--dump-system`'s files cannot be written (the step stands).
     pub fn step(&mut self) -> Result<StepStats, RunError> {
         let clock = std::time::Instant::now();
         let builds0 = crate::mls::builds_on_this_thread();
         let reuse0 = self.solvers.reuse();
-        self.save_undo();
         let step = self.state.step + 1;
-        let time = step as f64 * self.scene.time.dt;
-        let (stats, surface, dump) = match self.run_pipeline() {
-            Ok(r) => r,
-            Err(source) => {
-                self.restore_undo();
-                return Err(RunError::Step { step, time, source });
-            }
+        let dt = self.scene.time.dt;
+        let time = step as f64 * dt;
+        let courant = self
+            .config
+            .film_limit
+            .and_then(|l| film_courant(&self.state.particles, l.sigma, dt).map(|c| (l, c)));
+        let k = match courant {
+            Some((l, c)) => film_substeps(Some(c), l.max_courant, dt, l.substep)
+                .map_err(|source| RunError::Step { step, time, source })?,
+            None => 1,
         };
-        let mut stats = stats;
+        self.save_undo();
+        let t0 = self.state.step as f64 * dt;
+        let mut taken: Option<(StepStats, Option<SurfaceState>, Option<SystemDump>)> = None;
+        for j in 0..k {
+            self.config.dt = dt / k as f64;
+            let r = self.run_pipeline(t0 + j as f64 * dt / k as f64);
+            self.config.dt = dt;
+            match (r, taken.as_mut()) {
+                (Err(source), _) => {
+                    self.restore_undo();
+                    return Err(RunError::Step { step, time, source });
+                }
+                (Ok(r), None) => taken = Some(r),
+                (Ok((s, surface, dump)), Some(t)) => {
+                    t.0.absorb(s);
+                    t.1 = surface;
+                    t.2 = dump;
+                }
+            }
+        }
+        let Some((mut stats, surface, dump)) = taken else {
+            unreachable!("a step runs its pipeline at least once")
+        };
         if let Some(d) = dump {
             self.write_dump(&d, surface.as_ref())?;
         }
@@ -186,6 +214,8 @@ impl Simulation {
         let p = &self.state.particles;
         stats.step = step;
         stats.time = self.time();
+        stats.film_courant = courant.map_or(0.0, |(_, c)| c.courant);
+        stats.film_substeps = k;
         stats.particles = p.count_by_codim();
         stats.mass = p.m.iter().sum();
         stats.kinetic_energy =
@@ -210,12 +240,12 @@ impl Simulation {
     #[allow(clippy::type_complexity)]
     fn run_pipeline(
         &mut self,
+        time: f64,
     ) -> Result<(StepStats, Option<SurfaceState>, Option<SystemDump>), StepError> {
         let solids = &self.scene.solids;
         let phi_fn = |x: &nalgebra::Vector3<f64>| emit::solid_distance(solids, x);
         let phi: Option<SolidPhi<'_>> = builder::solids_enabled(&self.scene).then_some(&phi_fn);
         let keep_system = self.dump_step == Some(self.state.step + 1);
-        let time = self.state.step as f64 * self.scene.time.dt;
         let stats = StepStats {
             energy: Energy::of(&self.state.particles, time, self.config.gravity),
             ..StepStats::default()

@@ -28,6 +28,7 @@
 
 pub mod advect;
 pub mod body_forces;
+pub mod capillary;
 pub mod couple;
 pub mod emit;
 pub mod energy;
@@ -69,6 +70,23 @@ pub enum StepError {
     /// The state became non-finite.
     #[error("the state became non-finite; try a smaller time.dt or numerics.max_cfl")]
     NonFinite,
+    /// A free film's capillary Courant number `Δt √(2σ/m_p)` is above
+    /// `numerics.max_film_courant` ([`capillary`]).
+    #[error("free film particle {particle} (mass {mass:.3e} kg) would cross {courant:.2} film spacings per step at Culick's speed (Δt √(2σ/m) above numerics.max_film_courant = {allowed}; its rim runs 6–12% slow above 1){}. Use time.dt ≤ {largest:.3e} s, numerics.film_step = \"substep\", or raise numerics.max_film_courant (the film stays stable, less accurate)", substeps.map(|k| format!(", and {k} substeps are more than {}", capillary::MAX_FILM_SUBSTEPS)).unwrap_or_default())]
+    FilmCourant {
+        /// The particle (index at the step's start).
+        particle: usize,
+        /// Its mass (kg).
+        mass: f64,
+        /// Its capillary Courant number.
+        courant: f64,
+        /// `numerics.max_film_courant`.
+        allowed: f64,
+        /// The largest Δt within it (s).
+        largest: f64,
+        /// The substeps it would need, when substepping was asked for.
+        substeps: Option<f64>,
+    },
     /// A stage of the user's failed.
     #[error("stage {stage}: {message}")]
     Stage {
@@ -124,6 +142,20 @@ pub struct StepConfig {
     /// A free filament's own pressure along it (effect `filament-pressure`,
     /// [`crate::forces::filament`]): the solve keeps only its change across the filament.
     pub filament_pressure: bool,
+    /// The free films' capillary limit, checked before each step ([`capillary`]), when the
+    /// scene has surface tension.
+    pub film_limit: Option<FilmLimit>,
+}
+
+/// The free films' capillary limit of a scene ([`capillary`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilmLimit {
+    /// Surface tension σ (N/m).
+    pub sigma: f64,
+    /// `numerics.max_film_courant`.
+    pub max_courant: f64,
+    /// `numerics.film_step = "substep"`: divide the step instead of refusing it.
+    pub substep: bool,
 }
 
 /// The linear solvers of a simulation, kept across steps so each reuses its set-up.

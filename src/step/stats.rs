@@ -56,6 +56,44 @@ pub struct StepStats {
     /// The largest `ω Δt` of a free filament particle's spacing wave
     /// ([`crate::forces::filament::spacing_wave_frequency`]); 0 without the filament pressure.
     pub filament_wave_step: f64,
+    /// The largest capillary Courant number `Δt √(2σ/m)` of a free film particle at the
+    /// step's start, with the file's `Δt` ([`super::capillary`]); 0 without free film.
+    pub film_courant: f64,
+    /// Equal steps this step was taken in for its films (1 unless `film_courant` was above
+    /// `numerics.max_film_courant` with `film_step = "substep"`, the default).
+    pub film_substeps: usize,
+}
+
+impl StepStats {
+    /// Fold in the statistics of the next substep of the same step: counts, calls and wall
+    /// times add up, the energy at the step's start stays, and the rest is the later one's.
+    pub fn absorb(&mut self, o: StepStats) {
+        let w = &mut self.wall;
+        w.emit += o.wall.emit;
+        w.transfer += o.wall.transfer;
+        w.projection += o.wall.projection;
+        w.viscosity += o.wall.viscosity;
+        w.advection += o.wall.advection;
+        w.surface += o.wall.surface;
+        for (a, b) in [
+            (&mut self.viscosity, &o.viscosity),
+            (&mut self.surface_tension, &o.surface_tension),
+        ] {
+            a.calls += b.calls;
+            a.iterations += b.iterations;
+            a.seconds += b.seconds;
+        }
+        self.pressure = o.pressure;
+        self.coupling = o.coupling;
+        self.transitions += o.transitions;
+        self.reseeding.inserted += o.reseeding.inserted;
+        self.reseeding.removed += o.reseeding.removed;
+        self.non_diffusive = self.non_diffusive.max(o.non_diffusive);
+        self.skin_edges = o.skin_edges;
+        self.force_counts = o.force_counts;
+        self.substeps += o.substeps;
+        self.filament_wave_step = self.filament_wave_step.max(o.filament_wave_step);
+    }
 }
 
 /// Wall-clock seconds of one step, by stage.

@@ -39,6 +39,11 @@ pub struct Params {
     /// `numerics.rim_reach`: the share of a film particle's spacing within which the rim
     /// takes it up.
     pub reach: f64,
+    /// `numerics.max_film_courant`: the most film spacings per step at Culick's speed.
+    pub max_courant: f64,
+    /// `numerics.film_step = "substep"`: steps above `max_courant` are divided (otherwise
+    /// the run stops there).
+    pub substep: bool,
 }
 
 impl Default for Params {
@@ -52,6 +57,8 @@ impl Default for Params {
             dt: 5e-4,
             density: 1000.0,
             reach: crate::transitions::REACH,
+            max_courant: 1.0,
+            substep: true,
         }
     }
 }
@@ -87,6 +94,8 @@ surface_tension = {sigma}
 [numerics]
 sampling = {sampling}
 rim_reach = {reach}
+max_film_courant = {courant}
+film_step = "{policy}"
 [[emitter]]
 kind = "disc-membrane"
 center = [0.0, 0.0, 0.0]
@@ -103,6 +112,8 @@ thickness = {tau}
             radius = self.radius,
             tau = self.thickness,
             reach = self.reach,
+            courant = self.max_courant,
+            policy = if self.substep { "substep" } else { "refuse" },
         );
         scene::parse(&text, "taylor-culick")
     }

@@ -172,6 +172,8 @@ surface_tension = {sigma}
 [numerics]
 sampling = 2
 tension_damping = {damping}
+# The drum measures the tension's own step at Δt, however many spacings a wave crosses.
+max_film_courant = inf
 [[emitter]]
 kind = "disc-membrane"
 center = [0.0, 0.0, 0.0]

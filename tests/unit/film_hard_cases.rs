@@ -36,6 +36,7 @@ fn run_checked(sim: &mut Simulation, steps: usize) -> usize {
             }
             Err(RunError::Step { source, .. }) => {
                 assert!(!source.to_string().is_empty());
+                eprintln!("step {k} stopped: {source}");
                 assert_eq!(
                     sim.state.particles.x, before.x,
                     "a failed step changed the state"
@@ -61,7 +62,9 @@ fn a_film_thinning_to_nothing_stays_finite_with_mass_exact() {
         0.005,
         "",
     )
-    .replace("thickness = 1e-4", "thickness = 1e-9");
+    .replace("thickness = 1e-4", "thickness = 1e-9")
+    // Its films would cross some 400 spacings a step: stability is what is tested here.
+    .replace("[numerics]\n", "[numerics]\nmax_film_courant = inf\n");
     let mut s = sim(&text);
     for x in &mut s.state.particles.x {
         x.x *= 0.1;

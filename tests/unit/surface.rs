@@ -75,6 +75,8 @@ duration = {dt}
 surface_tension = {sigma}
 [numerics]
 sampling = 3
+# The semi-implicit step is measured at Δt itself (no film substeps).
+max_film_courant = inf
 [[emitter]]
 kind = "sphere-membrane"
 center = [0.0, 0.0, 0.0]

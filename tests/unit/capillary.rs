@@ -1,0 +1,135 @@
+//! The free films' capillary time-step limit (`codim::step::capillary`): the Courant number
+//! is Culick's speed over the film spacing, a step above the limit is refused with the largest
+//! step that passes and the state kept, and a divided step is exactly the smaller steps.
+
+use super::energy::disc_film;
+use codim::particles::{Codim, ParticleInit, Particles};
+use codim::scene;
+use codim::sim::{RunError, Simulation};
+use codim::step::capillary::film_courant;
+use codim::step::StepError;
+use nalgebra::Vector3;
+
+fn sim(text: &str) -> Simulation {
+    Simulation::new(scene::parse(text, "capillary").expect("scene")).expect("simulation")
+}
+
+/// A film of thickness τ sampled at spacing s holds `m = ρ τ s²` per particle, so its
+/// Courant number `Δt √(2σ/m)` is Culick's `V Δt / s` with `V = √(2σ/(ρτ))`; a skin (no
+/// thickness), a fixed particle and a filament have none.
+#[test]
+fn the_films_courant_number_is_culicks_speed_over_its_spacing() {
+    let (rho, tau, s, sigma, dt) = (1000.0, 2e-4, 5e-4, 0.05, 4e-4);
+    let mut p = Particles::new();
+    for i in 0..6 {
+        for j in 0..6 {
+            let k = p.push(ParticleInit {
+                x: Vector3::new(i as f64 * s, j as f64 * s, 0.0),
+                u: Vector3::zeros(),
+                m: rho * tau * s * s,
+                r: 0.0,
+                codim: Codim::Sheet,
+            });
+            p.thickness[k] = tau;
+        }
+    }
+    let v = (2.0 * sigma / (rho * tau)).sqrt();
+    let c = film_courant(&p, sigma, dt).expect("a free film");
+    assert!(((c.courant - v * dt / s) / c.courant).abs() < 1e-12);
+    // Lighter particles that are not free film do not count.
+    for (k, codim) in [(0, Codim::Sheet), (1, Codim::Sheet), (2, Codim::Filament)] {
+        p.m[k] = 1e-3 * rho * tau * s * s;
+        p.codim[k] = codim;
+    }
+    p.thickness[0] = 0.0;
+    p.fixed[1] = true;
+    let c2 = film_courant(&p, sigma, dt).expect("a free film");
+    assert_eq!(c2.courant, c.courant);
+    assert!(film_courant(&p, 0.0, dt).is_none());
+}
+
+fn film(dt: f64, policy: &str) -> String {
+    disc_film(
+        r#""surface-tension", "rim-tension", "transitions""#,
+        dt,
+        0.01,
+        "",
+    )
+    .replace(
+        "[numerics]\n",
+        &format!("[numerics]\nfilm_step = \"{policy}\"\n"),
+    )
+}
+
+/// At Δt = 1 ms the disc film (τ = 0.1 mm, σ = 0.03 N/m, spacing 0.5 mm) crosses more than
+/// one spacing a step: with `film_step = "refuse"` the step stops with the particle, its
+/// number and the largest step that passes, and nothing changes; that step then passes.
+#[test]
+fn a_step_above_the_films_limit_is_refused_with_the_largest_step_that_passes() {
+    let mut s = sim(&film(1e-3, "refuse"));
+    let x0 = s.state.particles.x.clone();
+    let largest = match s.step() {
+        Err(RunError::Step {
+            source:
+                StepError::FilmCourant {
+                    courant,
+                    allowed,
+                    largest,
+                    ..
+                },
+            ..
+        }) => {
+            assert!(courant > 1.5 && allowed == 1.0, "C = {courant}");
+            largest
+        }
+        other => panic!("expected a refused step, got {:?}", other.map(|st| st.step)),
+    };
+    assert_eq!(s.state.step, 0);
+    assert_eq!(s.state.particles.x, x0);
+    let mut ok = sim(&film(0.999 * largest, "refuse"));
+    let st = ok.step().expect("a step within the limit");
+    assert!(st.film_courant <= 1.0 && st.film_substeps == 1);
+}
+
+/// With `film_step = "substep"` a step of 1 ms is taken as `k = ⌈C⌉` steps of `1/k` ms: the
+/// particles end exactly where `k` steps of the smaller scene put them, mass exact.
+#[test]
+fn a_divided_step_is_exactly_its_smaller_steps() {
+    let mut big = sim(&film(1e-3, "substep"));
+    let m0: f64 = big.state.particles.m.iter().sum();
+    let st = big.step().expect("a divided step");
+    let k = st.film_substeps;
+    assert_eq!(k as f64, st.film_courant.ceil());
+    assert!(k >= 2, "k = {k}");
+    let mut small = sim(&film(1e-3 / k as f64, "substep"));
+    for _ in 0..k {
+        let s1 = small.step().expect("a small step");
+        assert_eq!(s1.film_substeps, 1);
+    }
+    let (a, b) = (&big.state.particles, &small.state.particles);
+    assert_eq!(a.len(), b.len());
+    let dx = (0..a.len())
+        .map(|i| (a.x[i] - b.x[i]).norm())
+        .fold(0.0, f64::max);
+    assert!(dx < 1e-15, "positions differ by {dx:e} m");
+    let m1: f64 = a.m.iter().sum();
+    assert!((m1 - m0).abs() <= 1e-12 * m0);
+    assert!((big.time() - 1e-3).abs() < 1e-15);
+}
+
+/// A film thinned to τ = 1 nm would need some 400 steps per step: more than the 100 a step
+/// may be divided into, so it is refused with the number of substeps, and nothing changes.
+#[test]
+fn a_film_too_thin_for_its_step_is_refused_even_when_substepping() {
+    let text = film(5e-4, "substep").replace("thickness = 1e-4", "thickness = 1e-9");
+    let mut s = sim(&text);
+    let x0 = s.state.particles.x.clone();
+    match s.step() {
+        Err(RunError::Step {
+            source: StepError::FilmCourant { substeps, .. },
+            ..
+        }) => assert!(substeps.is_some_and(|k| k > 100.0), "{substeps:?}"),
+        other => panic!("expected a refused step, got {:?}", other.map(|st| st.step)),
+    }
+    assert_eq!(s.state.particles.x, x0);
+}
