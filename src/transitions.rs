@@ -37,6 +37,8 @@
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
 //! - **Rule (b) of 0 → 1** ([`thin_volume_transitions`]): a volume particle between two skins
 //!   closer than a threshold lies in a thin sheet of liquid; it and those skins become film.
+//! - **A skin without volume becomes free film** ([`skin_release`]): the sheet that leaves a
+//!   volume moves on with its own velocity instead of the grid's extrapolated one.
 //!
 //! **A covered volume particle is not exposed** (a rule of ours; the paper is silent): with a
 //! cover distance `c > 0` a volume particle that has a skin particle closer than `c` stays
@@ -106,6 +108,9 @@ pub struct TransitionReport {
     /// Volume and skin particles of liquid thinner than the threshold that became film (rule
     /// (b) of 0 → 1, [`thin_volume_transitions`]).
     pub to_film: usize,
+    /// Skin particles with no volume left within reach that became free film
+    /// ([`skin_release`]).
+    pub released: usize,
     /// Particles that changed back to the codimension they had left at most
     /// [`REVERSAL_STEPS`] steps before (flicker).
     pub reversals: usize,
@@ -123,6 +128,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.reversals += o.reversals;
         self.drops_merged += o.drops_merged;
         self.to_film += o.to_film;
+        self.released += o.released;
     }
 }
 
@@ -740,6 +746,59 @@ pub fn droplet_merging(p: &mut Particles, h: f64) -> Vec<crate::particles::Remov
         }
     }
     out
+}
+
+/// A skin that no volume is left under becomes free film (a rule of ours; the paper gives
+/// every sheet particle its own velocity and needs no hand-over): a volume skin particle
+/// (codim 1, thickness 0, not fixed) with no codim-0 particle within `reach` (m) bounds no
+/// liquid it could follow; from now on it moves with its own solved velocity and carries its
+/// tension as a film. Its mass, velocity and position stay (mass and momentum exact); its
+/// thickness becomes `m / (ρ S)` of its one-sided area `S` (or `(m/ρ)^{1/3}` without one),
+/// which the forces stage then keeps as `τ = 2m/(ρS)` of its doubled area. Nothing turns a
+/// film back into skin here, so the release cannot flicker. Returns how many were released.
+///
+/// Measured at `reach = h` (docs/accuracy/transitions.md): it releases nothing in the droplet
+/// collision (300 steps) and the droplet on a plane (100 steps) at 32³, while the sheet of two
+/// colliding jets leaves a fifth of its skin farther than `h` from any volume particle.
+pub fn skin_release(p: &mut Particles, reach: f64, density: f64) -> usize {
+    if !(reach > 0.0) {
+        return 0;
+    }
+    let skins: Vec<usize> = (0..p.len()).filter(|&i| p.is_volume_skin(i)).collect();
+    if skins.is_empty() {
+        return 0;
+    }
+    let volume: Vec<Vector3<f64>> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Volume)
+        .map(|i| p.x[i])
+        .collect();
+    let search = (!volume.is_empty()).then(|| CellGrid::new(&volume, reach));
+    let free: Vec<usize> = skins
+        .into_par_iter()
+        .filter(|&i| {
+            let Some(g) = search.as_ref() else {
+                return true;
+            };
+            let mut nb = Vec::new();
+            g.within(&p.x[i], reach, &mut nb);
+            nb.is_empty()
+        })
+        .collect();
+    for &i in &free {
+        let m = p.m[i].max(0.0);
+        let tau = if p.area[i] > 0.0 {
+            m / (density * p.area[i])
+        } else {
+            (m / density).cbrt()
+        };
+        // A massless skin keeps a token thickness: it must read as film.
+        p.thickness[i] = if tau > 0.0 && tau.is_finite() {
+            tau
+        } else {
+            f64::MIN_POSITIVE
+        };
+    }
+    free.len()
 }
 
 /// Rule (b) of 0 → 1 at support `h` (m), threshold `thin` (m; paper §8: "the volume becomes

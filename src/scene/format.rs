@@ -270,6 +270,15 @@ pub struct Numerics {
     /// paper gives no threshold, and no scene has been measured with it yet).
     #[serde(default)]
     pub thin_volume: f64,
+    /// With `transitions`: a volume's skin particle with no volume particle within
+    /// `skin_release · h` becomes free film and moves with its own velocity (see
+    /// `codim::transitions::skin_release`). In [0, 2]; 0 = off, the default: at 1 it never
+    /// fires in the droplet scenes at 32³, but on two colliding jets it releases the jets'
+    /// first layers (all skin: rule (a) exposes every particle of a front three layers deep),
+    /// whose rims then drive the volume's kinetic energy up some hundredfold in 70 steps
+    /// (docs/accuracy/transitions.md).
+    #[serde(default)]
+    pub skin_release: f64,
     /// With `transitions`: a free film particle closer to a free rim particle than
     /// `rim_reach` times its patch length `√(m/(ρτ))` goes into the rim (see
     /// `codim::transitions::rim_accretion`). In (0, 2]; default 0.75, measured in
@@ -388,6 +397,7 @@ impl Default for Numerics {
             skin_merge: 0.0,
             skin_cover: 0.0,
             thin_volume: 0.0,
+            skin_release: 0.0,
             rim_reach: default_rim_reach(),
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),

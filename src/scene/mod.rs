@@ -610,6 +610,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
     check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
     check_range(key("thin_volume"), n.thin_volume, 0.0, 1.0, false)?;
+    check_range(key("skin_release"), n.skin_release, 0.0, 2.0, false)?;
     if !(n.rim_reach > 0.0 && n.rim_reach <= 2.0) {
         return Err(bad(
             key("rim_reach"),
@@ -928,13 +929,14 @@ impl Scene {
         // Of paper §8 the volume↔skin rules (0 → 1 (a) and (b), 1 → 0), a film's edge (1 → 2)
         // and the filament's 2 → 3 exist: films and rings run. A jet's sheets are thinned
         // volume (rule (b), `numerics.thin_volume`) that must move off the volume with their
-        // own velocity: that hand-over does not exist yet.
+        // own velocity: the hand-over exists (`numerics.skin_release`) but is not stable on
+        // colliding jets yet (docs/accuracy/transitions.md).
         let jets = self
             .emitters
             .iter()
             .any(|e| matches!(e, Emitter::Jet { .. }));
         if self.has(Effect::Transitions) && jets {
-            v.push("films that leave the volume moving with their own velocity (paper §8: a jet's sheet, thinned by rule (b) of 0 → 1, must leave the grid's velocity for its own)");
+            v.push("films that leave the volume moving with their own velocity, stably (paper §8: a jet's sheet, thinned by rule (b) of 0 → 1, must leave the grid's velocity for its own; numerics.skin_release does so but blows up on colliding jets, docs/accuracy/transitions.md)");
         }
         v.sort_unstable();
         v.dedup();

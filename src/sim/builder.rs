@@ -343,6 +343,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     merge: scene.numerics.skin_merge * sc.h,
                     cover: scene.numerics.skin_cover * sc.h,
                     thin: scene.numerics.thin_volume * sc.h,
+                    release: scene.numerics.skin_release * sc.h,
                     reach: scene.numerics.rim_reach,
                     density: scene.fluid.density,
                 }),

@@ -99,7 +99,12 @@ impl Advect {
             for (k, &i) in s.system.rows.iter().enumerate() {
                 p.u[i] = s.u[k];
                 if !moved.get(k).copied().unwrap_or(false) {
-                    p.x[i] = (p.x[i] + dt * s.u[k]).sup(&lo).inf(&hi);
+                    p.x[i] += dt * s.u[k];
+                    if p.fixed[i] {
+                        p.x[i] = p.x[i].sup(&lo).inf(&hi);
+                    } else {
+                        stay_in_box(&mut p.x[i], &mut p.u[i], &lo, &hi);
+                    }
                 }
             }
             let beta = ctx.config.skin_shift;
@@ -110,7 +115,8 @@ impl Advect {
             }
             for i in 0..p.len() {
                 if p.codim[i] == Codim::Droplet {
-                    p.x[i] = (p.x[i] + dt * p.u[i]).sup(&lo).inf(&hi);
+                    p.x[i] += dt * p.u[i];
+                    stay_in_box(&mut p.x[i], &mut p.u[i], &lo, &hi);
                 }
             }
             if let Some(phi) = ctx.solid {
@@ -125,6 +131,26 @@ impl Advect {
                     }
                 }
             }
+        }
+    }
+}
+
+/// The grid's box is a closed wall for a particle that moves with its own velocity: one that
+/// left it goes back onto the face it crossed and loses its velocity into that face (without
+/// this it sat on the face with its velocity, and its kinetic energy, kept forever).
+pub fn stay_in_box(
+    x: &mut Vector3<f64>,
+    u: &mut Vector3<f64>,
+    lo: &Vector3<f64>,
+    hi: &Vector3<f64>,
+) {
+    for a in 0..3 {
+        if x[a] < lo[a] {
+            x[a] = lo[a];
+            u[a] = u[a].max(0.0);
+        } else if x[a] > hi[a] {
+            x[a] = hi[a];
+            u[a] = u[a].min(0.0);
         }
     }
 }

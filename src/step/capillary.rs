@@ -85,3 +85,17 @@ pub fn film_substeps(
         substeps: substep.then_some(k),
     })
 }
+
+/// What a refused film step tells its user: with `substeps` (the division asked for and too
+/// many), that the film is too thin or light for the step; otherwise the ways out.
+pub fn advice(substeps: Option<f64>, largest: f64) -> String {
+    match substeps {
+        Some(k) => format!(
+            "It would take {k} substeps, more than {MAX_FILM_SUBSTEPS}: the film is too thin (or its particles too light) for this step. Use time.dt ≤ {:.3e} s, or raise numerics.max_film_courant (the film stays stable, less accurate)",
+            largest * MAX_FILM_SUBSTEPS as f64
+        ),
+        None => format!(
+            "Use time.dt ≤ {largest:.3e} s, numerics.film_step = \"substep\", or raise numerics.max_film_courant (the film stays stable, less accurate)"
+        ),
+    }
+}

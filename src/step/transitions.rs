@@ -19,6 +19,9 @@ pub struct Transitions {
     pub cover: f64,
     /// Rule (b) of 0 → 1: liquid thinner than this becomes film (m; 0 = off).
     pub thin: f64,
+    /// A skin particle with no volume particle this close becomes free film (m; 0 = off):
+    /// [`crate::transitions::skin_release`].
+    pub release: f64,
     /// Share of a film particle's patch length within which a rim takes it up.
     pub reach: f64,
     /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
@@ -80,6 +83,8 @@ impl Stage for Transitions {
                 remap_transfer_state(ctx.backend, &was, &now);
             }
         }
+        // Skins and films are not on the grid: no transfer state to remap.
+        r.released = crate::transitions::skin_release(p, self.release, self.density);
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament =
             crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);

@@ -220,3 +220,38 @@ fn a_film_under_a_hundred_times_the_tension_stays_finite_with_mass_exact() {
     let fastest = p.u.iter().map(|u| u.norm()).fold(0.0, f64::max);
     assert!(fastest < 100.0, "a particle at {fastest} m/s");
 }
+
+/// The box is a closed wall for particles with their own velocity: a droplet flying at 20 m/s
+/// into the face `x = 0.01` stops on it (its velocity into the face removed, the rest kept),
+/// so its kinetic energy does not stay in a particle stuck on the face.
+#[test]
+fn a_droplet_flying_out_of_the_box_stops_on_its_face() {
+    let text = r#"name = "out"
+effects = ["surface-tension", "transitions"]
+[domain]
+min = [-0.01, -0.01, -0.01]
+max = [0.01, 0.01, 0.01]
+cell_size = 0.001
+[time]
+dt = 0.0002
+duration = 0.002
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "filament"
+center = [0.008, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+length = 0.0005
+radius = 0.0003
+velocity = [20.0, 0.0, 0.5]
+"#;
+    let mut s = sim(text);
+    assert_eq!(run_checked(&mut s, 5), 5);
+    let p = &s.state.particles;
+    assert_eq!(p.codim[0], Codim::Droplet);
+    assert_eq!(p.x[0].x, 0.01);
+    assert_eq!(p.u[0].x, 0.0);
+    assert_eq!(p.u[0].z, 0.5);
+}

@@ -753,3 +753,106 @@ fn liquid_thinner_than_the_threshold_becomes_film_and_thicker_liquid_stays_volum
     let mut p = slab(s, 5);
     assert_eq!(thin_volume_transitions(&mut p, h, 1e-3), 0);
 }
+
+/// A volume block with a skin on top; the volume under the half `x > 0` is gone. Skin particles
+/// farther than the reach `h` from every volume particle become free film (thickness from mass
+/// and area, mass, velocity and position kept); those within it stay the volume's skin; a
+/// second pass releases nothing more (nothing turns back), and a fixed particle stays.
+#[test]
+fn a_skin_left_without_volume_becomes_free_film_with_mass_and_momentum_kept() {
+    let (s, h, rho) = (0.001, 0.002, 1000.0);
+    let mut p = Particles::new();
+    for i in -10..10 {
+        for j in -4..4 {
+            let x = (i as f64 + 0.5) * s;
+            let y = (j as f64 + 0.5) * s;
+            for k in 0..4 {
+                if x < 0.0 {
+                    p.push(ParticleInit {
+                        m: rho * s * s * s,
+                        ..ParticleInit::at(Vector3::new(x, y, (k as f64 + 0.5) * s), Codim::Volume)
+                    });
+                }
+            }
+            let k = p.push(ParticleInit {
+                u: Vector3::new(0.1, 0.02 * j as f64, -0.3),
+                m: rho * s * s * s,
+                ..ParticleInit::at(Vector3::new(x, y, 4.5 * s), Codim::Sheet)
+            });
+            p.area[k] = s * s;
+            p.normal[k] = Vector3::z();
+        }
+    }
+    let fixed = p.push(ParticleInit::at(
+        Vector3::new(0.009, 0.0, 4.5 * s),
+        Codim::Sheet,
+    ));
+    p.fixed[fixed] = true;
+    let before = p.clone();
+    let n = codim::transitions::skin_release(&mut p, h, rho);
+    // Distance from the nearest volume particle (x = −0.5 s, 4 layers below the top at 3.5 s).
+    let far = |i: usize| {
+        let dx = (before.x[i].x + 0.5 * s).max(0.0);
+        (dx * dx + s * s).sqrt() >= h
+    };
+    let mut released = 0;
+    for i in 0..p.len() {
+        assert_eq!(
+            (p.m[i], p.x[i], p.u[i]),
+            (before.m[i], before.x[i], before.u[i])
+        );
+        assert_eq!(p.codim[i], before.codim[i]);
+        if before.codim[i] != Codim::Sheet || i == fixed {
+            assert_eq!(p.thickness[i], before.thickness[i]);
+            continue;
+        }
+        if far(i) {
+            released += 1;
+            let tau = before.m[i] / (rho * before.area[i]);
+            assert!(
+                (p.thickness[i] - tau).abs() < 1e-12 * tau,
+                "τ = {}",
+                p.thickness[i]
+            );
+        } else {
+            assert!(p.is_volume_skin(i), "skin {i} at x = {} released", p.x[i].x);
+        }
+    }
+    assert_eq!(n, released);
+    assert!(released >= 8 * 8, "{released} released");
+    assert_eq!(codim::transitions::skin_release(&mut p, h, rho), 0);
+}
+
+/// A sampled drop (volume and skin, every sampling the scenes use) releases no skin at the
+/// default reach `h`: its skin lies on its volume.
+#[test]
+fn a_drops_skin_is_not_released() {
+    for sampling in [2, 3, 4] {
+        let text = format!(
+            r#"name = "drop"
+effects = ["surface-tension", "transitions"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.016, 0.016, 0.016]
+cell_size = 0.001
+[time]
+dt = 0.001
+duration = 0.001
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = {sampling}
+[[emitter]]
+kind = "sphere"
+center = [0.008, 0.008, 0.008]
+radius = 0.005
+"#
+        );
+        let sc = codim::scene::parse(&text, "drop").expect("scene");
+        let sim = codim::sim::Simulation::new(sc).expect("simulation");
+        let mut p = sim.state.particles.clone();
+        let skins = (0..p.len()).filter(|&i| p.is_volume_skin(i)).count();
+        assert!(skins > 100, "{skins} skin particles");
+        assert_eq!(codim::transitions::skin_release(&mut p, 0.001, 1000.0), 0);
+    }
+}
