@@ -28,7 +28,7 @@ use crate::step::{
     forces::Forces,
     reseed::Reseeding,
     to_grid::ToGrid,
-    transitions::Transitions,
+    transitions::{Nozzle, Transitions},
     viscosity::Viscosity,
     FilmLimit, Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
 };
@@ -328,6 +328,30 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
     forces
 }
 
+/// The scene's jets as nozzles the transitions count as filled.
+fn nozzles(scene: &Scene) -> Vec<Nozzle> {
+    scene
+        .emitters
+        .iter()
+        .filter_map(|e| match e {
+            Emitter::Jet {
+                center,
+                direction,
+                radius,
+                start,
+                stop,
+                ..
+            } => Some(Nozzle {
+                center: Vector3::from_column_slice(center),
+                direction: Vector3::from_column_slice(direction).normalize(),
+                radius: *radius,
+                active: (*start, stop.unwrap_or(f64::INFINITY)),
+            }),
+            _ => None,
+        })
+        .collect()
+}
+
 /// The stages the scene enables, in order.
 fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
     let mut p = Pipeline::default();
@@ -346,6 +370,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     release: scene.numerics.skin_release * sc.h,
                     reach: scene.numerics.rim_reach,
                     density: scene.fluid.density,
+                    nozzles: nozzles(scene),
                 }),
             );
         }

@@ -5,10 +5,38 @@
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
+use crate::grid::projection::SolidPhi;
 use crate::particles::{Codim, Origin, Removal};
+use nalgebra::Vector3;
+
+/// A jet's nozzle while it emits: the liquid behind its disc, which the transitions count
+/// as filled (like a solid), so the face a jet leaves its nozzle by is not a free surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nozzle {
+    /// Centre of the nozzle disc (m).
+    pub center: Vector3<f64>,
+    /// Unit flow direction.
+    pub direction: Vector3<f64>,
+    /// Radius (m).
+    pub radius: f64,
+    /// Emission starts and stops (s).
+    pub active: (f64, f64),
+}
+
+impl Nozzle {
+    /// A signed distance (m, < 0 inside) to the cylinder of the nozzle's radius reaching
+    /// `depth` behind its disc: exact inside and on the faces, a lower bound outside (the
+    /// cone tests read only its sign).
+    pub fn phi(&self, x: &Vector3<f64>, depth: f64) -> f64 {
+        let d = x - self.center;
+        let a = d.dot(&self.direction);
+        let radial = (d - a * self.direction).norm();
+        a.max(-depth - a).max(radial - self.radius)
+    }
+}
 
 /// The volume↔skin transitions at support `h` (m).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Transitions {
     /// MLS support radius `h` (m).
     pub h: f64,
@@ -26,6 +54,8 @@ pub struct Transitions {
     pub reach: f64,
     /// Liquid density ρ (kg/m³), for the radius of a film particle that becomes a rim.
     pub density: f64,
+    /// The scene's jets: each counts as filled behind its disc while it emits.
+    pub nozzles: Vec<Nozzle>,
 }
 
 /// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
@@ -67,8 +97,22 @@ impl Stage for Transitions {
         let mut start = p.codim.clone();
         let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
         let lattice = ctx.backend.lattice();
+        let t = ctx.time;
+        let open: Vec<Nozzle> = self
+            .nozzles
+            .iter()
+            .filter(|n| n.active.0 <= t && t < n.active.1)
+            .copied()
+            .collect();
+        let (h, solid) = (self.h, ctx.solid);
+        let filled = move |x: &Vector3<f64>| {
+            let s = solid.map_or(f64::INFINITY, |f| f(x));
+            open.iter().map(|n| n.phi(x, h)).fold(s, f64::min)
+        };
+        let filled_phi: SolidPhi<'_> = &filled;
+        let walls = (ctx.solid.is_some() || !self.nozzles.is_empty()).then_some(filled_phi);
         let r = crate::transitions::volume_transitions(
-            p, self.h, self.merge, self.cover, &lattice, ctx.solid,
+            p, self.h, self.merge, self.cover, &lattice, walls,
         );
         if r.to_sheet + r.to_volume > 0 {
             let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
@@ -86,8 +130,7 @@ impl Stage for Transitions {
         // Skins and films are not on the grid: no transfer state to remap.
         r.released = crate::transitions::skin_release(p, self.release, self.density);
         // Film and filament particles are not on the grid: no transfer state to remap.
-        r.to_filament =
-            crate::transitions::sheet_edge_transitions(p, self.h, self.density, ctx.solid);
+        r.to_filament = crate::transitions::sheet_edge_transitions(p, self.h, self.density, walls);
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density, self.reach);
         hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();

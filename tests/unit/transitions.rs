@@ -856,3 +856,37 @@ radius = 0.005
         assert_eq!(codim::transitions::skin_release(&mut p, 0.001, 1000.0), 0);
     }
 }
+
+/// A jet's nozzle counts as filled while the jet emits: the block's bottom face, lying on a
+/// nozzle disc at `z = 0` pointing up, stays volume over the disc (it is where the liquid comes
+/// from, not a free surface), while the top becomes skin; beyond the disc's radius the bottom
+/// is exposed as before.
+#[test]
+fn the_face_a_jet_leaves_its_nozzle_by_is_not_exposed() {
+    use codim::step::transitions::Nozzle;
+    let (mut p, grid, s, h) = block_on_a_plane();
+    let bottom = bottom_inner(&p, s, h);
+    let nozzle = Nozzle {
+        center: Vector3::new(0.02, 0.02, 0.0),
+        direction: Vector3::z(),
+        radius: 0.004,
+        active: (0.0, f64::INFINITY),
+    };
+    let phi = |x: &Vector3<f64>| nozzle.phi(x, h);
+    let r = volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), Some(&phi));
+    let over = |i: usize| (p.x[i].xy() - nozzle.center.xy()).norm() < nozzle.radius - 2.0 * s;
+    let beyond = |i: usize| (p.x[i].xy() - nozzle.center.xy()).norm() > nozzle.radius + 2.0 * s;
+    let (mut on, mut off) = (0, 0);
+    for &i in &bottom {
+        if over(i) {
+            on += 1;
+            assert_eq!(p.codim[i], Codim::Volume, "over the nozzle: {r:?}");
+        } else if beyond(i) {
+            off += 1;
+            assert_eq!(p.codim[i], Codim::Sheet, "beside the nozzle: {r:?}");
+        }
+    }
+    assert!(on >= 9 && off > 20, "{on} over, {off} beside");
+    let top = (0..p.len()).filter(|&i| p.x[i].z > 11.0 * s);
+    assert!(top.into_iter().all(|i| p.codim[i] == Codim::Sheet));
+}
