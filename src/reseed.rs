@@ -90,7 +90,19 @@ fn member(p: &Particles, i: usize, codim: Codim) -> bool {
 /// The insertions of one pass at support `h` (m), in a deterministic order: the sheets'
 /// (codim 1), then the filaments' (codim 2), each seeing only particles of its own codim.
 pub fn plan_insertions(p: &Particles, h: f64) -> Vec<Insertion> {
-    let mut out = plan_codim(p, h, Codim::Sheet);
+    plan_insertions_spaced(p, h, 0.0)
+}
+
+/// [`plan_insertions`] for particles sampled at `spacing` (m): the sheets' tangent grid is
+/// laid out at the reach `max(h, 3 · spacing)` instead of `h` (cells of `0.4` of it). The
+/// paper's grid assumes a spacing of about `h/3` (its scenes sample `Δx/3` or `Δx/4` with
+/// `h = Δx`). At `h/2` a curved uniform sheet gets particles it does not need: 54 into a
+/// paraboloid of 225 (radius of curvature 10h), 756 into the 1,638 of a cylinder film of
+/// radius 10h (whose catenoid run then had film particles of 1/270,000 of their mass by step
+/// 103); at `3 · spacing` none (test
+/// `a_sheet_sampled_at_half_the_support_is_reseeded_at_three_spacings`). Filaments keep `h`.
+pub fn plan_insertions_spaced(p: &Particles, h: f64, spacing: f64) -> Vec<Insertion> {
+    let mut out = plan_codim(p, h.max(3.0 * spacing), Codim::Sheet);
     out.extend(plan_codim(p, h, Codim::Filament));
     out
 }

@@ -380,6 +380,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                 Box::new(Reseeding {
                     h: sc.h,
                     delta: scene.numerics.reseed_removal * sc.h,
+                    spacing: grid_of(&scene.domain).dx / scene.numerics.sampling as f64,
                 }),
             );
         }

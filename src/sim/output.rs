@@ -10,8 +10,8 @@
 //!
 //! Every frame, checkpoint and `.pvd` is written atomically (temporary file, then rename), so a
 //! killed run leaves no truncated one; `stats.jsonl` gets the steps since the last frame
-//! appended at each frame, so at worst its last line is cut short (skipped on resume and by
-//! `codim plot`).
+//! appended at each frame and when a step fails, so at worst its last line is cut short
+//! (skipped on resume and by `codim plot`).
 
 use super::{checkpoint, RunError, Simulation};
 use crate::io::ply::PointCloud;
@@ -290,7 +290,14 @@ pub fn run(
     let vtu_on = sim.scene.output.vtu;
     let ck_every = sim.scene.output.checkpoint_every as u64;
     while sim.state.step < total_steps {
-        let st = sim.step()?;
+        let st = match sim.step() {
+            Ok(st) => st,
+            Err(e) => {
+                // The steps since the last frame stay in stats.jsonl; the failed one is not taken.
+                append(&stats_path, &mut pending)?;
+                return Err(e);
+            }
+        };
         pending.push_str(&serde_json::to_string(&st).unwrap_or_default());
         pending.push('\n');
         progress(sim.state.step, total_steps, &st);

@@ -64,6 +64,48 @@ fn drop_tangential_change(
     }
 }
 
+/// A free film held by a boundary moves along its plane with it: a film row `(k, n, ·)` whose
+/// particle has a fixed particle (a ring's) within `h` takes that nearest fixed particle's
+/// velocity in its tangent plane and keeps its own along `n`:
+/// `u ← n (n · u) + (I − n nᵀ) u_ring`.
+///
+/// [`keep_normal_change`] leaves a film no way to follow a ring that moves in the film's own
+/// plane: on a cylinder film between two rings moved apart along the axis (R = 10 mm,
+/// 5 mm/s each) the film's end rows stayed where they were while the rings left them (0.2 mm
+/// behind after 40 steps), and the film tore from its rings as soon as they were `h` away.
+/// Held, the film is pulled out of the ring the way a soap film is drawn from the wire's
+/// meniscus, and reseeding fills the band it stretches.
+fn follow_boundary(
+    u: &mut [Vector3<f64>],
+    films: &[(usize, Vector3<f64>, Vector3<f64>)],
+    rows: &[usize],
+    p: &crate::particles::Particles,
+    h: f64,
+) {
+    let fixed: Vec<usize> = (0..p.len()).filter(|&i| p.fixed[i]).collect();
+    if fixed.is_empty() || films.is_empty() {
+        return;
+    }
+    let xs: Vec<Vector3<f64>> = fixed.iter().map(|&i| p.x[i]).collect();
+    let search = crate::neighbors::CellGrid::new(&xs, h);
+    let mut nb = Vec::new();
+    for &(k, n, _) in films {
+        if n.norm_squared() < 0.5 {
+            continue;
+        }
+        let x = p.x[rows[k]];
+        crate::neighbors::NeighborSearch::within(&search, &x, h, &mut nb);
+        let nearest = nb
+            .iter()
+            .copied()
+            .min_by(|&a, &b| (xs[a] - x).norm().total_cmp(&(xs[b] - x).norm()));
+        if let Some(j) = nearest {
+            let ring = p.u[fixed[j]];
+            u[k] = n * n.dot(&u[k]) + (ring - n * n.dot(&ring));
+        }
+    }
+}
+
 impl Couple {
     /// Outward unit normals of a volume's skin, subset order (zero for films and filaments).
     fn skin_normals(ctx: &StepContext<'_>, rows: &[usize]) -> Vec<Vector3<f64>> {
@@ -152,6 +194,10 @@ impl Couple {
             },
         )?;
         keep_normal_change(&mut surface.u, &films);
+        if let Some(sc) = ctx.config.surface {
+            let p = &ctx.state.particles;
+            follow_boundary(&mut surface.u, &films, &surface.system.rows, p, sc.h);
+        }
         drop_tangential_change(&mut surface.u, &filaments);
         if grid {
             ctx.backend.extrapolate();

@@ -3,7 +3,7 @@
 //! ([`StepContext::edit_particles`]).
 
 use super::{Stage, StageId, StepContext, StepError};
-use crate::reseed::{plan_insertions, plan_removals, ReseedReport};
+use crate::reseed::{plan_insertions_spaced, plan_removals, ReseedReport};
 
 /// The reseeding stage at support `h` (m), removing below `delta` (m).
 #[derive(Debug, Clone, Copy)]
@@ -12,6 +12,9 @@ pub struct Reseeding {
     pub h: f64,
     /// Removal distance `δ` (m; the paper's `0.1h–0.2h`).
     pub delta: f64,
+    /// The scene's particle spacing `Δx / sampling` (m): sheets are reseeded at
+    /// `max(h, 3 · spacing)` ([`plan_insertions_spaced`]).
+    pub spacing: f64,
 }
 
 impl Stage for Reseeding {
@@ -25,7 +28,7 @@ impl Stage for Reseeding {
             message: e.to_string(),
         };
         // An empty plan (the usual step) edits nothing and remaps no transfer state.
-        let ins = plan_insertions(&ctx.state.particles, self.h);
+        let ins = plan_insertions_spaced(&ctx.state.particles, self.h, self.spacing);
         if !ins.is_empty() {
             ctx.edit_particles(&ins, &[]).map_err(fail)?;
         }

@@ -454,3 +454,70 @@ fn a_stretched_film_thins_with_its_area() {
         assert!((m1 - m0).abs() <= 1e-15 * m0);
     }
 }
+
+/// Rings that move in the film's own plane draw it along: a cylinder film (R = 10 mm, 6 mm
+/// long, τ = 0.1 mm, σ = 0.015 N/m) between two rings moving apart along the axis at 5 mm/s
+/// each. After 20 steps of 1 ms the rings are 0.1 mm farther out, and the film's end rows
+/// (the film particles within a spacing of each ring's plane at the start) have followed them
+/// along the axis to within a fifth of that.
+#[test]
+fn rings_moving_in_the_films_plane_draw_the_film_along() {
+    let text = r#"name = "draw"
+effects = ["surface-tension", "reseeding", "transitions"]
+[domain]
+min = [-0.013, -0.013, -0.012]
+max = [0.013, 0.013, 0.012]
+cell_size = 0.001
+[time]
+dt = 0.001
+duration = 0.02
+[fluid]
+surface_tension = 0.015
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "cylinder-membrane"
+center = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+radius = 0.01
+length = 0.006
+thickness = 1e-4
+[[emitter]]
+kind = "ring"
+center = [0.0, 0.0, 0.003]
+normal = [0.0, 0.0, 1.0]
+radius = 0.01
+velocity = [0.0, 0.0, 0.005]
+[[emitter]]
+kind = "ring"
+center = [0.0, 0.0, -0.003]
+normal = [0.0, 0.0, 1.0]
+radius = 0.01
+velocity = [0.0, 0.0, -0.005]
+"#;
+    let s = scene::parse(text, "draw").expect("scene");
+    let steps = s.total_steps();
+    let mut sim = Simulation::new(s).expect("simulation");
+    let p0 = sim.state.particles.clone();
+    let ends: Vec<usize> = (0..p0.len())
+        .filter(|&i| !p0.fixed[i] && p0.codim[i] == Codim::Sheet && p0.x[i].z.abs() > 0.00275)
+        .collect();
+    assert!(ends.len() >= 200, "{} end-row particles", ends.len());
+    for _ in 0..steps {
+        sim.step().expect("step");
+    }
+    let p = &sim.state.particles;
+    // No particle is inserted or removed in 20 steps here, so indices still match.
+    assert_eq!(p.len(), p0.len());
+    let moved = 0.005 * sim.time();
+    let lag: f64 = ends
+        .iter()
+        .map(|&i| p0.x[i].z.abs() + moved - p.x[i].z.abs())
+        .sum::<f64>()
+        / ends.len() as f64;
+    // Left to the film's normal motion they stayed where they were (lag = moved).
+    assert!(
+        lag.abs() < 0.2 * moved,
+        "end rows {lag:e} m behind rings that moved {moved:e} m"
+    );
+}

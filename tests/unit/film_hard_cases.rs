@@ -145,14 +145,19 @@ velocity = [0.1, 0.0, 0.0]
 
 #[test]
 fn a_step_that_reseeds_a_large_share_of_a_sheet_keeps_mass_and_momentum() {
-    let text = disc_film(r#""surface-tension", "reseeding""#, 5e-4, 0.005, "");
+    // The box widened to hold the stretched film (its faces stop what crosses them).
+    let text = disc_film(r#""surface-tension", "reseeding""#, 5e-4, 0.005, "")
+        .replace(
+            "min = [-0.012, -0.012, -0.012]",
+            "min = [-0.024, -0.012, -0.012]",
+        )
+        .replace("max = [0.012, 0.012, 0.012]", "max = [0.024, 0.012, 0.012]");
     let mut s = sim(&text);
     let p = &mut s.state.particles;
-    // Stretched 1.5 times in x: every row gap is a hole to fill (a fifth of the sheet or more
-    // is inserted; at 1.6 it is 15%, at 1.8 3%, at 2.2 none: the gaps are then wider than the
-    // support and no particle sees itself surrounded).
+    // Stretched twice in x: every row gap is a missing row to fill (306 of 1,321 inserted;
+    // at 1.5 none, a gap of 1.5 spacings is no hole; 1.8: 123, 2.2: 447, 2.5: 517).
     for i in 0..p.len() {
-        p.x[i].x *= 1.5;
+        p.x[i].x *= 2.0;
         p.u[i] = Vector3::new(0.02, -0.01, 0.03);
     }
     let n0 = p.len();

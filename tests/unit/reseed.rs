@@ -455,3 +455,40 @@ fn nothing_is_inserted_between_two_sheets_closer_than_h() {
         );
     }
 }
+
+/// At the spacing `h/2` (sampling 2 with `h = Δx`) the paper's cells of `0.4h` fall between a
+/// curved uniform sheet's particles; laid out at `3 · spacing` the grid leaves uniform sheets
+/// alone, flat or curved, and still fills a true hole, with mass and momentum exact.
+#[test]
+fn a_sheet_sampled_at_half_the_support_is_reseeded_at_three_spacings() {
+    use codim::reseed::plan_insertions_spaced;
+    let s = H / 2.0;
+    // Turned by 0.3 rad in its plane, so the grid cannot line up with the lattice.
+    let turn = |p: &mut Particles| {
+        let (c, sn) = (0.3f64.cos(), 0.3f64.sin());
+        for x in &mut p.x {
+            *x = Vector3::new(c * x.x - sn * x.y, sn * x.x + c * x.y, x.z);
+        }
+    };
+    let mut uniform = sheet(15, s, |_, _| 0.0, &[]);
+    turn(&mut uniform);
+    assert!(plan_insertions_spaced(&uniform, H, s).is_empty());
+    let mut holed = sheet(15, s, |_, _| 0.0, &[(7, 7)]);
+    turn(&mut holed);
+    let (m0, q0) = totals(&holed);
+    let ins = plan_insertions_spaced(&holed, H, s);
+    assert_eq!(ins.len(), 1, "{} insertions", ins.len());
+    assert!(
+        ins[0].particle.x.norm() < 0.25 * s,
+        "at {}",
+        ins[0].particle.x
+    );
+    holed.edit(&ins, &[]).expect("edit");
+    let (m1, q1) = totals(&holed);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-14 * q0.norm());
+    // Curved (radius of curvature 10h, a paraboloid whose frame turns freely in its plane),
+    // the paper's grid at `h` itself fills gaps that are not there; at three spacings not.
+    let bowl = sheet(15, s, |x, y| (x * x + y * y) / (20.0 * H), &[]);
+    assert!(plan_insertions(&bowl, H).len() > 20);
+    assert!(plan_insertions_spaced(&bowl, H, s).is_empty());
+}
