@@ -308,13 +308,18 @@ fn surrounded(grid: &[[Vec<usize>; 5]; 5], a: usize, b: usize) -> bool {
         .filter(|&(ra, rb)| !grid[ra][rb].is_empty())
         .map(|(ra, rb)| (rb as f64 - b as f64).atan2(ra as f64 - a as f64))
         .collect();
-    if angles.len() < 3 {
-        return false;
+    angles.len() >= 3 && widest_gap(&mut angles) < OPEN_ANGLE
+}
+
+/// The widest angle (rad) between consecutive directions `angles` (rad, any order; sorted in
+/// place) around the circle: 2π for fewer than two.
+pub fn widest_gap(angles: &mut [f64]) -> f64 {
+    if angles.len() < 2 {
+        return std::f64::consts::TAU;
     }
     angles.sort_by(f64::total_cmp);
     let wrap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
-    let widest = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
-    widest < OPEN_ANGLE
+    angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max)
 }
 
 /// Of the particles `cell` (indices into `xs`), the one nearest to `c + centre` (ties to

@@ -84,6 +84,14 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_4, FRAC_PI_6, PI};
 
+/// The narrowest open angle (rad) that a film particle's neighbours must leave around it in
+/// its tangent plane for the 1 → 2 rule to call it an edge, besides the paper's one-sided
+/// cones ([`sheet_edge_transitions`]; the default of `numerics.edge_open_angle`, 120°). The
+/// cones lie along the least-spread axis of the neighbourhood, which in an irregular film
+/// points anywhere: a catenoid drawn out between rings turned particles inside its film into
+/// rim and tore (docs/validation.md). An edge leaves about π open.
+pub const EDGE_OPEN_ANGLE: f64 = 2.0 * FRAC_PI_3;
+
 /// What [`volume_transitions`] changed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct TransitionReport {
@@ -353,6 +361,19 @@ pub fn sheet_edge_transitions(
     rho: f64,
     solid: Option<SolidPhi<'_>>,
 ) -> usize {
+    sheet_edge_transitions_open(p, h, rho, solid, EDGE_OPEN_ANGLE)
+}
+
+/// [`sheet_edge_transitions`] asking for an open angle of at least `open_angle` (rad) among
+/// the particle's neighbours in its tangent plane besides the one-sided cones (0: the paper's
+/// cones alone; `numerics.edge_open_angle`).
+pub fn sheet_edge_transitions_open(
+    p: &mut Particles,
+    h: f64,
+    rho: f64,
+    solid: Option<SolidPhi<'_>>,
+    open_angle: f64,
+) -> usize {
     let films: Vec<usize> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
         .collect();
@@ -378,7 +399,17 @@ pub fn sheet_edge_transitions(
             }
             let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
             let (fwd, back) = cones(pr, i, nb, &frame.axis(1), FRAC_PI_6, thin, solid, h);
-            (fwd != back).then(|| (i, frame.axis(0)))
+            let (b1, b2) = (frame.axis(0), frame.axis(1));
+            let mut angles: Vec<f64> = nb
+                .iter()
+                .filter(|&&j| j != i)
+                .map(|&j| {
+                    let d = pr.x[j] - pr.x[i];
+                    d.dot(&b2).atan2(d.dot(&b1))
+                })
+                .collect();
+            let open = crate::reseed::widest_gap(&mut angles) >= open_angle;
+            (fwd != back && open).then_some((i, b1))
         })
         .flatten()
         .collect();

@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
 use codim::validate::{
-    droplet, filament_breakup, sphere_deformation, sphere_diffusion, taylor_culick,
+    catenoid, droplet, filament_breakup, sphere_deformation, sphere_diffusion, taylor_culick,
 };
 
 #[derive(Args)]
@@ -24,6 +24,9 @@ enum Which {
     /// A free circular film retracting from its edge: the rim's speed against Culick's
     /// √(2σ/(ρτ)) (paper §8, App. D).
     TaylorCulick(CulickArgs),
+    /// A film between two rings drawn apart: its neck against the catenoid a cosh(d/2a) = R,
+    /// and the separation at collapse against 1.3255 R.
+    Catenoid(CatenoidArgs),
     /// A free liquid filament: the Rayleigh–Plateau growth rate of varicose waves against
     /// Rayleigh's, then a randomly perturbed filament breaking into droplets.
     FilamentBreakup(BreakupArgs),
@@ -527,7 +530,114 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::SphereDeformation(d) => deformation(d),
         Which::TaylorCulick(c) => culick(c),
         Which::FilamentBreakup(b) => filament(b),
+        Which::Catenoid(c) => catenoid_run(c),
     }
+}
+
+#[derive(Args)]
+struct CatenoidArgs {
+    /// Ring radius R (m).
+    #[arg(long, default_value_t = 0.01)]
+    ring_radius: f64,
+    /// Each ring's speed along the axis (m/s).
+    #[arg(long, default_value_t = 0.005)]
+    speed: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.015)]
+    sigma: f64,
+    /// Film thickness τ (m).
+    #[arg(long, default_value_t = 1e-4)]
+    thickness: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 2)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 1e-3)]
+    dt: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw the neck against the catenoid into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+fn catenoid_run(a: CatenoidArgs) -> Result<()> {
+    let p = catenoid::Params {
+        ring_radius: a.ring_radius,
+        speed: a.speed,
+        sigma: a.sigma,
+        thickness: a.thickness,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        ..catenoid::Params::default()
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = catenoid::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    let rr = p.ring_radius;
+    if let Some(png) = &a.plot {
+        let neck: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .filter_map(|s| Some((s.separation / rr, s.neck? / rr)))
+            .collect();
+        let mut exact: Vec<(f64, f64)> = (0..200)
+            .filter_map(|k| {
+                let d = p.start + (catenoid::FOLD_SEPARATION - p.start) * k as f64 / 200.0;
+                Some((d, catenoid::catenoid_neck(d * rr, rr)? / rr))
+            })
+            .collect();
+        exact.push((catenoid::FOLD_SEPARATION, catenoid::FOLD_NECK));
+        measured_and_exact(
+            png,
+            &format!(
+                "catenoid: R = {} m, rings at ±{} m/s, Δx = {} m, sampling {}, Δt = {} s",
+                rr, p.speed, p.cell, p.sampling, p.dt
+            ),
+            ("separation d / R", "neck a / R"),
+            ("film's neck", neck),
+            ("a cosh(d/2a) = R", exact),
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "catenoid: R = {} m, rings at ±{} m/s, σ = {} N/m, τ = {} m, Δx = {} m, sampling {}, Δt = {} s, {} particles",
+        rr, p.speed, p.sigma, p.thickness, p.cell, p.sampling, p.dt, r.particles
+    );
+    println!(
+        "  neck against the catenoid: within {:.2}% from d = {:.2} R to 1.25 R, {:.2}% to 1.3 R",
+        100.0 * r.neck_error.0,
+        p.start + 0.2,
+        100.0 * r.neck_error.1
+    );
+    match (r.collapse, r.collapse_error) {
+        (Some(c), Some(e)) => println!(
+            "  collapse (neck below a* = {:.4} R) at d = {c:.4} R against {:.4} R ({:+.2}%)",
+            catenoid::FOLD_NECK,
+            catenoid::FOLD_SEPARATION,
+            100.0 * e
+        ),
+        _ => println!("  no collapse before d = 1.6 R"),
+    }
+    if let Some(pinch) = r.pinch {
+        println!("  pinched (no film at the mid-plane) at d = {pinch:.4} R");
+    }
+    println!(
+        "  mass {:.6e} → {:.6e} kg; {:.3} s per step",
+        r.mass.0, r.mass.1, r.seconds_per_step
+    );
+    Ok(())
 }
 
 fn on_plane(a: PlaneArgs) -> Result<()> {

@@ -233,8 +233,8 @@ pub struct Numerics {
     /// `√(2σ/(ρτ))`) may cross per step: each step, a free film particle of mass `m` must
     /// have `Δt √(2σ/m) ≤ max_film_courant` (`codim::step::capillary`); above it the step is
     /// divided or refused as `film_step` says. Default 1: the Taylor–Culick rim is within
-    /// +1.2…+4.1% up to 0.8–1.16 and 6–12% slow from 1.1 to 1.55 (84% slow at 3.1), and
-    /// within +0.9…+3.3% at all of them when divided (docs/validation.md); the film stays
+    /// +2.3…+3.7% at 0.77–1.16 and 6–11% slow from 1.1 to 1.55 (87% slow at 3.1), and
+    /// within +2.2…+3.9% at all of them when divided (docs/validation.md); the film stays
     /// stable at 7.7. `inf` turns the check off.
     #[serde(default = "default_max_film_courant")]
     pub max_film_courant: f64,
@@ -279,6 +279,14 @@ pub struct Numerics {
     /// (docs/accuracy/transitions.md).
     #[serde(default)]
     pub skin_release: f64,
+    /// With `transitions`: the open angle (degrees) that a film particle's neighbours must
+    /// leave in its tangent plane for the 1 → 2 rule to make it rim, besides the paper's
+    /// one-sided cones (`codim::transitions::sheet_edge_transitions_open`). In [0, 180]; 0 =
+    /// the paper's cones alone. Default 120: a catenoid drawn between rings keeps its film
+    /// until its neck pinches (at 90–108 it tore inside at 0.72–0.86 R), for a Taylor–Culick
+    /// rim 1–3% faster (+2.3% at the default film, +5.8% at τ = 0.2 mm; docs/validation.md).
+    #[serde(default = "default_edge_open_angle")]
+    pub edge_open_angle: f64,
     /// With `transitions`: a free film particle closer to a free rim particle than
     /// `rim_reach` times its patch length `√(m/(ρτ))` goes into the rim (see
     /// `codim::transitions::rim_accretion`). In (0, 2]; default 0.75, measured in
@@ -398,6 +406,7 @@ impl Default for Numerics {
             skin_cover: 0.0,
             thin_volume: 0.0,
             skin_release: 0.0,
+            edge_open_angle: default_edge_open_angle(),
             rim_reach: default_rim_reach(),
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),
@@ -694,6 +703,10 @@ fn default_skin_inertia() -> f64 {
 fn default_tension_damping() -> f64 {
     1.0
 }
+fn default_edge_open_angle() -> f64 {
+    120.0
+}
+
 fn default_film_step() -> CapillaryStep {
     CapillaryStep::Substep
 }

@@ -371,6 +371,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     reach: scene.numerics.rim_reach,
                     density: scene.fluid.density,
                     nozzles: nozzles(scene),
+                    edge_open: scene.numerics.edge_open_angle.to_radians(),
                 }),
             );
         }

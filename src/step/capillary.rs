@@ -12,7 +12,7 @@
 //! (reseeding's insertions, a finer sampling) raises it.
 //!
 //! The implicit tension keeps the film stable far above `C = 1` (a film at `C = 7.7` stays
-//! finite), but the Taylor–Culick rim runs 6–12% slow there: it passes film it gathers a step
+//! finite), but the Taylor–Culick rim runs 6–11% slow at 1.1–1.55: it passes film it gathers a step
 //! late (docs/validation.md). So a step whose largest `C_p` is above
 //! `numerics.max_film_courant` (default 1) is taken in `k = ⌈C / max_film_courant⌉` equal
 //! steps (`numerics.film_step = "substep"`, the default: the rim is then as accurate as at

@@ -72,7 +72,7 @@ pub enum StepError {
     NonFinite,
     /// A free film's capillary Courant number `Δt √(2σ/m_p)` is above
     /// `numerics.max_film_courant` ([`capillary`]).
-    #[error("free film particle {particle} (mass {mass:.3e} kg) would cross {courant:.2} film spacings per step at Culick's speed (Δt √(2σ/m) above numerics.max_film_courant = {allowed}; its rim runs 6–12% slow above 1). {}", capillary::advice(*substeps, *largest))]
+    #[error("free film particle {particle} (mass {mass:.3e} kg) would cross {courant:.2} film spacings per step at Culick's speed (Δt √(2σ/m) above numerics.max_film_courant = {allowed}; its rim runs 6–11% slow at 1.1–1.55). {}", capillary::advice(*substeps, *largest))]
     FilmCourant {
         /// The particle (index at the step's start).
         particle: usize,

@@ -56,6 +56,9 @@ pub struct Transitions {
     pub density: f64,
     /// The scene's jets: each counts as filled behind its disc while it emits.
     pub nozzles: Vec<Nozzle>,
+    /// The open angle (rad) a film's edge must leave besides its one-sided cones
+    /// ([`crate::transitions::sheet_edge_transitions_open`]).
+    pub edge_open: f64,
 }
 
 /// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
@@ -130,7 +133,13 @@ impl Stage for Transitions {
         // Skins and films are not on the grid: no transfer state to remap.
         r.released = crate::transitions::skin_release(p, self.release, self.density);
         // Film and filament particles are not on the grid: no transfer state to remap.
-        r.to_filament = crate::transitions::sheet_edge_transitions(p, self.h, self.density, walls);
+        r.to_filament = crate::transitions::sheet_edge_transitions_open(
+            p,
+            self.h,
+            self.density,
+            walls,
+            self.edge_open,
+        );
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density, self.reach);
         hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();

@@ -521,3 +521,32 @@ velocity = [0.0, 0.0, -0.005]
         "end rows {lag:e} m behind rings that moved {moved:e} m"
     );
 }
+
+/// The catenoid's neck (`codim::validate::catenoid`): `a cosh(d/(2a)) = R` on the stable
+/// branch, `R` at `d = 0`, falling with `d` to the fold `a* = 0.5524 R` at `d* = 1.3255 R`,
+/// none beyond; the fold is where the two roots meet (`x tanh x = 1`, `x = d/(2a)`).
+#[test]
+fn the_catenoids_neck_solves_its_equation_up_to_the_fold() {
+    use codim::validate::catenoid::{catenoid_neck, FOLD_NECK, FOLD_SEPARATION};
+    let r = 0.01;
+    assert_eq!(catenoid_neck(0.0, r), Some(r));
+    let mut last = r;
+    for k in 1..=100 {
+        let d = FOLD_SEPARATION * r * k as f64 / 100.0 * (1.0 - 1e-9);
+        let a = catenoid_neck(d, r).expect("a catenoid below the fold");
+        assert!((a * (d / (2.0 * a)).cosh() - r).abs() < 1e-12, "d = {d}");
+        assert!(a < last, "the neck grows at d = {d}");
+        // The larger root: x tanh x < 1 (the unstable one has x tanh x > 1).
+        let x = d / (2.0 * a);
+        assert!(x * x.tanh() <= 1.0 + 1e-6, "unstable root at d = {d}");
+        last = a;
+    }
+    assert!(
+        (last / r - FOLD_NECK).abs() < 1e-4,
+        "fold neck {}",
+        last / r
+    );
+    let x = FOLD_SEPARATION / (2.0 * FOLD_NECK);
+    assert!((x * x.tanh() - 1.0).abs() < 1e-5 && (FOLD_NECK * x.cosh() - 1.0).abs() < 1e-5);
+    assert!(catenoid_neck(1.33 * r, r).is_none());
+}
