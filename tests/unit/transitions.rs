@@ -890,3 +890,58 @@ fn the_face_a_jet_leaves_its_nozzle_by_is_not_exposed() {
     let top = (0..p.len()).filter(|&i| p.x[i].z > 11.0 * s);
     assert!(top.into_iter().all(|i| p.codim[i] == Codim::Sheet));
 }
+
+/// A one-particle hole inside a film is not an edge: on a lattice of 0.4h × 0.5h (so the
+/// neighbourhood's least-spread axis `b2` is the 0.5h one) without the particle at (0, 0.5h),
+/// the paper's cones along `±b2` find the `+b2` one empty (the neighbours at (±0.4h, 0.5h) lie
+/// 39° off it, outside the π/6 cone) and turn the particle at the origin into rim; with the
+/// open angle (default 120°) its neighbours, which leave no gap wider than 78°, keep it film.
+#[test]
+fn a_one_particle_hole_inside_a_film_is_no_edge() {
+    use codim::transitions::{sheet_edge_transitions, sheet_edge_transitions_open};
+    let (h, tau) = (0.001, 1e-4);
+    let film = || {
+        let mut p = Particles::new();
+        for i in -6..=6 {
+            for j in -6..=6 {
+                if (i, j) == (0, 1) {
+                    continue;
+                }
+                let k = p.push(ParticleInit {
+                    x: Vector3::new(0.4 * h * i as f64, 0.5 * h * j as f64, 0.0),
+                    u: Vector3::zeros(),
+                    m: 1000.0 * tau * 0.2 * h * h,
+                    r: 0.0,
+                    codim: Codim::Sheet,
+                });
+                p.thickness[k] = tau;
+                p.normal[k] = Vector3::z();
+            }
+        }
+        p
+    };
+    let origin = |p: &Particles| {
+        (0..p.len())
+            .find(|&i| p.x[i].norm() < 1e-12)
+            .expect("the origin")
+    };
+    let mut paper = film();
+    sheet_edge_transitions_open(&mut paper, h, 1000.0, None, 0.0);
+    assert_eq!(
+        paper.codim[origin(&paper)],
+        Codim::Filament,
+        "the cones alone"
+    );
+    let mut ours = film();
+    sheet_edge_transitions(&mut ours, h, 1000.0, None);
+    assert_eq!(
+        ours.codim[origin(&ours)],
+        Codim::Sheet,
+        "with the open angle"
+    );
+    // The lattice's outer edge is still an edge.
+    let corner = (0..ours.len())
+        .find(|&i| (ours.x[i] - Vector3::new(0.0, -3.0 * h, 0.0)).norm() < 1e-12)
+        .expect("the bottom edge's middle");
+    assert_eq!(ours.codim[corner], Codim::Filament);
+}
