@@ -16,6 +16,9 @@
 //! | [`StageId::ToParticles`] | [`advect`] | 8 | always |
 //! | [`StageId::Advect`] | [`advect`] | 1 (of the next step) | always |
 //!
+//! Before the stages run, the simulation checks the free films' capillary limit
+//! ([`capillary`]) and, above it, runs the whole pipeline `k` times at `Δt / k`.
+//!
 //! Data flows one way: particles → operators (MLS stencils, areas) → assembly (`f̄`, `L̄`,
 //! the coupled system) → solver → particles. A stage reads what earlier stages left in the
 //! context and writes only its own outputs; the particles are written by the stages that own
