@@ -388,29 +388,31 @@ pub fn sheet_edge_transitions_open(
     let pr: &Particles = p;
     let edges: Vec<(usize, Vector3<f64>)> = films
         .par_iter()
-        .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
-            nb.clear();
-            search.within(&pr.x[i], h, nb);
-            nb.iter_mut().for_each(|j| *j = own[*j]);
-            // A lone particle has no edge to speak of (the 2 → 3 rule's business once a rim);
-            // a film held by a ring (a fixed particle within `h`) ends on its frame, not free.
-            if nb.len() < 3 || nb.iter().any(|&j| pr.fixed[j]) {
-                return None;
-            }
-            let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
-            let (fwd, back) = cones(pr, i, nb, &frame.axis(1), FRAC_PI_6, thin, solid, h);
-            let (b1, b2) = (frame.axis(0), frame.axis(1));
-            let mut angles: Vec<f64> = nb
-                .iter()
-                .filter(|&&j| j != i)
-                .map(|&j| {
+        .map_init(
+            Default::default,
+            |(nb, angles): &mut (Vec<usize>, Vec<f64>), &i| {
+                nb.clear();
+                search.within(&pr.x[i], h, nb);
+                nb.iter_mut().for_each(|j| *j = own[*j]);
+                // A lone particle has no edge to speak of (the 2 → 3 rule's business once a rim);
+                // a film held by a ring (a fixed particle within `h`) ends on its frame, not free.
+                if nb.len() < 3 || nb.iter().any(|&j| pr.fixed[j]) {
+                    return None;
+                }
+                let frame = pca_frame(&pr.x[i], &pr.x, nb, h);
+                let (fwd, back) = cones(pr, i, nb, &frame.axis(1), FRAC_PI_6, thin, solid, h);
+                if fwd == back {
+                    return None;
+                }
+                let (b1, b2) = (frame.axis(0), frame.axis(1));
+                angles.clear();
+                angles.extend(nb.iter().filter(|&&j| j != i).map(|&j| {
                     let d = pr.x[j] - pr.x[i];
                     d.dot(&b2).atan2(d.dot(&b1))
-                })
-                .collect();
-            let open = crate::reseed::widest_gap(&mut angles) >= open_angle;
-            (fwd != back && open).then_some((i, b1))
-        })
+                }));
+                (crate::reseed::widest_gap(angles) >= open_angle).then_some((i, b1))
+            },
+        )
         .flatten()
         .collect();
     for &(i, b1) in &edges {
@@ -804,17 +806,17 @@ pub fn skin_release(p: &mut Particles, reach: f64, density: f64) -> usize {
         .map(|i| p.x[i])
         .collect();
     let search = (!volume.is_empty()).then(|| CellGrid::new(&volume, reach));
-    let free: Vec<usize> = skins
-        .into_par_iter()
-        .filter(|&i| {
-            let Some(g) = search.as_ref() else {
-                return true;
-            };
-            let mut nb = Vec::new();
-            g.within(&p.x[i], reach, &mut nb);
-            nb.is_empty()
-        })
-        .collect();
+    let free: Vec<usize> = match search.as_ref() {
+        None => skins,
+        Some(g) => skins
+            .into_par_iter()
+            .map_init(Vec::new, |nb: &mut Vec<usize>, i| {
+                g.within(&p.x[i], reach, nb);
+                nb.is_empty().then_some(i)
+            })
+            .flatten()
+            .collect(),
+    };
     for &i in &free {
         let m = p.m[i].max(0.0);
         let tau = if p.area[i] > 0.0 {

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use codim::scene::{self, Scene};
-use codim::sim::output::{run, RunOptions};
+use codim::sim::output::{run, RunOptions, RunSummary};
 use codim::sim::Simulation;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -57,50 +57,10 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     let mut sim = Simulation::new(scene)?;
     let spf = sim.scene.steps_per_frame();
     if let Some(k) = a.dump_system {
-        if !sim.scene.has(codim::scene::Effect::SurfaceTension) {
-            anyhow::bail!(
-                "--dump-system: scene `{name}` does not enable surface-tension, so it has no coupled system (its pressure solve is the plain projection)"
-            );
-        }
-        if k == 0 || k > sim.scene.total_steps() as u64 {
-            anyhow::bail!(
-                "--dump-system {k}: the scene has steps 1…{}",
-                sim.scene.total_steps()
-            );
-        }
-        sim.dump_step = Some(k);
-        sim.dump_dir = a.out.join(format!("system-{k}"));
+        ask_for_dump(&mut sim, &name, k, &a.out)?;
     }
-    let lat = sim.lattice();
-    let g = lat.n;
-    let tty = std::io::stderr().is_terminal();
-    let substeps = match sim.capillary_substeps {
-        1 => String::new(),
-        k => format!(
-            " (the file's {} s in {k} capillary substeps: numerics.capillary_step = \"substep\")",
-            sim.scene.time.dt * k as f64
-        ),
-    };
-    eprintln!(
-        "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s{substeps}, a frame every {spf} steps, output {}",
-        g[0],
-        g[1],
-        g[2],
-        lat.dx,
-        sim.state.particles.len(),
-        sim.scene.time.dt,
-        a.out.display()
-    );
-    let bar = tty.then(|| {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40.cyan/blue} {pos}/{len} steps  t = {msg}  [{elapsed_precise} < {eta_precise}]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    });
+    print_header(&sim, &name, spf, &a.out);
+    let bar = std::io::stderr().is_terminal().then(progress_bar);
     let opts = RunOptions {
         frames: a.frames,
         resume: a.resume,
@@ -132,6 +92,70 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    print_footer(&sim, &a, &summary, (divided, most));
+    Ok(())
+}
+
+/// `--dump-system k`: check that the scene has a coupled system and a step `k`.
+fn ask_for_dump(sim: &mut Simulation, name: &str, k: u64, out: &std::path::Path) -> Result<()> {
+    if !sim.scene.has(codim::scene::Effect::SurfaceTension) {
+        anyhow::bail!(
+            "--dump-system: scene `{name}` does not enable surface-tension, so it has no coupled system (its pressure solve is the plain projection)"
+        );
+    }
+    if k == 0 || k > sim.scene.total_steps() as u64 {
+        anyhow::bail!(
+            "--dump-system {k}: the scene has steps 1…{}",
+            sim.scene.total_steps()
+        );
+    }
+    sim.dump_step = Some(k);
+    sim.dump_dir = out.join(format!("system-{k}"));
+    Ok(())
+}
+
+/// The run's first line: scene, grid, particles, step, frames, output.
+fn print_header(sim: &Simulation, name: &str, spf: usize, out: &std::path::Path) {
+    let lat = sim.lattice();
+    let g = lat.n;
+    let substeps = match sim.capillary_substeps {
+        1 => String::new(),
+        k => format!(
+            " (the file's {} s in {k} capillary substeps: numerics.capillary_step = \"substep\")",
+            sim.scene.time.dt * k as f64
+        ),
+    };
+    eprintln!(
+        "codim run: scene `{name}`, grid {}×{}×{} (Δx = {:.4} m), {} particles, Δt = {} s{substeps}, a frame every {spf} steps, output {}",
+        g[0],
+        g[1],
+        g[2],
+        lat.dx,
+        sim.state.particles.len(),
+        sim.scene.time.dt,
+        out.display()
+    );
+}
+
+/// The terminal's progress bar.
+fn progress_bar() -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(0);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {pos}/{len} steps  t = {msg}  [{elapsed_precise} < {eta_precise}]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// What the run did: the dumped system, a resume, the films' divided steps, the totals.
+fn print_footer(
+    sim: &Simulation,
+    a: &RunArgs,
+    summary: &RunSummary,
+    (divided, most): (u64, usize),
+) {
     if let Some(k) = a.dump_system {
         if sim.dump_dir.join("layout.json").exists() {
             eprintln!("step {k}'s system written to {}", sim.dump_dir.display());
@@ -156,5 +180,4 @@ pub fn run_cmd(a: RunArgs) -> Result<()> {
         summary.seconds,
         summary.particles
     );
-    Ok(())
 }

@@ -111,10 +111,12 @@ thickness = 1e-4
     assert_eq!(run_checked(&mut s, 8), 8);
 }
 
-#[test]
-fn a_filament_of_one_particle_becomes_a_droplet_and_flies_on() {
-    let text = r#"name = "one"
-effects = ["surface-tension", "filament-pressure", "transitions", "reseeding"]
+/// A filament of one particle (0.5 mm long, radius 0.3 mm) at `x` on the axis, with `effects`
+/// and `velocity`, in a 20 mm box of 1 mm cells, Δt = 0.2 ms.
+fn one_particle_filament(effects: &str, x: f64, velocity: [f64; 3]) -> String {
+    format!(
+        r#"name = "one"
+effects = [{effects}]
 [domain]
 min = [-0.01, -0.01, -0.01]
 max = [0.01, 0.01, 0.01]
@@ -128,13 +130,24 @@ surface_tension = 0.03
 sampling = 2
 [[emitter]]
 kind = "filament"
-center = [0.0, 0.0, 0.0]
+center = [{x}, 0.0, 0.0]
 direction = [1.0, 0.0, 0.0]
 length = 0.0005
 radius = 0.0003
-velocity = [0.1, 0.0, 0.0]
-"#;
-    let mut s = sim(text);
+velocity = [{}, {}, {}]
+"#,
+        velocity[0], velocity[1], velocity[2]
+    )
+}
+
+#[test]
+fn a_filament_of_one_particle_becomes_a_droplet_and_flies_on() {
+    let text = one_particle_filament(
+        r#""surface-tension", "filament-pressure", "transitions", "reseeding""#,
+        0.0,
+        [0.1, 0.0, 0.0],
+    );
+    let mut s = sim(&text);
     assert_eq!(s.state.particles.len(), 1);
     assert_eq!(run_checked(&mut s, 10), 10);
     let p = &s.state.particles;
@@ -231,28 +244,12 @@ fn a_film_under_a_hundred_times_the_tension_stays_finite_with_mass_exact() {
 /// so its kinetic energy does not stay in a particle stuck on the face.
 #[test]
 fn a_droplet_flying_out_of_the_box_stops_on_its_face() {
-    let text = r#"name = "out"
-effects = ["surface-tension", "transitions"]
-[domain]
-min = [-0.01, -0.01, -0.01]
-max = [0.01, 0.01, 0.01]
-cell_size = 0.001
-[time]
-dt = 0.0002
-duration = 0.002
-[fluid]
-surface_tension = 0.03
-[numerics]
-sampling = 2
-[[emitter]]
-kind = "filament"
-center = [0.008, 0.0, 0.0]
-direction = [1.0, 0.0, 0.0]
-length = 0.0005
-radius = 0.0003
-velocity = [20.0, 0.0, 0.5]
-"#;
-    let mut s = sim(text);
+    let text = one_particle_filament(
+        r#""surface-tension", "transitions""#,
+        0.008,
+        [20.0, 0.0, 0.5],
+    );
+    let mut s = sim(&text);
     assert_eq!(run_checked(&mut s, 5), 5);
     let p = &s.state.particles;
     assert_eq!(p.codim[0], Codim::Droplet);
