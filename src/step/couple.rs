@@ -82,8 +82,11 @@ fn follow_boundary(
     p: &crate::particles::Particles,
     h: f64,
 ) {
+    if films.is_empty() {
+        return;
+    }
     let fixed: Vec<usize> = (0..p.len()).filter(|&i| p.fixed[i]).collect();
-    if fixed.is_empty() || films.is_empty() {
+    if fixed.is_empty() {
         return;
     }
     let xs: Vec<Vector3<f64>> = fixed.iter().map(|&i| p.x[i]).collect();
