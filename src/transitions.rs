@@ -790,14 +790,25 @@ pub fn droplet_merging(p: &mut Particles, h: f64) -> Vec<crate::particles::Remov
 /// which the forces stage then keeps as `τ = 2m/(ρS)` of its doubled area. Nothing turns a
 /// film back into skin here, so the release cannot flicker. Returns how many were released.
 ///
+/// `source`, where given, is liquid that is not yet particles (a jet's nozzle while it
+/// emits, `φ < 0` inside): a skin within `reach` of it is not released (a jet's first layer
+/// has only its nozzle behind it and would otherwise leave as a film disc).
+///
 /// Measured at `reach = h` (docs/accuracy/transitions.md): it releases nothing in the droplet
 /// collision (300 steps) and the droplet on a plane (100 steps) at 32³, while the sheet of two
 /// colliding jets leaves a fifth of its skin farther than `h` from any volume particle.
-pub fn skin_release(p: &mut Particles, reach: f64, density: f64) -> usize {
+pub fn skin_release(
+    p: &mut Particles,
+    reach: f64,
+    density: f64,
+    source: Option<SolidPhi<'_>>,
+) -> usize {
     if !(reach > 0.0) {
         return 0;
     }
-    let skins: Vec<usize> = (0..p.len()).filter(|&i| p.is_volume_skin(i)).collect();
+    let skins: Vec<usize> = (0..p.len())
+        .filter(|&i| p.is_volume_skin(i) && source.is_none_or(|f| f(&p.x[i]) >= reach))
+        .collect();
     if skins.is_empty() {
         return 0;
     }

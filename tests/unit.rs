@@ -14,6 +14,7 @@ mod unit {
     mod frames;
     mod grid;
     mod hard_cases;
+    mod jets;
     mod joint;
     mod layers;
     mod neighbors;

@@ -26,6 +26,10 @@ pub struct RunArgs {
     /// of paper §7 eq. 24, or the film-only matrix with one right-hand side per component.
     #[arg(long, value_name = "STEP")]
     dump_system: Option<u64>,
+    /// Run a scene that `codim scenes` lists as waiting for physics not built yet, for studying
+    /// what goes wrong (a warning names what it lacks; the results are not validated).
+    #[arg(long)]
+    experimental: bool,
 }
 
 /// Load a scene from a file, or the built-in `name` when it matches one of `codim scenes`.
@@ -54,7 +58,16 @@ pub fn load_scene(path: Option<&PathBuf>) -> Result<Scene> {
 pub fn run_cmd(a: RunArgs) -> Result<()> {
     let scene = load_scene(a.scene.as_ref())?;
     let name = scene.name.clone();
-    let mut sim = Simulation::new(scene)?;
+    let missing = scene.missing_physics();
+    if a.experimental && !missing.is_empty() {
+        eprintln!(
+            "warning: `{name}` needs physics not built yet, run anyway (--experimental): {}",
+            missing.join("; ")
+        );
+    }
+    let mut sim = Simulation::builder(scene)
+        .experimental(a.experimental)
+        .build()?;
     let spf = sim.scene.steps_per_frame();
     if let Some(k) = a.dump_system {
         ask_for_dump(&mut sim, &name, k, &a.out)?;

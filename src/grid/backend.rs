@@ -12,7 +12,7 @@
 use super::advect;
 use super::extrapolate::{extrapolate, velocity_change};
 use super::mac::{Lattice, MacGrid};
-use super::projection::{project_with_target, Domain, SolidPhi};
+use super::projection::{project_with_target, Domain, SolidPhi, SolidVelocity};
 use super::transfer::GridTransfer;
 use super::viscosity::ViscosityForm;
 use super::volume::{cell_fill, volume_target};
@@ -60,6 +60,10 @@ pub trait FluidBackend: Send {
     fn add_acceleration(&mut self, g: Vector3<f64>, dt: f64);
     /// Label cells from the particles at `x` and the solids `solid` (m, > 0 outside).
     fn classify(&mut self, x: &[Vector3<f64>], solid: Option<SolidPhi<'_>>);
+    /// After [`classify`](Self::classify): the solids move with velocity `v(x)` (m/s), which
+    /// their closed faces carry into the projection (a jet's pipe). A backend without moving
+    /// solids ignores it.
+    fn set_solid_velocity(&mut self, _v: SolidVelocity<'_>) {}
     /// Implicit viscosity with kinematic viscosity `nu` (m²/s): `(I − ν Δt ∇²) u** = u*` with
     /// one solver per velocity component, or the stress form's one system on `solvers[0]`;
     /// returns `(solves, iterations)` over them.
@@ -193,6 +197,11 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
         self.target = None;
         self.saved = None;
         self.change = None;
+    }
+    fn set_solid_velocity(&mut self, v: SolidVelocity<'_>) {
+        if let Some(d) = self.domain.as_mut() {
+            d.set_solid_velocity(&self.grid, v);
+        }
     }
     fn viscosity(
         &mut self,

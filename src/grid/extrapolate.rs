@@ -17,14 +17,20 @@ pub fn velocity_change(grid: &mut MacGrid, dom: &Domain, before: &[Vec<f64>; 3])
             .collect()
     });
     std::mem::swap(&mut grid.u, &mut delta);
-    extrapolate(grid, dom);
+    extend(grid, dom, false);
     std::mem::swap(&mut grid.u, &mut delta);
     delta
 }
 
 /// Faces adjacent to a fluid cell are known; every other open face takes the mean of its
-/// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0.
+/// known face-neighbours (same component), layer by layer, 4 layers deep; the rest are 0,
+/// and closed faces (`θ = 0`) carry the solid's velocity.
 pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
+    extend(grid, dom, true);
+}
+
+/// [`extrapolate`]; closed faces take the solid's velocity with `solid`, else 0 (a change).
+fn extend(grid: &mut MacGrid, dom: &Domain, solid: bool) {
     for a in 0..3 {
         let mut known: Vec<bool> = grid
             .faces(a)
@@ -38,9 +44,9 @@ pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
                 *v = 0.0;
             }
         }
-        for (v, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
+        for (f, (v, &t)) in grid.u[a].iter_mut().zip(&dom.theta[a]).enumerate() {
             if t == 0.0 {
-                *v = 0.0;
+                *v = if solid { dom.solid_velocity(a, f) } else { 0.0 };
             }
         }
     }

@@ -6,7 +6,9 @@
 //! cell is `div_c = Σ_a (θ u)_{c+a} − (θ u)_{c−a}` over `dx`, the system is
 //! `Σ_f θ_f (p̄_c − p̄_n) / dx² = −div_c` (SPD: `θ` is shared by the two cells of a face), and the
 //! update is `u_f ← u_f − (p̄_+ − p̄_−)/dx` on faces with `θ_f > 0`; faces with `θ_f = 0` take
-//! the solid's velocity (0 here).
+//! the solid's velocity `u_s` (0 for solids at rest; a jet's pipe moves, see
+//! [`Domain::set_solid_velocity`]), and a moving solid's closed part of a face adds its flux
+//! `(1 − θ_f) u_s` to the divergence.
 //!
 //! Face fractions: `θ_f` is the part of the face's area outside the solid, from a solid
 //! signed distance `φ` (> 0 outside) at the face's four corners ([`square_fraction_inside`],
@@ -21,6 +23,9 @@ use nalgebra::Vector3;
 
 /// A solid signed distance `φ(x)` (m), positive outside the solid.
 pub type SolidPhi<'a> = &'a (dyn Fn(&Vector3<f64>) -> f64 + Sync);
+
+/// The solids' velocity `u_s(x)` (m/s), for solids that move.
+pub type SolidVelocity<'a> = &'a (dyn Fn(&Vector3<f64>) -> Vector3<f64> + Sync);
 
 /// What a cell holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,6 +45,9 @@ pub struct Domain {
     pub label: Vec<CellLabel>,
     /// Open fraction per face, per component (same layout as [`MacGrid::u`]).
     pub theta: [Vec<f64>; 3],
+    /// The solids' velocity component on each face (m/s, same layout), where a solid moves
+    /// (a jet's pipe pushing its liquid out); `None`: every solid is at rest.
+    pub solid_u: Option<[Vec<f64>; 3]>,
 }
 
 impl Domain {
@@ -57,7 +65,35 @@ impl Domain {
         if let Some(phi) = solid_phi {
             relabel_solid_cells(grid, phi, &theta, &mut label);
         }
-        Self { label, theta }
+        Self {
+            label,
+            theta,
+            solid_u: None,
+        }
+    }
+
+    /// Give the solids the velocity `v(x)` (m/s): every face not fully open (`θ_f < 1`) takes
+    /// the component of `v` at its centre. A closed face then carries that velocity, and a
+    /// partly open one adds its closed part's flux `(1 − θ_f) u_s` to the divergence.
+    pub fn set_solid_velocity(&mut self, grid: &MacGrid, v: SolidVelocity<'_>) {
+        let mut us = [
+            vec![0.0; self.theta[0].len()],
+            vec![0.0; self.theta[1].len()],
+            vec![0.0; self.theta[2].len()],
+        ];
+        for (a, u) in us.iter_mut().enumerate() {
+            for (q, f) in grid.faces(a) {
+                if self.theta[a][f] < 1.0 {
+                    u[f] = v(&grid.face_position(a, q[0], q[1], q[2]))[a];
+                }
+            }
+        }
+        self.solid_u = us.iter().any(|u| u.iter().any(|&c| c != 0.0)).then_some(us);
+    }
+
+    /// The solid's velocity component on face `f` of axis `a` (m/s; 0 for solids at rest).
+    pub fn solid_velocity(&self, a: usize, f: usize) -> f64 {
+        self.solid_u.as_ref().map_or(0.0, |u| u[a][f])
     }
 }
 
@@ -266,6 +302,10 @@ pub fn divergence(grid: &MacGrid, dom: &Domain) -> Vec<f64> {
                 let mut s = 0.0;
                 for (a, lo, hi) in faces(grid, i, j, k) {
                     s += dom.theta[a][hi] * grid.u[a][hi] - dom.theta[a][lo] * grid.u[a][lo];
+                    if let Some(us) = dom.solid_u.as_ref() {
+                        s += (1.0 - dom.theta[a][hi]) * us[a][hi]
+                            - (1.0 - dom.theta[a][lo]) * us[a][lo];
+                    }
                 }
                 div[i + n[0] * (j + n[1] * k)] = s / grid.dx;
             }
@@ -288,12 +328,12 @@ pub fn number_fluid_cells(dom: &Domain) -> (Vec<usize>, usize) {
     (unknown, count)
 }
 
-/// Solid faces (`θ = 0`) take the solid's velocity, 0.
+/// Solid faces (`θ = 0`) take the solid's velocity (0 for solids at rest).
 pub fn zero_solid_faces(grid: &mut MacGrid, dom: &Domain) {
     for a in 0..3 {
-        for (u, &t) in grid.u[a].iter_mut().zip(&dom.theta[a]) {
+        for (f, (u, &t)) in grid.u[a].iter_mut().zip(&dom.theta[a]).enumerate() {
             if t == 0.0 {
-                *u = 0.0;
+                *u = dom.solid_velocity(a, f);
             }
         }
     }

@@ -93,7 +93,7 @@ impl<'a> System<'a> {
         let value = if self.unknown[a][f] != usize::MAX {
             Value::Unknown(self.unknown[a][f])
         } else if self.dom.theta[a][f] == 0.0 {
-            Value::Known(0.0)
+            Value::Known(self.dom.solid_velocity(a, f))
         } else {
             Value::Known(self.grid.u[a][f])
         };

@@ -68,7 +68,7 @@ pub fn apply_viscosity(
         let mut rhs = Vec::with_capacity(faces.len());
         for (row, idx) in faces.iter().enumerate() {
             let f = grid.face_index(a, idx[0], idx[1], idx[2]);
-            let mut diag = 1.0;
+            let (mut diag, mut wall) = (1.0, 0.0);
             for b in 0..3 {
                 for off in [-1isize, 1] {
                     let v = idx[b] as isize + off;
@@ -84,14 +84,15 @@ pub fn apply_viscosity(
                         diag += c;
                         trip.push((row, unknown[g], -c));
                     } else if dom.theta[a][g] == 0.0 {
-                        // A closed face: no-slip value 0 one Δx away.
+                        // A closed face: no-slip, the solid's velocity one Δx away.
                         diag += c;
+                        wall += c * dom.solid_velocity(a, g);
                     }
                     // An open face outside the fluid: dropped (free surface).
                 }
             }
             trip.push((row, row, diag));
-            rhs.push(grid.u[a][f]);
+            rhs.push(grid.u[a][f] + wall);
         }
         let m = CsrMatrix::from_triplets(faces.len(), faces.len(), &trip)?;
         let (x, info) = solvers[a].solve(&m, &rhs)?;

@@ -542,6 +542,13 @@ pub enum Emitter {
         start: f64,
         /// Emission stops (s); default: never.
         stop: Option<f64>,
+        /// The jet leaves a pipe of its radius that runs back from the disc out of the box: a
+        /// solid that moves at `speed` along `direction` while the jet emits and pushes the
+        /// liquid out (the grid's faces inside it carry that velocity), at rest otherwise.
+        /// `false`: a bare disc in the air, whose liquid may flow back around it (measured in
+        /// docs/accuracy/transitions.md). Default `true`.
+        #[serde(default = "default_true")]
+        pipe: bool,
     },
     /// A flat disc of film (codim 1).
     DiscMembrane {

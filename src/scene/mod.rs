@@ -761,6 +761,7 @@ fn validate_jet(e: &Emitter, p: &dyn Fn(&'static str) -> Vec<Seg>) -> Result<(),
         speed,
         start,
         stop,
+        ..
     } = e
     else {
         return Ok(());

@@ -46,6 +46,7 @@ pub struct SimulationBuilder {
     forces: Vec<Box<dyn Force>>,
     coupling: Option<Box<dyn Coupling>>,
     stages: Vec<(StageId, Box<dyn Stage>)>,
+    experimental: bool,
 }
 
 impl SimulationBuilder {
@@ -62,6 +63,7 @@ impl SimulationBuilder {
             forces: Vec::new(),
             coupling: None,
             stages: Vec::new(),
+            experimental: false,
         }
     }
 
@@ -126,6 +128,14 @@ impl SimulationBuilder {
         self
     }
 
+    /// Build even a scene that needs physics not built yet (the refusal of
+    /// [`Scene::missing_physics`] lifted): what it lacks is then simulated the way the
+    /// documentation of each missing piece says it fails, for studying it, not for results.
+    pub fn experimental(mut self, yes: bool) -> Self {
+        self.experimental = yes;
+        self
+    }
+
     /// Build the simulation: the grid, the enabled effects only, and the particles the
     /// emitters place at time 0 (outside solids).
     ///
@@ -138,7 +148,7 @@ impl SimulationBuilder {
     pub fn build(self) -> Result<Simulation, SceneError> {
         let mut scene = self.scene;
         let missing = scene.missing_physics();
-        if !missing.is_empty() {
+        if !missing.is_empty() && !self.experimental {
             return Err(SceneError::NotRunnable {
                 scene: scene.name.clone(),
                 needs: missing.join("; "),
@@ -190,6 +200,7 @@ impl SimulationBuilder {
                 .unwrap_or_else(|| scene_coupling(scene.numerics.coupling)),
             config,
             emit,
+            pipes: nozzles(&scene).into_iter().filter(|n| n.pipe).collect(),
             undo: Default::default(),
             state: State {
                 emitted_layers: vec![0; scene.emitters.len()],
@@ -329,7 +340,7 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
 }
 
 /// The scene's jets as nozzles the transitions count as filled.
-fn nozzles(scene: &Scene) -> Vec<Nozzle> {
+pub(super) fn nozzles(scene: &Scene) -> Vec<Nozzle> {
     scene
         .emitters
         .iter()
@@ -338,14 +349,17 @@ fn nozzles(scene: &Scene) -> Vec<Nozzle> {
                 center,
                 direction,
                 radius,
+                speed,
                 start,
                 stop,
-                ..
+                pipe,
             } => Some(Nozzle {
                 center: Vector3::from_column_slice(center),
                 direction: Vector3::from_column_slice(direction).normalize(),
                 radius: *radius,
                 active: (*start, stop.unwrap_or(f64::INFINITY)),
+                speed: *speed,
+                pipe: *pipe,
             }),
             _ => None,
         })

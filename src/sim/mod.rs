@@ -94,6 +94,8 @@ pub struct Simulation {
     coupling: Box<dyn Coupling>,
     config: StepConfig,
     emit: Emit,
+    /// The jets' nozzles, whose pipes are solids of the grid.
+    pipes: Vec<crate::step::transitions::Nozzle>,
     undo: Undo,
 }
 
@@ -242,9 +244,27 @@ impl Simulation {
         &mut self,
         time: f64,
     ) -> Result<(StepStats, Option<SurfaceState>, Option<SystemDump>), StepError> {
-        let solids = &self.scene.solids;
-        let phi_fn = |x: &nalgebra::Vector3<f64>| emit::solid_distance(solids, x);
-        let phi: Option<SolidPhi<'_>> = builder::solids_enabled(&self.scene).then_some(&phi_fn);
+        let solids = builder::solids_enabled(&self.scene).then_some(&self.scene.solids[..]);
+        let pipes = &self.pipes;
+        let phi_fn = |x: &nalgebra::Vector3<f64>| {
+            let s = solids.map_or(f64::INFINITY, |s| emit::solid_distance(s, x));
+            pipes.iter().map(|n| n.pipe_phi(x)).fold(s, f64::min)
+        };
+        let phi: Option<SolidPhi<'_>> = (solids.is_some() || !pipes.is_empty()).then_some(&phi_fn);
+        // A point takes the velocity of the pipe it is in or nearest to (the faces that ask
+        // are those a solid closes, at most half a cell from it).
+        let dx = self.backend.lattice().dx;
+        let pipe_u = move |x: &nalgebra::Vector3<f64>| {
+            pipes
+                .iter()
+                .map(|n| (n.pipe_phi(x), n.pipe_velocity(time)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .filter(|(d, _)| *d <= dx)
+                .map_or(nalgebra::Vector3::zeros(), |(_, v)| v)
+        };
+        let moving = pipes.iter().any(|n| n.emits(time));
+        let solid_velocity: Option<crate::grid::projection::SolidVelocity<'_>> =
+            moving.then_some(&pipe_u);
         let keep_system = self.dump_step == Some(self.state.step + 1);
         let stats = StepStats {
             energy: Energy::of(&self.state.particles, time, self.config.gravity),
@@ -259,6 +279,7 @@ impl Simulation {
             forces: &self.forces,
             coupling: self.coupling.as_mut(),
             solid: phi,
+            solid_velocity,
             keep_system,
             grid: Default::default(),
             surface: None,

@@ -56,6 +56,7 @@ impl Emit {
                 speed,
                 start,
                 stop,
+                ..
             } = *e
             else {
                 continue;

@@ -256,6 +256,8 @@ pub struct StepContext<'a> {
     pub coupling: &'a mut dyn Coupling,
     /// The solids' signed distance (m, > 0 outside), when the scene has solids.
     pub solid: Option<SolidPhi<'a>>,
+    /// The solids' velocity (m/s), when one moves (a jet's pipe while it emits).
+    pub solid_velocity: Option<crate::grid::projection::SolidVelocity<'a>>,
     /// Keep the coupled system for `--dump-system`.
     pub keep_system: bool,
     /// The grid's particles (empty: no grid this step).

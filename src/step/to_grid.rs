@@ -49,6 +49,9 @@ impl Stage for ToGrid {
         }
         let clock = std::time::Instant::now();
         ctx.backend.classify(&g.x, ctx.solid);
+        if let Some(v) = ctx.solid_velocity {
+            ctx.backend.set_solid_velocity(v);
+        }
         let skin = cfg.surface.map(|_| {
             let p = &ctx.state.particles;
             let rows = p.surface_indices();

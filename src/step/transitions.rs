@@ -21,9 +21,40 @@ pub struct Nozzle {
     pub radius: f64,
     /// Emission starts and stops (s).
     pub active: (f64, f64),
+    /// Exit speed (m/s).
+    pub speed: f64,
+    /// A pipe runs back from the disc (the jet's `pipe`).
+    pub pipe: bool,
 }
 
 impl Nozzle {
+    /// Does it emit at time `t` (s)?
+    pub fn emits(&self, t: f64) -> bool {
+        self.active.0 <= t && t < self.active.1
+    }
+
+    /// A signed distance (m, < 0 inside) to its pipe, the cylinder of its radius behind the
+    /// disc without end: exact inside and on the faces, a lower bound outside; `+∞` without
+    /// a pipe.
+    pub fn pipe_phi(&self, x: &Vector3<f64>) -> f64 {
+        if !self.pipe {
+            return f64::INFINITY;
+        }
+        let d = x - self.center;
+        let a = d.dot(&self.direction);
+        let radial = (d - a * self.direction).norm();
+        a.max(radial - self.radius)
+    }
+
+    /// The pipe's velocity at time `t` (m/s): `speed · direction` while it emits, else 0.
+    pub fn pipe_velocity(&self, t: f64) -> Vector3<f64> {
+        if self.emits(t) {
+            self.speed * self.direction
+        } else {
+            Vector3::zeros()
+        }
+    }
+
     /// A signed distance (m, < 0 inside) to the cylinder of the nozzle's radius reaching
     /// `depth` behind its disc: exact inside and on the faces, a lower bound outside (the
     /// cone tests read only its sign).
@@ -104,7 +135,7 @@ impl Stage for Transitions {
         let open: Vec<Nozzle> = self
             .nozzles
             .iter()
-            .filter(|n| n.active.0 <= t && t < n.active.1)
+            .filter(|n| n.emits(t))
             .copied()
             .collect();
         let (h, solid) = (self.h, ctx.solid);
@@ -131,7 +162,25 @@ impl Stage for Transitions {
             }
         }
         // Skins and films are not on the grid: no transfer state to remap.
-        r.released = crate::transitions::skin_release(p, self.release, self.density);
+        let nozzles: Vec<Nozzle> = self
+            .nozzles
+            .iter()
+            .filter(|n| n.emits(t))
+            .copied()
+            .collect();
+        let source = move |x: &Vector3<f64>| {
+            nozzles
+                .iter()
+                .map(|n| n.phi(x, h))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let source_phi: SolidPhi<'_> = &source;
+        r.released = crate::transitions::skin_release(
+            p,
+            self.release,
+            self.density,
+            (!self.nozzles.is_empty()).then_some(source_phi),
+        );
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament = crate::transitions::sheet_edge_transitions_open(
             p,

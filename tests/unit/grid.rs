@@ -686,3 +686,52 @@ fn stress_viscosity_leaves_a_rigidly_moving_ball_alone_and_the_decoupled_form_do
         "decoupled form changed it by only {decoupled:e}"
     );
 }
+
+/// A piston (the solid `x < 0.3`) moving at `U` along x into liquid at rest that fills the
+/// channel's cross-section up to a free surface: the only divergence-free flow is the
+/// piston's, `u = U` on every x-face of the liquid and 0 across it, which the projection must
+/// find from the closed faces' velocity and the flux `(1 − θ) u_s` of the cut ones. A piston
+/// face half a cell into a cell (`θ = ½`) is cut on purpose.
+#[test]
+fn a_moving_solid_pushes_its_liquid_at_its_own_speed() {
+    use codim::grid::projection::{project, CellLabel, Domain};
+    let dx = 0.1;
+    let u = 0.7;
+    for wall in [0.3, 0.25] {
+        let mut g = MacGrid::new([12, 6, 6], dx, Vector3::zeros());
+        let mut parts = Vec::new();
+        for k in 0..12 {
+            for j in 0..12 {
+                for i in 0..24 {
+                    let x = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * 0.05;
+                    if x.x > wall && x.x < 0.9 {
+                        parts.push(x);
+                    }
+                }
+            }
+        }
+        let phi = move |x: &Vector3<f64>| x.x - wall;
+        let v = move |_: &Vector3<f64>| Vector3::new(u, 0.0, 0.0);
+        let mut dom = Domain::new(&g, &parts, Some(&phi));
+        dom.set_solid_velocity(&g, &v);
+        project(&mut g, &dom, &mut cg_mic0(1e-12)).expect("SPD solve");
+        assert!(
+            max_fluid_div(&g, &dom) < 1e-9,
+            "{}",
+            max_fluid_div(&g, &dom)
+        );
+        let mut worst: f64 = 0.0;
+        for a in 0..3 {
+            for (q, f) in g.faces(a) {
+                if dom.touches_fluid(&g, a, q) && dom.theta[a][f] > 0.0 {
+                    let want = if a == 0 { u } else { 0.0 };
+                    worst = worst.max((g.u[a][f] - want).abs());
+                }
+            }
+        }
+        let fluid = dom.label.iter().filter(|l| **l == CellLabel::Fluid).count();
+        println!("wall at {wall}: {fluid} fluid cells, largest |u − u_piston| {worst:.2e}");
+        assert!(fluid > 100);
+        assert!(worst < 1e-8 * u, "wall at {wall}: {worst:e}");
+    }
+}

@@ -789,7 +789,7 @@ fn a_skin_left_without_volume_becomes_free_film_with_mass_and_momentum_kept() {
     ));
     p.fixed[fixed] = true;
     let before = p.clone();
-    let n = codim::transitions::skin_release(&mut p, h, rho);
+    let n = codim::transitions::skin_release(&mut p, h, rho, None);
     // Distance from the nearest volume particle (x = −0.5 s, 4 layers below the top at 3.5 s).
     let far = |i: usize| {
         let dx = (before.x[i].x + 0.5 * s).max(0.0);
@@ -820,7 +820,7 @@ fn a_skin_left_without_volume_becomes_free_film_with_mass_and_momentum_kept() {
     }
     assert_eq!(n, released);
     assert!(released >= 8 * 8, "{released} released");
-    assert_eq!(codim::transitions::skin_release(&mut p, h, rho), 0);
+    assert_eq!(codim::transitions::skin_release(&mut p, h, rho, None), 0);
 }
 
 /// A sampled drop (volume and skin, every sampling the scenes use) releases no skin at the
@@ -853,7 +853,10 @@ radius = 0.005
         let mut p = sim.state.particles.clone();
         let skins = (0..p.len()).filter(|&i| p.is_volume_skin(i)).count();
         assert!(skins > 100, "{skins} skin particles");
-        assert_eq!(codim::transitions::skin_release(&mut p, 0.001, 1000.0), 0);
+        assert_eq!(
+            codim::transitions::skin_release(&mut p, 0.001, 1000.0, None),
+            0
+        );
     }
 }
 
@@ -871,6 +874,8 @@ fn the_face_a_jet_leaves_its_nozzle_by_is_not_exposed() {
         direction: Vector3::z(),
         radius: 0.004,
         active: (0.0, f64::INFINITY),
+        speed: 0.1,
+        pipe: false,
     };
     let phi = |x: &Vector3<f64>| nozzle.phi(x, h);
     let r = volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), Some(&phi));

@@ -1,0 +1,77 @@
+//! A jet's pipe: the liquid leaves the nozzle at the jet's speed and nothing flows back.
+
+use codim::particles::Codim;
+use codim::scene;
+use codim::sim::Simulation;
+
+/// One jet down the y axis, r = 4 mm at 0.2 m/s from y = 20 mm, Δx 1 mm, sampling 2, with
+/// surface tension, for 30 steps of 1 ms.
+fn jet(pipe: bool) -> Simulation {
+    let text = format!(
+        r#"
+name = "jet"
+effects = ["surface-tension"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.024, 0.024, 0.024]
+resolution = 24
+[time]
+dt = 0.001
+duration = 0.03
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "jet"
+center = [0.012, 0.02, 0.012]
+direction = [0.0, -1.0, 0.0]
+radius = 0.004
+speed = 0.2
+pipe = {pipe}
+"#
+    );
+    let s = scene::parse(&text, "jet").expect("scene");
+    let mut sim = Simulation::new(s).expect("simulation");
+    for _ in 0..30 {
+        sim.step().expect("step");
+    }
+    sim
+}
+
+/// With its pipe the jet is a column: no liquid behind the nozzle's disc or, within 3 mm of
+/// it, wider than the nozzle by more than a spacing, and its volume moves at about the jet's
+/// speed (measured +11%: at We = 11 the tension narrows the column, which speeds it up; the
+/// bound is −10%…+20%). The
+/// bare disc (`pipe = false`) lets the liquid flow back around it and slows the jet, which
+/// shows that the checks can fail.
+#[test]
+fn a_jet_leaves_its_pipe_at_its_speed_and_nothing_flows_back() {
+    let (y0, c, u, r) = (0.02, [0.012, 0.012], 0.2, 0.004);
+    let report = |pipe: bool| {
+        let sim = jet(pipe);
+        let p = &sim.state.particles;
+        let s = sim.spacing;
+        let behind = (0..p.len()).filter(|&i| p.x[i].y > y0 + s).count();
+        // Within 3 mm of the disc (the head beyond widens as it slows).
+        let wide = (0..p.len())
+            .filter(|&i| p.x[i].y > y0 - 0.003 && (p.x[i].x - c[0]).hypot(p.x[i].z - c[1]) > r + s)
+            .count();
+        let vol: Vec<usize> = (0..p.len())
+            .filter(|&i| p.codim[i] == Codim::Volume)
+            .collect();
+        let vy = vol.iter().map(|&i| p.u[i].y).sum::<f64>() / vol.len() as f64;
+        println!(
+            "pipe {pipe}: {} particles, {behind} behind the disc, {wide} wider than the nozzle, volume speed {:.3} m/s",
+            p.len(),
+            -vy
+        );
+        (behind, wide, -vy)
+    };
+    let (behind, wide, speed) = report(true);
+    assert_eq!(behind, 0);
+    assert_eq!(wide, 0);
+    assert!(speed > 0.9 * u && speed < 1.2 * u, "{speed}");
+    let (behind, _, speed) = report(false);
+    assert!(behind > 0 && speed < 0.9 * u, "{behind}, {speed}");
+}
