@@ -119,6 +119,8 @@ pub struct TransitionReport {
     /// Skin particles with no volume left within reach that became free film
     /// ([`skin_release`]).
     pub released: usize,
+    /// Free film particles that met the volume and became its skin ([`film_capture`]).
+    pub captured: usize,
     /// Particles that changed back to the codimension they had left at most
     /// [`REVERSAL_STEPS`] steps before (flicker).
     pub reversals: usize,
@@ -137,6 +139,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.drops_merged += o.drops_merged;
         self.to_film += o.to_film;
         self.released += o.released;
+        self.captured += o.captured;
     }
 }
 
@@ -812,22 +815,7 @@ pub fn skin_release(
     if skins.is_empty() {
         return 0;
     }
-    let volume: Vec<Vector3<f64>> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Volume)
-        .map(|i| p.x[i])
-        .collect();
-    let search = (!volume.is_empty()).then(|| CellGrid::new(&volume, reach));
-    let free: Vec<usize> = match search.as_ref() {
-        None => skins,
-        Some(g) => skins
-            .into_par_iter()
-            .map_init(Vec::new, |nb: &mut Vec<usize>, i| {
-                g.within(&p.x[i], reach, nb);
-                nb.is_empty().then_some(i)
-            })
-            .flatten()
-            .collect(),
-    };
+    let free = by_volume_within(p, skins, reach, false);
     for &i in &free {
         let m = p.m[i].max(0.0);
         let tau = if p.area[i] > 0.0 {
@@ -843,6 +831,58 @@ pub fn skin_release(
         };
     }
     free.len()
+}
+
+/// Of the particles `of`, those that have a codim-0 particle within `reach` (m) (`near`), or
+/// those that have none (`!near`), in their order.
+fn by_volume_within(p: &Particles, of: Vec<usize>, reach: f64, near: bool) -> Vec<usize> {
+    let volume: Vec<Vector3<f64>> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Volume)
+        .map(|i| p.x[i])
+        .collect();
+    if volume.is_empty() {
+        return if near { Vec::new() } else { of };
+    }
+    let search = CellGrid::new(&volume, reach);
+    of.into_par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, i| {
+            nb.clear();
+            search.within(&p.x[i], reach, nb);
+            (nb.is_empty() != near).then_some(i)
+        })
+        .flatten()
+        .collect()
+}
+
+/// The share of the release's reach within which a free film meeting the volume becomes its
+/// skin again ([`film_capture`]): half, so that a captured particle (a codim-0 particle closer
+/// than `reach / 2`) is not released until the volume has moved twice as far away.
+pub const CAPTURE_SHARE: f64 = 0.5;
+
+/// A free film that meets a volume becomes its skin (the other side of [`skin_release`], a
+/// rule of ours: the paper keeps every sheet particle's own velocity): a free film particle
+/// (codim 1, thickness > 0, not fixed) with a codim-0 particle within `reach` (m) lies on the
+/// volume's surface or inside it, so it bounds that liquid, follows the grid and takes the
+/// volume's rules from now on; its thickness becomes 0, its mass, velocity and position stay
+/// (mass and momentum exact). A sheet that falls back onto its volume, or a drop that lands
+/// on a film, so joins the liquid instead of passing through it. With the release on, the
+/// stage uses `reach = CAPTURE_SHARE ×` the release's, so nothing flickers between the two.
+/// Returns how many were captured.
+pub fn film_capture(p: &mut Particles, reach: f64) -> usize {
+    if !(reach > 0.0) {
+        return 0;
+    }
+    let films: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+        .collect();
+    if films.is_empty() {
+        return 0;
+    }
+    let met = by_volume_within(p, films, reach, true);
+    for &i in &met {
+        p.thickness[i] = 0.0;
+    }
+    met.len()
 }
 
 /// Rule (b) of 0 → 1 at support `h` (m), threshold `thin` (m; paper §8: "the volume becomes

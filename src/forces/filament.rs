@@ -133,6 +133,37 @@ pub fn tube_lengths(p: &Particles, idx: &[usize], h: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Every codim-2 particle's radius from its mass and length (paper App. D, `m_p = ρ π r_p² l_p`):
+/// `r_p = √(m_p / (ρ π l_p))`, capped at `2h`, with `l_p` of [`tube_lengths`] over the
+/// codim-2 particles that are not fixed, rims and free filaments alike, at support `h` (m) and
+/// density `ρ` (kg/m³). A particle without a neighbour or without mass keeps its radius; a
+/// fixed one (a ring's) keeps the emitter's. So a rim that gathers film or shortens (a
+/// retracting disc's) thickens, and one whose particles crowd along it (l_p → 0) does not grow
+/// without bound. Rim accretion alone (`r ← r √((m + dm)/m)`, length fixed) had left the
+/// Taylor–Culick rim 29% thinner than its mass per length at 0.3 R (this: 4%) and raised a
+/// crowded rim's radii to 12.8 mm on two colliding jets at `h` = 1 mm, and with them its area
+/// `2π r l` (docs/accuracy/transitions.md). Returns how many changed.
+pub fn update_tube_radii(p: &mut Particles, h: f64, rho: f64) -> usize {
+    let idx: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Filament && !p.fixed[i])
+        .collect();
+    if idx.is_empty() || !(h > 0.0) {
+        return 0;
+    }
+    let lengths = tube_lengths(p, &idx, h);
+    let mut changed = 0;
+    for (&i, &l) in idx.iter().zip(&lengths) {
+        if l > 0.0 && p.m[i] > 0.0 {
+            let (r, _) = tube_radius(p.m[i], l, rho, 2.0 * h);
+            if r != p.r[i] {
+                p.r[i] = r;
+                changed += 1;
+            }
+        }
+    }
+    changed
+}
+
 /// Each particle's link ahead and behind along its tangent within `h` (positions in `idx`);
 /// without a tangent, its two nearest neighbours.
 fn sides(p: &Particles, idx: &[usize], xs: &[Vector3<f64>], h: f64) -> Vec<[Option<usize>; 2]> {

@@ -55,6 +55,48 @@ pub struct Domain {
     pub cell_size: Option<f64>,
     /// Cells along the longest axis (Δx = longest edge / resolution).
     pub resolution: Option<usize>,
+    /// Faces of the box that liquid may leave by (`"x-"`, `"x+"`, `"y-"`, …): a particle in
+    /// the grid's last cell layer at such a face is removed, its mass counted in
+    /// `stats.jsonl` (`outflow`). Default: none (the box is closed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outflow: Vec<BoxFace>,
+}
+
+/// A face of the simulation box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum BoxFace {
+    /// The face at `min.x`.
+    #[serde(rename = "x-")]
+    XMin,
+    /// The face at `max.x`.
+    #[serde(rename = "x+")]
+    XMax,
+    /// The face at `min.y`.
+    #[serde(rename = "y-")]
+    YMin,
+    /// The face at `max.y`.
+    #[serde(rename = "y+")]
+    YMax,
+    /// The face at `min.z`.
+    #[serde(rename = "z-")]
+    ZMin,
+    /// The face at `max.z`.
+    #[serde(rename = "z+")]
+    ZMax,
+}
+
+impl BoxFace {
+    /// Its axis (0, 1, 2) and whether it is the upper face.
+    pub fn axis(self) -> (usize, bool) {
+        match self {
+            BoxFace::XMin => (0, false),
+            BoxFace::XMax => (0, true),
+            BoxFace::YMin => (1, false),
+            BoxFace::YMax => (1, true),
+            BoxFace::ZMin => (2, false),
+            BoxFace::ZMax => (2, true),
+        }
+    }
 }
 
 /// Time stepping.

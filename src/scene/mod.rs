@@ -6,8 +6,8 @@ pub mod emit;
 pub mod format;
 
 pub use format::{
-    CapillaryStep, CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene, Solid,
-    Time, Transfer,
+    BoxFace, CapillaryStep, CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene,
+    Solid, Time, Transfer,
 };
 
 use nalgebra::Vector3;

@@ -26,6 +26,7 @@ use crate::step::{
     emit::Emit,
     filament::FilamentPressure,
     forces::Forces,
+    outflow::Outflow,
     reseed::Reseeding,
     to_grid::ToGrid,
     transitions::{Nozzle, Transitions},
@@ -369,6 +370,14 @@ pub(super) fn nozzles(scene: &Scene) -> Vec<Nozzle> {
 /// The stages the scene enables, in order.
 fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
     let mut p = Pipeline::default();
+    if !scene.domain.outflow.is_empty() {
+        p.push(
+            StageId::Outflow,
+            Box::new(Outflow {
+                faces: scene.domain.outflow.clone(),
+            }),
+        );
+    }
     if emit.has_jets() {
         p.push(StageId::Emit, Box::new(emit));
     }

@@ -32,6 +32,11 @@ impl Stage for Forces {
     }
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
         let clock = std::time::Instant::now();
+        crate::forces::filament::update_tube_radii(
+            &mut ctx.state.particles,
+            self.surface.h,
+            ctx.config.density,
+        );
         let p = &ctx.state.particles;
         let subset = Subset::of(p);
         let fc = ForceContext::new(

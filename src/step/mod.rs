@@ -37,6 +37,7 @@ pub mod emit;
 pub mod energy;
 pub mod filament;
 pub mod forces;
+pub mod outflow;
 pub mod reseed;
 pub mod stats;
 pub mod to_grid;
@@ -329,6 +330,8 @@ pub trait Stage: Send {
 /// The built-in stages, in pipeline order (user stages are inserted after one of them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum StageId {
+    /// Particles leaving through the box's open faces.
+    Outflow,
     /// New particles from jets.
     Emit,
     /// Codimension transitions.
@@ -357,6 +360,7 @@ impl StageId {
     /// The stage's name in reports.
     pub fn name(self) -> &'static str {
         match self {
+            StageId::Outflow => "outflow",
             StageId::Emit => "emit",
             StageId::Transitions => "transitions",
             StageId::Reseeding => "reseeding",

@@ -62,6 +62,8 @@ pub struct StepStats {
     /// Equal steps this step was taken in for its films (1 unless `film_courant` was above
     /// `numerics.max_film_courant` with `film_step = "substep"`, the default).
     pub film_substeps: usize,
+    /// What left through the box's open faces (`domain.outflow`).
+    pub outflow: super::outflow::OutflowReport,
 }
 
 impl StepStats {
@@ -93,6 +95,8 @@ impl StepStats {
         self.force_counts = o.force_counts;
         self.substeps += o.substeps;
         self.filament_wave_step = self.filament_wave_step.max(o.filament_wave_step);
+        self.outflow.particles += o.outflow.particles;
+        self.outflow.mass += o.outflow.mass;
     }
 }
 

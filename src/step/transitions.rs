@@ -181,6 +181,14 @@ impl Stage for Transitions {
             self.density,
             (!self.nozzles.is_empty()).then_some(source_phi),
         );
+        // A film that met the volume is its skin, which is not on the grid either.
+        let capture = if self.release > 0.0 {
+            self.release
+        } else {
+            self.h
+        };
+        r.captured =
+            crate::transitions::film_capture(p, crate::transitions::CAPTURE_SHARE * capture);
         // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament = crate::transitions::sheet_edge_transitions_open(
             p,

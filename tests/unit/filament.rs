@@ -361,3 +361,46 @@ fn coincident_and_lone_filament_particles_give_finite_pressure() {
     let lone = idx.iter().position(|&i| i == 7).expect("free");
     assert_eq!(fp.force[lone], Vector3::zeros());
 }
+
+/// A rim's radius follows its mass and length (App. D, `m = ρ π r² l`): a ring of 40 particles
+/// of radius R = 5 mm holding mass `M` gets the tube of its chord `c`, `r = √(m / (ρ π c))`,
+/// to round-off, within the chord's 0.5% of the ring's `√(M / (2π R ρ π))`, whatever radius the particles carried (here 12 mm, as rim accretion left a crowded rim),
+/// and the same mass on half the particles (each twice as heavy, twice as far apart) gives the
+/// same tube. A fixed particle keeps its radius; a massless one its own.
+#[test]
+fn a_rims_radius_is_that_of_the_tube_of_its_mass_and_length() {
+    use codim::forces::filament::update_tube_radii;
+    let (big_r, total) = (0.005, 2.0e-6);
+    let exact = (total / (2.0 * std::f64::consts::PI * big_r * RHO * std::f64::consts::PI)).sqrt();
+    for n in [40usize, 20] {
+        let mut p = Particles::default();
+        for k in 0..n {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            p.push(ParticleInit {
+                m: total / n as f64,
+                r: 0.012,
+                ..ParticleInit::at(
+                    Vector3::new(big_r * a.cos(), big_r * a.sin(), 0.0),
+                    Codim::Filament,
+                )
+            });
+            p.normal[k] = Vector3::new(-a.sin(), a.cos(), 0.0);
+        }
+        p.fixed[0] = true;
+        p.m[1] = 0.0;
+        let h = 2.0 * big_r * (std::f64::consts::PI / n as f64).sin() * 1.5;
+        let changed = update_tube_radii(&mut p, h, RHO);
+        assert_eq!(changed, n - 2);
+        assert_eq!((p.r[0], p.r[1]), (0.012, 0.012));
+        let chord = 2.0 * big_r * (std::f64::consts::PI / n as f64).sin();
+        let tube = (total / n as f64 / (RHO * std::f64::consts::PI * chord)).sqrt();
+        for i in 2..n {
+            assert!(
+                (p.r[i] - tube).abs() < 1e-9 * tube,
+                "{n}: r = {:e}, {tube:e}",
+                p.r[i]
+            );
+            assert!((p.r[i] - exact).abs() < 5e-3 * exact, "{n}: ring {exact:e}");
+        }
+    }
+}

@@ -75,3 +75,52 @@ fn a_jet_leaves_its_pipe_at_its_speed_and_nothing_flows_back() {
     let (behind, _, speed) = report(false);
     assert!(behind > 0 && speed < 0.9 * u, "{behind}, {speed}");
 }
+
+/// The box's open faces: a dam break (APIC, gravity along −z) in a box open at `x+` loses the
+/// liquid that reaches that face, and what is left plus what `stats.outflow` counted is the
+/// start's mass to round-off; the same box closed keeps every particle.
+#[test]
+fn liquid_leaves_by_an_open_face_with_its_mass_counted() {
+    let run = |outflow: &str| {
+        let text = format!(
+            r#"
+name = "open"
+effects = ["gravity"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.2, 0.2]
+resolution = 16
+{outflow}
+[time]
+dt = 0.01
+duration = 1.0
+[numerics]
+transfer = "apic"
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.15, 0.2, 0.15]
+"#
+        );
+        let s = scene::parse(&text, "open").expect("scene");
+        let mut sim = Simulation::new(s).expect("simulation");
+        let m0: f64 = sim.state.particles.m.iter().sum();
+        let n0 = sim.state.particles.len();
+        let (mut gone, mut left) = (0.0, 0);
+        for _ in 0..60 {
+            let st = sim.step().expect("step");
+            gone += st.outflow.mass;
+            left += st.outflow.particles;
+        }
+        let m1: f64 = sim.state.particles.m.iter().sum();
+        println!(
+            "{outflow:?}: {n0} → {} particles, {left} left with {gone:.4e} kg of {m0:.4e}",
+            sim.state.particles.len()
+        );
+        assert!((m1 + gone - m0).abs() <= 1e-12 * m0);
+        assert_eq!(sim.state.particles.len() + left, n0);
+        left
+    };
+    assert!(run("outflow = [\"x+\"]") > 100);
+    assert_eq!(run(""), 0);
+}
