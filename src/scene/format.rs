@@ -287,6 +287,14 @@ pub struct Numerics {
     /// split mass and raise `C` during a run.
     #[serde(default = "default_film_step")]
     pub film_step: CapillaryStep,
+    /// With `filament-pressure`: the largest `ω Δt` a free filament particle's spacing wave
+    /// may take per step (`codim::step::capillary`), checked before every step; above it the
+    /// step is divided or refused as `film_step` says. Default `inf`: computed and reported
+    /// (`filament_wave_step` in `stats.jsonl`), not enforced: a retracting end's crowd
+    /// reaches 5–20 and stays bounded (docs/validation.md). The emitters are checked at
+    /// build for `ω Δt ≤ 2` whatever this says.
+    #[serde(default = "default_max_filament_wave")]
+    pub max_filament_wave: f64,
     /// With `coupling = "immersed"`: each step, move every immersed skin particle along the
     /// surface by up to `skin_shift · h` away from its denser side, so the skin keeps its
     /// spacing where the flow stretches it (the immersed skin follows the grid along itself
@@ -443,6 +451,7 @@ impl Default for Numerics {
             capillary_step: CapillaryStep::default(),
             max_film_courant: default_max_film_courant(),
             film_step: default_film_step(),
+            max_filament_wave: default_max_filament_wave(),
             skin_shift: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,
@@ -760,6 +769,9 @@ fn default_film_step() -> CapillaryStep {
     CapillaryStep::Substep
 }
 
+fn default_max_filament_wave() -> f64 {
+    f64::INFINITY
+}
 fn default_max_film_courant() -> f64 {
     1.0
 }

@@ -628,6 +628,12 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
             format!("is {}; must be > 0 (inf: no check)", n.max_capillary_ratio),
         ));
     }
+    if !(n.max_filament_wave > 0.0) {
+        return Err(bad(
+            key("max_filament_wave"),
+            format!("is {}; must be > 0 (inf: no check)", n.max_filament_wave),
+        ));
+    }
     if !(n.max_film_courant > 0.0) {
         return Err(bad(
             key("max_film_courant"),
@@ -929,16 +935,16 @@ impl Scene {
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
         // Of paper §8 the volume↔skin rules (0 → 1 (a) and (b), 1 → 0), a film's edge (1 → 2)
-        // and the filament's 2 → 3 exist: films and rings run. A jet's sheets are thinned
-        // volume (rule (b), `numerics.thin_volume`) that must move off the volume with their
-        // own velocity: the hand-over exists (`numerics.skin_release`) but is not stable on
-        // colliding jets yet (docs/accuracy/transitions.md).
+        // and the filament's 2 → 3 exist: films and rings run. A jet's sheet must leave the
+        // grid's velocity for its own (`numerics.skin_release`, with the pipes it runs) and
+        // stay whole: on colliding jets at 3–4 particle layers its surface tears into rim
+        // everywhere (docs/accuracy/transitions.md).
         let jets = self
             .emitters
             .iter()
             .any(|e| matches!(e, Emitter::Jet { .. }));
         if self.has(Effect::Transitions) && jets {
-            v.push("films that leave the volume moving with their own velocity, stably (paper §8: a jet's sheet, thinned by rule (b) of 0 → 1, must leave the grid's velocity for its own; numerics.skin_release does so but blows up on colliding jets, docs/accuracy/transitions.md)");
+            v.push("a jet's sheet that leaves the volume with its own velocity and stays whole (paper §8): with their pipes and numerics.skin_release two colliding jets spread a sheet to Clanet and Villermaux's radius, but a sheet 3–4 particles thick tears into rim all over its surface and reseeding multiplies the rims until a step takes 30 s (docs/accuracy/transitions.md); `codim run --experimental` runs it anyway");
         }
         v.sort_unstable();
         v.dedup();

@@ -31,7 +31,7 @@ use crate::step::{
     to_grid::ToGrid,
     transitions::{Nozzle, Transitions},
     viscosity::Viscosity,
-    FilmLimit, Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
+    FilamentLimit, FilmLimit, Pipeline, Solvers, Stage, StageId, State, StepConfig, SurfaceConfig,
 };
 use nalgebra::Vector3;
 
@@ -276,16 +276,7 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
             0.0
         },
         filament_pressure: scene.has(Effect::FilamentPressure),
-        film_limit: f
-            .surface_tension
-            .filter(|&sigma| {
-                sigma > 0.0 && scene.has(Effect::SurfaceTension) && n.max_film_courant.is_finite()
-            })
-            .map(|sigma| FilmLimit {
-                sigma,
-                max_courant: n.max_film_courant,
-                substep: n.film_step == crate::scene::CapillaryStep::Substep,
-            }),
+        film_limit: film_limit(scene, surface.map_or(dx, |c| c.h)),
     }
 }
 
@@ -338,6 +329,32 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
         }));
     }
     forces
+}
+
+/// The films' (and, with the filament pressure, the filaments') capillary limit checked before
+/// each step, at support `h` (m); `None` when neither is finite or there is no tension.
+fn film_limit(scene: &Scene, h: f64) -> Option<FilmLimit> {
+    let n = &scene.numerics;
+    let filament = (scene.has(Effect::FilamentPressure) && n.max_filament_wave.is_finite())
+        .then_some(FilamentLimit {
+            h,
+            density: scene.fluid.density,
+            max: n.max_filament_wave,
+        });
+    scene
+        .fluid
+        .surface_tension
+        .filter(|&sigma| {
+            sigma > 0.0
+                && scene.has(Effect::SurfaceTension)
+                && (n.max_film_courant.is_finite() || filament.is_some())
+        })
+        .map(|sigma| FilmLimit {
+            sigma,
+            max_courant: n.max_film_courant,
+            substep: n.film_step == crate::scene::CapillaryStep::Substep,
+            filament,
+        })
 }
 
 /// The scene's jets as nozzles the transitions count as filled.

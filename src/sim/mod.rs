@@ -177,15 +177,9 @@ impl Simulation {
         let step = self.state.step + 1;
         let dt = self.scene.time.dt;
         let time = step as f64 * dt;
-        let courant = self
-            .config
-            .film_limit
-            .and_then(|l| film_courant(&self.state.particles, l.sigma, dt).map(|c| (l, c)));
-        let k = match courant {
-            Some((l, c)) => film_substeps(Some(c), l.max_courant, dt, l.substep)
-                .map_err(|source| RunError::Step { step, time, source })?,
-            None => 1,
-        };
+        let (k, courant) = self
+            .capillary_division(dt)
+            .map_err(|source| RunError::Step { step, time, source })?;
         self.save_undo();
         let t0 = self.state.step as f64 * dt;
         let mut taken: Option<(StepStats, Option<SurfaceState>, Option<SystemDump>)> = None;
@@ -216,7 +210,7 @@ impl Simulation {
         let p = &self.state.particles;
         stats.step = step;
         stats.time = self.time();
-        stats.film_courant = courant.map_or(0.0, |(_, c)| c.courant);
+        stats.film_courant = courant;
         stats.film_substeps = k;
         stats.particles = p.count_by_codim();
         stats.mass = p.m.iter().sum();
@@ -236,6 +230,35 @@ impl Simulation {
         stats.solver_reuse = self.solvers.reuse().since(&reuse0);
         stats.wall.total = clock.elapsed().as_secs_f64();
         Ok(stats)
+    }
+
+    /// How many equal steps the next step of `dt` (s) is taken in for its free films and
+    /// filaments ([`crate::step::capillary`]): the larger of the two divisions, and the
+    /// films' Courant number (0 unchecked or without free film).
+    fn capillary_division(&self, dt: f64) -> Result<(usize, f64), StepError> {
+        let Some(l) = self.config.film_limit else {
+            return Ok((1, 0.0));
+        };
+        let p = &self.state.particles;
+        let (films, courant) = if l.max_courant.is_finite() {
+            let c = film_courant(p, l.sigma, dt);
+            (
+                film_substeps(c, l.max_courant, dt, l.substep)?,
+                c.map_or(0.0, |c| c.courant),
+            )
+        } else {
+            (1, 0.0)
+        };
+        let filaments = match l.filament {
+            Some(f) => crate::step::capillary::filament_substeps(
+                crate::step::capillary::filament_wave(p, f.h, l.sigma, f.density, dt),
+                f.max,
+                dt,
+                l.substep,
+            )?,
+            None => 1,
+        };
+        Ok((films.max(filaments), courant))
     }
 
     /// Run the stages on the state; on success the state holds the step's result.

@@ -17,8 +17,18 @@
 //! `numerics.max_film_courant` (default 1) is taken in `k = ⌈C / max_film_courant⌉` equal
 //! steps (`numerics.film_step = "substep"`, the default: the rim is then as accurate as at
 //! the smaller step), or refused with [`StepError::FilmCourant`] (`film_step = "refuse"`).
+//!
+//! A free filament (codim 2 with the filament pressure, [`crate::forces::filament`]) has the
+//! same kind of limit in the wave of its own spacing, `ω Δt` with `ω` of
+//! [`crate::forces::filament::spacing_wave_frequency`] at each particle's radius and length:
+//! checked against `numerics.max_filament_wave` before each step when that is finite, the
+//! step divided or refused ([`StepError::FilamentWave`]) as `film_step` says. Its default is
+//! `inf` (computed and reported each step as `filament_wave_step`, not enforced): a retracting
+//! end's crowd reaches `ω Δt` 5–20 and stays bounded (docs/validation.md), and dividing every
+//! step for it would cost 3–10×.
 
 use super::StepError;
+use crate::forces::filament::{free_filaments, spacing_wave_frequency, tube_lengths};
 use crate::particles::{Codim, Particles};
 
 /// The largest capillary Courant number of a free film, and where.
@@ -83,6 +93,60 @@ pub fn film_substeps(
         allowed: max,
         largest: dt * max / c.courant,
         substeps: substep.then_some(k),
+    })
+}
+
+/// The largest `ω Δt` of a free filament particle's spacing wave at tension `σ` (N/m),
+/// support `h` (m), density `ρ` (kg/m³), step `Δt` (s) (module docs), as
+/// [`FilmCourant`] with `courant = ω Δt`; radii `√(m/(ρπl))` capped at `2h` are left out
+/// (an unresolved lump, as the per-step report does). `None` without free filaments.
+pub fn filament_wave(p: &Particles, h: f64, sigma: f64, rho: f64, dt: f64) -> Option<FilmCourant> {
+    let idx = free_filaments(p, h);
+    if idx.is_empty() || !(sigma > 0.0) {
+        return None;
+    }
+    let lengths = tube_lengths(p, &idx, h);
+    idx.iter()
+        .zip(&lengths)
+        .filter(|(&i, &l)| l > 0.0 && p.m[i] > 0.0)
+        .filter_map(|(&i, &l)| {
+            let r = (p.m[i] / (rho * std::f64::consts::PI * l)).sqrt();
+            (r < 2.0 * h).then(|| FilmCourant {
+                particle: i,
+                mass: p.m[i],
+                courant: dt * spacing_wave_frequency(r, l, sigma, rho),
+            })
+        })
+        .max_by(|a, b| a.courant.total_cmp(&b.courant))
+}
+
+/// [`film_substeps`] for the filaments' `ω Δt` against `max` (`numerics.max_filament_wave`).
+///
+/// # Errors
+/// [`StepError::FilamentWave`] naming the particle, its `ω Δt` and the largest `Δt`.
+pub fn filament_substeps(
+    c: Option<FilmCourant>,
+    max: f64,
+    dt: f64,
+    substep: bool,
+) -> Result<usize, StepError> {
+    film_substeps(c, max, dt, substep).map_err(|e| match e {
+        StepError::FilmCourant {
+            particle,
+            mass,
+            courant,
+            allowed,
+            largest,
+            substeps,
+        } => StepError::FilamentWave {
+            particle,
+            mass,
+            omega_dt: courant,
+            allowed,
+            largest,
+            substeps,
+        },
+        other => other,
     })
 }
 

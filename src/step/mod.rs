@@ -91,6 +91,23 @@ pub enum StepError {
         /// The substeps it would need, when substepping was asked for.
         substeps: Option<f64>,
     },
+    /// A free filament particle's spacing wave `ω Δt` is above `numerics.max_filament_wave`
+    /// ([`capillary`]).
+    #[error("free filament particle {particle} (mass {mass:.3e} kg) has a spacing wave of ω Δt = {omega_dt:.2}, above numerics.max_filament_wave = {allowed}. {}", capillary::advice(*substeps, *largest).replace("numerics.max_film_courant", "numerics.max_filament_wave").replace("the film is too thin (or its particles too light)", "the filament is too thin or finely spaced").replace("the film stays", "the filament stays"))]
+    FilamentWave {
+        /// The particle (index at the step's start).
+        particle: usize,
+        /// Its mass (kg).
+        mass: f64,
+        /// Its `ω Δt`.
+        omega_dt: f64,
+        /// `numerics.max_filament_wave`.
+        allowed: f64,
+        /// The largest Δt within it (s).
+        largest: f64,
+        /// The substeps it would need, when substepping was asked for.
+        substeps: Option<f64>,
+    },
     /// A stage of the user's failed.
     #[error("stage {stage}: {message}")]
     Stage {
@@ -160,6 +177,20 @@ pub struct FilmLimit {
     pub max_courant: f64,
     /// `numerics.film_step = "substep"`: divide the step instead of refusing it.
     pub substep: bool,
+    /// The free filaments' limit, with the filament pressure and a finite
+    /// `numerics.max_filament_wave`.
+    pub filament: Option<FilamentLimit>,
+}
+
+/// The free filaments' spacing-wave limit ([`capillary::filament_wave`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilamentLimit {
+    /// Support `h` (m).
+    pub h: f64,
+    /// Density ρ (kg/m³).
+    pub density: f64,
+    /// `numerics.max_filament_wave`: the largest `ω Δt`.
+    pub max: f64,
 }
 
 /// The linear solvers of a simulation, kept across steps so each reuses its set-up.

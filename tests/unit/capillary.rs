@@ -133,3 +133,75 @@ fn a_film_too_thin_for_its_step_is_refused_even_when_substepping() {
     }
     assert_eq!(s.state.particles.x, x0);
 }
+
+/// A straight filament (r = 1 mm at spacing 0.5 mm, σ = 0.03 N/m, Δt = 0.2 ms) has the
+/// spacing wave `ω Δt` of `spacing_wave_frequency` on every inner particle; with
+/// `max_filament_wave = 0.5` a step is taken in `⌈ω Δt / 0.5⌉` equal steps, or refused with
+/// `film_step = "refuse"` naming the particle and the largest step, which then passes. The
+/// default (`inf`) divides nothing.
+#[test]
+fn a_step_above_the_filaments_wave_limit_is_divided_or_refused() {
+    use codim::forces::filament::spacing_wave_frequency;
+    let (r, s, sigma, dt) = (0.001, 0.0005, 0.03, 2e-4);
+    let omega_dt = dt * spacing_wave_frequency(r, s, sigma, 1000.0);
+    let text = |limit: &str, policy: &str, dt: f64| {
+        format!(
+            r#"
+name = "filament"
+effects = ["surface-tension", "filament-pressure"]
+[domain]
+min = [-0.01, -0.004, -0.004]
+max = [0.01, 0.004, 0.004]
+cell_size = 0.001
+[time]
+dt = {dt}
+duration = 0.01
+[fluid]
+surface_tension = {sigma}
+[numerics]
+sampling = 2
+{limit}
+film_step = "{policy}"
+[[emitter]]
+kind = "filament"
+center = [0.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+length = 0.012
+radius = {r}
+"#
+        )
+    };
+    let st = sim(&text("", "substep", dt)).step().expect("a step");
+    assert_eq!(st.film_substeps, 1);
+    assert!((st.filament_wave_step - omega_dt).abs() < 1e-9 * omega_dt);
+    let limit = "max_filament_wave = 0.5";
+    let st = sim(&text(limit, "substep", dt))
+        .step()
+        .expect("a divided step");
+    assert_eq!(
+        st.film_substeps as f64,
+        (omega_dt / 0.5).ceil(),
+        "ω Δt = {omega_dt}"
+    );
+    assert!(st.film_substeps >= 2);
+    let largest = match sim(&text(limit, "refuse", dt)).step() {
+        Err(RunError::Step {
+            source:
+                StepError::FilamentWave {
+                    omega_dt: w,
+                    largest,
+                    ..
+                },
+            ..
+        }) => {
+            assert!((w - omega_dt).abs() < 1e-9 * omega_dt, "{w} vs {omega_dt}");
+            largest
+        }
+        other => panic!("expected a refused step, got {:?}", other.map(|st| st.step)),
+    };
+    assert!((largest - dt * 0.5 / omega_dt).abs() < 1e-12);
+    let st = sim(&text(limit, "refuse", 0.999 * largest))
+        .step()
+        .expect("a step within the limit");
+    assert_eq!(st.film_substeps, 1);
+}
