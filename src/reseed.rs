@@ -71,7 +71,7 @@ pub const SAME_HOLE: f64 = 0.3;
 /// particle's neighbourhood still counts as one sheet (no insertion beyond it).
 pub const MAX_RESIDUAL: f64 = 0.05;
 /// The widest open angle (rad) the filled cells around an empty cell may leave for it to
-/// count as inside the sheet ([`surrounded`]).
+/// count as inside the sheet (`surrounded`).
 pub const OPEN_ANGLE: f64 = 0.75 * std::f64::consts::PI;
 
 /// What a reseeding pass did.

@@ -9,7 +9,7 @@
 //!   on both sides: its area is doubled.
 //! - **Codim 2**: a tube of radius `r_p` and length `l_p`, half the distance along its tangent
 //!   between its nearest codim-2 neighbours ahead and behind (`= s` on a uniformly sampled
-//!   filament; see [`filament_length`]): `S = 2π r_p l_p`.
+//!   filament; see `filament_length`): `S = 2π r_p l_p`.
 //! - **Rim** (a codim-2 particle on a sheet's edge, Bush and Hasha 2004): the rim-tension area
 //!   `S_r = 2 r_p l_p` (the tube's section) and the filament area `S_f = 2(π − 1) r_p l_p`.
 //! - **Bud** (a filament's end): `S_b = π r_p²`.

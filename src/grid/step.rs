@@ -29,7 +29,7 @@ pub struct FluidParams {
     /// Default 1000.
     pub density: f64,
     /// Volume correction stiffness κ ∈ (0, 1]: cells holding more particle volume than they
-    /// can (`r_c > 1`, see [`super::projection::cell_fill`]) are projected towards
+    /// can (`r_c > 1`, see [`super::volume::cell_fill`]) are projected towards
     /// `div u = κ (r_c − 1)/Δt`, so compressed fluid re-expands over about `1/κ` steps.
     /// Interior fluid cells with `r_c < 1` are pulled together at the same rate. `None` = off.
     /// Default `Some(1.0)` (see docs/accuracy/grid.md for the measured choice).

@@ -6,7 +6,7 @@
 //! `b2` normal, `b3` binormal. Frames are right-handed (`b3 = b1 × b2`).
 //!
 //! # Orientation rule (the paper is silent; this is ours)
-//! PCA fixes each axis only up to sign. [`orient_normals`] makes the signs consistent:
+//! PCA fixes each axis only up to sign. [`orient_frames`] makes the signs consistent:
 //! 1. **Skins** (codim-1 particles with codim-0 neighbours): `b3` points away from the
 //!    `Φ`-weighted centroid of the codim-0 neighbours, i.e. out of the volume.
 //! 2. **Films** (no volume nearby): orientation is propagated over the neighbour graph

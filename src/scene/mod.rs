@@ -1,4 +1,4 @@
-//! Scenes as data (paper App. E–F): the TOML format ([`format`]), its validation with errors that
+//! Scenes as data (paper App. E–F): the TOML format ([`mod@format`]), its validation with errors that
 //! name the file, line, column, field and allowed range, the built-in scenes, and the
 //! emitters' sampling ([`emit`], paper App. E–F).
 
