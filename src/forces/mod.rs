@@ -13,7 +13,8 @@
 //! Built-in forces: [`SurfaceTension`] (`f = σ S L x`, eq. 14–17), [`RimTension`] and
 //! [`BudTension`] (§6, App. D), [`ContactLine`] (a skin's edge on a solid), and
 //! [`MlsViscosity`] (`f = μ V L u`, eq. 13), which runs in its own implicit solve before the
-//! coupling ([`ForceStage::Viscous`]), as the paper's Algorithm 1 orders it.
+//! coupling ([`ForceStage::Viscous`]), as the paper's Algorithm 1 orders it, and [`Wind`]
+//! (the stagnation pressure of the air across a free film, ours).
 //!
 //! [`ForceContext`] gives a force what it needs and builds each shared part (the subset, the
 //! tension or diffusion operator, the areas) only when a force first asks for it.
@@ -26,6 +27,7 @@ mod rim;
 pub mod system;
 mod tension;
 mod viscosity;
+mod wind;
 
 pub use contact_line::ContactLine;
 pub use geometry::{StencilGeometry, Subset, TensionGeometry};
@@ -33,6 +35,7 @@ pub use rim::{BudTension, RimTension};
 pub use system::SurfaceSystem;
 pub use tension::SurfaceTension;
 pub use viscosity::MlsViscosity;
+pub use wind::Wind;
 
 use crate::grid::projection::SolidPhi;
 use crate::mls::{BasisKind, MlsError};

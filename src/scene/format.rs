@@ -129,6 +129,9 @@ pub struct Fluid {
     pub gravity: [f64; 3],
     /// Wind velocity (m/s), used when `wind` is enabled.
     pub wind: Option<[f64; 3]>,
+    /// Air density (kg/m³) for the wind's pressure on films. Default 1.2.
+    #[serde(default = "default_air_density")]
+    pub air_density: f64,
 }
 
 impl Default for Fluid {
@@ -139,6 +142,7 @@ impl Default for Fluid {
             viscosity: None,
             gravity: default_gravity(),
             wind: None,
+            air_density: default_air_density(),
         }
     }
 }
@@ -168,7 +172,8 @@ pub enum Effect {
     Reseeding,
     /// The `[[solid]]` obstacles.
     Solids,
-    /// Wind drag on films.
+    /// The wind's pressure on free films (`fluid.wind`, `fluid.air_density`;
+    /// `codim::forces::Wind`).
     Wind,
 }
 
@@ -215,7 +220,7 @@ impl Effect {
             | Effect::FilamentPressure
             | Effect::Transitions
             | Effect::Reseeding => None,
-            Effect::Wind => Some("wind drag on films"),
+            Effect::Wind => Some("a ring-held film that stays on its ring in the wind (the wind's pressure exists, fluid.wind and fluid.air_density, but a held disc in a steady wind blows out from the band just beyond its ring after 65 ms: docs/validation.md; `codim run --experimental` runs it anyway)"),
         }
     }
 }
@@ -739,6 +744,9 @@ fn default_reseed_removal() -> f64 {
 }
 fn default_frame_rate() -> f64 {
     30.0
+}
+fn default_air_density() -> f64 {
+    1.2
 }
 fn default_density() -> f64 {
     1000.0

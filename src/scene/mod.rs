@@ -588,6 +588,12 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
             "is required (m/s, finite) when `wind` is enabled",
         ));
     }
+    if has(Effect::Wind) && !(f.air_density.is_finite() && f.air_density >= 0.0) {
+        return Err(bad(
+            vec![Key("fluid"), Key("air_density")],
+            format!("is {}; it must be finite and ≥ 0 (kg/m³)", f.air_density),
+        ));
+    }
     if !s.solids.is_empty() && !has(Effect::Solids) {
         return Err(bad(
             vec![Key("effects")],

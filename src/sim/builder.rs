@@ -15,7 +15,7 @@
 
 use super::Simulation;
 use crate::coupling::{Coupling, FilmOnly, Immersed, Monolithic, Split};
-use crate::forces::{Force, MlsViscosity, SurfaceParams};
+use crate::forces::{Force, MlsViscosity, SurfaceParams, Wind};
 use crate::grid::{FluidBackend, GridTransfer, MacBackend, MacGrid, TransferKind};
 use crate::scene::{emit, grid_of, CouplingKind, Effect, Emitter, Scene, SceneError, Transfer};
 use crate::solver::{LinearSolver, Params, WithFallback};
@@ -320,6 +320,12 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
         skin_edge_tension: scene.numerics.skin_edge_tension,
     };
     let mut forces = params.forces(solids_enabled(scene));
+    if let (true, Some(w)) = (scene.has(Effect::Wind), scene.fluid.wind) {
+        forces.push(Box::new(Wind {
+            velocity: Vector3::from_column_slice(&w),
+            air_density: scene.fluid.air_density,
+        }));
+    }
     if let Some(nu) = config.grid_viscosity {
         // μ = ν ρ with the grid's ν, so both halves see the same viscosity to the last bit.
         let rho = scene.fluid.density;

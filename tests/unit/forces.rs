@@ -162,3 +162,92 @@ proptest! {
         }
     }
 }
+
+/// The wind presses on a film with the stagnation pressure of the air across it: a flat disc
+/// film (R = 10 mm at spacing 0.5 mm, h = 1 mm) at rest in a wind of 2 m/s along its normal
+/// feels `Σ F = ½ ρ_air w² Σ A_p` along the wind, each particle `½ ρ_air w² A_p`, with the
+/// one-sided area `A_p` of an inner particle its lattice cell `s²` within 1% (the edge's
+/// patches reach out to `h` and the disc's sum is 9% over `πR²`); tilted by 60° it feels `cos² 60°` of that
+/// along its normal; air along the film, a film carried with the wind, a volume's skin and a
+/// fixed particle feel nothing.
+#[test]
+fn the_wind_presses_on_a_film_with_the_stagnation_pressure_across_it() {
+    use codim::forces::Wind;
+    use codim::particles::{Codim, ParticleInit, Particles};
+    let (s, r, h, rho_air, w): (f64, f64, f64, f64, f64) = (0.0005, 0.01, 0.001, 1.2, 2.0);
+    let film = |normal: Vector3<f64>, u: Vector3<f64>| {
+        let n = normal.normalize();
+        let a = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let (t1, t2) = (n.cross(&a).normalize(), n.cross(&n.cross(&a)).normalize());
+        let mut p = Particles::default();
+        let m = (r / s).ceil() as i64;
+        for i in -m..=m {
+            for j in -m..=m {
+                let (x, y) = (i as f64 * s, j as f64 * s);
+                if x.hypot(y) <= r {
+                    let k = p.push(ParticleInit {
+                        u,
+                        m: 1000.0 * 1e-4 * s * s,
+                        ..ParticleInit::at(x * t1 + y * t2, Codim::Sheet)
+                    });
+                    p.thickness[k] = 1e-4;
+                    p.normal[k] = n;
+                }
+            }
+        }
+        p
+    };
+    let wind = Wind {
+        velocity: Vector3::new(0.0, 0.0, w),
+        air_density: rho_air,
+    };
+    let push = |p: &Particles| {
+        let subset = Subset::of(p);
+        let ctx = ForceContext::new(p, &subset, h, BasisKind::Quadratic, DT).expect("context");
+        let u: Vec<Vector3<f64>> = subset.rows.iter().map(|&i| p.u[i]).collect();
+        let f = evaluate(&wind, &ctx, &subset.x, &u);
+        let g = ctx.tension().expect("geometry");
+        let area: f64 = g.areas.iter().map(|a| 0.5 * a.surface).sum();
+        let inner = (0..f.len())
+            .filter(|&k| subset.x[k].norm() < r - h)
+            .map(|k| (0.5 * g.areas[k].surface / (s * s) - 1.0).abs())
+            .fold(0.0, f64::max);
+        let each = (0..f.len())
+            .map(|k| {
+                let want = 0.5 * rho_air * w * w * 0.5 * g.areas[k].surface;
+                (f[k].norm() - want).abs() / want
+            })
+            .fold(0.0, f64::max);
+        (f.iter().sum::<Vector3<f64>>(), area, each, inner)
+    };
+    let q = 0.5 * rho_air * w * w;
+    let (total, area, each, inner) = push(&film(Vector3::z(), Vector3::zeros()));
+    println!(
+        "facing: Σ F = {total:?}, ½ρw²ΣA = {:e}, ΣA / πR² = {:.4}",
+        q * area,
+        area / (std::f64::consts::PI * r * r)
+    );
+    assert!((total.z - q * area).abs() < 1e-12 * q * area && total.xy().norm() < 1e-12 * total.z);
+    assert!(each < 1e-12, "{each}");
+    assert!(inner < 0.01, "inner areas off by {inner}");
+    // Tilted by 60°: the velocity across it is w cos 60°, the force along its normal.
+    let n = Vector3::new(60f64.to_radians().sin(), 0.0, 60f64.to_radians().cos());
+    let (tilted, area_t, _, _) = push(&film(n, Vector3::zeros()));
+    let want = q * 0.25 * area_t;
+    assert!((tilted.dot(&n) - want).abs() < 1e-9 * want, "{tilted:?}");
+    assert!((tilted - tilted.dot(&n) * n).norm() < 1e-9 * want);
+    let (along, _, _, _) = push(&film(Vector3::x(), Vector3::zeros()));
+    assert!(along.norm() < 1e-12 * q * area, "{along:?}");
+    let (carried, _, _, _) = push(&film(Vector3::z(), Vector3::new(0.0, 0.0, w)));
+    assert!(carried.norm() < 1e-12 * q * area, "{carried:?}");
+    let mut skin = film(Vector3::z(), Vector3::zeros());
+    skin.thickness.iter_mut().for_each(|t| *t = 0.0);
+    assert_eq!(push(&skin).0, Vector3::zeros());
+    let mut held = film(Vector3::z(), Vector3::zeros());
+    held.fixed.iter_mut().for_each(|f| *f = true);
+    assert_eq!(push(&held).0, Vector3::zeros());
+}

@@ -71,7 +71,10 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         if runnable.contains(&file) {
             assert!(missing.is_empty(), "{file} should run: {missing:?}");
         } else {
-            assert!(!missing.is_empty(), "{file} needs wind or thin volumes");
+            assert!(
+                !missing.is_empty(),
+                "{file} needs a jet's sheet or a film in the wind"
+            );
             let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
