@@ -31,4 +31,5 @@ mod unit {
     mod threads;
     mod transitions;
     mod viscous_drop;
+    mod wind;
 }

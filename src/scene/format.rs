@@ -219,8 +219,8 @@ impl Effect {
             | Effect::BudTension
             | Effect::FilamentPressure
             | Effect::Transitions
-            | Effect::Reseeding => None,
-            Effect::Wind => Some("a ring-held film that stays on its ring in the wind (the wind's pressure exists, fluid.wind and fluid.air_density, but a held disc in a steady wind blows out from the band just beyond its ring after 65 ms: docs/validation.md; `codim run --experimental` runs it anyway)"),
+            | Effect::Reseeding
+            | Effect::Wind => None,
         }
     }
 }

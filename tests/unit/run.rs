@@ -210,12 +210,12 @@ fn bad_scene_files_exit_non_zero_and_write_nothing() {
     }
     // A scene that needs physics not built yet names it.
     let o = codim()
-        .args(["run", "scenes/blowing-bubble.toml", "--out"])
+        .args(["run", "scenes/waterbell.toml", "--out"])
         .arg(dir.path().join("out-dc"))
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("wind"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("own velocity"));
     assert!(!dir.path().join("out-dc").exists());
     // A missing file.
     let o = codim()

@@ -64,6 +64,7 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         "film-catenoid.toml",
         "bursting-bubble.toml",
         "filament-breakup.toml",
+        "blowing-bubble.toml",
     ];
     for (file, text) in scene::BUILTIN {
         let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
@@ -71,15 +72,12 @@ fn every_builtin_scene_parses_and_says_whether_it_can_run() {
         if runnable.contains(&file) {
             assert!(missing.is_empty(), "{file} should run: {missing:?}");
         } else {
-            assert!(
-                !missing.is_empty(),
-                "{file} needs a jet's sheet or a film in the wind"
-            );
+            assert!(!missing.is_empty(), "{file} needs a jet's sheet");
             let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
+            assert!(jets, "{file}: only jet scenes wait");
             match Simulation::new(s) {
                 Err(SceneError::NotRunnable { needs, .. }) => {
-                    let says = if jets { "own velocity" } else { "wind" };
-                    assert!(needs.contains(says), "{file}: {needs}")
+                    assert!(needs.contains("own velocity"), "{file}: {needs}")
                 }
                 Ok(_) => panic!("{file} must not run yet"),
                 Err(e) => panic!("{file}: {e}"),
