@@ -139,10 +139,13 @@ impl Stage for Transitions {
             .copied()
             .collect();
         let (h, solid) = (self.h, ctx.solid);
-        let filled = move |x: &Vector3<f64>| {
-            let s = solid.map_or(f64::INFINITY, |f| f(x));
-            open.iter().map(|n| n.phi(x, h)).fold(s, f64::min)
+        // The emitting nozzles' liquid (φ < 0 inside), behind each disc to `h`.
+        let nozzle_phi = |x: &Vector3<f64>| {
+            open.iter()
+                .map(|n| n.phi(x, h))
+                .fold(f64::INFINITY, f64::min)
         };
+        let filled = |x: &Vector3<f64>| solid.map_or(f64::INFINITY, |f| f(x)).min(nozzle_phi(x));
         let filled_phi: SolidPhi<'_> = &filled;
         let walls = (ctx.solid.is_some() || !self.nozzles.is_empty()).then_some(filled_phi);
         let r = crate::transitions::volume_transitions(
@@ -162,19 +165,7 @@ impl Stage for Transitions {
             }
         }
         // Skins and films are not on the grid: no transfer state to remap.
-        let nozzles: Vec<Nozzle> = self
-            .nozzles
-            .iter()
-            .filter(|n| n.emits(t))
-            .copied()
-            .collect();
-        let source = move |x: &Vector3<f64>| {
-            nozzles
-                .iter()
-                .map(|n| n.phi(x, h))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let source_phi: SolidPhi<'_> = &source;
+        let source_phi: SolidPhi<'_> = &nozzle_phi;
         r.released = crate::transitions::skin_release(
             p,
             self.release,
