@@ -25,14 +25,10 @@ fn held_cap(p0: f64, sigma: f64, a: f64) -> f64 {
     z
 }
 
-/// A disc film (R = 10 mm, τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.5 ms,
-/// reseeding and transitions on) held by its ring in a wind of 2 m/s along its axis: started
-/// flat and undamped it oscillates about the equilibrium, and its centre's mean height over
-/// 50–150 ms is the equilibrium's (1.000 mm) within 4% (measured +1.0%); mass exact. Without
-/// reseeding the film crowds beside its ring and blows out by 90 ms (docs/validation.md).
-#[test]
-fn a_held_film_in_the_wind_bulges_to_the_membranes_equilibrium() {
-    let (sigma, a, w) = (0.03, 0.01, 2.0);
+/// A disc film (a = 10 mm, τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.5 ms,
+/// reseeding and transitions on) held by its ring, in a wind of `w` (m/s) along its axis.
+fn held_disc(w: f64, duration: f64) -> Simulation {
+    let (sigma, a) = (0.03, 0.01);
     let text = format!(
         r#"
 name = "wind-cap"
@@ -43,7 +39,7 @@ max = [0.012, 0.012, 0.01]
 cell_size = 0.001
 [time]
 dt = 0.0005
-duration = 0.15
+duration = {duration}
 [fluid]
 surface_tension = {sigma}
 wind = [0.0, 0.0, {w}]
@@ -62,7 +58,18 @@ normal = [0.0, 0.0, 1.0]
 radius = {a}
 "#
     );
-    let mut sim = Simulation::new(scene::parse(&text, "wind").expect("scene")).expect("sim");
+    Simulation::new(scene::parse(&text, "wind").expect("scene")).expect("sim")
+}
+
+/// A disc film (R = 10 mm, τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.5 ms,
+/// reseeding and transitions on) held by its ring in a wind of 2 m/s along its axis: started
+/// flat and undamped it oscillates about the equilibrium, and its centre's mean height over
+/// 50–150 ms is the equilibrium's (1.000 mm) within 4% (measured +1.0%); mass exact. Without
+/// reseeding the film crowds beside its ring and blows out by 90 ms (docs/validation.md).
+#[test]
+fn a_held_film_in_the_wind_bulges_to_the_membranes_equilibrium() {
+    let (sigma, a, w) = (0.03, 0.01, 2.0);
+    let mut sim = held_disc(w, 0.15);
     let m0: f64 = sim.state.particles.m.iter().sum();
     let (mut sum, mut n) = (0.0, 0);
     for step in 1..=300 {
@@ -88,4 +95,43 @@ radius = {a}
     assert!((mean / exact - 1.0).abs() < 0.04, "{mean} vs {exact}");
     let m1: f64 = sim.state.particles.m.iter().sum();
     assert!((m1 - m0).abs() <= 1e-12 * m0);
+}
+
+/// A gale (50 m/s, 25 times the pressure `4σ/a` a held film can take) blows the film out and
+/// splits its particles until the films' capillary limit stops the run with its typed error,
+/// the state as before that step: never a non-finite state, mass exact until then (measured:
+/// stopped at step 12).
+#[test]
+fn a_gale_stops_the_held_film_with_the_films_limit_not_a_blow_up() {
+    use codim::sim::RunError;
+    use codim::step::StepError;
+    let mut sim = held_disc(50.0, 0.02);
+    let m0: f64 = sim.state.particles.m.iter().sum();
+    let mut stopped = None;
+    for step in 1..=40 {
+        match sim.step() {
+            Ok(_) => {}
+            Err(RunError::Step {
+                source: StepError::FilmCourant { .. },
+                ..
+            }) => {
+                stopped = Some(step);
+                break;
+            }
+            Err(e) => panic!("step {step}: {e}"),
+        }
+        let p = &sim.state.particles;
+        assert!(p
+            .x
+            .iter()
+            .chain(&p.u)
+            .all(|v| v.iter().all(|c| c.is_finite())));
+        let m: f64 = p.m.iter().sum();
+        assert!((m - m0).abs() <= 1e-12 * m0);
+    }
+    println!("stopped at step {stopped:?}");
+    assert!(
+        stopped.is_some(),
+        "a 50 m/s wind ran 40 steps without reaching the limit"
+    );
 }
