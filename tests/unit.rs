@@ -12,6 +12,7 @@ mod unit {
     mod film_hard_cases;
     mod forces;
     mod frames;
+    mod geo;
     mod grid;
     mod hard_cases;
     mod jets;

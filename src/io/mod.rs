@@ -1,6 +1,7 @@
 //! File formats: PLY point clouds (read ASCII and binary, write binary little-endian),
-//! MatrixMarket, and VTK XML unstructured grids for ParaView.
+//! MatrixMarket, VTK XML unstructured grids for ParaView, and Houdini's JSON geometry.
 
+pub mod geo;
 pub mod mtx;
 pub mod ply;
 pub mod vtu;

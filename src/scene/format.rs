@@ -534,6 +534,10 @@ pub struct Output {
     /// Write `frame_NNNNN.ply` (binary little-endian; Houdini, Blender).
     #[serde(default = "yes")]
     pub ply: bool,
+    /// Write `frame_NNNNN.geo`, Houdini's JSON geometry (points with `P`, `v`, `codim`,
+    /// `mass`, `pscale`, `area`, `N`, `thickness`). Off by default: text, about 3× a PLY.
+    #[serde(default)]
+    pub geo: bool,
     /// Write a checkpoint every this many frames (0 = never).
     #[serde(default = "default_checkpoint_every")]
     pub checkpoint_every: usize,
@@ -544,6 +548,7 @@ impl Default for Output {
         Self {
             vtu: true,
             ply: true,
+            geo: false,
             checkpoint_every: default_checkpoint_every(),
         }
     }

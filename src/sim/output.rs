@@ -3,6 +3,8 @@
 //! - `frame_NNNNN.vtu` (ParaView) and `frame_NNNNN.ply` (binary little-endian; Houdini,
 //!   Blender) per frame, with `position`, `velocity`, `codim`, `mass`, `radius`, and where the
 //!   scene has codim-1/2 particles `area`, `normal` and `thickness` (0 where undefined);
+//! - `frame_NNNNN.geo` (Houdini's JSON geometry) where `output.geo` asks for it, with
+//!   Houdini's names: `P`, `v`, `codim`, `mass`, `pscale`, `area`, `N`, `thickness`;
 //! - `frames.pvd`, the collection ParaView opens to play the frames at their times;
 //! - `stats.jsonl`, one [`super::StepStats`] per line;
 //! - `checkpoint_NNNNN.bin` every `output.checkpoint_every` frames;
@@ -116,6 +118,10 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
         let path = dir.join(format!("frame_{frame:05}.vtu"));
         vtu::write(&path, &points, &arrays, time).map_err(io_err(&path))?;
     }
+    if sim.scene.output.geo {
+        let path = dir.join(format!("frame_{frame:05}.geo"));
+        crate::io::geo::write(&path, &points, &geo_attributes(p)).map_err(io_err(&path))?;
+    }
     if sim.scene.output.ply {
         let mut scalars = vec![
             ("vx".to_string(), p.u.iter().map(|v| v.x).collect()),
@@ -152,6 +158,43 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
         })?;
     }
     Ok(())
+}
+
+/// Houdini's names for the particles' state: `v` (m/s), `codim`, `mass` (kg), `pscale` (the
+/// radius, m), `area` (m², one side), `N` (unit normal) and `thickness` (m; 0 where
+/// undefined). Every attribute is written in every frame, so a Houdini network sees the same
+/// attributes whatever the frame holds.
+fn geo_attributes(p: &crate::particles::Particles) -> Vec<crate::io::geo::GeoAttr> {
+    use crate::io::geo::GeoAttr;
+    let vec3 = |v: &[nalgebra::Vector3<f64>]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+    let scalar = |name: &str, values: &[f64]| GeoAttr::Float {
+        name: name.into(),
+        size: 1,
+        type_info: None,
+        values: values.to_vec(),
+    };
+    vec![
+        GeoAttr::Float {
+            name: "v".into(),
+            size: 3,
+            type_info: Some("vector"),
+            values: vec3(&p.u),
+        },
+        GeoAttr::Int {
+            name: "codim".into(),
+            values: p.codim.iter().map(|c| i32::from(*c as u8)).collect(),
+        },
+        scalar("mass", &p.m),
+        scalar("pscale", &p.r),
+        scalar("area", &p.area),
+        GeoAttr::Float {
+            name: "N".into(),
+            size: 3,
+            type_info: Some("normal"),
+            values: vec3(&p.normal),
+        },
+        scalar("thickness", &p.thickness),
+    ]
 }
 
 /// Append `lines` to `path` and sync, then clear them. Appending keeps each frame's cost
