@@ -10,7 +10,10 @@
   equal, bit for bit, to the VTU's;
 - frame_NNNNN.ply imported into Blender (bpy, Blender as a Python module) with its
   attributes, equal to the VTU's at Blender's single precision;
-- stats.jsonl: each frame's total mass equal to the mass the run reported for that step.
+- stats.jsonl: each frame's total mass equal to the mass the run reported for that step;
+- mesh_NNNNN.ply (where the run wrote surfaces) imported into Blender with its faces and its
+  `part` and `thickness` attributes, and mesh.vtu (from `codim mesh`) read by VTK with the
+  same triangles.
 
 Exits non-zero, naming the frame and attribute, on the first disagreement.
 """
@@ -107,6 +110,61 @@ def blender_ply(path):
         a.data.foreach_get(key, buf)
         out[a.name] = buf.reshape(n, width).astype(np.float64)
     return n, out
+
+
+def ply_header_counts(path):
+    counts = {}
+    with open(path, "rb") as f:
+        for line in f:
+            line = line.decode("ascii", "replace").strip()
+            if line.startswith("element"):
+                _, name, n = line.split()
+                counts[name] = int(n)
+            if line == "end_header":
+                break
+    return counts
+
+
+def check_meshes(run):
+    """Surfaces: Blender imports every mesh_NNNNN.ply; VTK reads mesh.vtu with the same triangles."""
+    import bpy
+
+    checked = 0
+    for path in sorted(run.glob("mesh_*.ply")):
+        head = ply_header_counts(path)
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.wm.ply_import(filepath=str(path))
+        mesh = bpy.context.selected_objects[0].data
+        if len(mesh.polygons) != head.get("face") or len(mesh.vertices) != head.get("vertex"):
+            fail(f"{path.name}: Blender imported {len(mesh.vertices)} vertices and {len(mesh.polygons)} faces, "
+                 f"the file has {head.get('vertex')} and {head.get('face')}")
+        for a in ["part", "thickness"]:
+            if a not in mesh.attributes:
+                fail(f"{path.name}: Blender did not import `{a}`")
+        part = np.zeros(len(mesh.vertices), dtype=np.float32)
+        mesh.attributes["part"].data.foreach_get("value", part)
+        if part.min() < 0 or part.max() > 3:
+            fail(f"{path.name}: part outside 0-3")
+        checked += 1
+        last = (path, len(mesh.polygons))
+    vtu = run / "mesh.vtu"
+    if vtu.exists() and checked:
+        import vtk
+
+        r = vtk.vtkXMLUnstructuredGridReader()
+        r.SetFileName(str(vtu))
+        r.Update()
+        g = r.GetOutput()
+        types = {g.GetCellType(k) for k in range(g.GetNumberOfCells())}
+        if types != {vtk.VTK_TRIANGLE}:
+            fail(f"mesh.vtu: cell types {types}, expected triangles only")
+        if g.GetNumberOfCells() != last[1]:
+            fail(f"mesh.vtu: {g.GetNumberOfCells()} triangles, {last[0].name} {last[1]}")
+        for a in ["part", "thickness"]:
+            if g.GetPointData().GetArray(a) is None:
+                fail(f"mesh.vtu: no point array {a}")
+    if checked:
+        print(f"{checked} meshes imported into Blender" + (", mesh.vtu read by VTK" if vtu.exists() else ""))
 
 
 def same(a, b):
@@ -227,6 +285,7 @@ def main():
         print(f"{frame}: t = {t:.4g} s, {n} points (codim 0-3: {counts}), "
               f"{len(vtu) - 1} arrays; geo {'checked' if geo.exists() else 'absent'}, "
               f"ply {'imported into Blender' if ply.exists() else 'absent'}")
+    check_meshes(run)
     if FAILURES:
         print(f"{len(FAILURES)} failure(s)")
         sys.exit(1)

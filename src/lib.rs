@@ -26,6 +26,7 @@ pub mod forces;
 pub mod grid;
 pub mod integrate;
 pub mod io;
+pub mod mesh;
 pub mod reseed;
 pub mod sampling;
 pub mod scene;

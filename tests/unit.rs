@@ -18,6 +18,7 @@ mod unit {
     mod jets;
     mod joint;
     mod layers;
+    mod mesh;
     mod neighbors;
     mod operators;
     mod pipeline;

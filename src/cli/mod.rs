@@ -1,6 +1,7 @@
 //! Command-line interface: argument parsing and dispatch.
 
 mod gallery_cmd;
+mod mesh_cmd;
 mod mls_cmd;
 mod plot_cmd;
 mod render_cmd;
@@ -32,6 +33,9 @@ enum Command {
     Scenes,
     /// Draw a frame of a run as particle splats coloured by codimension (PNG).
     Render(render_cmd::RenderArgs),
+    /// Surfaces of a run's frames for rendering: the volume through splashsurf, films
+    /// triangulated, filaments as tubes, droplets as spheres (PLY, OBJ or VTU).
+    Mesh(mesh_cmd::MeshArgs),
     /// Plot a run's stats.jsonl: kinetic energy, volume, particle counts (PNG).
     Plot(plot_cmd::PlotArgs),
     /// Run one of the paper's numerical validations.
@@ -59,6 +63,7 @@ pub fn run() -> Result<()> {
         Command::Run(a) => run_cmd::run_cmd(a),
         Command::Scenes => scenes_cmd::run(),
         Command::Render(a) => render_cmd::run(a),
+        Command::Mesh(a) => mesh_cmd::run(a),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Mls(a) => mls_cmd::run(a),

@@ -4,6 +4,7 @@
 pub mod geo;
 pub mod mtx;
 pub mod ply;
+pub mod trimesh;
 pub mod vtu;
 
 use std::path::Path;

@@ -538,6 +538,10 @@ pub struct Output {
     /// `mass`, `pscale`, `area`, `N`, `thickness`). Off by default: text, about 3× a PLY.
     #[serde(default)]
     pub geo: bool,
+    /// Write `mesh_NNNNN.ply`, the frame's surfaces (the volume through splashsurf, films
+    /// triangulated, filaments as tubes, droplets as spheres; `codim mesh`'s defaults).
+    #[serde(default)]
+    pub mesh: bool,
     /// Write a checkpoint every this many frames (0 = never).
     #[serde(default = "default_checkpoint_every")]
     pub checkpoint_every: usize,
@@ -549,6 +553,7 @@ impl Default for Output {
             vtu: true,
             ply: true,
             geo: false,
+            mesh: false,
             checkpoint_every: default_checkpoint_every(),
         }
     }

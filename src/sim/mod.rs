@@ -51,6 +51,14 @@ pub enum RunError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A frame's surface could not be meshed (`output.mesh`).
+    #[error("frame {frame}: meshing failed")]
+    Mesh {
+        /// The frame.
+        frame: u64,
+        /// The cause.
+        source: crate::mesh::MeshError,
+    },
     /// A checkpoint could not be used.
     #[error("checkpoint {path}: {msg}")]
     Checkpoint {

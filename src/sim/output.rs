@@ -5,6 +5,7 @@
 //!   scene has codim-1/2 particles `area`, `normal` and `thickness` (0 where undefined);
 //! - `frame_NNNNN.geo` (Houdini's JSON geometry) where `output.geo` asks for it, with
 //!   Houdini's names: `P`, `v`, `codim`, `mass`, `pscale`, `area`, `N`, `thickness`;
+//! - `mesh_NNNNN.ply` where `output.mesh` asks for it: the frame's surfaces ([`crate::mesh`]);
 //! - `frames.pvd`, the collection ParaView opens to play the frames at their times;
 //! - `stats.jsonl`, one [`super::StepStats`] per line;
 //! - `checkpoint_NNNNN.bin` every `output.checkpoint_every` frames;
@@ -117,6 +118,17 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
         }
         let path = dir.join(format!("frame_{frame:05}.vtu"));
         vtu::write(&path, &points, &arrays, time).map_err(io_err(&path))?;
+    }
+    if sim.scene.output.mesh {
+        let m = crate::mesh::mesh_frame(
+            p,
+            sim.scene.fluid.density,
+            sim.spacing,
+            &crate::mesh::MeshOptions::default(),
+        )
+        .map_err(|source| RunError::Mesh { frame, source })?;
+        let path = dir.join(format!("mesh_{frame:05}.ply"));
+        crate::io::trimesh::write(&path, &m.joined()).map_err(io_err(&path))?;
     }
     if sim.scene.output.geo {
         let path = dir.join(format!("frame_{frame:05}.geo"));

@@ -1,0 +1,166 @@
+//! Surfaces for rendering: each codimension's mesh against the shape it samples.
+
+use codim::mesh::{mesh_frame, MeshOptions, Part};
+use codim::particles::Codim;
+use codim::scene;
+use codim::sim::Simulation;
+
+/// A scene of one emitter on a 1 mm grid at sampling 2 (spacing 0.5 mm), no effects.
+fn particles_of(emitter: &str) -> (codim::particles::Particles, f64) {
+    let text = format!(
+        "name = \"m\"\neffects = []\n[domain]\nmin = [-0.02, -0.02, -0.02]\nmax = [0.02, 0.02, 0.02]\n\
+         cell_size = 0.001\n[time]\ndt = 0.001\nduration = 0.001\n[numerics]\nsampling = 2\n\
+         [[emitter]]\n{emitter}\n"
+    );
+    let sim = Simulation::new(scene::parse(&text, "m.toml").unwrap()).unwrap();
+    (sim.state.particles.clone(), 0.0005)
+}
+
+#[test]
+fn a_resting_droplets_mesh_is_closed_and_holds_its_volume() {
+    let (p, s) = particles_of("kind = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.006");
+    let liquid: f64 = p.m.iter().sum::<f64>() / 1000.0;
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    assert!(m.films.triangles.is_empty() && m.filaments.triangles.is_empty());
+    let v = &m.volume;
+    assert!(
+        v.is_closed_manifold(),
+        "closed, every edge shared by two triangles"
+    );
+    assert_eq!(v.components(), 1);
+    let err = v.volume() / liquid - 1.0;
+    assert!(
+        err.abs() < 0.03,
+        "volume {:.4e} vs {liquid:.4e} ({:+.2}%)",
+        v.volume(),
+        100.0 * err
+    );
+    assert!(v.part.iter().all(|p| *p == Part::Volume));
+}
+
+#[test]
+fn a_flat_circular_films_mesh_has_no_holes_and_its_area() {
+    let r = 0.01;
+    let (p, s) = particles_of(&format!(
+        "kind = \"disc-membrane\"\ncenter = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.6, 0.8]\nradius = {r}\nthickness = 1e-4"
+    ));
+    assert!(p.codim.iter().all(|c| *c == Codim::Sheet));
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    let f = &m.films;
+    assert!(m.volume.triangles.is_empty(), "a film is no volume");
+    assert_eq!(f.vertices.len(), p.len(), "one vertex per film particle");
+    assert_eq!(f.non_manifold_edges(), 0);
+    assert_eq!(f.boundary_loops(), 1, "one outline, no holes");
+    assert_eq!(f.components(), 1);
+    let exact = std::f64::consts::PI * r * r;
+    let err = f.area() / exact - 1.0;
+    assert!(err.abs() < 0.03, "area {:+.2}% of πR²", 100.0 * err);
+    assert!(
+        f.thickness.iter().all(|t| *t == 1e-4),
+        "the mesh carries the thickness"
+    );
+}
+
+#[test]
+fn a_tube_of_film_is_one_piece_with_two_boundary_loops() {
+    let (p, s) = particles_of(
+        "kind = \"cylinder-membrane\"\ncenter = [0.0, 0.0, 0.0]\naxis = [0.0, 0.0, 1.0]\nradius = 0.008\nlength = 0.012\nthickness = 1e-4",
+    );
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    let f = &m.films;
+    assert_eq!(f.components(), 1);
+    assert_eq!(f.boundary_loops(), 2);
+    assert_eq!(f.non_manifold_edges(), 0);
+    let exact = std::f64::consts::TAU * 0.008 * 0.012;
+    let err = f.area() / exact - 1.0;
+    assert!(err.abs() < 0.05, "area {:+.2}% of 2πRL", 100.0 * err);
+}
+
+#[test]
+fn a_filament_is_a_chain_of_closed_tubes_of_its_radius() {
+    let (p, s) = particles_of(
+        "kind = \"filament\"\ncenter = [0.0, 0.0, 0.0]\ndirection = [1.0, 1.0, 0.0]\nlength = 0.01\nradius = 0.0004",
+    );
+    let n = p.len();
+    assert!(n > 5);
+    let links = codim::mesh::tube::filament_links(&p, 2.0 * s);
+    assert_eq!(
+        links.len(),
+        n - 1,
+        "a straight filament links each particle to the next"
+    );
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    let t = &m.filaments;
+    assert!(t.is_closed_manifold());
+    assert_eq!(t.components(), n - 1);
+    // Each tube's ring vertices lie at the particles' radius from the axis through them.
+    let axis = nalgebra::Vector3::new(1.0, 1.0, 0.0).normalize();
+    let c = p.x[0];
+    let on_axis = |v: &nalgebra::Vector3<f64>| {
+        let d = v - c;
+        (d - axis * d.dot(&axis)).norm()
+    };
+    let ring_max = t.vertices.iter().map(on_axis).fold(0.0, f64::max);
+    assert!(
+        (ring_max - p.r[0]).abs() < 1e-12,
+        "{ring_max} vs {}",
+        p.r[0]
+    );
+}
+
+#[test]
+fn a_closed_bubbles_film_mesh_is_closed_and_outward() {
+    let (p, s) = particles_of(
+        "kind = \"sphere-membrane\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.008\nthickness = 1e-4",
+    );
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    let f = &m.films;
+    assert!(
+        f.is_closed_manifold(),
+        "every edge shared by exactly two triangles"
+    );
+    assert_eq!(f.components(), 1);
+    // A closed surface of genus 0: V − E + F = 2, i.e. F = 2V − 4.
+    assert_eq!(f.triangles.len(), 2 * p.len() - 4);
+    // Its enclosed volume is the sphere's to the sampling's chord error.
+    let sphere = 4.0 / 3.0 * std::f64::consts::PI * 0.008f64.powi(3);
+    assert!(
+        (f.volume() / sphere - 1.0).abs() < 0.01,
+        "outward and closed"
+    );
+}
+
+/// `output.mesh` writes each frame's surfaces; `codim mesh` on the PLY frames afterwards
+/// reads the same particles back and makes the same mesh.
+#[test]
+fn a_runs_meshes_equal_the_meshes_of_its_frames() {
+    use codim::sim::output::{run, RunOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("{}\n[output]\nmesh = true\n", super::scene::SMALL);
+    let mut sim = Simulation::new(scene::parse(&text, "small").unwrap()).unwrap();
+    let opts = RunOptions {
+        quiet: true,
+        frames: Some(1),
+        ..RunOptions::default()
+    };
+    run(&mut sim, dir.path(), &opts, |_, _, _| {}).unwrap();
+    let cloud = codim::io::ply::read(&dir.path().join("frame_00001.ply")).unwrap();
+    let p = codim::mesh::particles_of_frame(&cloud).unwrap();
+    assert_eq!(p.codim, sim.state.particles.codim);
+    assert_eq!(p.m, sim.state.particles.m);
+    let m = mesh_frame(&p, 1000.0, sim.spacing, &MeshOptions::default()).unwrap();
+    let joined = m.joined();
+    assert!(
+        joined.is_closed_manifold(),
+        "the dam's block is one closed surface"
+    );
+    // splashsurf's parallel stages order the triangles as the threads finish, so the files
+    // are compared by what they hold: counts in the header, and every vertex's part.
+    let written = std::fs::read(dir.path().join("mesh_00001.ply")).unwrap();
+    let head = String::from_utf8_lossy(&written[..400.min(written.len())]).into_owned();
+    assert!(head.contains(&format!("element vertex {}\n", joined.vertices.len())));
+    assert!(head.contains(&format!("element face {}\n", joined.triangles.len())));
+    let back = codim::io::ply::read(&dir.path().join("mesh_00001.ply")).unwrap();
+    let part = &back.scalars.iter().find(|(n, _)| n == "part").unwrap().1;
+    assert!(part.iter().all(|v| *v == 0.0), "a volume only");
+}
