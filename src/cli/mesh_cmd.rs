@@ -4,7 +4,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use codim::mesh::{mesh_frame, particles_of_frame, MeshOptions};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct MeshArgs {
@@ -42,20 +42,6 @@ pub struct MeshArgs {
     tube_sides: usize,
 }
 
-fn frames(dir: &Path) -> Vec<u64> {
-    let mut v: Vec<u64> = std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n.strip_prefix("frame_")?.strip_suffix(".ply")?.parse().ok()
-        })
-        .collect();
-    v.sort_unstable();
-    v
-}
-
 pub fn run(a: MeshArgs) -> Result<()> {
     let scene_path = a.dir.join("scene.toml");
     let scene = codim::scene::load(&scene_path)
@@ -71,7 +57,7 @@ pub fn run(a: MeshArgs) -> Result<()> {
         film_reach: a.film_reach,
         tube_sides: a.tube_sides,
     };
-    let all = frames(&a.dir);
+    let all = codim::sim::output::ply_frames(&a.dir);
     if all.is_empty() {
         bail!(
             "no frame_NNNNN.ply in {} (the run needs `[output] ply = true`)",

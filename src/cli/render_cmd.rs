@@ -1,8 +1,9 @@
-//! `codim render DIR [--frame N] --out f.png`: particle splats coloured by codim.
+//! `codim render DIR [--frame N | --all] [--mesh] --out f.png`: particle splats coloured by
+//! codim, or the frame's surfaces (`--mesh`) with films in their interference colours.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use codim::viz::render::{render, Camera};
+use codim::viz::render::{render, render_mesh, Camera};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -11,9 +12,16 @@ pub struct RenderArgs {
     /// A run's output folder.
     dir: PathBuf,
     /// Frame to draw (default: the last one).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "all")]
     frame: Option<u64>,
-    /// PNG to write.
+    /// Draw every frame: `--out` is then a folder, filled with `frame_NNNNN.png`.
+    #[arg(long)]
+    all: bool,
+    /// Draw the frame's surfaces (as `codim mesh` makes them, with its defaults) instead of
+    /// particle splats: shaded, films coloured by thickness.
+    #[arg(long)]
+    mesh: bool,
+    /// PNG to write (a folder with `--all`).
     #[arg(long, default_value = "frame.png")]
     out: PathBuf,
     /// Image size in pixels, WIDTHxHEIGHT.
@@ -45,35 +53,14 @@ fn parse_vec(s: &str) -> Result<Vector3<f64>, String> {
     Ok(Vector3::new(v[0], v[1], v[2]))
 }
 
-fn last_frame(dir: &std::path::Path) -> Option<u64> {
-    std::fs::read_dir(dir)
-        .ok()?
-        .flatten()
-        .filter_map(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n.strip_prefix("frame_")?.strip_suffix(".ply")?.parse().ok()
-        })
-        .max()
+/// A frame's particles: positions, radii and codims.
+struct Splats {
+    x: Vec<Vector3<f64>>,
+    r: Vec<f64>,
+    codim: Vec<u8>,
 }
 
-pub fn run(a: RenderArgs) -> Result<()> {
-    let (w, h) = a
-        .size
-        .split_once('x')
-        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
-        .filter(|(w, h)| (16..=8192).contains(w) && (16..=8192).contains(h))
-        .with_context(|| format!("--size `{}`: write WIDTHxHEIGHT, 16…8192 each", a.size))?;
-    let frame = match a.frame {
-        Some(f) => f,
-        None => last_frame(&a.dir).with_context(|| {
-            format!(
-                "no frame_NNNNN.ply in {} (run `codim run` first)",
-                a.dir.display()
-            )
-        })?,
-    };
-    let path = a.dir.join(format!("frame_{frame:05}.ply"));
-    let cloud = codim::io::ply::read(&path)?;
+fn splats(cloud: &codim::io::ply::PointCloud) -> Splats {
     let get = |name: &str| {
         cloud
             .scalars
@@ -82,34 +69,32 @@ pub fn run(a: RenderArgs) -> Result<()> {
             .map(|(_, v)| v)
     };
     let n = cloud.positions.len();
-    let x: Vec<Vector3<f64>> = cloud
-        .positions
-        .iter()
-        .map(|p| Vector3::new(p[0], p[1], p[2]))
-        .collect();
-    let r: Vec<f64> = get("radius").cloned().unwrap_or_else(|| vec![0.005; n]);
-    let codim: Vec<u8> = get("codim").map_or(vec![0; n], |v| v.iter().map(|c| *c as u8).collect());
-    // Frame the domain from the run's scene.toml, else the particles' bounds.
-    let (lo, hi, gravity) = match std::fs::read_to_string(a.dir.join("scene.toml"))
-        .ok()
-        .and_then(|t| codim::scene::parse(&t, "scene.toml").ok())
-    {
+    Splats {
+        x: cloud.positions.iter().map(|p| Vector3::from(*p)).collect(),
+        r: get("radius").cloned().unwrap_or_else(|| vec![0.005; n]),
+        codim: get("codim").map_or(vec![0; n], |v| v.iter().map(|c| *c as u8).collect()),
+    }
+}
+
+/// The camera: framing the run's domain (its scene.toml), else the particles' bounds, with
+/// the user's overrides.
+fn camera(a: &RenderArgs, scene: Option<&codim::scene::Scene>, first: &Splats) -> Result<Camera> {
+    let (lo, hi, gravity) = match scene {
         Some(s) => (
             Vector3::from_column_slice(&s.domain.min),
             Vector3::from_column_slice(&s.domain.max),
             Vector3::from_column_slice(&s.fluid.gravity),
         ),
         None => {
-            if n == 0 {
-                bail!(
-                    "{} has no particles and the folder no scene.toml",
-                    path.display()
-                );
+            if first.x.is_empty() {
+                bail!("the frame has no particles and the folder no scene.toml");
             }
-            let lo = x
+            let lo = first
+                .x
                 .iter()
                 .fold(Vector3::repeat(f64::INFINITY), |a, b| a.inf(b));
-            let hi = x
+            let hi = first
+                .x
                 .iter()
                 .fold(Vector3::repeat(f64::NEG_INFINITY), |a, b| a.sup(b));
             (lo, hi, Vector3::new(0.0, 0.0, -1.0))
@@ -135,11 +120,83 @@ pub fn run(a: RenderArgs) -> Result<()> {
         }
         cam.fov_deg = f;
     }
-    let (pixels, seen) = render(&x, &r, &codim, &cam, w, h);
-    codim::viz::png::write_rgb(&a.out, w as u32, h as u32, &pixels)?;
-    eprintln!(
-        "wrote {} ({w}×{h}): frame {frame}, {seen} of {n} particles in view",
-        a.out.display()
-    );
+    Ok(cam)
+}
+
+pub fn run(a: RenderArgs) -> Result<()> {
+    let (w, h) = a
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+        .filter(|(w, h)| (16..=8192).contains(w) && (16..=8192).contains(h))
+        .with_context(|| format!("--size `{}`: write WIDTHxHEIGHT, 16…8192 each", a.size))?;
+    let all = codim::sim::output::ply_frames(&a.dir);
+    let todo: Vec<u64> = if a.all {
+        all.clone()
+    } else {
+        match a.frame.or(all.last().copied()) {
+            Some(f) => vec![f],
+            None => Vec::new(),
+        }
+    };
+    if todo.is_empty() {
+        bail!(
+            "no frame_NNNNN.ply in {} (run `codim run` first)",
+            a.dir.display()
+        );
+    }
+    let scene = std::fs::read_to_string(a.dir.join("scene.toml"))
+        .ok()
+        .and_then(|t| codim::scene::parse(&t, "scene.toml").ok());
+    if a.mesh && scene.is_none() {
+        bail!(
+            "--mesh needs the run's scene.toml in {} (for the density and spacing)",
+            a.dir.display()
+        );
+    }
+    if a.all {
+        std::fs::create_dir_all(&a.out)
+            .with_context(|| format!("cannot create {}", a.out.display()))?;
+    }
+    let mut cam = None;
+    for frame in todo {
+        let path = a.dir.join(format!("frame_{frame:05}.ply"));
+        let cloud = codim::io::ply::read(&path)?;
+        let sp = splats(&cloud);
+        if cam.is_none() {
+            cam = Some(camera(&a, scene.as_ref(), &sp)?);
+        }
+        let Some(cam) = cam.as_ref() else { continue };
+        let out = if a.all {
+            a.out.join(format!("frame_{frame:05}.png"))
+        } else {
+            a.out.clone()
+        };
+        let (pixels, what) = match (&scene, a.mesh) {
+            (Some(s), true) => {
+                let p = codim::mesh::particles_of_frame(&cloud)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+                let spacing = codim::scene::grid_of(&s.domain).dx / s.numerics.sampling as f64;
+                let m = codim::mesh::mesh_frame(
+                    &p,
+                    s.fluid.density,
+                    spacing,
+                    &codim::mesh::MeshOptions::default(),
+                )?
+                .joined();
+                let (px, seen) = render_mesh(&m, cam, w, h);
+                (px, format!("{seen} of {} triangles", m.triangles.len()))
+            }
+            _ => {
+                let (px, seen) = render(&sp.x, &sp.r, &sp.codim, cam, w, h);
+                (px, format!("{seen} of {} particles", sp.x.len()))
+            }
+        };
+        codim::viz::png::write_rgb(&out, w as u32, h as u32, &pixels)?;
+        eprintln!(
+            "wrote {} ({w}×{h}): frame {frame}, {what} in view",
+            out.display()
+        );
+    }
     Ok(())
 }

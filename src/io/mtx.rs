@@ -212,6 +212,19 @@ fn read_coordinate(
             format!("{rows} × {cols} is beyond this reader's {MAX_DIM} rows or columns"),
         ));
     }
+    if b.sym != Symmetry::General && rows != cols {
+        return Err(body.err(
+            size_line,
+            format!(
+                "a {} matrix must be square, this one is {rows} × {cols}",
+                if b.sym == Symmetry::Symmetric {
+                    "symmetric"
+                } else {
+                    "skew-symmetric"
+                }
+            ),
+        ));
+    }
     // Reserve for what the size line claims only up to a bound: the file may be truncated or
     // hostile (a claim of 10¹² entries is an error when the entries run out, not an
     // allocation of 24 TB).

@@ -330,6 +330,10 @@ impl Body<'_> {
         })?;
         let mut lines = rest.lines().enumerate();
         for (ei, e) in self.elements.iter().enumerate() {
+            // An element without properties has empty rows, which this reader skips anyway.
+            if e.props.is_empty() {
+                continue;
+            }
             for k in 0..e.count {
                 let (ln, text) = loop {
                     match lines.next() {
@@ -388,6 +392,11 @@ impl Body<'_> {
         let mut out: Vec<Vec<f64>> = vec![Vec::new(); columns];
         let mut buf = [0u8; 8];
         for (ei, e) in self.elements.iter().enumerate() {
+            // An element without properties holds no bytes, whatever its count claims (a
+            // claim of 10¹⁸ such rows must not be counted through one by one).
+            if e.props.is_empty() {
+                continue;
+            }
             for k in 0..e.count {
                 let mut sc = 0;
                 for p in &e.props {

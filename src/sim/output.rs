@@ -227,6 +227,21 @@ fn append(path: &Path, lines: &mut String) -> Result<(), RunError> {
     Ok(())
 }
 
+/// The numbers of the `frame_NNNNN.ply` in `dir`, ascending (empty if none or no folder).
+pub fn ply_frames(dir: &Path) -> Vec<u64> {
+    let mut v: Vec<u64> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n.strip_prefix("frame_")?.strip_suffix(".ply")?.parse().ok()
+        })
+        .collect();
+    v.sort_unstable();
+    v
+}
+
 /// The newest checkpoint in `dir` (highest frame number), if any.
 pub fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
     let mut best: Option<(u64, PathBuf)> = None;

@@ -164,3 +164,56 @@ fn a_runs_meshes_equal_the_meshes_of_its_frames() {
     let part = &back.scalars.iter().find(|(n, _)| n == "part").unwrap().1;
     assert!(part.iter().all(|v| *v == 0.0), "a volume only");
 }
+
+#[test]
+fn thin_film_colours_follow_airys_reflectance() {
+    use codim::viz::render::thin_film_rgb;
+    // A film far thinner than light reflects nothing (the black film before bursting).
+    assert!(thin_film_rgb(1e-9).iter().all(|c| *c < 0.01));
+    // A quarter wave of green (λ/4n = 550 nm / 5.32 ≈ 103 nm) reflects green most strongly of
+    // its own band: the channels differ.
+    let q = thin_film_rgb(103e-9);
+    assert!(q[1] > 0.9, "{q:?}");
+    assert!((q[0] - q[2]).abs() > 0.05 || (q[1] - q[2]).abs() > 0.05);
+    // Thick films average to the same grey in every channel, the phase mean 2ρ²/(1 + ρ²)
+    // over the largest reflectance 4ρ²/(1 + ρ²)², i.e. (1 + ρ²)/2.
+    let rho: f64 = (1.0 - 1.33) / (1.0 + 1.33);
+    let grey = (1.0 + rho * rho) / 2.0;
+    for d in [1e-5, 1e-4, 1e-3] {
+        let c = thin_film_rgb(d);
+        assert!(c.iter().all(|v| (v - grey).abs() < 1e-12), "{d}: {c:?}");
+    }
+}
+
+#[test]
+fn a_rendered_mesh_fills_the_picture_where_it_is_and_nowhere_when_behind() {
+    use codim::viz::render::{render_mesh, Camera};
+    use nalgebra::Vector3;
+    let (p, s) = particles_of("kind = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.006");
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default())
+        .unwrap()
+        .joined();
+    let cam = Camera {
+        eye: Vector3::new(0.0, -0.05, 0.0),
+        target: Vector3::zeros(),
+        up: Vector3::z(),
+        fov_deg: 30.0,
+    };
+    let (w, h) = (120, 120);
+    let (px, seen) = render_mesh(&m, &cam, w, h);
+    assert_eq!(seen, m.triangles.len());
+    // The drop's disc: radius 6 mm at 50 mm with f = 60 / tan 15° = 224 px → about 27 px,
+    // 2,300 px²; blue where it is, background elsewhere.
+    let blue = px.chunks_exact(3).filter(|c| c[2] > c[0] + 40).count();
+    let disc = std::f64::consts::PI * (224.0 * 0.006 / 0.05_f64).powi(2);
+    assert!(
+        (blue as f64 / disc - 1.0).abs() < 0.1,
+        "{blue} px vs {disc:.0}"
+    );
+    let behind = Camera {
+        target: Vector3::new(0.0, -0.1, 0.0),
+        ..cam
+    };
+    let (_, seen) = render_mesh(&m, &behind, w, h);
+    assert_eq!(seen, 0, "nothing behind the camera is drawn");
+}

@@ -70,3 +70,43 @@ fn headers_that_claim_too_much_are_errors() {
     let e = mtx::read_from(Cursor::new(m), "big.mtx").expect_err("truncated");
     assert!(e.to_string().contains("truncated"), "{e}");
 }
+
+/// Found by fuzzing (`fuzz/`, target `mtx`): a symmetric matrix declared non-square mirrored
+/// an entry outside its columns and sprs panicked. Now a clear error.
+#[test]
+fn a_non_square_symmetric_matrix_is_an_error_not_a_panic() {
+    let m = "%%MatrixMarket matrix coordinate real symmetric\n2 1 2\n2 1 -1\n2 2 2\n";
+    let e = mtx::read_from(Cursor::new(m), "sym.mtx").expect_err("not square");
+    assert!(e.to_string().contains("must be square"), "{e}");
+    let m = m.replace("symmetric", "skew-symmetric");
+    let e = mtx::read_from(Cursor::new(m), "skew.mtx").expect_err("not square");
+    assert!(e.to_string().contains("must be square"), "{e}");
+}
+
+/// Found by fuzzing (target `ply`): an element without properties claiming 10¹⁸ rows before
+/// the vertices held no bytes, but the binary reader counted through its rows one by one (a
+/// hang). It is skipped now, in both encodings, and the vertices after it are read.
+#[test]
+fn an_element_without_properties_claiming_huge_counts_is_skipped_at_once() {
+    for (format, body) in [
+        ("binary_little_endian", {
+            let mut b = Vec::new();
+            for v in [1.0f32, 2.0, 3.0] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            b
+        }),
+        ("ascii", b"1 2 3\n".to_vec()),
+    ] {
+        let mut f = format!(
+            "ply\nformat {format} 1.0\nelement empty 1000000000000000000\nelement vertex 1\n\
+             property float x\nproperty float y\nproperty float z\nend_header\n"
+        )
+        .into_bytes();
+        f.extend_from_slice(&body);
+        let t = std::time::Instant::now();
+        let cloud = ply::read_bytes(&f, "empty.ply").expect(format);
+        assert_eq!(cloud.positions, [[1.0, 2.0, 3.0]]);
+        assert!(t.elapsed().as_secs_f64() < 1.0, "{format}: read at once");
+    }
+}
