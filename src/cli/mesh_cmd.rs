@@ -89,7 +89,7 @@ pub fn run(a: MeshArgs) -> Result<()> {
         let m = mesh_frame(&p, density, spacing, &opts)?;
         let joined = m.joined();
         let out = out_of(f);
-        codim::io::trimesh::write(&out, &joined)?;
+        codim::mesh::write::write(&out, &joined)?;
         println!(
             "frame {f}: {} particles → {} triangles (volume {}, films {}, filaments {}, droplets {}) in {:.2} s → {}",
             p.len(),

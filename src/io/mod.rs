@@ -4,7 +4,6 @@
 pub mod geo;
 pub mod mtx;
 pub mod ply;
-pub mod trimesh;
 pub mod vtu;
 
 use std::path::Path;

@@ -10,11 +10,12 @@
 //!   spheres of their radius ([`tube`]).
 //!
 //! The parts are meshed apart and joined into one [`TriMesh`] with a per-vertex `part` and
-//! `thickness`, written as PLY, OBJ or VTU by [`crate::io::trimesh`].
+//! `thickness`, written as PLY, OBJ or VTU by [`crate::mesh::write`].
 
 pub mod film;
 pub mod tube;
 pub mod volume;
+pub mod write;
 
 use crate::particles::Particles;
 use nalgebra::Vector3;

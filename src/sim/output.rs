@@ -128,7 +128,7 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
         )
         .map_err(|source| RunError::Mesh { frame, source })?;
         let path = dir.join(format!("mesh_{frame:05}.ply"));
-        crate::io::trimesh::write(&path, &m.joined()).map_err(io_err(&path))?;
+        crate::mesh::write::write(&path, &m.joined()).map_err(io_err(&path))?;
     }
     if sim.scene.output.geo {
         let path = dir.join(format!("frame_{frame:05}.geo"));

@@ -3,7 +3,7 @@
 //! `part` (0 volume, 1 film, 2 filament, 3 droplet) where the format holds attributes (OBJ
 //! has none).
 
-use crate::mesh::TriMesh;
+use super::TriMesh;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -107,5 +107,5 @@ pub fn write(path: &Path, m: &TriMesh) -> std::io::Result<()> {
             ))
         }
     };
-    super::atomic_write(path, &bytes)
+    crate::io::atomic_write(path, &bytes)
 }
