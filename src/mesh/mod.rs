@@ -179,7 +179,9 @@ pub struct MeshOptions {
     pub support: f64,
     /// Iso-value of the density relative to the rest density (splashsurf's default 0.6).
     pub iso: f64,
-    /// Laplacian smoothing passes on the volume's mesh (β = 0.5 each); 0 = none.
+    /// Laplacian smoothing passes on the volume's mesh (β = 0.5 each); 0 = none. Default 5:
+    /// on a resting drop it brings the volume error from +0.18% to +0.02% at no measurable
+    /// cost and takes off the sampling's bumps (docs/accuracy/meshing.md).
     pub smoothing: usize,
     /// Neighbourhood of a film particle for its triangulation, in units of `s`.
     pub film_reach: f64,
@@ -193,7 +195,7 @@ impl Default for MeshOptions {
             cube_size: 0.5,
             support: 4.0,
             iso: 0.6,
-            smoothing: 0,
+            smoothing: 5,
             film_reach: 2.5,
             tube_sides: 8,
         }
