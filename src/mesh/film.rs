@@ -71,6 +71,13 @@ pub fn film_mesh(p: &Particles, reach: f64) -> TriMesh {
         votes.entry(key).or_insert((0, t)).0 += 1;
     }
     let mut triangles = without_overlaps(votes, &x);
+    // Coincident particles (the jitter separated them only for the predicates) make
+    // triangles of no area: dropped.
+    let tiny = 1e-12 * reach * reach;
+    triangles.retain(|t| {
+        let [a, b, c] = t.map(|v| p.x[films[v as usize]]);
+        (b - a).cross(&(c - a)).norm() > tiny
+    });
     triangles.sort_unstable();
     TriMesh {
         vertices: films.iter().map(|&i| p.x[i]).collect(),

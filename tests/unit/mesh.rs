@@ -217,3 +217,68 @@ fn a_rendered_mesh_fills_the_picture_where_it_is_and_nowhere_when_behind() {
     let (_, seen) = render_mesh(&m, &behind, w, h);
     assert_eq!(seen, 0, "nothing behind the camera is drawn");
 }
+
+/// Degenerate frames mesh to something finite or to nothing, never a panic: no particles,
+/// one volume particle, five coincident film particles, a one-particle filament (a sphere of
+/// its radius), and settings out of range are errors naming the setting.
+#[test]
+fn degenerate_frames_mesh_without_panics() {
+    use codim::particles::{ParticleInit, Particles};
+    use nalgebra::Vector3;
+    let opts = MeshOptions::default();
+    let empty = mesh_frame(&Particles::default(), 1000.0, 1e-3, &opts).unwrap();
+    assert!(empty.joined().triangles.is_empty());
+    let mut p = Particles::default();
+    p.push(ParticleInit {
+        m: 1e-6,
+        ..ParticleInit::at(Vector3::zeros(), Codim::Volume)
+    });
+    for _ in 0..5 {
+        let k = p.push(ParticleInit {
+            m: 1e-7,
+            ..ParticleInit::at(Vector3::new(0.01, 0.0, 0.0), Codim::Sheet)
+        });
+        p.thickness[k] = 1e-4;
+        p.normal[k] = Vector3::z();
+    }
+    p.push(ParticleInit {
+        m: 1e-6,
+        r: 2e-4,
+        ..ParticleInit::at(Vector3::new(-0.01, 0.0, 0.0), Codim::Filament)
+    });
+    let m = mesh_frame(&p, 1000.0, 1e-3, &opts).unwrap();
+    let all = m.joined();
+    assert!(all.vertices.iter().all(|v| v.iter().all(|c| c.is_finite())));
+    assert!(
+        m.films.triangles.is_empty(),
+        "coincident particles span no area"
+    );
+    assert!(
+        m.filaments.is_closed_manifold(),
+        "the lone filament particle is a sphere"
+    );
+    let r = m
+        .filaments
+        .vertices
+        .iter()
+        .map(|v| (v - Vector3::new(-0.01, 0.0, 0.0)).norm())
+        .fold(0.0, f64::max);
+    assert!((r - 2e-4).abs() < 1e-12);
+    for bad in [
+        MeshOptions {
+            cube_size: 0.0,
+            ..MeshOptions::default()
+        },
+        MeshOptions {
+            iso: f64::NAN,
+            ..MeshOptions::default()
+        },
+        MeshOptions {
+            tube_sides: 2,
+            ..MeshOptions::default()
+        },
+    ] {
+        let e = mesh_frame(&p, 1000.0, 1e-3, &bad).unwrap_err();
+        assert!(e.to_string().contains("must"), "{e}");
+    }
+}
