@@ -10,10 +10,10 @@
 //! belong to neighbours `a`, `b` that make the Delaunay triangle `(p, a, b)`; an edge left on
 //! the square is the film's open boundary, where no triangle is made, and a corner of the
 //! cell farther than `0.6 · reach` from `p` (an empty circle wider than the sampling) is a
-//! hole, not a triangle. A triangle enters the mesh when the neighbourhoods of at least two
-//! of its three vertices make it, which drops what one projection alone sees, and when none
-//! of its edges has two triangles already (most votes, then smallest circumcircle, first),
-//! so that no edge is shared by three. Positions are
+//! hole, not a triangle. The triangles the fans make are taken most-voted first (a triangle
+//! all three of its vertices' fans make before one only one fan makes), then by smallest
+//! circumcircle, each only where the mesh stays an oriented manifold: no edge shared by three
+//! triangles, none traversed twice in one direction (an overlap). Positions are
 //! perturbed by 10⁻⁶ of the reach in the predicates only (never in the mesh), so that
 //! co-circular samples — a regular lattice — get one triangulation that all neighbourhoods
 //! share.
@@ -87,10 +87,13 @@ pub fn film_mesh(p: &Particles, reach: f64) -> TriMesh {
     }
 }
 
-/// The triangles made by at least two neighbourhoods, taken most-voted and then smallest
-/// circumcircle first, each only where none of its edges already has two triangles: where
-/// the projections of a curved film disagree on a quadrilateral's diagonal, both choices can
-/// reach two votes, and only one pair is kept.
+/// The triangles of the fans, taken most-voted and then smallest circumcircle first, each
+/// where it keeps the mesh an oriented manifold: none of its edges has two triangles already,
+/// and none is traversed in the same direction by a triangle taken before (the fans are
+/// counter-clockwise about normals that agree, so two triangles on one side of an edge —
+/// an overlap — would traverse it alike). Where the projections of a curved film disagree on
+/// a quadrilateral's diagonal, the pair that fits is kept, a triangle one fan alone made
+/// included, and no hole is left.
 fn without_overlaps(
     votes: HashMap<[u32; 3], (u32, [u32; 3])>,
     x: &[Vector3<f64>],
@@ -107,20 +110,26 @@ fn without_overlaps(
     };
     let mut cand: Vec<(u32, f64, [u32; 3])> = votes
         .into_values()
-        .filter(|(c, _)| *c >= 2)
         .map(|(c, t)| (c, circumradius(&t), t))
         .collect();
     cand.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
     let mut uses: HashMap<(u32, u32), u8> = HashMap::with_capacity(cand.len() * 3 / 2);
+    let mut directed: std::collections::HashSet<(u32, u32)> =
+        std::collections::HashSet::with_capacity(cand.len() * 3);
     let edge = |t: &[u32; 3], k: usize| {
         let (a, b) = (t[k], t[(k + 1) % 3]);
         (a.min(b), a.max(b))
     };
     let mut out = Vec::with_capacity(cand.len());
     for (_, _, t) in cand {
-        if (0..3).all(|k| uses.get(&edge(&t, k)).copied().unwrap_or(0) < 2) {
+        let fits = (0..3).all(|k| {
+            uses.get(&edge(&t, k)).copied().unwrap_or(0) < 2
+                && !directed.contains(&(t[k], t[(k + 1) % 3]))
+        });
+        if fits {
             for k in 0..3 {
                 *uses.entry(edge(&t, k)).or_insert(0) += 1;
+                directed.insert((t[k], t[(k + 1) % 3]));
             }
             out.push(t);
         }

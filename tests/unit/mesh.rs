@@ -282,3 +282,44 @@ fn degenerate_frames_mesh_without_panics() {
         assert!(e.to_string().contains("must"), "{e}");
     }
 }
+
+/// A catenoid film, r(z) = a cosh(z / a) between two rings, sampled at spacing 0.5 mm: its
+/// mesh is one piece with two boundary loops, and its area the catenoid's,
+/// `A = π a (2H + a sinh(2H / a))` for z in [−H, H].
+#[test]
+fn a_catenoid_films_mesh_is_one_piece_with_two_boundary_loops() {
+    use codim::particles::{ParticleInit, Particles};
+    use nalgebra::Vector3;
+    let (a, half, s) = (0.006_f64, 0.005_f64, 0.0005_f64);
+    let mut p = Particles::default();
+    let rows = (2.0 * half / s).round() as usize;
+    for k in 0..=rows {
+        let z = -half + 2.0 * half * k as f64 / rows as f64;
+        let r = a * (z / a).cosh();
+        let around = (std::f64::consts::TAU * r / s).round() as usize;
+        for j in 0..around {
+            // Alternate rows are offset half a step: a triangular sampling, as reseeding
+            // leaves a drawn film.
+            let t = std::f64::consts::TAU * (j as f64 + 0.5 * (k % 2) as f64) / around as f64;
+            let x = Vector3::new(r * t.cos(), r * t.sin(), z);
+            let i = p.push(ParticleInit {
+                m: 1e-8,
+                ..ParticleInit::at(x, Codim::Sheet)
+            });
+            p.thickness[i] = 1e-4;
+            p.normal[i] = Vector3::new(t.cos(), t.sin(), -(z / a).sinh()) / (z / a).cosh();
+        }
+    }
+    let m = mesh_frame(&p, 1000.0, s, &MeshOptions::default()).unwrap();
+    let f = &m.films;
+    assert_eq!(f.components(), 1, "one piece");
+    assert_eq!(f.boundary_loops(), 2, "the two rings' edges");
+    assert_eq!(f.non_manifold_edges(), 0);
+    let exact = std::f64::consts::PI * a * (2.0 * half + a * (2.0 * half / a).sinh());
+    let err = f.area() / exact - 1.0;
+    assert!(
+        err.abs() < 0.03,
+        "area {:+.2}% of the catenoid's",
+        100.0 * err
+    );
+}
