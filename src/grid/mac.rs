@@ -165,19 +165,33 @@ impl MacGrid {
         self.origin + c * self.dx
     }
 
-    /// Trilinear stencil of component `a` at `x`; `None` if `x` is outside the region where
-    /// all 8 faces exist.
+    /// Trilinear stencil of component `a` at `x`; `None` if `x` is outside the grid's box (or
+    /// the grid is one cell thin across a direction).
+    ///
+    /// Inside the box, between a wall and the first face samples of a direction where the
+    /// component lives at cell centres (the half cell at the wall), the stencil takes the
+    /// outermost samples' value: constant extension, as every sample at the wall itself lies
+    /// on that plane. (It returned `None` there, so a particle in that half cell was left out
+    /// of the particle → grid transfer, got no grid velocity back, and — held there by the
+    /// advection's clamp half a cell inside the walls — stopped moving along the wall.)
     pub fn stencil(&self, a: usize, x: &Vector3<f64>) -> Option<Stencil8> {
         let d = self.face_dims(a);
         let mut base = [0usize; 3];
         let mut f = [0.0; 3];
         for b in 0..3 {
-            let off = if b == a { 0.0 } else { 0.5 };
-            let s = (x[b] - self.origin[b]) / self.dx - off;
-            if !(s >= 0.0) || s >= (d[b] - 1) as f64 {
+            if d[b] < 2 {
                 return None;
             }
-            let fl = s.floor();
+            let top = (d[b] - 1) as f64;
+            let off = if b == a { 0.0 } else { 0.5 };
+            let mut s = (x[b] - self.origin[b]) / self.dx - off;
+            if off > 0.0 && s >= -off && s <= top + off {
+                s = s.clamp(0.0, top);
+            }
+            if !(s >= 0.0 && s <= top) {
+                return None;
+            }
+            let fl = s.floor().min(top - 1.0);
             base[b] = fl as usize;
             f[b] = s - fl;
         }

@@ -283,7 +283,7 @@ fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, 
 }
 
 #[test]
-fn dam_break_keeps_its_particles_and_its_volume_within_five_percent() {
+fn dam_break_keeps_its_particles_and_its_volume_within_six_percent() {
     let (n0, x, v0, r) = dam_break(Some(1.0));
     let rel = |v: f64| v / v0 - 1.0;
     println!(
@@ -298,9 +298,12 @@ fn dam_break_keeps_its_particles_and_its_volume_within_five_percent() {
     assert!(x
         .iter()
         .all(|p| p.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0)));
+    // 6%: the half-full dip is −5.3% since particles in the half cell at a wall take part in
+    // the transfers and move along the wall (they stuck to it before, at −3.7%); without the
+    // correction the same run loses 30% (the test below).
     for v in r {
         assert!(
-            rel(v).abs() < 0.05,
+            rel(v).abs() < 0.06,
             "volume drifted by {:.1}%",
             100.0 * rel(v)
         );
@@ -734,4 +737,34 @@ fn a_moving_solid_pushes_its_liquid_at_its_own_speed() {
         assert!(fluid > 100);
         assert!(worst < 1e-8 * u, "wall at {wall}: {worst:e}");
     }
+}
+
+/// The grid velocity has the outermost samples' value in the half cell between a wall and
+/// the first cell centres (where the advection's clamp keeps particles), not zero; outside
+/// the box it is zero.
+#[test]
+fn the_velocity_at_a_wall_half_cell_is_the_nearest_samples() {
+    use codim::grid::advect::velocity_at;
+    let mut g = MacGrid::new([4, 4, 4], 0.25, Vector3::zeros());
+    for a in 0..3 {
+        g.u[a].iter_mut().for_each(|v| *v = 1.0 + a as f64);
+    }
+    for x in [
+        Vector3::new(0.125, 0.125, 0.125),
+        Vector3::new(0.01, 0.5, 0.5),
+        Vector3::new(0.5, 0.99, 0.5),
+        Vector3::new(0.875, 0.875, 0.875),
+        Vector3::new(1.0, 1.0, 1.0),
+    ] {
+        let v = velocity_at(&g, &x);
+        assert_eq!(v, Vector3::new(1.0, 2.0, 3.0), "at {x:?}");
+    }
+    assert_eq!(
+        velocity_at(&g, &Vector3::new(1.01, 0.5, 0.5)),
+        Vector3::zeros()
+    );
+    assert_eq!(
+        velocity_at(&g, &Vector3::new(0.5, -0.01, 0.5)),
+        Vector3::zeros()
+    );
 }

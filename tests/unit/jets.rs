@@ -124,3 +124,42 @@ max = [0.15, 0.2, 0.15]
     assert!(run("outflow = [\"x+\"]") > 100);
     assert_eq!(run(""), 0);
 }
+
+/// Liquid above an open floor drains out completely: particles held half a cell inside the
+/// side walls by the advection's clamp keep falling (they stopped there, their velocity
+/// growing by gravity but their positions frozen, while the grid's stencil had no value in
+/// the half cell at a wall).
+#[test]
+fn liquid_above_an_open_floor_drains_out_completely() {
+    let text = r#"
+name = "floor"
+effects = ["gravity"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.2, 0.2, 0.2]
+resolution = 8
+outflow = ["z-"]
+[time]
+dt = 0.005
+duration = 0.4
+[numerics]
+sampling = 3
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.05]
+max = [0.2, 0.1, 0.15]
+"#;
+    let mut sim = Simulation::new(scene::parse(text, "floor").unwrap()).unwrap();
+    let n0 = sim.state.particles.len();
+    let mut steps = 0;
+    while !sim.state.particles.is_empty() && steps < 80 {
+        sim.step().expect("step");
+        steps += 1;
+    }
+    // Free fall from 0.15 m takes 0.175 s (35 steps): allow 60.
+    assert!(
+        sim.state.particles.is_empty() && steps <= 60,
+        "{} of {n0} particles left after {steps} steps",
+        sim.state.particles.len()
+    );
+}
