@@ -60,64 +60,39 @@ pub fn fingerprint(sim: &Simulation) -> u64 {
     checkpoint::fnv1a(toml::to_string(&sim.scene).unwrap_or_default().as_bytes())
 }
 
-/// Write frame `frame` of `sim` into `dir`.
+/// Which optional per-particle attributes a frame carries: `area` and `normal` where the
+/// scene has codim-1/2 particles with an area, `thickness` where it has films.
+#[derive(Clone, Copy)]
+struct FrameAttributes {
+    surface: bool,
+    films: bool,
+}
+
+impl FrameAttributes {
+    fn of(p: &crate::particles::Particles) -> Self {
+        let films = p
+            .codim
+            .iter()
+            .any(|c| matches!(c, Codim::Sheet | Codim::Filament))
+            && p.thickness.iter().any(|t| *t > 0.0);
+        Self {
+            surface: films || p.area.iter().any(|a| *a > 0.0),
+            films,
+        }
+    }
+}
+
+/// Write frame `frame` of `sim` into `dir`: each format the scene's `[output]` asks for.
 ///
 /// # Errors
-/// [`RunError::Io`].
+/// [`RunError::Io`]; [`RunError::Mesh`] when the surfaces cannot be meshed.
 pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunError> {
     let p = &sim.state.particles;
-    let n = p.len();
     let points: Vec<[f64; 3]> = p.x.iter().map(|v| [v.x, v.y, v.z]).collect();
-    let films = p
-        .codim
-        .iter()
-        .any(|c| matches!(c, Codim::Sheet | Codim::Filament))
-        && p.thickness.iter().any(|t| *t > 0.0);
-    let time = sim.time();
-    let vec3 = |v: &[nalgebra::Vector3<f64>]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+    let attrs = FrameAttributes::of(p);
     if sim.scene.output.vtu {
-        let mut arrays = vec![
-            VtuArray::F64 {
-                name: "velocity".into(),
-                components: 3,
-                values: vec3(&p.u),
-            },
-            VtuArray::U8 {
-                name: "codim".into(),
-                values: p.codim.iter().map(|c| *c as u8).collect(),
-            },
-            VtuArray::F64 {
-                name: "mass".into(),
-                components: 1,
-                values: p.m.clone(),
-            },
-            VtuArray::F64 {
-                name: "radius".into(),
-                components: 1,
-                values: p.r.clone(),
-            },
-        ];
-        if films || p.area.iter().any(|a| *a > 0.0) {
-            arrays.push(VtuArray::F64 {
-                name: "area".into(),
-                components: 1,
-                values: p.area.clone(),
-            });
-            arrays.push(VtuArray::F64 {
-                name: "normal".into(),
-                components: 3,
-                values: vec3(&p.normal),
-            });
-        }
-        if films {
-            arrays.push(VtuArray::F64 {
-                name: "thickness".into(),
-                components: 1,
-                values: p.thickness.clone(),
-            });
-        }
         let path = dir.join(format!("frame_{frame:05}.vtu"));
-        vtu::write(&path, &points, &arrays, time).map_err(io_err(&path))?;
+        vtu::write(&path, &points, &vtu_arrays(p, attrs), sim.time()).map_err(io_err(&path))?;
     }
     if sim.scene.output.mesh {
         let m = crate::mesh::mesh_frame(
@@ -135,41 +110,83 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
         crate::io::geo::write(&path, &points, &geo_attributes(p)).map_err(io_err(&path))?;
     }
     if sim.scene.output.ply {
-        let mut scalars = vec![
-            ("vx".to_string(), p.u.iter().map(|v| v.x).collect()),
-            ("vy".to_string(), p.u.iter().map(|v| v.y).collect()),
-            ("vz".to_string(), p.u.iter().map(|v| v.z).collect()),
-            (
-                "codim".to_string(),
-                p.codim.iter().map(|c| *c as u8 as f64).collect(),
-            ),
-            ("mass".to_string(), p.m.clone()),
-            ("radius".to_string(), p.r.clone()),
-        ];
-        if films || p.area.iter().any(|a| *a > 0.0) {
-            scalars.push(("area".to_string(), p.area.clone()));
-            scalars.push(("nx".to_string(), p.normal.iter().map(|v| v.x).collect()));
-            scalars.push(("ny".to_string(), p.normal.iter().map(|v| v.y).collect()));
-            scalars.push(("nz".to_string(), p.normal.iter().map(|v| v.z).collect()));
-        }
-        if films {
-            scalars.push(("thickness".to_string(), p.thickness.clone()));
-        }
-        debug_assert!(scalars.iter().all(|(_, v)| v.len() == n));
         let path = dir.join(format!("frame_{frame:05}.ply"));
-        crate::io::ply::write(
-            &path,
-            &PointCloud {
-                positions: points,
-                scalars,
-            },
-        )
-        .map_err(|e| RunError::Io {
+        let cloud = PointCloud {
+            positions: points,
+            scalars: ply_scalars(p, attrs),
+        };
+        crate::io::ply::write(&path, &cloud).map_err(|e| RunError::Io {
             path: path.display().to_string(),
             source: std::io::Error::other(e.to_string()),
         })?;
     }
     Ok(())
+}
+
+fn vec3(v: &[nalgebra::Vector3<f64>]) -> Vec<f64> {
+    v.iter().flat_map(|x| [x.x, x.y, x.z]).collect()
+}
+
+/// The VTU point arrays: `velocity`, `codim`, `mass`, `radius`, and the optional ones.
+fn vtu_arrays(p: &crate::particles::Particles, attrs: FrameAttributes) -> Vec<VtuArray> {
+    let scalar = |name: &str, values: &[f64]| VtuArray::F64 {
+        name: name.into(),
+        components: 1,
+        values: values.to_vec(),
+    };
+    let mut arrays = vec![
+        VtuArray::F64 {
+            name: "velocity".into(),
+            components: 3,
+            values: vec3(&p.u),
+        },
+        VtuArray::U8 {
+            name: "codim".into(),
+            values: p.codim.iter().map(|c| *c as u8).collect(),
+        },
+        scalar("mass", &p.m),
+        scalar("radius", &p.r),
+    ];
+    if attrs.surface {
+        arrays.push(scalar("area", &p.area));
+        arrays.push(VtuArray::F64 {
+            name: "normal".into(),
+            components: 3,
+            values: vec3(&p.normal),
+        });
+    }
+    if attrs.films {
+        arrays.push(scalar("thickness", &p.thickness));
+    }
+    arrays
+}
+
+/// The PLY vertex scalars: `vx vy vz`, `codim`, `mass`, `radius`, and the optional ones
+/// (`nx ny nz` for the normal).
+fn ply_scalars(p: &crate::particles::Particles, attrs: FrameAttributes) -> Vec<(String, Vec<f64>)> {
+    let comp = |v: &[nalgebra::Vector3<f64>], a: usize| v.iter().map(|x| x[a]).collect();
+    let mut scalars = vec![
+        ("vx".to_string(), comp(&p.u, 0)),
+        ("vy".to_string(), comp(&p.u, 1)),
+        ("vz".to_string(), comp(&p.u, 2)),
+        (
+            "codim".to_string(),
+            p.codim.iter().map(|c| *c as u8 as f64).collect(),
+        ),
+        ("mass".to_string(), p.m.clone()),
+        ("radius".to_string(), p.r.clone()),
+    ];
+    if attrs.surface {
+        scalars.push(("area".to_string(), p.area.clone()));
+        scalars.push(("nx".to_string(), comp(&p.normal, 0)));
+        scalars.push(("ny".to_string(), comp(&p.normal, 1)));
+        scalars.push(("nz".to_string(), comp(&p.normal, 2)));
+    }
+    if attrs.films {
+        scalars.push(("thickness".to_string(), p.thickness.clone()));
+    }
+    debug_assert!(scalars.iter().all(|(_, v)| v.len() == p.len()));
+    scalars
 }
 
 /// Houdini's names for the particles' state: `v` (m/s), `codim`, `mass` (kg), `pscale` (the
@@ -178,7 +195,6 @@ pub fn write_frame(sim: &Simulation, dir: &Path, frame: u64) -> Result<(), RunEr
 /// attributes whatever the frame holds.
 fn geo_attributes(p: &crate::particles::Particles) -> Vec<crate::io::geo::GeoAttr> {
     use crate::io::geo::GeoAttr;
-    let vec3 = |v: &[nalgebra::Vector3<f64>]| v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
     let scalar = |name: &str, values: &[f64]| GeoAttr::Float {
         name: name.into(),
         size: 1,

@@ -43,6 +43,42 @@ impl Camera {
     }
 }
 
+/// A `w × h` picture's vertical grey gradient and an empty depth buffer.
+fn background(w: usize, h: usize) -> (Vec<u8>, Vec<f64>) {
+    let mut rgb = vec![0u8; w * h * 3];
+    for (i, px) in rgb.chunks_exact_mut(3).enumerate() {
+        let t = (i / w) as f64 / h as f64;
+        let g = (40.0 + 30.0 * t) as u8;
+        px.copy_from_slice(&[g, g, g + 6]);
+    }
+    (rgb, vec![f64::INFINITY; w * h])
+}
+
+/// The camera's axes, its focal length in pixels for an image `h` high, and the light
+/// direction (from behind the viewer, above and to the right).
+struct View {
+    fwd: Vector3<f64>,
+    right: Vector3<f64>,
+    up: Vector3<f64>,
+    f: f64,
+    light: Vector3<f64>,
+}
+
+impl View {
+    fn of(cam: &Camera, h: usize) -> Self {
+        let fwd = (cam.target - cam.eye).normalize();
+        let right = fwd.cross(&cam.up).normalize();
+        let up = right.cross(&fwd);
+        Self {
+            fwd,
+            right,
+            up,
+            f: 0.5 * h as f64 / (0.5 * cam.fov_deg.to_radians()).tan(),
+            light: (-fwd + up * 0.8 + right * 0.4).normalize(),
+        }
+    }
+}
+
 /// RGB colour of a codimension.
 pub fn codim_colour(c: u8) -> [u8; 3] {
     match c {
@@ -63,19 +99,14 @@ pub fn render(
     w: usize,
     h: usize,
 ) -> (Vec<u8>, usize) {
-    let mut rgb = vec![0u8; w * h * 3];
-    for (i, px) in rgb.chunks_exact_mut(3).enumerate() {
-        // A vertical gradient background.
-        let t = (i / w) as f64 / h as f64;
-        let g = (40.0 + 30.0 * t) as u8;
-        px.copy_from_slice(&[g, g, g + 6]);
-    }
-    let mut depth = vec![f64::INFINITY; w * h];
-    let fwd = (cam.target - cam.eye).normalize();
-    let right = fwd.cross(&cam.up).normalize();
-    let up = right.cross(&fwd);
-    let f = 0.5 * h as f64 / (0.5 * cam.fov_deg.to_radians()).tan();
-    let light = (-fwd + up * 0.8 + right * 0.4).normalize();
+    let (mut rgb, mut depth) = background(w, h);
+    let View {
+        fwd,
+        right,
+        up,
+        f,
+        light,
+    } = View::of(cam, h);
     let mut seen = 0;
     for i in 0..x.len() {
         let d = x[i] - cam.eye;
@@ -184,18 +215,14 @@ fn mesh_colour(part: crate::mesh::Part, thickness: f64) -> [f64; 3] {
 /// thickness ([`thin_film_rgb`]). Returns the RGB pixels row by row and the number of
 /// triangles that landed in view.
 pub fn render_mesh(m: &crate::mesh::TriMesh, cam: &Camera, w: usize, h: usize) -> (Vec<u8>, usize) {
-    let mut rgb = vec![0u8; w * h * 3];
-    for (i, px) in rgb.chunks_exact_mut(3).enumerate() {
-        let t = (i / w) as f64 / h as f64;
-        let g = (40.0 + 30.0 * t) as u8;
-        px.copy_from_slice(&[g, g, g + 6]);
-    }
-    let mut depth = vec![f64::INFINITY; w * h];
-    let fwd = (cam.target - cam.eye).normalize();
-    let right = fwd.cross(&cam.up).normalize();
-    let up = right.cross(&fwd);
-    let f = 0.5 * h as f64 / (0.5 * cam.fov_deg.to_radians()).tan();
-    let light = (-fwd + up * 0.8 + right * 0.4).normalize();
+    let (mut rgb, mut depth) = background(w, h);
+    let View {
+        fwd,
+        right,
+        up,
+        f,
+        light,
+    } = View::of(cam, h);
     // Area-weighted vertex normals, then a colour per vertex.
     let mut normal = vec![Vector3::zeros(); m.vertices.len()];
     for t in &m.triangles {
