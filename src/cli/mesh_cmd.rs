@@ -46,8 +46,7 @@ pub fn run(a: MeshArgs) -> Result<()> {
     let scene_path = a.dir.join("scene.toml");
     let scene = codim::scene::load(&scene_path)
         .with_context(|| format!("{} is not a run's folder", a.dir.display()))?;
-    let g = codim::scene::grid_of(&scene.domain);
-    let spacing = g.dx / scene.numerics.sampling as f64;
+    let spacing = codim::scene::spacing_of(&scene);
     let density = scene.fluid.density;
     let opts = MeshOptions {
         cube_size: a.cube_size,

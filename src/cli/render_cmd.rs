@@ -176,7 +176,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
             (Some(s), true) => {
                 let p = codim::mesh::particles_of_frame(&cloud)
                     .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-                let spacing = codim::scene::grid_of(&s.domain).dx / s.numerics.sampling as f64;
+                let spacing = codim::scene::spacing_of(s);
                 let m = codim::mesh::mesh_frame(
                     &p,
                     s.fluid.density,

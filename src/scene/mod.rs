@@ -377,7 +377,7 @@ pub fn check_filament_step(s: &Scene, substeps: usize) -> Result<(), SceneError>
     else {
         return Ok(());
     };
-    let spacing = grid_of(&s.domain).dx / s.numerics.sampling as f64;
+    let spacing = spacing_of(s);
     let dt = s.time.dt / substeps.max(1) as f64;
     for (i, e) in s.emitters.iter().enumerate() {
         if let Emitter::Filament {
@@ -912,6 +912,11 @@ pub struct GridSpec {
     pub dx: f64,
     /// Lower corner (m).
     pub origin: Vector3<f64>,
+}
+
+/// The particle spacing `s = Δx / sampling` (m) of a scene.
+pub fn spacing_of(s: &Scene) -> f64 {
+    grid_of(&s.domain).dx / s.numerics.sampling as f64
 }
 
 /// Cells and Δx of a (validated) domain: `cell_size` as given, or the longest edge over

@@ -159,7 +159,7 @@ impl SimulationBuilder {
         crate::scene::check_filament_step(&scene, capillary_substeps)?;
         scene.time.dt /= capillary_substeps as f64;
         let g = grid_of(&scene.domain);
-        let spacing = g.dx / scene.numerics.sampling as f64;
+        let spacing = crate::scene::spacing_of(&scene);
         let config = step_config(&scene, g.dx, !self.forces.is_empty());
         let solvers = default_solvers(
             &scene,
@@ -427,7 +427,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                 Box::new(Reseeding {
                     h: sc.h,
                     delta: scene.numerics.reseed_removal * sc.h,
-                    spacing: grid_of(&scene.domain).dx / scene.numerics.sampling as f64,
+                    spacing: crate::scene::spacing_of(scene),
                 }),
             );
         }
