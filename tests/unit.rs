@@ -19,6 +19,7 @@ mod unit {
     mod joint;
     mod layers;
     mod mesh;
+    mod multigrid;
     mod neighbors;
     mod operators;
     mod pipeline;

@@ -3,8 +3,20 @@
 use anyhow::{ensure, Result};
 use clap::Args;
 use codim::io::mtx;
-use codim::solver::{by_name, CsrMatrix, LinearSolverExt, Params, SOLVER_NAMES};
+use codim::solver::{by_name, CsrMatrix, GridCells, LinearSolverExt, Params, SOLVER_NAMES};
 use std::path::PathBuf;
+use std::sync::Arc;
+
+fn parse_dims(s: &str) -> Result<[usize; 3], String> {
+    let v: Vec<usize> = s
+        .split(',')
+        .map(|t| t.trim().parse::<usize>().map_err(|e| format!("`{t}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if x > 0 && y > 0 && z > 0 => Ok([x, y, z]),
+        _ => Err(format!("`{s}`: give three positive cell counts, NX,NY,NZ")),
+    }
+}
 
 #[derive(Args)]
 pub struct SolveArgs {
@@ -26,6 +38,10 @@ pub struct SolveArgs {
     /// GMRES restart length.
     #[arg(long, default_value_t = 50)]
     restart: usize,
+    /// The rows are the cells of an NX,NY,NZ grid in storage order (`x` fastest), Dirichlet
+    /// beyond it, as `codim gallery poisson` writes them; needed by `cg-mg`.
+    #[arg(long, value_parser = parse_dims)]
+    grid: Option<[usize; 3]>,
     /// Write the solution as MatrixMarket array.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -66,6 +82,9 @@ pub fn run(a: SolveArgs) -> Result<()> {
         ..Params::default()
     };
     let mut solver = by_name(&a.solver, params)?;
+    if let Some(dims) = a.grid {
+        solver.set_grid(Some(Arc::new(GridCells::full_box(dims)?)));
+    }
     // Reading = parsing the files and converting to the solver's CSR storage; not timed as
     // setup or solve.
     let csr = CsrMatrix::from_sprs(&m)?;

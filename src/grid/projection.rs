@@ -18,8 +18,11 @@
 //! constraint faces and impulse unknowns as extra rows and columns of the same system.
 
 use super::mac::MacGrid;
-use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError, SolveInfo};
+use crate::solver::{
+    CsrMatrix, GridCell, GridCells, LinearSolver, LinearSolverExt, SolveError, SolveInfo,
+};
 use nalgebra::Vector3;
+use std::sync::Arc;
 
 /// A solid signed distance `φ(x)` (m), positive outside the solid.
 pub type SolidPhi<'a> = &'a (dyn Fn(&Vector3<f64>) -> f64 + Sync);
@@ -371,14 +374,33 @@ pub fn project_with_target(
         return Ok(SolveInfo::default());
     }
     let (a, rhs) = pressure_system(grid, dom, target, &unknown, count)?;
+    solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
     let (p, info) = solver.solve(&a, &rhs)?;
     apply_pressure(grid, dom, &unknown, &p);
     Ok(info)
 }
 
+/// The projection's unknowns as grid cells (fluid: unknown, air: Dirichlet `p̄ = 0`, solid and
+/// the box beyond its walls: Neumann), for solvers that use the geometry (multigrid).
+///
+/// # Errors
+/// [`SolveError::Grid`] for a grid of over 2³² cells.
+pub fn grid_cells(grid: &MacGrid, dom: &Domain) -> Result<GridCells, SolveError> {
+    let kind = dom
+        .label
+        .iter()
+        .map(|l| match l {
+            CellLabel::Fluid => GridCell::Unknown,
+            CellLabel::Air => GridCell::Dirichlet,
+            CellLabel::Solid => GridCell::Neumann,
+        })
+        .collect();
+    GridCells::new(grid.n, kind, GridCell::Neumann)
+}
+
 /// The pressure matrix `Σ_f θ_f (p̄_c − p̄_n)/Δx²` (1/m², SPD) and right-hand side
 /// `t_c − div_c` (1/s) over the fluid cells numbered by `unknown`.
-fn pressure_system(
+pub fn pressure_system(
     grid: &MacGrid,
     dom: &Domain,
     target: Option<&[f64]>,

@@ -18,7 +18,8 @@ pub struct FluidParams {
     pub gravity: Option<Vector3<f64>>,
     /// Largest CFL number `|u|max Δt / Δx` per advection substep. Default 1.
     pub max_cfl: f64,
-    /// Pressure (and grid-viscosity) solver. Default `cg-mic0`.
+    /// Pressure (and grid-viscosity) solver. Default `cg-mic0`; with `cg-mg` the viscosity
+    /// keeps `cg-mic0` ([`SolverSpec::for_faces`]).
     pub solver: SolverSpec,
     /// Pressure solve relative tolerance. Default 1e-9.
     pub tol: f64,
@@ -132,7 +133,7 @@ fn volume_step<T: GridTransfer + ?Sized>(
     if let Some(nu) = params.viscosity {
         let cv = std::time::Instant::now();
         let mut solvers: [Box<dyn LinearSolver>; 3] =
-            std::array::from_fn(|_| params.solver.build(sp));
+            std::array::from_fn(|_| params.solver.for_faces().build(sp));
         viscosity_iterations = b.viscosity(nu, dt, &mut solvers)?.1;
         viscosity_solves = 3;
         viscosity_seconds = cv.elapsed().as_secs_f64();

@@ -360,7 +360,8 @@ pub struct Numerics {
     #[serde(default = "default_true")]
     pub skin_edge_tension: bool,
     /// Solver of the SPD grid systems (projection, grid viscosity), by name (see
-    /// `codim solve --help`). Default `cg-mic0`.
+    /// `codim solve --help`). Default `cg-mic0`. `cg-mg` (multigrid) applies to the
+    /// projection; the grid viscosity then keeps `cg-mic0`.
     #[serde(default = "default_solver")]
     pub solver: SolverSpec,
     /// Relative tolerance of every linear solve, in (0, 0.1].

@@ -667,6 +667,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     let symmetric_only = matches!(
         n.coupled_solver,
         crate::solver::SolverSpec::DirectCholesky
+            | crate::solver::SolverSpec::MgPcg
             | crate::solver::SolverSpec::Krylov {
                 method: crate::solver::Krylov::Cg,
                 ..

@@ -295,7 +295,7 @@ fn default_solvers(
     };
     let with_fallback =
         || -> Box<dyn LinearSolver> { Box::new(WithFallback::new(n.coupled_solver.build(params))) };
-    let viscosity = viscosity.unwrap_or_else(|| n.solver.build(params));
+    let viscosity = viscosity.unwrap_or_else(|| n.solver.for_faces().build(params));
     Solvers {
         pressure: pressure.unwrap_or_else(|| n.solver.build(params)),
         coupled: coupled.unwrap_or_else(with_fallback),

@@ -148,6 +148,18 @@ impl LinearSolver for DirectLu {
     }
 }
 
+impl DirectCholesky {
+    /// `x ← A⁻¹ x` with the factor of the last [`LinearSolver::setup`] (a no-op before one),
+    /// without the residual check of a solve: for a caller that applies the factor many
+    /// times, as multigrid does on its coarsest level.
+    pub(crate) fn solve_in_place(&self, x: &mut [f64]) {
+        if let Some(llt) = self.numeric.as_ref() {
+            let n = x.len();
+            llt.solve_in_place(MatMut::from_column_major_slice_mut(x, n, 1));
+        }
+    }
+}
+
 /// Sparse Cholesky `LLᵀ` (faer, AMD ordering) for SPD matrices.
 #[derive(Debug, Default)]
 pub struct DirectCholesky {

@@ -66,6 +66,10 @@ pub enum SolveError {
     /// A non-finite value in the input or the iteration.
     #[error("non-finite value in {0}; check the matrix and right-hand side for NaN/inf")]
     NonFinite(String),
+    /// A grid layout given to a solver does not fit its matrix, or a solver that needs one
+    /// ([`super::MgPcg`]) was given none.
+    #[error("grid layout: {0}")]
+    Grid(String),
     /// The solver name is not known.
     #[error("unknown solver `{name}`; known: {known}")]
     UnknownSolver {

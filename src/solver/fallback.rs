@@ -80,4 +80,7 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
     fn is_direct(&self) -> bool {
         self.primary.is_direct()
     }
+    fn set_grid(&mut self, cells: Option<std::sync::Arc<super::GridCells>>) {
+        self.primary.set_grid(cells);
+    }
 }

@@ -11,6 +11,8 @@
 //! - solvers are values: `Bicgstab<Ilu0>`, `Cg<Mic0>` fix the preconditioner at compile time
 //!   ([`Factor`]); kept alive across steps, they reuse the symbolic analysis and the ILU/IC
 //!   pattern while the matrix pattern holds ([`LinearSolver::reuse`]);
+//! - [`MgPcg`] (`cg-mg`): CG with a geometric multigrid V-cycle ([`Multigrid`]) for Poisson
+//!   problems on grid cells, told the grid through [`LinearSolver::set_grid`];
 //! - [`WithFallback`] puts the direct LU behind an iterative solver;
 //! - [`SolverSpec`] is a solver named in a scene file or on the command line (`bicgstab-ilu0`,
 //!   `gmres-ilu0`, `cg-ic0`, `direct`); [`by_name`] parses and builds one.
@@ -19,7 +21,8 @@
 //! result does not depend on the number of threads.
 //!
 //! Reference: Saad, *Iterative Methods for Sparse Linear Systems* (2nd ed., 2003), §6.5
-//! (GMRES), §7.4.2 (BiCGSTAB), §6.7 (CG), §10.3 (ILU(0)); van der Vorst 1992 (BiCGSTAB).
+//! (GMRES), §7.4.2 (BiCGSTAB), §6.7 (CG), §10.3 (ILU(0)); van der Vorst 1992 (BiCGSTAB);
+//! McAdams, Sifakis and Teran 2010 (MGPCG).
 
 mod csr;
 mod direct;
@@ -27,6 +30,7 @@ mod error;
 mod fallback;
 pub mod gallery;
 mod krylov;
+mod multigrid;
 mod precond;
 mod spec;
 mod trisolve;
@@ -37,6 +41,7 @@ pub use direct::{DirectCholesky, DirectLu};
 pub use error::SolveError;
 pub use fallback::WithFallback;
 pub use krylov::{bicgstab, cg, gmres, Bicgstab, Cg, Gmres};
+pub use multigrid::{GridCell, GridCells, MgPcg, Multigrid, MultigridOptions};
 pub use precond::{
     AnyPreconditioner, Factor, Ic0, Identity, Ilu0, Jacobi, Mic0, PermutedPreconditioner,
     Preconditioner, PreconditionerKind, MIC_OMEGA,
@@ -164,6 +169,12 @@ pub trait LinearSolver: Send {
     fn is_direct(&self) -> bool {
         false
     }
+    /// The unknowns of the next [`LinearSolver::setup`] are the [`GridCell::Unknown`] cells
+    /// of `cells`, in storage order (`None`: no grid). A solver that uses the geometry
+    /// ([`MgPcg`]) keeps it; the others ignore it.
+    fn set_grid(&mut self, cells: Option<std::sync::Arc<GridCells>>) {
+        let _ = cells;
+    }
 }
 
 impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
@@ -189,6 +200,9 @@ impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
     }
     fn is_direct(&self) -> bool {
         (**self).is_direct()
+    }
+    fn set_grid(&mut self, cells: Option<std::sync::Arc<GridCells>>) {
+        (**self).set_grid(cells);
     }
 }
 

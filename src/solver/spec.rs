@@ -1,13 +1,14 @@
 //! A linear solver named in a scene file or on the command line, as a typed value.
 //!
 //! Names are `KRYLOV[-PRECONDITIONER]` with KRYLOV in `bicgstab`, `gmres`, `cg` and
-//! PRECONDITIONER in `jacobi`, `ilu0` (not CG), `ic0`, `mic0` (CG only), none meaning the
-//! identity; or `direct` (= `direct-lu`) and `direct-cholesky`. The string is parsed once, at
+//! PRECONDITIONER in `jacobi`, `ilu0` (not CG), `ic0`, `mic0` (CG only), `mg` (CG only, on
+//! grid cells), none meaning the identity; or `direct` (= `direct-lu`) and `direct-cholesky`. The string is parsed once, at
 //! the scene/CLI edge ([`std::str::FromStr`], serde); inside the crate a [`SolverSpec`] is a
 //! value that builds the solver ([`SolverSpec::build`]).
 
 use super::direct::{DirectCholesky, DirectLu};
 use super::krylov::{Bicgstab, Cg, Gmres};
+use super::multigrid::{MgPcg, MultigridOptions};
 use super::precond::PreconditionerKind;
 use super::{LinearSolver, Params, SolveError};
 use std::fmt;
@@ -48,6 +49,8 @@ pub enum SolverSpec {
     DirectLu,
     /// Sparse Cholesky through faer (SPD).
     DirectCholesky,
+    /// CG with a geometric multigrid V-cycle (`cg-mg`; Poisson problems on grid cells).
+    MgPcg,
 }
 
 /// The solver names [`SolverSpec`] parses.
@@ -62,6 +65,7 @@ pub const SOLVER_NAMES: &[&str] = &[
     "cg-jacobi",
     "cg-ic0",
     "cg-mic0",
+    "cg-mg",
     "direct",
     "direct-lu",
     "direct-cholesky",
@@ -84,6 +88,7 @@ impl SolverSpec {
         match *self {
             SolverSpec::DirectLu => Box::new(DirectLu::default()),
             SolverSpec::DirectCholesky => Box::new(DirectCholesky::default()),
+            SolverSpec::MgPcg => Box::new(MgPcg::new(params, MultigridOptions::default())),
             SolverSpec::Krylov {
                 method,
                 preconditioner,
@@ -92,6 +97,15 @@ impl SolverSpec {
                 Krylov::Gmres => Box::new(Gmres::new(params, preconditioner)),
                 Krylov::Cg => Box::new(Cg::new(params, preconditioner)),
             },
+        }
+    }
+
+    /// The solver of an SPD system whose unknowns are grid faces (the grid viscosity): this
+    /// one, except `cg-mg`, whose multigrid is built on cells, becomes `cg-mic0`.
+    pub fn for_faces(self) -> SolverSpec {
+        match self {
+            SolverSpec::MgPcg => SolverSpec::CG_MIC0,
+            s => s,
         }
     }
 
@@ -106,6 +120,7 @@ impl fmt::Display for SolverSpec {
         match self {
             SolverSpec::DirectLu => f.write_str("direct-lu"),
             SolverSpec::DirectCholesky => f.write_str("direct-cholesky"),
+            SolverSpec::MgPcg => f.write_str("cg-mg"),
             SolverSpec::Krylov {
                 method,
                 preconditioner,
@@ -122,6 +137,9 @@ impl FromStr for SolverSpec {
             name: name.to_string(),
             known: SOLVER_NAMES.join(", "),
         };
+        if name == "cg-mg" {
+            return Ok(SolverSpec::MgPcg);
+        }
         let (kry, pc) = name.split_once('-').unwrap_or((name, "none"));
         if kry == "direct" {
             return match pc {
