@@ -10,7 +10,7 @@
 //! cargo run --release --example multigrid_study -- --short      # 16³, 24³ (CI)
 //! ```
 
-use codim::grid::projection::{grid_cells, number_fluid_cells, pressure_system, Domain};
+use codim::grid::projection::{grid_cells, number_fluid_cells, pressure_system, Domain, SolidPhi};
 use codim::grid::MacGrid;
 use codim::solver::{
     by_name, CsrMatrix, LinearSolver, LinearSolverExt, MgPcg, MultigridOptions, Params, SolveInfo,
@@ -29,11 +29,7 @@ struct System {
 /// The scene on an `n³` grid over the unit box: liquid where `liquid(x)`, solids where
 /// `phi(x) < 0`; the velocity is a sloshing mode plus one step of gravity (Δt = 1/60 s), so
 /// the right-hand side is what a projection meets.
-fn system(
-    n: usize,
-    liquid: impl Fn(&Vector3<f64>) -> bool,
-    phi: Option<&(dyn Fn(&Vector3<f64>) -> f64 + Sync)>,
-) -> System {
+fn system(n: usize, liquid: impl Fn(&Vector3<f64>) -> bool, phi: Option<SolidPhi<'_>>) -> System {
     let dx = 1.0 / n as f64;
     let mut grid = MacGrid::new([n; 3], dx, Vector3::zeros());
     // One marker per liquid cell centre labels the cell.
@@ -127,6 +123,9 @@ fn main() {
         Some(s) => s.split(',').filter_map(|t| t.parse().ok()).collect(),
         None => vec![MultigridOptions::default().sweeps],
     };
+    let coarsest: usize = arg("--coarsest")
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(MultigridOptions::default().coarsest_rows);
     let threads = rayon::current_num_threads();
     println!(
         "Measured with `cargo run --release --example multigrid_study -- --sizes {}` on {threads} threads, tol {tol:e}; the fastest of {repeat} solves each (set-up included).\n",
@@ -168,7 +167,7 @@ fn main() {
             for &nu in &sweeps {
                 let options = MultigridOptions {
                     sweeps: nu,
-                    ..MultigridOptions::default()
+                    coarsest_rows: coarsest,
                 };
                 let info = solve(&s, &|| Box::new(MgPcg::new(params, options)), repeat);
                 let levels = MgPcg::new(params, options)

@@ -120,7 +120,7 @@ pub struct MultigridOptions {
     /// correction, `ν`. Default 2.
     pub sweeps: usize,
     /// A level with at most this many unknowns is solved by a sparse Cholesky factor. Default
-    /// 2048.
+    /// 512 (at 32³–48³ it was 1.0–1.6× faster than 2048; the size no longer matters from 64³).
     pub coarsest_rows: usize,
 }
 
@@ -128,7 +128,7 @@ impl Default for MultigridOptions {
     fn default() -> Self {
         Self {
             sweeps: 2,
-            coarsest_rows: 2048,
+            coarsest_rows: 512,
         }
     }
 }
@@ -425,7 +425,7 @@ impl Level {
 #[inline]
 fn axis_weights(i: usize, coarse_n: usize) -> [(Option<usize>, f64); 2] {
     let p = i / 2;
-    let other = if i % 2 == 0 {
+    let other = if i.is_multiple_of(2) {
         p.checked_sub(1)
     } else {
         (p + 1 < coarse_n).then_some(p + 1)
@@ -496,7 +496,7 @@ fn coarsen(fine: &mut Level, outside: u8) -> Level {
                 // Couplings inside the aggregate count twice (both orders).
                 let fi = [f % fd[0], (f / fd[0]) % fd[1], f / (fd[0] * fd[1])];
                 for a in 0..3 {
-                    if fi[a] % 2 == 0 && fi[a] + 1 < fd[a] {
+                    if fi[a].is_multiple_of(2) && fi[a] + 1 < fd[a] {
                         d += 2.0 * wide(fine.coef[f][a + 1]);
                     }
                 }
@@ -703,7 +703,7 @@ fn prolong_add(fine: &Level, coarse: &Level, xc: &[f64], xf: &mut [f64], t: &mut
         for i in lo..hi {
             if fine.is_unknown(start + i) {
                 let p = i / 2;
-                let other = if i % 2 == 0 { p } else { p + 2 };
+                let other = if i.is_multiple_of(2) { p } else { p + 2 };
                 line[i] += 0.75 * sp[p + 1] + 0.25 * sp[other];
             }
         }
