@@ -2,10 +2,14 @@
 //! convection–diffusion matrix (64³), tol 1e-9, rhs = ones (criterion).
 //!
 //! `cargo bench --bench solvers`. Setup (preconditioner/factorisation) is included in each
-//! measured solve.
+//! measured solve. `cg-mg` is told the Poisson matrices' grid (the full box); the projection's
+//! own systems, with air and solids, are in `examples/multigrid_study.rs`.
 
-use codim::solver::{by_name, gallery, CsrMatrix, LinearOperator, LinearSolverExt, Params};
+use codim::solver::{
+    by_name, gallery, CsrMatrix, GridCells, LinearOperator, LinearSolverExt, Params,
+};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use std::sync::Arc;
 
 fn solve(a: &CsrMatrix, b: &[f64], name: &str) -> usize {
     let params = Params {
@@ -13,10 +17,13 @@ fn solve(a: &CsrMatrix, b: &[f64], name: &str) -> usize {
         history: false,
         ..Params::default()
     };
-    let (_, info) = by_name(name, params)
-        .expect("known")
-        .solve(a, b)
-        .expect("converges");
+    let mut solver = by_name(name, params).expect("known");
+    // The gallery's Poisson matrices are full n³ boxes.
+    let n = (a.nrows() as f64).cbrt().round() as usize;
+    if n * n * n == a.nrows() {
+        solver.set_grid(Some(Arc::new(GridCells::full_box([n; 3]).expect("a box"))));
+    }
+    let (_, info) = solver.solve(a, b).expect("converges");
     info.iterations
 }
 
@@ -29,6 +36,7 @@ fn bench(c: &mut Criterion) {
             gallery::poisson3d(64),
             vec![
                 "cg-mic0",
+                "cg-mg",
                 "cg-ic0",
                 "cg-jacobi",
                 "bicgstab-ilu0",
@@ -38,7 +46,7 @@ fn bench(c: &mut Criterion) {
         (
             "poisson96",
             gallery::poisson3d(96),
-            vec!["cg-mic0", "cg-ic0", "bicgstab-ilu0"],
+            vec!["cg-mic0", "cg-mg", "cg-ic0", "bicgstab-ilu0"],
         ),
         (
             "convdiff64",
