@@ -275,3 +275,51 @@ fn validate_filament_breakup_prints_json_and_refuses_a_step_too_long() {
         "{err}"
     );
 }
+
+/// `codim solve --solver cg-mg` needs `--grid` (the rows' grid) and then meets the tolerance
+/// in fewer iterations than `cg-mic0`; without it, or with a malformed one, it fails naming
+/// what to give.
+#[test]
+fn solve_with_multigrid_takes_the_grid_of_the_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.mtx");
+    let o = codim()
+        .args([
+            "gallery",
+            "poisson",
+            "--n",
+            "20",
+            "--out",
+            a.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let solve = |extra: &[&str]| {
+        let mut c = codim();
+        c.args([
+            "solve",
+            "--matrix",
+            a.to_str().unwrap(),
+            "--tol",
+            "1e-9",
+            "--json",
+        ]);
+        c.args(extra).output().unwrap()
+    };
+    let iterations = |o: &std::process::Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["residual"].as_f64().unwrap() <= 1e-9);
+        v["iterations"].as_u64().unwrap()
+    };
+    let mg = iterations(&solve(&["--solver", "cg-mg", "--grid", "20,20,20"]));
+    let mic = iterations(&solve(&["--solver", "cg-mic0"]));
+    assert!(mg < mic, "cg-mg {mg} against cg-mic0 {mic}");
+    let none = solve(&["--solver", "cg-mg"]);
+    assert!(!none.status.success());
+    assert!(String::from_utf8_lossy(&none.stderr).contains("--grid"));
+    let bad = solve(&["--solver", "cg-mg", "--grid", "20,20"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("NX,NY,NZ"));
+}
