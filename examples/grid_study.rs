@@ -12,7 +12,7 @@
 
 use codim::grid::step::{step, FluidParams};
 use codim::grid::viscosity::ViscosityForm;
-use codim::grid::volume::volume_estimate;
+use codim::grid::volume::{cell_fill, volume_estimate};
 use codim::grid::{Apic, Flip, GridTransfer, MacGrid, Pic};
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -51,6 +51,10 @@ fn main() {
     }
     if only("viscosity") {
         viscosity_cost(short);
+        return;
+    }
+    if only("volume-budget") {
+        volume_budget(short);
         return;
     }
     let nc = if short { 12 } else { 32 };
@@ -296,6 +300,70 @@ fn volume(short: bool) {
                 100.0 * lo,
                 100.0 * hi,
                 t[0]
+            );
+        }
+    }
+}
+
+/// Where the dam break's half-full volume goes: with `r_c` the particle fill of each cell and
+/// `V` the particles' volume, `half_full/V − 1 = −thin + underfill − excess`, where `thin` is
+/// the particle volume in cells under half full (a sheet on a wall, spray), `underfill`
+/// `Σ (1 − r_c)` over cells between half and full, and `excess` `Σ (r_c − 1)` over over-full
+/// (compressed) cells, all over `V`. The volume correction acts on `excess` and on under-full
+/// interior cells; `thin` is what the estimate cannot see.
+fn volume_budget(short: bool) {
+    let (nc, steps) = if short { (12, 20) } else { (16, 120) };
+    println!("\n## Where the dam break's half-full volume goes ({nc}³, FLIP 0.95, {steps} steps of 1/60 s)\n");
+    println!("| κ | t (s) | half-full | thin | underfill | excess | particles in the far wall's cells (x > 1 − Δx) |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    let dx = 1.0 / nc as f64;
+    let rho = 1000.0;
+    for kappa in [Some(1.0), None] {
+        let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
+        let mut x = lattice_of(nc, 2, |p| p.x < 0.4 && p.z < 0.6);
+        let mut u = vec![Vector3::zeros(); x.len()];
+        let m = vec![rho * (dx / 2.0).powi(3); x.len()];
+        let v0 = m.iter().sum::<f64>() / rho;
+        let params = FluidParams {
+            volume_correction: kappa,
+            ..FluidParams::default()
+        };
+        let mut flip = Flip { pic_ratio: 0.05 };
+        for s in 0..steps {
+            step(
+                &mut g,
+                &mut flip,
+                &mut x,
+                &mut u,
+                &m,
+                1.0 / 60.0,
+                &params,
+                None,
+            )
+            .expect("step");
+            if s % 10 != 9 {
+                continue;
+            }
+            let r = cell_fill(&g.lattice(), &x, &m, rho);
+            let cell = dx.powi(3) / v0;
+            let thin: f64 = r.iter().filter(|&&v| v < 0.5).sum::<f64>() * cell;
+            let under: f64 = r
+                .iter()
+                .filter(|&&v| (0.5..1.0).contains(&v))
+                .map(|v| 1.0 - v)
+                .sum::<f64>()
+                * cell;
+            let excess: f64 = r.iter().filter(|&&v| v > 1.0).map(|v| v - 1.0).sum::<f64>() * cell;
+            let half = volume_estimate(&g.lattice(), &x, &m, rho).half_full / v0 - 1.0;
+            let wall = x.iter().filter(|p| p.x > 1.0 - dx).count();
+            let k = kappa.map_or("off".to_string(), |v| format!("{v}"));
+            println!(
+                "| {k} | {:.2} | {:+.1}% | {:.1}% | {:.1}% | {:.1}% | {wall} |",
+                (s + 1) as f64 / 60.0,
+                100.0 * half,
+                100.0 * thin,
+                100.0 * under,
+                100.0 * excess,
             );
         }
     }

@@ -246,11 +246,12 @@ fn dam_break_particles(dx: f64) -> Vec<Vector3<f64>> {
     x
 }
 
-/// Runs the 16³ dam break for 2 s; returns the initial particle volume and the range of both
-/// volume estimates, sampled every 10 steps.
-fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, [f64; 4]) {
+/// Runs the 16³ dam break for 2 s; returns the initial particle volume, the range of both
+/// volume estimates and the largest compression excess `Σ_c max(r_c − 1, 0) Δx³` (m³; `r_c`
+/// the cells' particle fill), sampled every 10 steps.
+fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, [f64; 5]) {
     use codim::grid::step::{step, FluidParams};
-    use codim::grid::volume::volume_estimate;
+    use codim::grid::volume::{cell_fill, volume_estimate};
     let dx = 1.0 / 16.0;
     let rho = 1000.0;
     let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
@@ -266,16 +267,19 @@ fn dam_break(volume_correction: Option<f64>) -> (usize, Vec<Vector3<f64>>, f64, 
     };
     let mut flip = Flip { pic_ratio: 0.05 };
     let dt = 1.0 / 60.0;
-    let mut r = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
+    let mut r = [f64::MAX, f64::MIN, f64::MAX, f64::MIN, 0.0];
     for s in 0..120 {
         step(&mut g, &mut flip, &mut x, &mut u, &m, dt, &params, None).unwrap();
         if s % 10 == 9 {
             let e = volume_estimate(&g.lattice(), &x, &m, rho);
+            let fill = cell_fill(&g.lattice(), &x, &m, rho);
+            let excess: f64 = fill.iter().map(|v| (v - 1.0).max(0.0)).sum::<f64>() * dx.powi(3);
             r = [
                 r[0].min(e.filled),
                 r[1].max(e.filled),
                 r[2].min(e.half_full),
                 r[3].max(e.half_full),
+                r[4].max(excess),
             ];
         }
     }
@@ -301,13 +305,23 @@ fn dam_break_keeps_its_particles_and_its_volume_within_six_percent() {
     // 6%: the half-full dip is −5.3% since particles in the half cell at a wall take part in
     // the transfers and move along the wall (they stuck to it before, at −3.7%); without the
     // correction the same run loses 30% (the test below).
-    for v in r {
+    for v in &r[..4] {
         assert!(
-            rel(v).abs() < 0.06,
+            rel(*v).abs() < 0.06,
             "volume drifted by {:.1}%",
-            100.0 * rel(v)
+            100.0 * rel(*v)
         );
     }
+    // What the correction acts on, compression, stays small throughout (4.9% of the volume at
+    // most here; without the correction it passes 20%, the test below); the half-full dips come
+    // from liquid in cells under half full (the wave's sheet on the far wall:
+    // docs/accuracy/grid.md).
+    println!("largest compression excess {:.1}%", 100.0 * r[4] / v0);
+    assert!(
+        r[4] / v0 < 0.08,
+        "compression excess {:.1}%",
+        100.0 * r[4] / v0
+    );
 }
 
 #[test]
@@ -320,6 +334,12 @@ fn without_the_volume_correction_the_dam_break_loses_volume() {
         100.0 * (r[2] / v0 - 1.0)
     );
     assert!(r[2] / v0 - 1.0 < -0.10);
+    // ... by compression: over-full cells hold a fifth of the volume and more.
+    assert!(
+        r[4] / v0 > 0.2,
+        "compression excess {:.1}%",
+        100.0 * r[4] / v0
+    );
 }
 
 #[test]
