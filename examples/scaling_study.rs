@@ -33,6 +33,8 @@ struct Point {
     /// Peak resident memory of the process (bytes, `VmHWM`).
     peak_bytes: u64,
     build_seconds: f64,
+    /// The last step's kinetic energy (J), to compare builds.
+    kinetic_energy: f64,
 }
 
 fn peak_bytes() -> u64 {
@@ -86,6 +88,7 @@ fn one(scene: &str, resolution: usize, steps: usize, solver: &str) -> Result<Poi
         iterations: mean(&|r| r.pressure.iterations as f64),
         peak_bytes: peak_bytes(),
         build_seconds,
+        kinetic_energy: rows.last().map_or(0.0, |r| r.kinetic_energy),
     })
 }
 

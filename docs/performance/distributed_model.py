@@ -8,9 +8,9 @@ Run: python3 docs/performance/distributed_model.py
 import math
 
 # Measured here (2 cores; docs/performance/scaling.md), per particle and step, in core-seconds.
-VOLUME_RATE = 2 * 8.723 / 4_124_160  # dam break 128³: transfers, projection, advection
+VOLUME_RATE = 2 * 8.284 / 4_124_160  # dam break 128³: transfers, projection, advection
 # The coupled solve and the codim-1 side of the 64³ droplet collision, per skin particle.
-SHEET_RATE = 2 * (2.178 + 1.013) / 26_512
+SHEET_RATE = 2 * (1.818 + 0.920) / 26_512
 STATE_BYTES = 180  # x, u, normal (3×24), m, r, area, thickness (4×8), codim, fixed, APIC C (72)
 
 # The paper's water bell at 192³ (273k volume + 163k sheet and rim particles), scaled to 512³

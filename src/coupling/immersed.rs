@@ -59,7 +59,7 @@ impl Immersion {
                 continue;
             }
             let reach: [Vec<(usize, f64)>; 3] = std::array::from_fn(|a| {
-                grid.stencil(a, xp).map_or_else(Vec::new, |s| {
+                grid.weights(a, xp).map_or_else(Vec::new, |s| {
                     (0..8)
                         .filter(|&k| {
                             let f = s.idx[k];

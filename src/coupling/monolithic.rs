@@ -28,7 +28,7 @@ use super::ghost::ghost_fractions;
 use super::immersed::Immersion;
 use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
 use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
-use crate::grid::{FluidBackend, MacGrid, MacState, Stencil8};
+use crate::grid::{FluidBackend, MacGrid, MacState, Weights8};
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
 use nalgebra::Vector3;
 use std::path::Path;
@@ -198,7 +198,7 @@ fn constraint_faces(
 ) -> (
     [Vec<usize>; 3],
     Vec<(usize, usize)>,
-    Vec<[Option<Stencil8>; 3]>,
+    Vec<[Option<Weights8>; 3]>,
 ) {
     let mut face_unknown: [Vec<usize>; 3] = [
         vec![usize::MAX; grid.u[0].len()],
@@ -212,7 +212,7 @@ fn constraint_faces(
             stencils.push([None, None, None]);
             continue;
         }
-        let st: [Option<Stencil8>; 3] = std::array::from_fn(|a| grid.stencil(a, xp));
+        let st: [Option<Weights8>; 3] = std::array::from_fn(|a| grid.weights(a, xp));
         for (a, s) in st.iter().enumerate() {
             let Some(s) = s else { continue };
             let best = (0..8).fold(0, |b, k| if s.w[k] > s.w[b] { k } else { b });
@@ -233,7 +233,7 @@ fn constraint_faces(
 /// `J` (paper eq. 18): per constraint face, the particles whose trilinear stencil reaches it,
 /// with weights normalised per face (`Σ_p w̃_fp = 1`).
 fn interpolation_rows(
-    stencils: &[[Option<Stencil8>; 3]],
+    stencils: &[[Option<Weights8>; 3]],
     face_unknown: &[Vec<usize>; 3],
     nf: usize,
 ) -> Vec<Vec<(usize, f64)>> {

@@ -73,7 +73,7 @@ pub fn velocity_at(grid: &MacGrid, x: &Vector3<f64>) -> Vector3<f64> {
 /// Trilinear interpolation of a face field shaped like `grid.u` at `x` (0 outside the grid).
 pub fn field_at(grid: &MacGrid, field: &[Vec<f64>; 3], x: &Vector3<f64>) -> Vector3<f64> {
     Vector3::from_fn(|a, _| {
-        grid.stencil(a, x).map_or(0.0, |st| {
+        grid.weights(a, x).map_or(0.0, |st| {
             (0..8).map(|s| st.w[s] * field[a][st.idx[s]]).sum()
         })
     })

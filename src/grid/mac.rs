@@ -78,6 +78,15 @@ pub struct Stencil8 {
     pub d: [Vector3<f64>; 8],
 }
 
+/// The faces and weights of a trilinear stencil ([`MacGrid::weights`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights8 {
+    /// Flat face indices.
+    pub idx: [usize; 8],
+    /// Weights `w_f` (sum 1).
+    pub w: [f64; 8],
+}
+
 impl MacGrid {
     /// A grid of `n` cells of edge `dx` at `origin`, all velocities zero.
     ///
@@ -175,26 +184,7 @@ impl MacGrid {
     /// of the particle → grid transfer, got no grid velocity back, and — held there by the
     /// advection's clamp half a cell inside the walls — stopped moving along the wall.)
     pub fn stencil(&self, a: usize, x: &Vector3<f64>) -> Option<Stencil8> {
-        let d = self.face_dims(a);
-        let mut base = [0usize; 3];
-        let mut f = [0.0; 3];
-        for b in 0..3 {
-            if d[b] < 2 {
-                return None;
-            }
-            let top = (d[b] - 1) as f64;
-            let off = if b == a { 0.0 } else { 0.5 };
-            let mut s = (x[b] - self.origin[b]) / self.dx - off;
-            if off > 0.0 && s >= -off && s <= top + off {
-                s = s.clamp(0.0, top);
-            }
-            if !(s >= 0.0 && s <= top) {
-                return None;
-            }
-            let fl = s.floor().min(top - 1.0);
-            base[b] = fl as usize;
-            f[b] = s - fl;
-        }
+        let (base, f) = self.locate(a, x)?;
         let mut st = Stencil8 {
             idx: [0; 8],
             w: [0.0; 8],
@@ -220,6 +210,54 @@ impl MacGrid {
             st.d[c] = self.face_position(a, i, j, k) - x;
         }
         Some(st)
+    }
+
+    /// The faces and weights of [`MacGrid::stencil`] without its gradients and offsets, for
+    /// the callers that only interpolate or spread (PIC/FLIP transfers, advection, the coupled
+    /// system's rows): the same numbers, a quarter of the work.
+    pub fn weights(&self, a: usize, x: &Vector3<f64>) -> Option<Weights8> {
+        let (base, f) = self.locate(a, x)?;
+        let mut st = Weights8 {
+            idx: [0; 8],
+            w: [0.0; 8],
+        };
+        for c in 0..8 {
+            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+            let mut w1 = [0.0; 3];
+            for b in 0..3 {
+                w1[b] = if o[b] == 1 { f[b] } else { 1.0 - f[b] };
+            }
+            st.idx[c] = self.face_index(a, base[0] + o[0], base[1] + o[1], base[2] + o[2]);
+            st.w[c] = w1[0] * w1[1] * w1[2];
+        }
+        Some(st)
+    }
+
+    /// The lower corner of `x`'s stencil among component `a`'s faces and the fractions
+    /// across it (see [`MacGrid::stencil`] for the half cell at a wall).
+    #[inline]
+    fn locate(&self, a: usize, x: &Vector3<f64>) -> Option<([usize; 3], [f64; 3])> {
+        let d = self.face_dims(a);
+        let mut base = [0usize; 3];
+        let mut f = [0.0; 3];
+        for b in 0..3 {
+            if d[b] < 2 {
+                return None;
+            }
+            let top = (d[b] - 1) as f64;
+            let off = if b == a { 0.0 } else { 0.5 };
+            let mut s = (x[b] - self.origin[b]) / self.dx - off;
+            if off > 0.0 && s >= -off && s <= top + off {
+                s = s.clamp(0.0, top);
+            }
+            if !(s >= 0.0 && s <= top) {
+                return None;
+            }
+            let fl = s.floor().min(top - 1.0);
+            base[b] = fl as usize;
+            f[b] = s - fl;
+        }
+        Some((base, f))
     }
 
     /// Total linear momentum on the faces, `Σ_a Σ_f m_f u_f e_a` (kg·m/s).

@@ -21,5 +21,5 @@ pub mod viscosity;
 pub mod volume;
 
 pub use backend::{FluidBackend, MacBackend, MacState, VolumeSources, VolumeTarget};
-pub use mac::{Lattice, MacGrid, Stencil8};
+pub use mac::{Lattice, MacGrid, Stencil8, Weights8};
 pub use transfer::{Apic, Flip, GridTransfer, Pic, TransferKind};

@@ -95,13 +95,25 @@ fn scatter(
             ua.iter_mut().for_each(|v| *v = 0.0);
             ma.iter_mut().for_each(|v| *v = 0.0);
             for p in 0..x.len() {
+                let Some(c) = c else {
+                    // PIC/FLIP: weights only.
+                    let Some(st) = g.weights(a, &x[p]) else {
+                        continue;
+                    };
+                    for s in 0..8 {
+                        let wm = st.w[s] * m[p];
+                        ma[st.idx[s]] += wm;
+                        ua[st.idx[s]] += wm * u[p][a];
+                    }
+                    continue;
+                };
                 let Some(st) = g.stencil(a, &x[p]) else {
                     continue;
                 };
-                let ca = c.map(|c| c[p].row(a).transpose());
+                let ca = c[p].row(a).transpose();
                 for s in 0..8 {
                     let wm = st.w[s] * m[p];
-                    let affine = ca.map_or(0.0, |ca| ca.dot(&st.d[s]));
+                    let affine = ca.dot(&st.d[s]);
                     ma[st.idx[s]] += wm;
                     ua[st.idx[s]] += wm * (u[p][a] + affine);
                 }
@@ -120,7 +132,7 @@ fn scatter(
 fn gather(grid: &MacGrid, x: &Vector3<f64>, field: &[Vec<f64>; 3]) -> Option<Vector3<f64>> {
     let mut v = Vector3::zeros();
     for a in 0..3 {
-        let st = grid.stencil(a, x)?;
+        let st = grid.weights(a, x)?;
         v[a] = (0..8).map(|s| st.w[s] * field[a][st.idx[s]]).sum();
     }
     Some(v)

@@ -38,6 +38,24 @@ fn momentum(u: &[Vector3<f64>], m: &[f64]) -> Vector3<f64> {
 }
 
 proptest! {
+    /// `weights` gives exactly `stencil`'s faces and weights, anywhere in (and just outside)
+    /// the box, the half cells at the walls included.
+    #[test]
+    fn weights_are_the_stencils_faces_and_weights(x in -0.65f64..0.65, y in -0.55f64..0.55, z in -0.45f64..0.45) {
+        let g = grid();
+        let p = Vector3::new(x, y, z);
+        for a in 0..3 {
+            match (g.stencil(a, &p), g.weights(a, &p)) {
+                (Some(s), Some(w)) => {
+                    prop_assert_eq!(s.idx, w.idx);
+                    prop_assert!(s.w.iter().zip(&w.w).all(|(a, b)| a.to_bits() == b.to_bits()));
+                }
+                (None, None) => {}
+                (s, w) => prop_assert!(false, "stencil {:?} but weights {:?}", s.is_some(), w.is_some()),
+            }
+        }
+    }
+
     #[test]
     fn transfers_conserve_linear_momentum((x, u, m) in particles()) {
         let p0 = momentum(&u, &m);
