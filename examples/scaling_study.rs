@@ -12,16 +12,13 @@
 //! ```
 
 use codim::scene::{parse, BUILTIN};
-use codim::sim::Simulation;
+use codim::sim::bench::bench;
 use codim::solver::SolverSpec;
 use std::process::Command;
-use std::time::Instant;
 
-/// What one size measured.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+/// What one size measured, from `codim::sim::bench`'s report.
+#[derive(Debug, Clone)]
 struct Point {
-    resolution: usize,
-    steps: usize,
     particles: [usize; 4],
     /// Means over the steps after the first (s).
     step: f64,
@@ -32,25 +29,32 @@ struct Point {
     iterations: f64,
     /// Peak resident memory of the process (bytes, `VmHWM`).
     peak_bytes: u64,
-    build_seconds: f64,
-    /// The last step's kinetic energy (J), to compare builds.
-    kinetic_energy: f64,
 }
 
-fn peak_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|v| v.parse::<u64>().ok())
+impl Point {
+    fn from_json(v: &serde_json::Value) -> Option<Self> {
+        let w = |k: &str| v["wall"][k].as_f64();
+        let p = v["particles"].as_array()?;
+        let mut particles = [0; 4];
+        for (c, n) in particles.iter_mut().zip(p) {
+            *c = n.as_u64()? as usize;
+        }
+        Some(Self {
+            particles,
+            step: w("total")?,
+            transfer: w("transfer")?,
+            projection: w("projection")?,
+            advection: w("advection")?,
+            surface: w("surface")?,
+            iterations: v["iterations"].as_f64()?,
+            peak_bytes: v["peak_bytes"].as_u64()?,
         })
-        .map_or(0, |kb| kb * 1024)
+    }
 }
 
-/// Run `scene` at `resolution` for `steps` steps with `solver` for the projection.
-fn one(scene: &str, resolution: usize, steps: usize, solver: &str) -> Result<Point, String> {
+/// Run the built-in `scene` at `resolution` for `steps` steps with `solver` for the
+/// projection; the report as JSON.
+fn one(scene: &str, resolution: usize, steps: usize, solver: &str) -> Result<String, String> {
     let file = format!("{scene}.toml");
     let text = BUILTIN
         .iter()
@@ -61,35 +65,9 @@ fn one(scene: &str, resolution: usize, steps: usize, solver: &str) -> Result<Poi
     s.domain.resolution = Some(resolution);
     s.domain.cell_size = None;
     s.numerics.solver = solver.parse::<SolverSpec>().map_err(|e| e.to_string())?;
-    let t0 = Instant::now();
-    let mut sim = Simulation::builder(s).build().map_err(|e| e.to_string())?;
-    let build_seconds = t0.elapsed().as_secs_f64();
-    let mut rows = Vec::new();
-    for _ in 0..steps {
-        rows.push(sim.step().map_err(|e| e.to_string())?);
-    }
-    let tail = if rows.len() > 1 {
-        &rows[1..]
-    } else {
-        &rows[..]
-    };
-    let mean = |f: &dyn Fn(&codim::step::StepStats) -> f64| {
-        tail.iter().map(f).sum::<f64>() / tail.len() as f64
-    };
-    Ok(Point {
-        resolution,
-        steps,
-        particles: rows.last().map_or([0; 4], |r| r.particles),
-        step: mean(&|r| r.wall.total),
-        transfer: mean(&|r| r.wall.transfer),
-        projection: mean(&|r| r.wall.projection),
-        advection: mean(&|r| r.wall.advection),
-        surface: mean(&|r| r.wall.surface),
-        iterations: mean(&|r| r.pressure.iterations as f64),
-        peak_bytes: peak_bytes(),
-        build_seconds,
-        kinetic_energy: rows.last().map_or(0.0, |r| r.kinetic_energy),
-    })
+    // Step 1 builds the neighbour structures: time steps 2 to `steps`.
+    let report = bench(s, 2.min(steps as u64), steps as u64).map_err(|e| e.to_string())?;
+    serde_json::to_string(&report).map_err(|e| e.to_string())
 }
 
 /// Least-squares slope and intercept of `log y` against `log x`.
@@ -113,8 +91,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|s| s.parse().ok())
         .unwrap_or(if short { 2 } else { 6 });
     if let Some(res) = arg("--one") {
-        let p = one(&scene, res.parse()?, steps, &solver)?;
-        println!("{}", serde_json::to_string(&p)?);
+        println!("{}", one(&scene, res.parse()?, steps, &solver)?);
         return Ok(());
     }
     let sizes: Vec<usize> = match arg("--sizes") {
@@ -150,7 +127,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )
             .into());
         }
-        let p: Point = serde_json::from_slice(&out.stdout)?;
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+        let p = Point::from_json(&v).ok_or("a bench report without its fields")?;
         let total: usize = p.particles.iter().sum();
         println!(
             "| {n}³ | {total} ({}) | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.0} MiB | {:.0} |",

@@ -1,5 +1,6 @@
 //! Command-line interface: argument parsing and dispatch.
 
+mod bench_cmd;
 mod gallery_cmd;
 mod mesh_cmd;
 mod mls_cmd;
@@ -48,6 +49,9 @@ enum Command {
     Solve(solve_cmd::SolveArgs),
     /// Write a test matrix (3-D Poisson, convection–diffusion) as MatrixMarket.
     Gallery(gallery_cmd::GalleryArgs),
+    /// Time a scene's steps: mean seconds per step and per stage over a window (default the
+    /// 64³ droplet collision, steps 10–60), pressure iterations, peak memory.
+    Bench(bench_cmd::BenchArgs),
 }
 
 /// Parse arguments and run.
@@ -69,5 +73,6 @@ pub fn run() -> Result<()> {
         Command::Mls(a) => mls_cmd::run(a),
         Command::Solve(a) => solve_cmd::run(a),
         Command::Gallery(a) => gallery_cmd::run(a),
+        Command::Bench(a) => bench_cmd::run(a),
     }
 }

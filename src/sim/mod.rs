@@ -7,6 +7,7 @@
 //! A scene that needs physics not built yet is refused with [`SceneError::NotRunnable`] naming
 //! what it needs.
 
+pub mod bench;
 pub mod builder;
 pub mod checkpoint;
 pub mod output;
@@ -67,6 +68,9 @@ pub enum RunError {
         /// What is wrong.
         msg: String,
     },
+    /// A benchmark was asked for what it cannot measure.
+    #[error("bench: {0}")]
+    Bench(String),
 }
 
 /// What a failed step restores.

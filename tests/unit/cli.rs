@@ -323,3 +323,62 @@ fn solve_with_multigrid_takes_the_grid_of_the_rows() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("NX,NY,NZ"));
 }
+
+/// `codim bench` times a scene's steps: its JSON has the window, the stages summing to no more
+/// than the step, the grid it was asked for; a window that cannot be is refused.
+#[test]
+fn bench_times_a_scene_and_refuses_an_empty_window() {
+    let o = codim()
+        .args([
+            "bench",
+            "dam-break",
+            "--resolution",
+            "12",
+            "--from",
+            "2",
+            "--to",
+            "4",
+        ])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["grid"][0].as_u64(), Some(12));
+    assert_eq!(v["steps"][0].as_u64(), Some(2));
+    assert_eq!(v["steps"][1].as_u64(), Some(4));
+    let w = &v["wall"];
+    let total = w["total"].as_f64().unwrap();
+    let parts: f64 = [
+        "emit",
+        "transfer",
+        "projection",
+        "viscosity",
+        "advection",
+        "surface",
+    ]
+    .iter()
+    .map(|k| w[*k].as_f64().unwrap())
+    .sum();
+    assert!(
+        total > 0.0 && parts <= total * (1.0 + 1e-9),
+        "{parts} > {total}"
+    );
+    assert!(v["iterations"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["solver"].as_str(), Some("cg-mic0"));
+    let bad = codim()
+        .args([
+            "bench",
+            "dam-break",
+            "--resolution",
+            "12",
+            "--from",
+            "5",
+            "--to",
+            "4",
+        ])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("first ≤ last"));
+}
