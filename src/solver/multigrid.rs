@@ -937,24 +937,30 @@ impl Multigrid {
 }
 
 /// The finest level from `a`: its stencil coefficients per cell, checked to be 7-point and
-/// symmetric over `cells`' unknowns.
+/// symmetric over `cells`' unknowns, on the unknowns' bounding box ([`crop_to_unknowns`]).
 fn finest_level(a: &CsrMatrix, cells: &GridCells) -> Result<(Level, Vec<u32>), SolveError> {
-    let full = cells.dims;
-    let n = full.iter().product::<usize>();
-    let unknown_cells: Vec<usize> = (0..n)
-        .filter(|&c| cells.kind[c] == GridCell::Unknown)
-        .collect();
-    if unknown_cells.len() != a.nrows() || a.nrows() != a.ncols() {
+    let unknowns = cells.unknowns();
+    if unknowns != a.nrows() || a.nrows() != a.ncols() {
         return Err(SolveError::Grid(format!(
-            "the grid has {} unknown cells but the matrix is {}×{}",
-            unknown_cells.len(),
+            "the grid has {unknowns} unknown cells but the matrix is {}×{}",
             a.nrows(),
             a.ncols()
         )));
     }
-    // The levels cover the unknowns' bounding box and a margin of two cells (so the coarse
-    // neighbours' kinds are known), not the whole grid: a dam break's column fills a third of
-    // its box, and every dense pass is over the box.
+    let (dims, kind, cell_of_row) = crop_to_unknowns(cells);
+    let coef = stencils_of(a, dims, &cell_of_row)?;
+    let standard = coef
+        .iter()
+        .flat_map(|c| c[1..].iter().map(|v| -wide(*v)))
+        .fold(0.0, f64::max);
+    Ok((Level::new(dims, kind, coef, standard), cell_of_row))
+}
+
+/// The unknowns' bounding box with a margin of two cells (so the coarse neighbours' kinds are
+/// known), not the whole grid: a dam break's column fills a third of its box, and every dense
+/// pass is over the box. Returns its dims, its cells' kinds and the box cell of each row.
+fn crop_to_unknowns(cells: &GridCells) -> ([usize; 3], Vec<u8>, Vec<u32>) {
+    let full = cells.dims;
     let idx_of = |c: usize| {
         [
             c % full[0],
@@ -962,8 +968,10 @@ fn finest_level(a: &CsrMatrix, cells: &GridCells) -> Result<(Level, Vec<u32>), S
             c / (full[0] * full[1]),
         ]
     };
-    let mut lo = full;
-    let mut hi = [0; 3];
+    let unknown_cells: Vec<usize> = (0..cells.kind.len())
+        .filter(|&c| cells.kind[c] == GridCell::Unknown)
+        .collect();
+    let (mut lo, mut hi) = (full, [0; 3]);
     for &c in &unknown_cells {
         let q = idx_of(c);
         for ax in 0..3 {
@@ -972,18 +980,12 @@ fn finest_level(a: &CsrMatrix, cells: &GridCells) -> Result<(Level, Vec<u32>), S
         }
     }
     if unknown_cells.is_empty() {
-        lo = [0; 3];
-        hi = [1; 3];
+        (lo, hi) = ([0; 3], [1; 3]);
     }
     let lo = [0, 1, 2].map(|ax| lo[ax].saturating_sub(2));
     let hi = [0, 1, 2].map(|ax| (hi[ax] + 2).min(full[ax]));
     let dims = [0, 1, 2].map(|ax| hi[ax] - lo[ax]);
-    let crop = |c: usize| {
-        let q = idx_of(c);
-        (q[0] - lo[0]) + dims[0] * ((q[1] - lo[1]) + dims[1] * (q[2] - lo[2]))
-    };
-    let cells_in = dims.iter().product::<usize>();
-    let mut kind = vec![0u8; cells_in];
+    let mut kind = vec![0u8; dims.iter().product()];
     for k in 0..dims[2] {
         for j in 0..dims[1] {
             for i in 0..dims[0] {
@@ -992,9 +994,29 @@ fn finest_level(a: &CsrMatrix, cells: &GridCells) -> Result<(Level, Vec<u32>), S
             }
         }
     }
-    let cell_of_row: Vec<u32> = unknown_cells.iter().map(|&c| crop(c) as u32).collect();
+    let cell_of_row = unknown_cells
+        .iter()
+        .map(|&c| {
+            let q = idx_of(c);
+            ((q[0] - lo[0]) + dims[0] * ((q[1] - lo[1]) + dims[1] * (q[2] - lo[2]))) as u32
+        })
+        .collect();
+    (dims, kind, cell_of_row)
+}
+
+/// Each cell's `[1/a_cc, a_{c,c+x}, a_{c,c+y}, a_{c,c+z}]` from the rows of `a`, whose row `r`
+/// is the box cell `cell_of_row[r]`.
+///
+/// # Errors
+/// [`SolveError::Grid`] when a row couples cells that are not grid neighbours or the matrix
+/// is not symmetric (in values to 1e-6, or in structure).
+fn stencils_of(
+    a: &CsrMatrix,
+    dims: [usize; 3],
+    cell_of_row: &[u32],
+) -> Result<Vec<[f32; 4]>, SolveError> {
     let strides = [1, dims[0], dims[0] * dims[1]];
-    let mut coef = vec![[0.0f32; 4]; cells_in];
+    let mut coef = vec![[0.0f32; 4]; dims.iter().product()];
     let (mut upper, mut lower) = (0usize, 0usize);
     for (r, &c) in cell_of_row.iter().enumerate() {
         let c = c as usize;
@@ -1039,11 +1061,7 @@ fn finest_level(a: &CsrMatrix, cells: &GridCells) -> Result<(Level, Vec<u32>), S
              {lower} below); multigrid needs a symmetric 7-point stencil"
         )));
     }
-    let standard = coef
-        .iter()
-        .flat_map(|c| c[1..].iter().map(|v| -wide(*v)))
-        .fold(0.0, f64::max);
-    Ok((Level::new(dims, kind, coef, standard), cell_of_row))
+    Ok(coef)
 }
 
 impl Preconditioner for Multigrid {
