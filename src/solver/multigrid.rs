@@ -588,25 +588,17 @@ fn gather_1d(p: usize, n: usize) -> impl Iterator<Item = (usize, f64)> {
         .map(move |t| (t, if t / 2 == p { 0.75 } else { 0.25 }))
 }
 
-/// One axis of the transposed trilinear interpolation: `out` (dims `d` with `d[axis]`
-/// halved, rounded up) gathers from the four cells `2I − 1 … 2I + 2` of `inp` (dims `d`)
-/// along `axis`.
+/// One axis (`y` or `z`: the `x` pass is fused with the residual) of the transposed trilinear
+/// interpolation: `out` (dims `d` with `d[axis]` halved, rounded up) gathers from the four
+/// cells `2I − 1 … 2I + 2` of `inp` (dims `d`) along `axis`.
 fn restrict_axis(inp: &[f64], d: [usize; 3], axis: usize, out: &mut [f64]) {
+    debug_assert!(axis == 1 || axis == 2);
     let mut od = d;
     od[axis] = d[axis].div_ceil(2);
-    let (nx, ox) = (d[0], od[0]);
+    let nx = d[0];
     out.par_chunks_mut(od[0] * od[1])
         .enumerate()
         .for_each(|(k, slab)| match axis {
-            0 => {
-                for j in 0..d[1] {
-                    let src = &inp[nx * (j + d[1] * k)..][..nx];
-                    let dst = &mut slab[ox * j..][..ox];
-                    for (p, v) in dst.iter_mut().enumerate() {
-                        *v = gather_1d(p, nx).map(|(t, w)| w * src[t]).sum();
-                    }
-                }
-            }
             1 => {
                 for p in 0..od[1] {
                     let dst = &mut slab[nx * p..][..nx];
@@ -628,27 +620,17 @@ fn restrict_axis(inp: &[f64], d: [usize; 3], axis: usize, out: &mut [f64]) {
         });
 }
 
-/// One axis of the trilinear interpolation: `out` (dims `d`) from `inp` (dims `d` with
-/// `d[axis]` halved, rounded up), weights ¾ on the parent and ¼ on the neighbour beside it.
+/// One axis (`y` or `z`: the `x` pass is fused with the update of the fine level) of the
+/// trilinear interpolation: `out` (dims `d`) from `inp` (dims `d` with `d[axis]` halved,
+/// rounded up), weights ¾ on the parent and ¼ on the neighbour beside it.
 fn prolong_axis(inp: &[f64], d: [usize; 3], axis: usize, out: &mut [f64]) {
+    debug_assert!(axis == 1 || axis == 2);
     let mut id = d;
     id[axis] = d[axis].div_ceil(2);
-    let (nx, ix) = (d[0], id[0]);
+    let nx = d[0];
     out.par_chunks_mut(d[0] * d[1])
         .enumerate()
         .for_each(|(k, slab)| match axis {
-            0 => {
-                for j in 0..d[1] {
-                    let src = &inp[ix * (j + id[1] * k)..][..ix];
-                    let dst = &mut slab[nx * j..][..nx];
-                    for (i, v) in dst.iter_mut().enumerate() {
-                        *v = axis_weights(i, ix)
-                            .iter()
-                            .map(|&(t, w)| t.map_or(0.0, |t| w * src[t]))
-                            .sum();
-                    }
-                }
-            }
             1 => {
                 for j in 0..d[1] {
                     let dst = &mut slab[nx * j..][..nx];
