@@ -775,6 +775,9 @@ fn restrict_residual(
         });
 }
 
+/// The relative diagonal shift of a singular coarsest level (see [`Coarsest::new`]).
+const SINGULAR_SHIFT: f64 = 1e-3;
+
 /// The coarsest level's exact solve.
 struct Coarsest {
     /// Row of each unknown cell of the coarsest level.
@@ -806,9 +809,21 @@ impl Coarsest {
                 }
             }
         }
-        let a = CsrMatrix::from_triplets(cells.len(), cells.len(), &trip)?;
+        let mut a = CsrMatrix::from_triplets(cells.len(), cells.len(), &trip)?;
         let mut factor = DirectCholesky::default();
-        factor.setup(&a)?;
+        if factor.setup(&a).is_err() {
+            // Singular: a liquid region closed by solids with no air, whose pressure is
+            // defined up to a constant. The coarsest level then solves the matrix shifted by
+            // `SINGULAR_SHIFT` of its diagonal (still SPD, so the V-cycle is), and CG, whose
+            // right-hand side is consistent, converges on the fine system.
+            for r in 0..a.nrows() {
+                let (lo, hi) = (a.indptr[r], a.indptr[r + 1]);
+                if let Some(k) = (lo..hi).find(|&k| a.indices[k] as usize == r) {
+                    a.values[k] *= 1.0 + SINGULAR_SHIFT;
+                }
+            }
+            factor.setup(&a)?;
+        }
         Ok(Self { cells, factor })
     }
 

@@ -347,3 +347,40 @@ fn cg_mg_is_a_scene_solver_and_faces_keep_mic0() {
     assert_eq!(s.for_faces(), SolverSpec::CG_MIC0);
     assert_eq!(SolverSpec::CG_MIC0.for_faces(), SolverSpec::CG_MIC0);
 }
+
+/// A closed box full of liquid has no air: its pressure is defined up to a constant and the
+/// matrix is singular (the coarsest level's Cholesky meets a zero pivot). The right-hand side
+/// of a projection is consistent (the divergence sums to zero), and `cg-mg` — whose coarsest
+/// level is then shifted by a thousandth of its diagonal — meets the tolerance and leaves the
+/// box divergence-free.
+#[test]
+fn cg_mg_projects_a_closed_box_full_of_liquid() {
+    let n = 10;
+    let dx = 1.0 / n as f64;
+    let mut parts = Vec::new();
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                parts.push(Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * dx);
+            }
+        }
+    }
+    let mut g = MacGrid::new([n; 3], dx, Vector3::zeros());
+    let dom = Domain::new(&g, &parts, None);
+    let mut rng = Rng(11);
+    for u in g.u.iter_mut() {
+        u.iter_mut().for_each(|v| *v = rng.next() - 0.5);
+    }
+    let max = |d: &[f64]| d.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let before = max(&divergence(&g, &dom));
+    let mut s = by_name("cg-mg", params(1e-10)).unwrap();
+    let info = project(&mut g, &dom, s.as_mut()).expect("a consistent singular system converges");
+    let after = max(&divergence(&g, &dom));
+    println!(
+        "closed box: cg-mg {} iterations, max |div| {before:.2e} → {after:.2e}",
+        info.iterations
+    );
+    assert!(after < 1e-8 * before, "{after:e} against {before:e}");
+    assert!(info.iterations <= 20, "{} iterations", info.iterations);
+    assert!(g.u.iter().all(|u| u.iter().all(|v| v.is_finite())));
+}
