@@ -18,9 +18,10 @@ fn solve(a: &CsrMatrix, b: &[f64], name: &str) -> usize {
         ..Params::default()
     };
     let mut solver = by_name(name, params).expect("known");
-    // The gallery's Poisson matrices are full n³ boxes.
+    // The gallery's Poisson matrices are full n³ boxes (built only for a solver that uses
+    // them, so the others' timings carry no layout).
     let n = (a.nrows() as f64).cbrt().round() as usize;
-    if n * n * n == a.nrows() {
+    if solver.uses_grid() && n * n * n == a.nrows() {
         solver.set_grid(Some(Arc::new(GridCells::full_box([n; 3]).expect("a box"))));
     }
     let (_, info) = solver.solve(a, b).expect("converges");

@@ -213,6 +213,58 @@ fn dam_break(
     dam_break_sampled(nc, 2, steps, kappa, nu, ViscosityForm::Decoupled).0
 }
 
+/// The dam break in the unit box: a column x < 0.4, z < 0.6 of `per`³ particles per cell of
+/// an `nc³` grid, FLIP 0.95, Δt = 1/60 s.
+struct DamBreak {
+    g: MacGrid,
+    x: Vec<Vector3<f64>>,
+    u: Vec<Vector3<f64>>,
+    m: Vec<f64>,
+    /// The particles' volume (m³).
+    v0: f64,
+    params: FluidParams,
+    flip: Flip,
+}
+
+impl DamBreak {
+    const RHO: f64 = 1000.0;
+
+    fn new(nc: usize, per: usize, params: FluidParams) -> Self {
+        let dx = 1.0 / nc as f64;
+        let x = lattice_of(nc, per, |p| p.x < 0.4 && p.z < 0.6);
+        let m = vec![Self::RHO * (dx / per as f64).powi(3); x.len()];
+        Self {
+            g: MacGrid::new([nc, nc, nc], dx, Vector3::zeros()),
+            u: vec![Vector3::zeros(); x.len()],
+            v0: m.iter().sum::<f64>() / Self::RHO,
+            x,
+            m,
+            params,
+            flip: Flip { pic_ratio: 0.05 },
+        }
+    }
+
+    fn step(&mut self) -> codim::grid::step::StepReport {
+        let (g, x, u) = (&mut self.g, &mut self.x, &mut self.u);
+        step(
+            g,
+            &mut self.flip,
+            x,
+            u,
+            &self.m,
+            1.0 / 60.0,
+            &self.params,
+            None,
+        )
+        .expect("step")
+    }
+
+    /// The half-full volume estimate relative to the particles' volume.
+    fn half_full_drift(&self) -> f64 {
+        volume_estimate(&self.g.lattice(), &self.x, &self.m, Self::RHO).half_full / self.v0 - 1.0
+    }
+}
+
 /// [`dam_break`] with `per`³ particles per cell; also returns the particle count.
 fn dam_break_sampled(
     nc: usize,
@@ -222,47 +274,30 @@ fn dam_break_sampled(
     nu: Option<f64>,
     viscosity_form: ViscosityForm,
 ) -> (((f64, f64), [f64; 5]), usize) {
-    let dx = 1.0 / nc as f64;
-    let rho = 1000.0;
-    let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
-    let mut x = lattice_of(nc, per, |p| p.x < 0.4 && p.z < 0.6);
-    let mut u = vec![Vector3::zeros(); x.len()];
-    let m = vec![rho * (dx / per as f64).powi(3); x.len()];
-    let v0 = m.iter().sum::<f64>() / rho;
     let params = FluidParams {
         volume_correction: kappa,
         viscosity: nu,
         viscosity_form,
         ..FluidParams::default()
     };
-    let mut flip = Flip { pic_ratio: 0.05 };
+    let mut dam = DamBreak::new(nc, per, params);
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
     let mut t = [0.0; 5];
     let clock = Instant::now();
     for s in 0..steps {
-        let r = step(
-            &mut g,
-            &mut flip,
-            &mut x,
-            &mut u,
-            &m,
-            1.0 / 60.0,
-            &params,
-            None,
-        )
-        .expect("step");
+        let r = dam.step();
         t[1] += r.transfer_seconds;
         t[2] += r.projection_seconds;
         t[3] += r.viscosity_seconds;
         t[4] += r.advection_seconds;
         if s % 10 == 9 || s + 1 == steps {
-            let v = volume_estimate(&g.lattice(), &x, &m, rho).half_full / v0 - 1.0;
+            let v = dam.half_full_drift();
             lo = lo.min(v);
             hi = hi.max(v);
         }
     }
     t[0] = clock.elapsed().as_secs_f64();
-    (((lo, hi), t.map(|v| v * 1e3 / steps as f64)), x.len())
+    (((lo, hi), t.map(|v| v * 1e3 / steps as f64)), dam.x.len())
 }
 
 /// Volume drift and cost of the dam break against sampling density (`numerics.sampling`).
@@ -317,34 +352,19 @@ fn volume_budget(short: bool) {
     println!("| κ | t (s) | half-full | thin | underfill | excess | particles in the far wall's cells (x > 1 − Δx) |");
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     let dx = 1.0 / nc as f64;
-    let rho = 1000.0;
     for kappa in [Some(1.0), None] {
-        let mut g = MacGrid::new([nc, nc, nc], dx, Vector3::zeros());
-        let mut x = lattice_of(nc, 2, |p| p.x < 0.4 && p.z < 0.6);
-        let mut u = vec![Vector3::zeros(); x.len()];
-        let m = vec![rho * (dx / 2.0).powi(3); x.len()];
-        let v0 = m.iter().sum::<f64>() / rho;
         let params = FluidParams {
             volume_correction: kappa,
             ..FluidParams::default()
         };
-        let mut flip = Flip { pic_ratio: 0.05 };
+        let mut dam = DamBreak::new(nc, 2, params);
         for s in 0..steps {
-            step(
-                &mut g,
-                &mut flip,
-                &mut x,
-                &mut u,
-                &m,
-                1.0 / 60.0,
-                &params,
-                None,
-            )
-            .expect("step");
+            dam.step();
             if s % 10 != 9 {
                 continue;
             }
-            let r = cell_fill(&g.lattice(), &x, &m, rho);
+            let DamBreak { g, x, m, v0, .. } = &dam;
+            let r = cell_fill(&g.lattice(), x, m, DamBreak::RHO);
             let cell = dx.powi(3) / v0;
             let thin: f64 = r.iter().filter(|&&v| v < 0.5).sum::<f64>() * cell;
             let under: f64 = r
@@ -354,7 +374,7 @@ fn volume_budget(short: bool) {
                 .sum::<f64>()
                 * cell;
             let excess: f64 = r.iter().filter(|&&v| v > 1.0).map(|v| v - 1.0).sum::<f64>() * cell;
-            let half = volume_estimate(&g.lattice(), &x, &m, rho).half_full / v0 - 1.0;
+            let half = dam.half_full_drift();
             let wall = x.iter().filter(|p| p.x > 1.0 - dx).count();
             let k = kappa.map_or("off".to_string(), |v| format!("{v}"));
             println!(

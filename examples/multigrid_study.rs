@@ -1,7 +1,8 @@
 //! What multigrid buys the free-surface projection: `cg-mg` (CG with a geometric multigrid
 //! V-cycle) against `cg-mic0` on the projection's own systems — iterations, set-up and solve
 //! seconds, and the true residual — for a sloshing tank (half full, tilted surface) and a
-//! dam break (a column in a corner, a solid step on the floor: cut cells) at growing sizes.
+//! dam break (a column in a corner, a solid step on the floor: cut cells) at growing sizes,
+//! and a closed box full of liquid (no air: a singular system).
 //! Prints markdown.
 //!
 //! ```text
@@ -13,7 +14,8 @@
 use codim::grid::projection::{grid_cells, number_fluid_cells, pressure_system, Domain, SolidPhi};
 use codim::grid::MacGrid;
 use codim::solver::{
-    by_name, CsrMatrix, LinearSolver, LinearSolverExt, MgPcg, MultigridOptions, Params, SolveInfo,
+    by_name, CsrMatrix, LinearSolver, LinearSolverExt, MgPcg, Multigrid, MultigridOptions, Params,
+    SolveInfo,
 };
 use nalgebra::Vector3;
 use std::f64::consts::PI;
@@ -65,6 +67,12 @@ fn system(n: usize, liquid: impl Fn(&Vector3<f64>) -> bool, phi: Option<SolidPhi
     let (a, b) = pressure_system(&grid, &dom, None, &unknown, count).expect("a valid system");
     let cells = grid_cells(&grid, &dom).expect("a grid under 2³² cells");
     System { a, b, cells }
+}
+
+/// A closed box full of liquid: no air, the pressure defined up to a constant (a singular,
+/// consistent system).
+fn closed(n: usize) -> System {
+    system(n, |_| true, None)
 }
 
 fn tank(n: usize) -> System {
@@ -139,7 +147,12 @@ fn main() {
         ..Params::default()
     };
     let only = arg("--only");
-    for (name, build) in [("tank", tank as fn(usize) -> System), ("dam break", dam)] {
+    let scenes = [
+        ("tank", tank as fn(usize) -> System),
+        ("dam break", dam),
+        ("closed box", closed),
+    ];
+    for (name, build) in scenes {
         if only.as_deref().is_some_and(|o| !name.starts_with(o)) {
             continue;
         }
@@ -170,9 +183,7 @@ fn main() {
                     coarsest_rows: coarsest,
                 };
                 let info = solve(&s, &|| Box::new(MgPcg::new(params, options)), repeat);
-                let levels = MgPcg::new(params, options)
-                    .depth_for(&s.a, &s.cells)
-                    .unwrap_or(0);
+                let levels = Multigrid::new(&s.a, &s.cells, &options).map_or(0, |m| m.depth());
                 let total = info.setup_seconds + info.solve_seconds;
                 row(
                     format!("cg-mg (ν = {nu}, {levels} levels)"),

@@ -374,7 +374,9 @@ pub fn project_with_target(
         return Ok(SolveInfo::default());
     }
     let (a, rhs) = pressure_system(grid, dom, target, &unknown, count)?;
-    solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
+    if solver.uses_grid() {
+        solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
+    }
     let (p, info) = solver.solve(&a, &rhs)?;
     apply_pressure(grid, dom, &unknown, &p);
     Ok(info)

@@ -83,4 +83,7 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
     fn set_grid(&mut self, cells: Option<std::sync::Arc<super::GridCells>>) {
         self.primary.set_grid(cells);
     }
+    fn uses_grid(&self) -> bool {
+        self.primary.uses_grid()
+    }
 }

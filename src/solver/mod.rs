@@ -175,6 +175,11 @@ pub trait LinearSolver: Send {
     fn set_grid(&mut self, cells: Option<std::sync::Arc<GridCells>>) {
         let _ = cells;
     }
+    /// Does this solver use [`LinearSolver::set_grid`]'s cells? A caller builds them only
+    /// then, so a solver that ignores them costs nothing extra.
+    fn uses_grid(&self) -> bool {
+        false
+    }
 }
 
 impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
@@ -203,6 +208,9 @@ impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
     }
     fn set_grid(&mut self, cells: Option<std::sync::Arc<GridCells>>) {
         (**self).set_grid(cells);
+    }
+    fn uses_grid(&self) -> bool {
+        (**self).uses_grid()
     }
 }
 

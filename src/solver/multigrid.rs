@@ -178,13 +178,14 @@ struct Level {
 /// diagonal, to 1e-6 relative) [`REGULAR`], and set their coefficients, and their neighbours'
 /// couplings to them, to exactly those values, so the level's matrix stays symmetric.
 fn regularise(dims: [usize; 3], kind: &mut [u8], coef: &mut [[f32; 4]], s: f64) {
-    let [nx, ny, nz] = dims;
+    let [nx, ny, _] = dims;
     let strides = [1, nx, nx * ny];
     let near = |v: f32, want: f64| (wide(v) - want).abs() <= 1e-6 * want.abs();
     let inv6 = 1.0 / (6.0 * s);
-    let regular: Vec<usize> = (0..kind.len())
+    // One flag a cell (a byte, not an index list), decided before any coefficient is snapped.
+    let regular: Vec<bool> = (0..kind.len())
         .into_par_iter()
-        .filter(|&c| {
+        .map(|c| {
             let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
             unknown(kind[c])
                 && (0..3).all(|a| idx[a] > 0 && idx[a] + 1 < dims[a])
@@ -192,8 +193,7 @@ fn regularise(dims: [usize; 3], kind: &mut [u8], coef: &mut [[f32; 4]], s: f64) 
                 && (0..3).all(|a| near(coef[c][a + 1], -s) && near(coef[c - strides[a]][a + 1], -s))
         })
         .collect();
-    let _ = nz;
-    for &c in &regular {
+    for (c, _) in regular.iter().enumerate().filter(|(_, r)| **r) {
         kind[c] = REGULAR;
         coef[c] = [inv6 as f32, -s as f32, -s as f32, -s as f32];
         for a in 0..3 {
@@ -775,7 +775,10 @@ fn restrict_residual(
         });
 }
 
-/// The relative diagonal shift of a singular coarsest level (see [`Coarsest::new`]).
+/// The relative diagonal shift of a singular coarsest level (see [`Coarsest::new`]). On a
+/// closed box full of liquid at 32³–128³, CG needed 12–13 iterations at 1e-1, 8 at 1e-2, 7–8
+/// at 1e-3 and at 1e-6 (`docs/performance/multigrid.md`): any small shift serves; a larger one
+/// weakens the coarse correction.
 const SINGULAR_SHIFT: f64 = 1e-3;
 
 /// The coarsest level's exact solve.
@@ -1112,14 +1115,6 @@ impl MgPcg {
     pub fn multigrid(&self) -> Option<&Multigrid> {
         self.precond.as_ref()
     }
-
-    /// Levels of the hierarchy these settings build for `a` on `cells`.
-    ///
-    /// # Errors
-    /// As [`Multigrid::new`].
-    pub fn depth_for(&self, a: &CsrMatrix, cells: &GridCells) -> Result<usize, SolveError> {
-        Ok(Multigrid::new(a, cells, &self.options)?.depth())
-    }
 }
 
 impl Default for MgPcg {
@@ -1135,6 +1130,9 @@ impl LinearSolver for MgPcg {
     fn set_grid(&mut self, cells: Option<Arc<GridCells>>) {
         self.cells = cells;
     }
+    fn uses_grid(&self) -> bool {
+        true
+    }
     fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
         let cells = self.cells.as_ref().ok_or_else(|| {
             SolveError::Grid(
@@ -1143,6 +1141,7 @@ impl LinearSolver for MgPcg {
                     .into(),
             )
         })?;
+        // Drop the old hierarchy before building the new one: the peak holds one, not two.
         self.precond = None;
         self.precond = Some(Multigrid::new(a, cells, &self.options)?);
         self.reuse.record(false);

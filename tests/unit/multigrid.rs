@@ -3,6 +3,7 @@
 //! operator, its iteration count does not grow with the grid, it projects a velocity field as
 //! `cg-mic0` does, and it refuses what it cannot precondition with a typed error.
 
+use super::solvers::rel_diff;
 use codim::grid::projection::{divergence, grid_cells, project, CellLabel, Domain};
 use codim::grid::MacGrid;
 use codim::solver::{
@@ -128,17 +129,6 @@ fn mg_solve(cells: &GridCells, a: &CsrMatrix, b: &[f64], tol: f64) -> (Vec<f64>,
         .expect("cg-mg converges on an SPD grid problem");
     assert!(info.residual <= tol, "residual {} > {tol}", info.residual);
     (x, info.iterations)
-}
-
-fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
-    let d: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let n: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
-    d / n.max(1e-300)
 }
 
 proptest! {
@@ -346,6 +336,12 @@ fn cg_mg_is_a_scene_solver_and_faces_keep_mic0() {
     assert_eq!(s, SolverSpec::MgPcg);
     assert_eq!(s.for_faces(), SolverSpec::CG_MIC0);
     assert_eq!(SolverSpec::CG_MIC0.for_faces(), SolverSpec::CG_MIC0);
+    // Only a solver that uses the grid's cells makes the projection build them.
+    let params = Params::default();
+    assert!(s.build(params).uses_grid());
+    assert!(!SolverSpec::CG_MIC0.build(params).uses_grid());
+    let behind = codim::solver::WithFallback::new(s.build(params));
+    assert!(behind.uses_grid());
 }
 
 /// A closed box full of liquid has no air: its pressure is defined up to a constant and the
@@ -383,4 +379,17 @@ fn cg_mg_projects_a_closed_box_full_of_liquid() {
     assert!(after < 1e-8 * before, "{after:e} against {before:e}");
     assert!(info.iterations <= 20, "{} iterations", info.iterations);
     assert!(g.u.iter().all(|u| u.iter().all(|v| v.is_finite())));
+}
+
+/// A grid without unknowns (all air) is an empty system: nothing to solve, no error.
+#[test]
+fn cg_mg_on_a_grid_without_unknowns_returns_the_empty_answer() {
+    let cells =
+        GridCells::new([4, 4, 4], vec![GridCell::Dirichlet; 64], GridCell::Neumann).unwrap();
+    let a = CsrMatrix::from_triplets(0, 0, &[]).unwrap();
+    let mut s = MgPcg::default();
+    s.set_grid(Some(Arc::new(cells)));
+    let (x, info) = s.solve(&a, &[]).expect("an empty system");
+    assert!(x.is_empty());
+    assert_eq!(info.iterations, 0);
 }

@@ -20,7 +20,8 @@ fn params(tol: f64) -> Params {
     }
 }
 
-fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+/// `‖a − b‖ / ‖b‖` (also used by the multigrid tests).
+pub(super) fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let d: f64 = a
         .iter()
         .zip(b)
