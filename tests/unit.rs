@@ -24,6 +24,7 @@ mod unit {
     mod operators;
     mod pipeline;
     mod ply;
+    mod precision;
     mod readers;
     mod reseed;
     mod run;

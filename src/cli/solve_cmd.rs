@@ -3,7 +3,9 @@
 use anyhow::{ensure, Result};
 use clap::Args;
 use codim::io::mtx;
-use codim::solver::{by_name, CsrMatrix, GridCells, LinearSolverExt, Params, SOLVER_NAMES};
+use codim::solver::{
+    by_name, CsrMatrix, GridCells, LinearSolverExt, Params, Precision, SOLVER_NAMES,
+};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -38,6 +40,10 @@ pub struct SolveArgs {
     /// GMRES restart length.
     #[arg(long, default_value_t = 50)]
     restart: usize,
+    /// What the iterative solver stores in f32: f64 (nothing), mixed (the ILU/IC factor),
+    /// refined (matrix and factor inside f64 iterative refinement).
+    #[arg(long, default_value = "f64")]
+    precision: Precision,
     /// The rows are the cells of an NX,NY,NZ grid in storage order (`x` fastest), Dirichlet
     /// beyond it, as `codim gallery poisson` writes them; needed by `cg-mg`.
     #[arg(long, value_parser = parse_dims)]
@@ -79,6 +85,7 @@ pub fn run(a: SolveArgs) -> Result<()> {
         tol: a.tol,
         max_iter: a.max_iter,
         restart: a.restart,
+        precision: a.precision,
         ..Params::default()
     };
     let mut solver = by_name(&a.solver, params)?;

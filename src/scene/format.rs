@@ -367,6 +367,11 @@ pub struct Numerics {
     /// Relative tolerance of every linear solve, in (0, 0.1].
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
+    /// What `solver` (the grid systems) stores in f32: `f64` (default), `mixed` (the IC
+    /// factor) or `refined` (matrix and factor inside f64 iterative refinement); every
+    /// answer still meets `tolerance` (docs/performance/linear-solvers.md).
+    #[serde(default)]
+    pub solver_precision: crate::solver::Precision,
     /// Largest CFL number per advection substep, in (0, 10].
     #[serde(default = "default_max_cfl")]
     pub max_cfl: f64,
@@ -383,6 +388,11 @@ pub struct Numerics {
     /// surface-tension solve, MLS viscosity). Default `bicgstab-ilu0`, the paper's.
     #[serde(default = "default_coupled_solver")]
     pub coupled_solver: SolverSpec,
+    /// What `coupled_solver` stores in f32 (as `solver_precision`). Default `mixed`: the
+    /// ILU(0) factor in f32, which took the 64³ droplet collision's coupled solve 2.2×
+    /// faster at the same iterations and residual (docs/performance/linear-solvers.md).
+    #[serde(default = "default_coupled_precision")]
+    pub coupled_precision: crate::solver::Precision,
     /// Where the coupled solve puts a volume's free surface: `ghost-fluid` (at the skin,
     /// Gibou et al. 2002) or `cell` (at the first air cell's centre). Default `ghost-fluid`.
     #[serde(default)]
@@ -468,11 +478,13 @@ impl Default for Numerics {
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),
             tolerance: default_tolerance(),
+            solver_precision: crate::solver::Precision::F64,
             max_cfl: default_max_cfl(),
             volume_correction: default_volume_correction(),
             sampling: default_sampling(),
             mls_basis: BasisKind::default(),
             coupled_solver: default_coupled_solver(),
+            coupled_precision: default_coupled_precision(),
             free_surface: FreeSurface::default(),
             coupling: CouplingKind::default(),
             grid_viscosity: ViscosityForm::default(),
@@ -815,6 +827,9 @@ fn default_volume_correction() -> f64 {
 }
 fn default_sampling() -> usize {
     3
+}
+fn default_coupled_precision() -> crate::solver::Precision {
+    crate::solver::Precision::Mixed
 }
 fn default_coupled_solver() -> SolverSpec {
     SolverSpec::BICGSTAB_ILU0

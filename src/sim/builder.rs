@@ -291,10 +291,16 @@ fn default_solvers(
     let n = &scene.numerics;
     let params = Params {
         tol: n.tolerance,
+        precision: n.solver_precision,
         ..Params::default()
     };
-    let with_fallback =
-        || -> Box<dyn LinearSolver> { Box::new(WithFallback::new(n.coupled_solver.build(params))) };
+    let coupled_params = Params {
+        precision: n.coupled_precision,
+        ..params
+    };
+    let with_fallback = || -> Box<dyn LinearSolver> {
+        Box::new(WithFallback::new(n.coupled_solver.build(coupled_params)))
+    };
     let viscosity = viscosity.unwrap_or_else(|| n.solver.for_faces().build(params));
     Solvers {
         pressure: pressure.unwrap_or_else(|| n.solver.build(params)),

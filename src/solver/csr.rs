@@ -1,14 +1,17 @@
 //! The solver layer's compressed-sparse-row matrix: `u32` column indices (12 bytes per
-//! non-zero instead of sprs's 16, which is what bounds a memory-bound SpMV), sorted columns,
-//! and a row-parallel SpMV that is bit-identical for any thread count.
+//! non-zero in f64 instead of sprs's 16, 8 in f32; that is what bounds a memory-bound SpMV),
+//! sorted columns, values of any [`Scalar`] (f64 by default), and a row-parallel SpMV that
+//! accumulates in f64 and is bit-identical for any thread count.
 
+use super::scalar::Scalar;
 use super::{LinearOperator, SolveError};
 use rayon::prelude::*;
 use sprs::CsMat;
 
-/// A square or rectangular CSR matrix with sorted, unique column indices per row.
+/// A square or rectangular CSR matrix with sorted, unique column indices per row, values
+/// stored as `T` (f64 unless said otherwise; see [`super::scalar`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct CsrMatrix {
+pub struct CsrMatrix<T: Scalar = f64> {
     nrows: usize,
     ncols: usize,
     /// Row starts, length `nrows + 1`.
@@ -16,12 +19,12 @@ pub struct CsrMatrix {
     /// Column indices.
     pub indices: Vec<u32>,
     /// Values.
-    pub values: Vec<f64>,
+    pub values: Vec<T>,
     /// Row blocks of about equal non-zeros for parallel loops.
     blocks: Vec<usize>,
 }
 
-impl CsrMatrix {
+impl<T: Scalar> CsrMatrix<T> {
     /// From raw parts. Rows must have strictly increasing column indices.
     ///
     /// # Errors
@@ -31,7 +34,7 @@ impl CsrMatrix {
         ncols: usize,
         indptr: Vec<usize>,
         indices: Vec<u32>,
-        values: Vec<f64>,
+        values: Vec<T>,
     ) -> Result<Self, SolveError> {
         let bad = || SolveError::Dimension {
             rows: nrows,
@@ -69,6 +72,24 @@ impl CsrMatrix {
         })
     }
 
+    /// The same matrix with its values rounded to `U` (or widened).
+    pub fn cast<U: Scalar>(&self) -> CsrMatrix<U> {
+        CsrMatrix {
+            nrows: self.nrows,
+            ncols: self.ncols,
+            indptr: self.indptr.clone(),
+            indices: self.indices.clone(),
+            values: self
+                .values
+                .par_iter()
+                .map(|v| U::narrow(v.widen()))
+                .collect(),
+            blocks: self.blocks.clone(),
+        }
+    }
+}
+
+impl CsrMatrix<f64> {
     /// Convert an sprs matrix (CSR or CSC), summing duplicates.
     ///
     /// # Errors
@@ -127,7 +148,9 @@ impl CsrMatrix {
             self.values.clone(),
         )
     }
+}
 
+impl<T: Scalar> CsrMatrix<T> {
     /// From triplets `(row, col, value)`, duplicates summed in the order given (so the result
     /// is the same on every run and thread count).
     ///
@@ -137,7 +160,7 @@ impl CsrMatrix {
     pub fn from_triplets(
         nrows: usize,
         ncols: usize,
-        t: &[(usize, usize, f64)],
+        t: &[(usize, usize, T)],
     ) -> Result<Self, SolveError> {
         if ncols > u32::MAX as usize || t.iter().any(|&(i, j, _)| i >= nrows || j >= ncols) {
             return Err(SolveError::Dimension {
@@ -157,7 +180,7 @@ impl CsrMatrix {
             start[i + 1] += start[i];
         }
         let mut next = start.clone();
-        let mut bucket = vec![(0u32, 0.0f64); t.len()];
+        let mut bucket = vec![(0u32, T::zero()); t.len()];
         for &(i, j, v) in t {
             bucket[next[i]] = (j as u32, v);
             next[i] += 1;
@@ -172,7 +195,8 @@ impl CsrMatrix {
             let first = indices.len();
             for &(j, v) in row.iter() {
                 if indices.len() > first && indices.last() == Some(&j) {
-                    *values.last_mut().expect("non-empty") += v;
+                    let last = values.last_mut().expect("non-empty");
+                    *last = *last + v;
                 } else {
                     indices.push(j);
                     values.push(v);
@@ -197,7 +221,7 @@ impl CsrMatrix {
     }
 
     /// Row `i` as (columns, values).
-    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+    pub fn row(&self, i: usize) -> (&[u32], &[T]) {
         let (s, e) = (self.indptr[i], self.indptr[i + 1]);
         (&self.indices[s..e], &self.values[s..e])
     }
@@ -207,7 +231,9 @@ impl CsrMatrix {
         (0..self.nrows)
             .map(|i| {
                 let (c, v) = self.row(i);
-                c.binary_search(&(i as u32)).map(|k| v[k]).unwrap_or(0.0)
+                c.binary_search(&(i as u32))
+                    .map(|k| v[k].widen())
+                    .unwrap_or(0.0)
             })
             .collect()
     }
@@ -218,13 +244,17 @@ impl CsrMatrix {
         if self.nrows != self.ncols {
             return false;
         }
-        let scale = self.values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale = self
+            .values
+            .iter()
+            .fold(0.0f64, |a, v| a.max(v.widen().abs()));
         (0..self.nrows).into_par_iter().all(|i| {
             let (c, v) = self.row(i);
             c.iter().zip(v).all(|(&j, &a)| {
+                let a = a.widen();
                 let (cj, vj) = self.row(j as usize);
                 match cj.binary_search(&(i as u32)) {
-                    Ok(k) => (vj[k] - a).abs() <= rel_tol * scale,
+                    Ok(k) => (vj[k].widen() - a).abs() <= rel_tol * scale,
                     Err(_) => a.abs() <= rel_tol * scale,
                 }
             })
@@ -233,7 +263,7 @@ impl CsrMatrix {
 
     /// `P A Pᵀ` for the permutation `order` (`order[k]` = original index of new index `k`),
     /// rows sorted by new column. Built in parallel.
-    pub fn permuted(&self, order: &[u32]) -> CsrMatrix {
+    pub fn permuted(&self, order: &[u32]) -> CsrMatrix<T> {
         let n = self.nrows;
         assert!(
             order.len() == n && self.ncols == n,
@@ -251,11 +281,11 @@ impl CsrMatrix {
         }
         let nnz = indptr[n];
         let mut indices = vec![0u32; nnz];
-        let mut values = vec![0.0; nnz];
+        let mut values = vec![T::zero(); nnz];
         let chunk = 2048;
         // Split the output at row boundaries of each chunk of rows.
         let mut idx_parts: Vec<&mut [u32]> = Vec::new();
-        let mut val_parts: Vec<&mut [f64]> = Vec::new();
+        let mut val_parts: Vec<&mut [T]> = Vec::new();
         let (mut ri, mut rv) = (&mut indices[..], &mut values[..]);
         let mut start = 0;
         while start < n {
@@ -279,7 +309,7 @@ impl CsrMatrix {
                     let i = order[k] as usize;
                     let (s, e) = (indptr[k] - base, indptr[k + 1] - base);
                     let (cols, vals) = self.row(i);
-                    let mut row: Vec<(u32, f64)> = cols
+                    let mut row: Vec<(u32, T)> = cols
                         .iter()
                         .zip(vals)
                         .map(|(&j, &v)| (pos[j as usize], v))
@@ -314,11 +344,14 @@ impl CsrMatrix {
     }
 
     /// Memory traffic of one SpMV `y = A x` in bytes, streaming every array once:
-    /// values (8 B) + column indices (4 B) per non-zero, row pointers (8 B) per row, and
-    /// `x` read once and `y` written once (8 B per entry each). The lower bound on time is this
-    /// divided by the memory bandwidth.
+    /// values (8 B in f64, 4 B in f32) + column indices (4 B) per non-zero, row pointers (8 B)
+    /// per row, and `x` read once and `y` written once (8 B per entry each). The lower bound
+    /// on time is this divided by the memory bandwidth.
     pub fn spmv_bytes(&self) -> usize {
-        self.nnz() * 12 + (self.nrows + 1) * 8 + self.ncols * 8 + self.nrows * 8
+        self.nnz() * (std::mem::size_of::<T>() + 4)
+            + (self.nrows + 1) * 8
+            + self.ncols * 8
+            + self.nrows * 8
     }
 
     /// `y[rows] = A[rows] x` for one block (serial).
@@ -332,7 +365,7 @@ impl CsrMatrix {
             for p in ip[i]..ip[i + 1] {
                 // SAFETY: column indices were checked < ncols = x.len() in from_parts and
                 // apply() asserts x.len().
-                acc += val[p] * unsafe { *x.get_unchecked(*idx.get_unchecked(p) as usize) };
+                acc += val[p].widen() * unsafe { *x.get_unchecked(*idx.get_unchecked(p) as usize) };
             }
             y[k] = acc;
         }
@@ -357,7 +390,7 @@ fn partition(indptr: &[usize], min_rows: usize) -> Vec<usize> {
     b
 }
 
-impl LinearOperator for CsrMatrix {
+impl<T: Scalar> LinearOperator for CsrMatrix<T> {
     fn dim(&self) -> usize {
         self.nrows
     }

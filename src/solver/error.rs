@@ -49,6 +49,20 @@ pub enum SolveError {
         /// Requested tolerance.
         tol: f64,
     },
+    /// f32 iterative refinement ([`super::Precision::Refined`]) stopped gaining: the f32
+    /// matrix cannot resolve the correction (the system's condition number is beyond f32's
+    /// round-off), or an inner solve failed to converge.
+    #[error("{solver}: iterative refinement stopped at relative residual {residual:.3e} after {steps} steps ({iterations} iterations): the matrix in f32 cannot resolve this system; use precision f64 or mixed")]
+    Refinement {
+        /// Solver.
+        solver: String,
+        /// Refinement steps done.
+        steps: usize,
+        /// Inner iterations in all.
+        iterations: usize,
+        /// Best relative residual reached.
+        residual: f64,
+    },
     /// A factorisation met a zero or negative pivot.
     #[error("matrix is singular or not factorable: {detail}")]
     Singular {

@@ -38,8 +38,9 @@ fn numerical(e: &SolveError) -> bool {
     match e {
         SolveError::Stagnation { .. }
         | SolveError::NotConverged { .. }
-        | SolveError::Breakdown { .. } => true,
-        SolveError::NonFinite(what) => what.ends_with("iteration"),
+        | SolveError::Breakdown { .. }
+        | SolveError::Refinement { .. } => true,
+        SolveError::NonFinite(what) => what.ends_with("iteration") || what.ends_with("refinement"),
         _ => false,
     }
 }

@@ -20,6 +20,7 @@ use super::csr::CsrMatrix;
 use super::precond::{
     AnyPreconditioner, Factor, PermutedPreconditioner, Preconditioner, PreconditionerKind,
 };
+use super::scalar::{Precision, REFINE_INNER_TOL, REFINE_MAX_STEPS};
 use super::vector::{self, CHUNK};
 use super::{LinearOperator, LinearSolver, Params, ReuseStats, SolveError, SolveInfo};
 use rayon::prelude::*;
@@ -636,6 +637,120 @@ fn gmres_inner<A: LinearOperator + ?Sized, P: Preconditioner + ?Sized>(
     }
 }
 
+/// The inner solve of [`refine`]: `d ≈ Ã⁻¹ r` from `d = 0` to `params.tol`.
+type InnerSolve<'a, Q> =
+    dyn Fn(&CsrMatrix<f32>, &Q, &[f64], &mut [f64], &Params) -> Result<SolveInfo, SolveError> + 'a;
+
+/// f64 iterative refinement around an f32 inner solve ([`Precision::Refined`]): `r = b − A x`
+/// with the f64 `a` (original numbering), `low d = r` by `inner` (in the numbering of `low`
+/// and `pc`: `order[k]` the original index of position `k`, or the original numbering), then
+/// `x += d`, until `‖r‖ ≤ tol ‖b‖`; each inner solve reduces its residual by
+/// [`REFINE_INNER_TOL`], or by less where that already reaches half the tolerance. Iterations are the inner solves' in all; the history is
+/// the true residual before each step.
+#[allow(clippy::too_many_arguments)]
+fn refine<Q: Preconditioner + ?Sized>(
+    a: &CsrMatrix,
+    low: &CsrMatrix<f32>,
+    pc: &Q,
+    order: Option<&[u32]>,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    name: &str,
+    inner: &InnerSolve<'_, Q>,
+) -> Result<SolveInfo, SolveError> {
+    let bnorm = match rhs_norm(b, x, name)? {
+        Start::Zero(info) => return Ok(info),
+        Start::Norm(n) => n,
+    };
+    let mut inner_params = Params {
+        history: false,
+        precision: Precision::F64,
+        ..*params
+    };
+    let n = b.len();
+    let (mut r, mut d) = (vec![0.0; n], vec![0.0; n]);
+    let (mut rp, mut dp) = match order {
+        Some(_) => (vec![0.0; n], vec![0.0; n]),
+        None => (Vec::new(), Vec::new()),
+    };
+    let mut history = Vec::new();
+    let (mut total, mut last) = (0, f64::INFINITY);
+    for steps in 0..=REFINE_MAX_STEPS {
+        residual_into(a, b, x, &mut r);
+        let rel = vector::norm(&r) / bnorm;
+        if !rel.is_finite() {
+            return Err(SolveError::NonFinite(format!("the {name} refinement")));
+        }
+        if params.history {
+            history.push(rel);
+        }
+        if rel <= params.tol {
+            return Ok(converged(name, total, rel, history));
+        }
+        if rel > 0.5 * last {
+            // The f32 matrix cannot resolve the correction (κ(A) too large for f32).
+            return Err(SolveError::Refinement {
+                solver: name.into(),
+                steps,
+                iterations: total,
+                residual: last.min(rel),
+            });
+        }
+        if total >= params.max_iter {
+            break;
+        }
+        last = rel;
+        // Reduce by REFINE_INNER_TOL, or only as far as the tolerance still asks.
+        inner_params.tol = REFINE_INNER_TOL.max(0.5 * params.tol / rel).min(0.5);
+        let info = match order {
+            Some(order) => {
+                rp.par_iter_mut()
+                    .zip(order.par_iter())
+                    .for_each(|(v, &i)| *v = r[i as usize]);
+                dp.iter_mut().for_each(|v| *v = 0.0);
+                let info = inner(low, pc, &rp, &mut dp, &inner_params)
+                    .map_err(|e| inner_failed(e, name, steps, total, last))?;
+                for (k, &i) in order.iter().enumerate() {
+                    d[i as usize] = dp[k];
+                }
+                info
+            }
+            None => {
+                d.iter_mut().for_each(|v| *v = 0.0);
+                inner(low, pc, &r, &mut d, &inner_params)
+                    .map_err(|e| inner_failed(e, name, steps, total, last))?
+            }
+        };
+        total += info.iterations;
+        vector::axpy(1.0, &d, x);
+    }
+    Err(SolveError::NotConverged {
+        solver: name.into(),
+        iterations: total,
+        residual: last,
+        tol: params.tol,
+    })
+}
+
+/// An inner solve's failure as the refinement's (it stopped gaining).
+fn inner_failed(e: SolveError, name: &str, steps: usize, total: usize, last: f64) -> SolveError {
+    match e {
+        SolveError::Stagnation { iterations, .. }
+        | SolveError::NotConverged { iterations, .. }
+        | SolveError::Breakdown {
+            restarts: iterations,
+            ..
+        } => SolveError::Refinement {
+            solver: name.into(),
+            steps,
+            iterations: total + iterations,
+            residual: last,
+        },
+        e => e,
+    }
+}
+
 macro_rules! krylov_solver {
     ($(#[$m:meta])* $name:ident, $f:ident, $base:expr) => {
         $(#[$m])*
@@ -653,6 +768,8 @@ macro_rules! krylov_solver {
             /// Level-ordered system `P A Pᵀ` and preconditioner, when the preconditioner has
             /// one (ILU/IC on a structurally symmetric pattern with wide levels).
             permuted: Option<(CsrMatrix, PermutedPreconditioner)>,
+            /// The matrix in f32, in the iteration's numbering ([`Precision::Refined`]).
+            low: Option<CsrMatrix<f32>>,
             reuse: ReuseStats,
         }
 
@@ -670,7 +787,7 @@ macro_rules! krylov_solver {
         impl<P: Factor> $name<P> {
             /// With the given parameters and preconditioner options.
             pub fn with_options(params: Params, options: P::Options) -> Self {
-                Self { params, options, precond: None, permuted: None, reuse: ReuseStats::default() }
+                Self { params, options, precond: None, permuted: None, low: None, reuse: ReuseStats::default() }
             }
             /// With the given parameters and the preconditioner's default options.
             pub fn with_params(params: Params) -> Self {
@@ -686,7 +803,7 @@ macro_rules! krylov_solver {
 
         impl<P: Factor> LinearSolver for $name<P> {
             fn name(&self) -> String {
-                format!("{}{}", $base, P::suffix(&self.options))
+                format!("{}{}{}", $base, P::suffix(&self.options), self.params.precision.suffix())
             }
             fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
                 if a.nrows() != a.ncols() {
@@ -694,17 +811,24 @@ macro_rules! krylov_solver {
                 }
                 // Release the shared factor first so that it can be refactored in place.
                 self.permuted = None;
+                self.low = None;
                 let reused = match self.precond.as_mut() {
                     Some(p) => p.refactor(a)?,
                     None => false,
                 };
                 if !reused {
-                    self.precond = Some(P::factor(a, &self.options)?);
+                    self.precond = Some(P::factor_with(a, &self.options, self.params.precision)?);
                 }
                 self.reuse.record(reused);
                 if let Some(pp) = self.precond.as_ref().and_then(|p| p.permuted()) {
                     let ap = a.permuted(pp.order());
                     self.permuted = Some((ap, pp));
+                }
+                if self.params.precision == Precision::Refined {
+                    self.low = Some(match self.permuted.as_ref() {
+                        Some((ap, _)) => ap.cast(),
+                        None => a.cast(),
+                    });
                 }
                 Ok(())
             }
@@ -714,6 +838,15 @@ macro_rules! krylov_solver {
                     self.setup(a)?;
                 }
                 let name = self.name();
+                if let Some(low) = self.low.as_ref() {
+                    if let Some((_, pp)) = self.permuted.as_ref() {
+                        let inner = |m: &CsrMatrix<f32>, q: &PermutedPreconditioner, r: &[f64], d: &mut [f64], ps: &Params| $f(m, q, r, d, ps, &name);
+                        return refine(a, low, pp, Some(pp.order()), b, x, &self.params, &name, &inner);
+                    }
+                    let p = self.precond.as_ref().expect("set up above");
+                    let inner = |m: &CsrMatrix<f32>, q: &P, r: &[f64], d: &mut [f64], ps: &Params| $f(m, q, r, d, ps, &name);
+                    return refine(a, low, p, None, b, x, &self.params, &name, &inner);
+                }
                 if let Some((ap, pp)) = self.permuted.as_ref() {
                     // Iterate on P A Pᵀ with P b and P x; norms are unchanged by P.
                     let order = pp.order();

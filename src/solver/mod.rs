@@ -13,6 +13,9 @@
 //!   pattern while the matrix pattern holds ([`LinearSolver::reuse`]);
 //! - [`MgPcg`] (`cg-mg`): CG with a geometric multigrid V-cycle ([`Multigrid`]) for Poisson
 //!   problems on grid cells, told the grid through [`LinearSolver::set_grid`];
+//! - [`Scalar`]: matrices ([`CsrMatrix`]`<f32>`) and ILU/IC factors ([`Ilu0`]`<f32>`) are
+//!   stored in f64 or f32; [`Params::precision`] ([`Precision`]) puts an iterative solver's
+//!   factor, or its matrix and factor inside iterative refinement, in f32;
 //! - [`WithFallback`] puts the direct LU behind an iterative solver;
 //! - [`SolverSpec`] is a solver named in a scene file or on the command line (`bicgstab-ilu0`,
 //!   `gmres-ilu0`, `cg-ic0`, `direct`); [`by_name`] parses and builds one.
@@ -32,6 +35,7 @@ pub mod gallery;
 mod krylov;
 mod multigrid;
 mod precond;
+pub mod scalar;
 mod spec;
 mod trisolve;
 pub mod vector;
@@ -46,6 +50,7 @@ pub use precond::{
     AnyPreconditioner, Factor, Ic0, Identity, Ilu0, Jacobi, Mic0, PermutedPreconditioner,
     Preconditioner, PreconditionerKind, MIC_OMEGA,
 };
+pub use scalar::{Precision, Scalar, PRECISION_NAMES};
 pub use spec::{Krylov, SolverSpec, SOLVER_NAMES};
 
 use serde::Serialize;
@@ -77,6 +82,9 @@ pub struct Params {
     pub stagnation_window: usize,
     /// See `stagnation_window`. Default 0.999 (less than 0.1% progress).
     pub stagnation_factor: f64,
+    /// What is stored in f32 ([`Precision`]; the answer meets `tol` in every case). Default
+    /// f64. Direct solvers and `cg-mg` (whose stencils are always f32) ignore it.
+    pub precision: Precision,
 }
 
 impl Default for Params {
@@ -88,6 +96,7 @@ impl Default for Params {
             history: true,
             stagnation_window: 1000,
             stagnation_factor: 0.999,
+            precision: Precision::F64,
         }
     }
 }

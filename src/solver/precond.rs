@@ -11,7 +11,8 @@
 //! the thread count, so results are bit-identical for 1 and 2 threads.
 
 use super::csr::CsrMatrix;
-use super::trisolve::{FactorView, LevelLu, LevelTri};
+use super::scalar::{Precision, Scalar};
+use super::trisolve::{FactorView, LevelLu, LevelSolve, LevelTri};
 use super::vector::SyncPtr;
 use super::SolveError;
 use rayon::prelude::*;
@@ -51,12 +52,27 @@ pub trait Factor: Preconditioner + Sized + 'static {
     /// [`SolveError::Singular`] for a zero pivot; [`SolveError::NotSpd`] for a non-positive
     /// IC pivot or a non-symmetric matrix given to IC.
     fn factor(a: &CsrMatrix, options: &Self::Options) -> Result<Self, SolveError>;
+    /// Build it for `a` with its factor stored as `precision` asks
+    /// ([`Precision::f32_factor`]); a preconditioner whose type fixes its storage (all but
+    /// [`AnyPreconditioner`]) ignores `precision`.
+    ///
+    /// # Errors
+    /// As [`Factor::factor`].
+    fn factor_with(
+        a: &CsrMatrix,
+        options: &Self::Options,
+        precision: Precision,
+    ) -> Result<Self, SolveError> {
+        let _ = precision;
+        Self::factor(a, options)
+    }
 }
 
-/// `Factor` for a preconditioner without options, by its suffix and constructor.
+/// `Factor` for a preconditioner without options, by its suffix and constructor (the
+/// incomplete factorisations for either stored scalar).
 macro_rules! plain_factor {
-    ($($ty:ty, $suffix:expr, $build:expr;)*) => {$(
-        impl Factor for $ty {
+    ($([$($generics:tt)*] $ty:ty, $suffix:expr, $build:expr;)*) => {$(
+        impl<$($generics)*> Factor for $ty {
             type Options = ();
             fn suffix(_: &()) -> &'static str {
                 $suffix
@@ -69,23 +85,23 @@ macro_rules! plain_factor {
 }
 
 plain_factor! {
-    Identity, "", |_a: &CsrMatrix| Ok(Identity);
-    Jacobi, "-jacobi", Jacobi::new;
-    Ilu0, "-ilu0", Ilu0::new;
-    Ic0, "-ic0", |a: &CsrMatrix| Ic0::new(a, 0.0);
-    Mic0, "-mic0", Mic0::new;
+    [] Identity, "", |_a: &CsrMatrix| Ok(Identity);
+    [] Jacobi, "-jacobi", Jacobi::new;
+    [T: Scalar] Ilu0<T>, "-ilu0", Ilu0::new;
+    [T: Scalar] Ic0<T>, "-ic0", |a: &CsrMatrix| Ic0::new(a, 0.0);
+    [T: Scalar] Mic0<T>, "-mic0", Mic0::new;
 }
 
 /// Modified incomplete Cholesky MIC(0) with ω = 0.99 (the projection's default
 /// preconditioner; see the module docs).
 #[derive(Debug)]
-pub struct Mic0(Ic0);
+pub struct Mic0<T: Scalar = f64>(Ic0<T>);
 
 /// MIC(0)'s diagonal compensation ω (measured in the module docs).
 pub const MIC_OMEGA: f64 = 0.99;
 
-impl Mic0 {
-    /// Factor `a` (SPD).
+impl<T: Scalar> Mic0<T> {
+    /// Factor `a` (SPD), stored as `T`.
     ///
     /// # Errors
     /// As [`Ic0::new`].
@@ -94,7 +110,7 @@ impl Mic0 {
     }
 }
 
-impl Preconditioner for Mic0 {
+impl<T: Scalar> Preconditioner for Mic0<T> {
     fn permuted(&self) -> Option<PermutedPreconditioner> {
         self.0.permuted()
     }
@@ -136,6 +152,13 @@ impl Factor for AnyPreconditioner {
     fn factor(a: &CsrMatrix, kind: &PreconditionerKind) -> Result<Self, SolveError> {
         Ok(Self(kind.build(a)?))
     }
+    fn factor_with(
+        a: &CsrMatrix,
+        kind: &PreconditionerKind,
+        precision: Precision,
+    ) -> Result<Self, SolveError> {
+        Ok(Self(kind.build_with(a, precision)?))
+    }
 }
 
 /// Which preconditioner.
@@ -172,12 +195,33 @@ impl PreconditionerKind {
     /// [`SolveError::Singular`] for a zero pivot; [`SolveError::NotSpd`] for a non-positive
     /// IC pivot.
     pub fn build(self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, SolveError> {
+        self.build_in::<f64>(a)
+    }
+
+    /// Build it for `a`, an incomplete factor stored in f32 where `precision` says so
+    /// (the identity and Jacobi store no factor worth rounding).
+    ///
+    /// # Errors
+    /// As [`PreconditionerKind::build`].
+    pub fn build_with(
+        self,
+        a: &CsrMatrix,
+        precision: Precision,
+    ) -> Result<Box<dyn Preconditioner>, SolveError> {
+        if precision.f32_factor() {
+            self.build_in::<f32>(a)
+        } else {
+            self.build_in::<f64>(a)
+        }
+    }
+
+    fn build_in<T: Scalar>(self, a: &CsrMatrix) -> Result<Box<dyn Preconditioner>, SolveError> {
         Ok(match self {
             PreconditionerKind::Identity => Box::new(Identity),
             PreconditionerKind::Jacobi => Box::new(Jacobi::new(a)?),
-            PreconditionerKind::Ilu0 => Box::new(Ilu0::new(a)?),
-            PreconditionerKind::Ic0 => Box::new(Ic0::new(a, 0.0)?),
-            PreconditionerKind::Mic0 => Box::new(Mic0::new(a)?),
+            PreconditionerKind::Ilu0 => Box::new(Ilu0::<T>::new(a)?),
+            PreconditionerKind::Ic0 => Box::new(Ic0::<T>::new(a, 0.0)?),
+            PreconditionerKind::Mic0 => Box::new(Mic0::<T>::new(a)?),
         })
     }
 }
@@ -256,25 +300,26 @@ impl Levels {
 }
 
 /// ILU(0) factors: `L` (strict lower, unit diagonal implied) and `U` (strict upper) in `A`'s
-/// pattern, and `1/u_ii`.
+/// pattern, and `1/u_ii`; computed in f64, the off-diagonal factor stored as `T` (f64 by
+/// default; `1/u_ii` stays f64).
 #[derive(Debug)]
-pub struct Ilu0 {
+pub struct Ilu0<T: Scalar = f64> {
     n: usize,
     /// Pattern of `A` (to detect a pattern change).
     indptr: Vec<usize>,
     indices: Vec<u32>,
     /// Factor values in `A`'s pattern (L below the diagonal, U on and above).
-    lu: Vec<f64>,
+    lu: Vec<T>,
     /// Position of the diagonal in each row.
     diag: Vec<usize>,
     inv_diag: Vec<f64>,
     lower: Levels,
     upper: Levels,
     /// Level-ordered copies of L and U for the parallel sweep (built when it pays).
-    tri: Option<(LevelTri, LevelTri)>,
+    tri: Option<(LevelTri<T>, LevelTri<T>)>,
     /// Fused level-ordered factor for structurally symmetric patterns (shared with the
     /// [`PermutedPreconditioner`] a solver may hold).
-    fused: Option<Arc<LevelLu>>,
+    fused: Option<Arc<LevelLu<T>>>,
     /// Scratch for the intermediate `y = L⁻¹ r` of the parallel sweep.
     ybuf: std::sync::Mutex<Vec<f64>>,
     /// MIC ω (0 = plain ILU(0)/IC(0)).
@@ -283,7 +328,7 @@ pub struct Ilu0 {
     structurally_symmetric: bool,
 }
 
-impl Ilu0 {
+impl<T: Scalar> Ilu0<T> {
     /// Factor `a` (square, with a stored non-zero diagonal).
     ///
     /// # Errors
@@ -329,7 +374,7 @@ impl Ilu0 {
             n,
             indptr: a.indptr.clone(),
             indices: a.indices.clone(),
-            lu: a.values.clone(),
+            lu: Vec::new(),
             diag,
             inv_diag: vec![0.0; n],
             lower,
@@ -348,11 +393,17 @@ impl Ilu0 {
 
     fn factor(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
         let n = self.n;
-        self.lu.copy_from_slice(&a.values);
+        // In f64 whatever is stored, rounded once at the end.
+        let mut work = std::mem::take(&mut self.lu)
+            .into_iter()
+            .map(T::widen)
+            .collect::<Vec<f64>>();
+        work.clear();
+        work.extend_from_slice(&a.values);
         let ip = &self.indptr;
         let idx = &self.indices;
         let mut pos = vec![usize::MAX; n];
-        let lu = &mut self.lu;
+        let lu = &mut work;
         for i in 0..n {
             let (s, e) = (ip[i], ip[i + 1]);
             for p in s..e {
@@ -396,6 +447,7 @@ impl Ilu0 {
                 pos[idx[p] as usize] = usize::MAX;
             }
         }
+        self.lu = work.into_iter().map(T::narrow).collect();
         Ok(())
     }
 
@@ -486,7 +538,7 @@ impl Ilu0 {
             for p in ip[i]..diag[i] {
                 // SAFETY: z[j] for j < i in an earlier level is final; z[i] is written by
                 // this row only.
-                acc -= lu[p] * unsafe { *zp.ptr().add(idx[p] as usize) };
+                acc -= lu[p].widen() * unsafe { *zp.ptr().add(idx[p] as usize) };
             }
             unsafe { *zp.ptr().add(i) = acc };
         });
@@ -494,7 +546,7 @@ impl Ilu0 {
         run_natural(self.n, false, |i| {
             let mut acc = unsafe { *zp.ptr().add(i) };
             for p in diag[i] + 1..ip[i + 1] {
-                acc -= lu[p] * unsafe { *zp.ptr().add(idx[p] as usize) };
+                acc -= lu[p].widen() * unsafe { *zp.ptr().add(idx[p] as usize) };
             }
             unsafe { *zp.ptr().add(i) = acc * self.inv_diag[i] };
         });
@@ -558,10 +610,10 @@ fn schedule(a: &CsrMatrix, diag: &[usize], lower: bool) -> Levels {
     Levels { rows, bounds }
 }
 
-impl Preconditioner for Ilu0 {
+impl<T: Scalar> Preconditioner for Ilu0<T> {
     fn permuted(&self) -> Option<PermutedPreconditioner> {
         self.fused.as_ref().map(|f| PermutedPreconditioner {
-            lu: Arc::clone(f),
+            lu: Arc::clone(f) as Arc<dyn LevelSolve>,
             name: self.name(),
         })
     }
@@ -592,7 +644,7 @@ impl Preconditioner for Ilu0 {
 /// An ILU(0)/IC(0) factor acting in its level-ordered numbering (see
 /// [`Preconditioner::permuted`]).
 pub struct PermutedPreconditioner {
-    lu: Arc<LevelLu>,
+    lu: Arc<dyn LevelSolve>,
     name: &'static str,
 }
 
@@ -617,9 +669,9 @@ impl Preconditioner for PermutedPreconditioner {
 
 /// IC(0) / MIC(0): ILU(0) of a symmetric matrix (`L D Lᵀ`) with a positive-pivot check.
 #[derive(Debug)]
-pub struct Ic0(Ilu0);
+pub struct Ic0<T: Scalar = f64>(Ilu0<T>);
 
-impl Ic0 {
+impl<T: Scalar> Ic0<T> {
     /// `omega` = 0 for IC(0), 0.99 for MIC(0).
     ///
     /// # Errors
@@ -635,7 +687,7 @@ impl Ic0 {
     }
 }
 
-impl Preconditioner for Ic0 {
+impl<T: Scalar> Preconditioner for Ic0<T> {
     fn permuted(&self) -> Option<PermutedPreconditioner> {
         self.0.permuted()
     }

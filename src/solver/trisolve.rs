@@ -7,14 +7,16 @@
 //! together (`rayon::broadcast`), each taking an equal slice of every level, with a spinning
 //! barrier between levels. Each row's arithmetic (the order of its sum included) does not
 //! depend on the number of threads, so results are bit-identical for any thread count.
+//! Coefficients are stored as any [`Scalar`]; sums are taken in f64.
 
+use super::scalar::Scalar;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// One triangular factor in level order.
 #[derive(Debug)]
-pub(crate) struct LevelTri {
+pub(crate) struct LevelTri<T: Scalar> {
     /// Original row of permuted position `k`.
     order: Vec<u32>,
     /// Level boundaries into positions.
@@ -24,7 +26,7 @@ pub(crate) struct LevelTri {
     /// Dependencies as permuted positions.
     col: Vec<u32>,
     /// Coefficients.
-    val: Vec<f64>,
+    val: Vec<T>,
     /// Per-row scale (`1/u_kk` for `U`, absent for unit `L`).
     scale: Option<Vec<f64>>,
     /// Scratch in permuted order.
@@ -33,7 +35,7 @@ pub(crate) struct LevelTri {
 
 /// A rows-of-entries description of a triangular factor in original numbering: for row `i`,
 /// `entries(i)` yields `(j, v)` dependencies (`j` in an earlier level), in summation order.
-impl LevelTri {
+impl<T: Scalar> LevelTri<T> {
     /// Build from level order (`order`, `bounds`), entries per original row, and optional
     /// per-row scale (original numbering).
     pub(crate) fn new<'a, F, I>(
@@ -44,7 +46,7 @@ impl LevelTri {
     ) -> Self
     where
         F: Fn(usize) -> I,
-        I: Iterator<Item = (usize, f64)> + 'a,
+        I: Iterator<Item = (usize, T)> + 'a,
     {
         let n = order.len();
         let mut pos = vec![0u32; n];
@@ -78,7 +80,7 @@ impl LevelTri {
     pub(crate) fn refill<'a, F, I>(&mut self, entries: F, scale: Option<&[f64]>)
     where
         F: Fn(usize) -> I,
-        I: Iterator<Item = (usize, f64)> + 'a,
+        I: Iterator<Item = (usize, T)> + 'a,
     {
         let mut p = 0;
         for &i in &self.order {
@@ -104,7 +106,7 @@ impl LevelTri {
             for p in self.ptr[k]..self.ptr[k + 1] {
                 // SAFETY: dependencies lie in earlier levels, finished before the barrier;
                 // position k is written by this thread only.
-                acc -= self.val[p] * unsafe { *w.get().add(self.col[p] as usize) };
+                acc -= self.val[p].widen() * unsafe { *w.get().add(self.col[p] as usize) };
             }
             if let Some(sc) = &self.scale {
                 acc *= sc[k];
@@ -160,14 +162,19 @@ impl SendU32 {
     }
 }
 
-#[derive(Clone, Copy)]
-struct SendPtr(*mut f64);
+struct SendPtr<T>(*mut T);
+impl<T> Clone for SendPtr<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SendPtr<T> {}
 // SAFETY: writes go to disjoint positions, reads only to positions finished before a barrier.
-unsafe impl Send for SendPtr {}
-unsafe impl Sync for SendPtr {}
-impl SendPtr {
+unsafe impl<T> Send for SendPtr<T> {}
+unsafe impl<T> Sync for SendPtr<T> {}
+impl<T> SendPtr<T> {
     #[inline]
-    fn get(self) -> *mut f64 {
+    fn get(self) -> *mut T {
         self.0
     }
 }
@@ -213,33 +220,33 @@ impl SpinBarrier {
 /// sits in a later `L` level than `i`), so one gather, one in-place pair of sweeps and one
 /// scatter serve the whole `z = U⁻¹ L⁻¹ r`.
 #[derive(Debug)]
-pub(crate) struct LevelLu {
+pub(crate) struct LevelLu<T: Scalar> {
     order: Vec<u32>,
     bounds: Vec<usize>,
     l_ptr: Vec<usize>,
     l_col: Vec<u32>,
-    l_val: Vec<f64>,
+    l_val: Vec<T>,
     u_ptr: Vec<usize>,
     u_col: Vec<u32>,
-    u_val: Vec<f64>,
+    u_val: Vec<T>,
     inv_diag: Vec<f64>,
     work: Mutex<Vec<f64>>,
 }
 
 /// How [`LevelLu::build`] reads the factor: for original row `i`, the `L` and `U` entries in
 /// summation order, and `1/u_ii`.
-pub(crate) struct FactorView<'a> {
+pub(crate) struct FactorView<'a, T> {
     pub(crate) indptr: &'a [usize],
     pub(crate) indices: &'a [u32],
-    pub(crate) lu: &'a [f64],
+    pub(crate) lu: &'a [T],
     pub(crate) diag: &'a [usize],
     pub(crate) inv_diag: &'a [f64],
 }
 
-impl LevelLu {
+impl<T: Scalar> LevelLu<T> {
     /// Build from `L`'s level order (in parallel: the gather by level order is
     /// latency-bound).
-    pub(crate) fn build(order: Vec<u32>, bounds: Vec<usize>, f: &FactorView<'_>) -> Self {
+    pub(crate) fn build(order: Vec<u32>, bounds: Vec<usize>, f: &FactorView<'_, T>) -> Self {
         let n = order.len();
         let mut pos = vec![0u32; n];
         for (k, &i) in order.iter().enumerate() {
@@ -262,9 +269,9 @@ impl LevelLu {
         }
         let (nl, nu) = (l_ptr[n], u_ptr[n]);
         let mut l_col = vec![0u32; nl];
-        let mut l_val = vec![0.0; nl];
+        let mut l_val = vec![T::zero(); nl];
         let mut u_col = vec![0u32; nu];
-        let mut u_val = vec![0.0; nu];
+        let mut u_val = vec![T::zero(); nu];
         let mut inv_diag = vec![0.0; n];
         let chunk = 4096;
         let lc = SendU32(l_col.as_mut_ptr());
@@ -308,7 +315,7 @@ impl LevelLu {
     }
 
     /// New values, same pattern.
-    pub(crate) fn refill(&mut self, f: &FactorView<'_>) {
+    pub(crate) fn refill(&mut self, f: &FactorView<'_, T>) {
         let lv = SendPtr(self.l_val.as_mut_ptr());
         let uv = SendPtr(self.u_val.as_mut_ptr());
         let (order, l_ptr, u_ptr) = (&self.order, &self.l_ptr, &self.u_ptr);
@@ -364,14 +371,14 @@ impl LevelLu {
         let lower = |k: usize| {
             let mut acc = unsafe { *zp.get().add(k) };
             for p in self.l_ptr[k]..self.l_ptr[k + 1] {
-                acc -= self.l_val[p] * unsafe { *zp.get().add(self.l_col[p] as usize) };
+                acc -= self.l_val[p].widen() * unsafe { *zp.get().add(self.l_col[p] as usize) };
             }
             unsafe { *zp.get().add(k) = acc };
         };
         let upper = |k: usize| {
             let mut acc = unsafe { *zp.get().add(k) };
             for p in self.u_ptr[k]..self.u_ptr[k + 1] {
-                acc -= self.u_val[p] * unsafe { *zp.get().add(self.u_col[p] as usize) };
+                acc -= self.u_val[p].widen() * unsafe { *zp.get().add(self.u_col[p] as usize) };
             }
             unsafe { *zp.get().add(k) = acc * self.inv_diag[k] };
         };
@@ -382,5 +389,23 @@ impl LevelLu {
                 upper(k)
             }
         });
+    }
+}
+
+/// A level-ordered factor applied in its own numbering, whatever scalar it stores (what a
+/// [`super::PermutedPreconditioner`] holds).
+pub(crate) trait LevelSolve: Send + Sync + std::fmt::Debug {
+    /// Original row of each level-ordered position.
+    fn order(&self) -> &[u32];
+    /// `z = U⁻¹ L⁻¹ r`, both in the level-ordered numbering.
+    fn solve_permuted(&self, r: &[f64], z: &mut [f64]);
+}
+
+impl<T: Scalar> LevelSolve for LevelLu<T> {
+    fn order(&self) -> &[u32] {
+        LevelLu::order(self)
+    }
+    fn solve_permuted(&self, r: &[f64], z: &mut [f64]) {
+        LevelLu::solve_permuted(self, r, z);
     }
 }

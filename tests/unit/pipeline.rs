@@ -5,7 +5,7 @@
 use codim::scene::{self, Effect, Transfer};
 use codim::sim::{RunError, Simulation};
 use codim::solver::{
-    CsrMatrix, LinearSolver, Params, ReuseStats, SolveError, SolveInfo, SolverSpec, WithFallback,
+    CsrMatrix, LinearSolver, Params, ReuseStats, SolveError, SolveInfo, WithFallback,
 };
 use codim::step::{Stage, StageId, StepContext, StepError};
 use codim::validate::droplet::DropletParams;
@@ -70,8 +70,10 @@ impl LinearSolver for FailOn {
 }
 
 fn scene_solver() -> Box<dyn LinearSolver> {
-    Box::new(WithFallback::new(SolverSpec::BICGSTAB_ILU0.build(Params {
-        tol: 1e-9,
+    let n = droplet_scene().numerics;
+    Box::new(WithFallback::new(n.coupled_solver.build(Params {
+        tol: n.tolerance,
+        precision: n.coupled_precision,
         ..Params::default()
     })))
 }
