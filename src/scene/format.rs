@@ -389,8 +389,8 @@ pub struct Numerics {
     #[serde(default = "default_coupled_solver")]
     pub coupled_solver: SolverSpec,
     /// What `coupled_solver` stores in f32 (as `solver_precision`). Default `mixed`: the
-    /// ILU(0) factor in f32, which took the 64³ droplet collision's coupled solve 2.2×
-    /// faster at the same iterations and residual (docs/performance/linear-solvers.md).
+    /// ILU(0) factor in f32, which took the 32³ droplet collision from 0.87 to 0.58 s a step
+    /// at the same iterations (docs/performance/linear-solvers.md).
     #[serde(default = "default_coupled_precision")]
     pub coupled_precision: crate::solver::Precision,
     /// Where the coupled solve puts a volume's free surface: `ghost-fluid` (at the skin,

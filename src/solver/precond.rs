@@ -284,6 +284,13 @@ impl Preconditioner for Jacobi {
     }
 }
 
+/// The mean level width (rows per level) from which ILU/IC sweeps run level-ordered on all
+/// threads instead of serially in natural order. Measured on the droplet collision's coupled
+/// systems (docs/performance/linear-solvers.md): at 64³ (mean width 113) the level-ordered
+/// BiCGSTAB-ILU(0) solve took 0.81 s against 2.2 s serial; at 32³ (width below 64) 0.18 s
+/// against 0.15 s.
+const LEVEL_WIDTH: f64 = 64.0;
+
 /// Level schedule of a triangular sweep: rows grouped by dependency depth.
 #[derive(Debug, Clone)]
 struct Levels {
@@ -453,7 +460,7 @@ impl<T: Scalar> Ilu0<T> {
 
     /// Build (or refill) the level-ordered factors when levels are wide enough to share.
     fn build_tri(&mut self) {
-        if self.lower.mean_width() < 256.0 {
+        if self.lower.mean_width() < LEVEL_WIDTH {
             return;
         }
         if self.structurally_symmetric {
