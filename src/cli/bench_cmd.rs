@@ -57,6 +57,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     println!("seconds per step  {:.3}", w.total);
     for (name, v) in [
         ("surface", w.surface),
+        ("transitions", w.transitions),
         ("projection", w.projection),
         ("transfer", w.transfer),
         ("advection", w.advection),

@@ -72,6 +72,7 @@ pub fn bench(scene: Scene, first: u64, last: u64) -> Result<BenchReport, RunErro
             viscosity: mean(|w| w.viscosity),
             advection: mean(|w| w.advection),
             surface: mean(|w| w.surface),
+            transitions: mean(|w| w.transitions),
             total: mean(|w| w.total),
         },
         iterations: window

@@ -77,6 +77,7 @@ impl StepStats {
         w.viscosity += o.wall.viscosity;
         w.advection += o.wall.advection;
         w.surface += o.wall.surface;
+        w.transitions += o.wall.transitions;
         for (a, b) in [
             (&mut self.viscosity, &o.viscosity),
             (&mut self.surface_tension, &o.surface_tension),
@@ -113,9 +114,12 @@ pub struct Wall {
     pub viscosity: f64,
     /// Advection.
     pub advection: f64,
-    /// Codim-1/2 side before the solve: transitions, body forces, MLS viscosity, operators,
-    /// control areas, `f̄` and `L̄` (0 when off). The coupled solve itself is in `projection`.
+    /// Codim-1/2 side before the solve: body forces, MLS viscosity, operators, control
+    /// areas, `f̄` and `L̄`, reseeding (0 when off). The coupled solve itself is in
+    /// `projection`.
     pub surface: f64,
+    /// Codim transitions (paper §8; 0 when off).
+    pub transitions: f64,
     /// The whole step.
     pub total: f64,
 }

@@ -212,7 +212,7 @@ impl Stage for Transitions {
             st.step,
         );
         ctx.stats.transitions = r;
-        ctx.stats.wall.surface += c.elapsed().as_secs_f64();
+        ctx.stats.wall.transitions += c.elapsed().as_secs_f64();
         Ok(())
     }
 }

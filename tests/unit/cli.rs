@@ -356,6 +356,7 @@ fn bench_times_a_scene_and_refuses_an_empty_window() {
         "viscosity",
         "advection",
         "surface",
+        "transitions",
     ]
     .iter()
     .map(|k| w[*k].as_f64().unwrap())
