@@ -8,7 +8,7 @@ use crate::scene::Scene;
 use crate::step::{StepStats, Wall};
 use serde::Serialize;
 
-/// What [`bench`] measured.
+/// What [`bench()`] measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     /// Scene name.
