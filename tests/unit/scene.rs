@@ -303,7 +303,8 @@ fn jet_layers_have_a_codim_one_outline() {
 
 /// Typed numerics at the scene's edge: an unknown solver is a syntax error at its line; a
 /// coupled solver that needs symmetry and a film-only coupling of a volume are refused with
-/// the field named; a valid coupling round-trips through the scene as run.
+/// the field named; a valid coupling round-trips through the scene as run; so do the solver
+/// precisions, an unknown one refused at its line.
 #[test]
 fn numerics_names_are_checked_where_they_are_written() {
     let text = SMALL.replace("sampling = 2", "sampling = 2\nsolver = \"qr-magic\"");
@@ -326,6 +327,31 @@ fn numerics_names_are_checked_where_they_are_written() {
     let text = SMALL.replace("sampling = 2", "sampling = 2\ncoupling = \"split\"");
     let s = scene::parse(&text, "t.toml").expect("valid");
     assert_eq!(s.numerics.coupling, scene::CouplingKind::Split);
+    let again = scene::parse(&toml::to_string(&s).expect("serialises"), "again").expect("valid");
+    assert_eq!(again, s);
+    // Solver precisions: an unknown one is a syntax error at its line naming the known ones;
+    // the defaults are f64 for the grid systems and mixed for the coupled one.
+    let text = SMALL.replace("sampling = 2", "sampling = 2\ncoupled_precision = \"half\"");
+    match scene::parse(&text, "t.toml") {
+        Err(SceneError::Syntax { line, msg, .. }) => {
+            assert_eq!(line, line_of(&text, "half"));
+            assert!(msg.contains("'half'") && msg.contains("refined"), "{msg}");
+        }
+        other => panic!("expected a syntax error, got {other:?}"),
+    }
+    let text = SMALL.replace(
+        "sampling = 2",
+        "sampling = 2\nsolver_precision = \"refined\"",
+    );
+    let s = scene::parse(&text, "t.toml").expect("valid");
+    assert_eq!(
+        s.numerics.solver_precision,
+        codim::solver::Precision::Refined
+    );
+    assert_eq!(
+        s.numerics.coupled_precision,
+        codim::solver::Precision::Mixed
+    );
     let again = scene::parse(&toml::to_string(&s).expect("serialises"), "again").expect("valid");
     assert_eq!(again, s);
 }
