@@ -698,11 +698,18 @@ fn refine<Q: Preconditioner + ?Sized>(
             });
         }
         if total >= params.max_iter {
-            break;
+            return Err(SolveError::NotConverged {
+                solver: name.into(),
+                iterations: total,
+                residual: rel,
+                tol: params.tol,
+            });
         }
         last = rel;
-        // Reduce by REFINE_INNER_TOL, or only as far as the tolerance still asks.
+        // Reduce by REFINE_INNER_TOL, or only as far as the tolerance still asks, within
+        // what is left of the iteration budget.
         inner_params.tol = REFINE_INNER_TOL.max(0.5 * params.tol / rel).min(0.5);
+        inner_params.max_iter = params.max_iter - total;
         let info = match order {
             Some(order) => {
                 rp.par_iter_mut()
@@ -803,7 +810,12 @@ macro_rules! krylov_solver {
 
         impl<P: Factor> LinearSolver for $name<P> {
             fn name(&self) -> String {
-                format!("{}{}{}", $base, P::suffix(&self.options), self.params.precision.suffix())
+                let precision = match self.params.precision {
+                    // A preconditioner that fixes its own storage ignores `mixed`.
+                    Precision::Mixed if !P::follows_precision(&self.options) => "",
+                    p => p.suffix(),
+                };
+                format!("{}{}{}", $base, P::suffix(&self.options), precision)
             }
             fn setup(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
                 if a.nrows() != a.ncols() {

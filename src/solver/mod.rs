@@ -50,7 +50,7 @@ pub use precond::{
     AnyPreconditioner, Factor, Ic0, Identity, Ilu0, Jacobi, Mic0, PermutedPreconditioner,
     Preconditioner, PreconditionerKind, MIC_OMEGA,
 };
-pub use scalar::{Precision, Scalar, PRECISION_NAMES};
+pub use scalar::{Precision, Scalar};
 pub use spec::{Krylov, SolverSpec, SOLVER_NAMES};
 
 use serde::Serialize;

@@ -66,6 +66,12 @@ pub trait Factor: Preconditioner + Sized + 'static {
         let _ = precision;
         Self::factor(a, options)
     }
+    /// Does [`Factor::factor_with`] store an f32 factor for [`Precision::Mixed`]? Only a
+    /// run-time incomplete factorisation does; a solver names itself `+mixed` only then.
+    fn follows_precision(options: &Self::Options) -> bool {
+        let _ = options;
+        false
+    }
 }
 
 /// `Factor` for a preconditioner without options, by its suffix and constructor (the
@@ -159,6 +165,9 @@ impl Factor for AnyPreconditioner {
     ) -> Result<Self, SolveError> {
         Ok(Self(kind.build_with(a, precision)?))
     }
+    fn follows_precision(kind: &PreconditionerKind) -> bool {
+        kind.has_factor()
+    }
 }
 
 /// Which preconditioner.
@@ -198,6 +207,14 @@ impl PreconditionerKind {
         self.build_in::<f64>(a)
     }
 
+    /// Is it an incomplete factorisation (whose factor [`Precision`] can store in f32)?
+    pub fn has_factor(self) -> bool {
+        matches!(
+            self,
+            PreconditionerKind::Ilu0 | PreconditionerKind::Ic0 | PreconditionerKind::Mic0
+        )
+    }
+
     /// Build it for `a`, an incomplete factor stored in f32 where `precision` says so
     /// (the identity and Jacobi store no factor worth rounding).
     ///
@@ -208,7 +225,7 @@ impl PreconditionerKind {
         a: &CsrMatrix,
         precision: Precision,
     ) -> Result<Box<dyn Preconditioner>, SolveError> {
-        if precision.f32_factor() {
+        if precision.f32_factor() && self.has_factor() {
             self.build_in::<f32>(a)
         } else {
             self.build_in::<f64>(a)
@@ -400,7 +417,8 @@ impl<T: Scalar> Ilu0<T> {
 
     fn factor(&mut self, a: &CsrMatrix) -> Result<(), SolveError> {
         let n = self.n;
-        // In f64 whatever is stored, rounded once at the end.
+        // In f64 whatever is stored, rounded once at the end. Taking the last factor's
+        // values reuses their allocation when `T` is f64 (the maps collect in place).
         let mut work = std::mem::take(&mut self.lu)
             .into_iter()
             .map(T::widen)

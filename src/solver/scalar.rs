@@ -27,8 +27,6 @@ use std::str::FromStr;
 
 /// A stored floating-point type (`f32` or `f64`).
 pub trait Scalar: num_traits::Float + Send + Sync + fmt::Debug + Default + 'static {
-    /// `"f32"` or `"f64"`.
-    const NAME: &'static str;
     /// Round an f64 to this type.
     fn narrow(v: f64) -> Self;
     /// Widen to f64 (exact).
@@ -36,7 +34,6 @@ pub trait Scalar: num_traits::Float + Send + Sync + fmt::Debug + Default + 'stat
 }
 
 impl Scalar for f64 {
-    const NAME: &'static str = "f64";
     #[inline(always)]
     fn narrow(v: f64) -> Self {
         v
@@ -48,7 +45,6 @@ impl Scalar for f64 {
 }
 
 impl Scalar for f32 {
-    const NAME: &'static str = "f32";
     #[inline(always)]
     fn narrow(v: f64) -> Self {
         v as f32
@@ -78,9 +74,6 @@ pub const REFINE_INNER_TOL: f64 = 1e-5;
 
 /// The most refinement steps of [`Precision::Refined`] before it gives up.
 pub const REFINE_MAX_STEPS: usize = 40;
-
-/// The precision names [`Precision`] parses.
-pub const PRECISION_NAMES: &[&str] = &["f64", "mixed", "refined"];
 
 impl Precision {
     /// Its name (`f64`, `mixed`, `refined`).

@@ -114,6 +114,57 @@ fn typed_f32_factor_equals_mixed_precision() {
     assert_eq!(i2.solver, "cg-mic0+mixed");
 }
 
+/// A solver calls itself `+mixed` only where `mixed` stores something in f32: a
+/// preconditioner fixed at compile time keeps its own storage (same answer as f64, bit for
+/// bit), and Jacobi has no factor to round.
+#[test]
+fn mixed_names_only_what_it_changes() {
+    let p = gallery::poisson3d(12);
+    let b = vec![1.0; p.nrows()];
+    let (x64, i64) = Bicgstab::<Ilu0>::with_params(params(1e-10, Precision::F64))
+        .solve(&p, &b)
+        .unwrap();
+    let (xm, im) = Bicgstab::<Ilu0>::with_params(params(1e-10, Precision::Mixed))
+        .solve(&p, &b)
+        .unwrap();
+    assert_eq!(im.solver, "bicgstab-ilu0");
+    assert_eq!((x64, i64.iterations), (xm, im.iterations));
+    let (_, jac) = by_name("bicgstab-jacobi", params(1e-10, Precision::Mixed))
+        .unwrap()
+        .solve(&p, &b)
+        .unwrap();
+    assert_eq!(jac.solver, "bicgstab-jacobi");
+    let (_, r) = by_name("bicgstab-jacobi", params(1e-10, Precision::Refined))
+        .unwrap()
+        .solve(&p, &b)
+        .unwrap();
+    assert_eq!(r.solver, "bicgstab-jacobi+refined");
+}
+
+/// Refinement keeps to the iteration budget in all: a 24³ Poisson to 1e-12 takes three
+/// inner solves of about 20, 20 and 6 iterations; with a budget of 30 the second may use only
+/// what the first left, and the solve stops at no more than 30.
+#[test]
+fn refinement_keeps_to_the_iteration_budget() {
+    let p = gallery::poisson3d(24);
+    let b = vec![1.0; p.nrows()];
+    let ps = Params {
+        max_iter: 30,
+        ..params(1e-12, Precision::Refined)
+    };
+    match by_name("cg-ic0", ps).unwrap().solve(&p, &b) {
+        Err(
+            SolveError::NotConverged { iterations, .. } | SolveError::Refinement { iterations, .. },
+        ) => {
+            assert!(
+                iterations <= 30,
+                "{iterations} iterations for a budget of 30"
+            )
+        }
+        other => panic!("expected the budget to stop it, got {other:?}"),
+    }
+}
+
 /// Refinement reaches tolerances far below f32's round-off (1e-12 on a 24³ Poisson, whose
 /// κ ≈ 240 lets each step gain about 1e-5), and its history is the true residual, falling
 /// by at least half each step.
