@@ -276,6 +276,10 @@ struct DropletArgs {
     /// step; default the scene format's).
     #[arg(long)]
     skin_shift: Option<f64>,
+    /// Share of the Newton step that holds an immersed skin on its volume's boundary
+    /// (numerics.skin_hold; default the scene format's).
+    #[arg(long)]
+    skin_hold: Option<f64>,
     /// Merge distance of a crowded skin (numerics.skin_merge, share of h; default the scene
     /// format's).
     #[arg(long)]
@@ -327,6 +331,7 @@ impl DropletArgs {
             reseeding: self.reseeding,
             grid_viscosity: self.grid_viscosity.unwrap_or(base.grid_viscosity),
             skin_shift: self.skin_shift.unwrap_or(base.skin_shift),
+            skin_hold: self.skin_hold.unwrap_or(base.skin_hold),
             skin_merge: self.skin_merge.unwrap_or(base.skin_merge),
             skin_cover: self.skin_cover.unwrap_or(base.skin_cover),
         }
@@ -814,7 +819,11 @@ fn rayleigh(d: DropletArgs) -> Result<()> {
                 r.skin_particles[0], r.skin_particles[1]
             );
         }
-        println!("  volume drift {:+.2}%", 100.0 * r.volume_drift);
+        println!(
+            "  volume drift {:+.2}% (half-full cells), {:+.2}% (enclosed by the skin)",
+            100.0 * r.volume_drift,
+            100.0 * r.enclosed_volume_drift
+        );
         println!("  {:.3} s per step", r.seconds_per_step);
     }
     Ok(())

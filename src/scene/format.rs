@@ -307,6 +307,13 @@ pub struct Numerics {
     /// surface). In [0, 0.2]; default 0 (off). Measured in docs/accuracy/surface-tension.md.
     #[serde(default)]
     pub skin_shift: f64,
+    /// With `coupling = "immersed"`: each step, move every immersed skin particle along its
+    /// normal by `skin_hold` of the Newton step toward the fill of its volume particles at
+    /// which a seeded skin sits (half a spacing inside the liquid's boundary;
+    /// `codim::step::skin_hold`), so the skin cannot sink into its liquid. In [0, 1];
+    /// default 0 (off). Measured in docs/accuracy/surface-tension.md.
+    #[serde(default)]
+    pub skin_hold: f64,
     /// With `transitions`: a skin particle closer than `skin_merge · h` to another skin
     /// particle, with volume beneath it, becomes volume, so a skin that the flow compresses
     /// gives its surplus back instead of growing a second layer (the removal of paper §9 for
@@ -469,6 +476,7 @@ impl Default for Numerics {
             film_step: default_film_step(),
             max_filament_wave: default_max_filament_wave(),
             skin_shift: 0.0,
+            skin_hold: 0.0,
             skin_merge: 0.0,
             skin_cover: 0.0,
             thin_volume: 0.0,

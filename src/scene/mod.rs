@@ -613,6 +613,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("skin_inertia"), n.skin_inertia, 0.0, 1.0, true)?;
     check_range(key("tension_damping"), n.tension_damping, 0.0, 1.0, false)?;
     check_range(key("skin_shift"), n.skin_shift, 0.0, 0.2, false)?;
+    check_range(key("skin_hold"), n.skin_hold, 0.0, 1.0, false)?;
     check_range(key("skin_merge"), n.skin_merge, 0.0, 0.3, false)?;
     check_range(key("skin_cover"), n.skin_cover, 0.0, 1.0, false)?;
     check_range(key("thin_volume"), n.thin_volume, 0.0, 1.0, false)?;

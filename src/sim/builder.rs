@@ -212,6 +212,17 @@ impl SimulationBuilder {
             scene,
         };
         sim.place_initial_particles();
+        if sim.config.skin_hold > 0.0 {
+            let h = sim.config.surface.map_or(g.dx, |c| c.h);
+            let seeded = crate::step::skin_hold::seeded_fill(
+                &sim.state.particles,
+                h,
+                sim.scene.fluid.density,
+            );
+            if let Some(f) = seeded {
+                sim.config.skin_fill = f;
+            }
+        }
         Ok(sim)
     }
 }
@@ -275,6 +286,13 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
         } else {
             0.0
         },
+        skin_hold: if n.coupling == CouplingKind::Immersed {
+            n.skin_hold
+        } else {
+            0.0
+        },
+        spacing: dx / n.sampling as f64,
+        skin_fill: crate::step::skin_hold::boundary_fill(0.5 / n.sampling as f64),
         filament_pressure: scene.has(Effect::FilamentPressure),
         film_limit: film_limit(scene, surface.map_or(dx, |c| c.h)),
     }

@@ -113,6 +113,12 @@ impl Advect {
                 let h = ctx.config.surface.map_or(lat.dx, |c| c.h);
                 shift_immersed_skin(p, s, immersed, h, beta);
             }
+            let kappa = ctx.config.skin_hold;
+            if kappa > 0.0 {
+                let immersed = ctx.coupled.as_ref().map_or(&[][..], |r| &r.immersed[..]);
+                let h = ctx.config.surface.map_or(lat.dx, |c| c.h);
+                hold_immersed_skin(p, s, immersed, h, ctx.config, kappa);
+            }
             for i in 0..p.len() {
                 if p.codim[i] == Codim::Droplet {
                     p.x[i] += dt * p.u[i];
@@ -246,6 +252,43 @@ pub fn tangential_shift<I: IntoIterator<Item = usize>>(
             delta - n * n.dot(&delta)
         })
         .collect()
+}
+
+/// [`super::skin_hold::hold`] of the immersed, not fixed skin after it moved, on the volume
+/// particles where the grid put them, along the skin's outward normals.
+fn hold_immersed_skin(
+    p: &mut crate::particles::Particles,
+    s: &super::SurfaceState,
+    immersed: &[bool],
+    h: f64,
+    cfg: &super::StepConfig,
+    kappa: f64,
+) {
+    let rows = &s.system.rows;
+    let on: Vec<bool> = (0..rows.len())
+        .map(|k| immersed.get(k).copied().unwrap_or(false) && !p.fixed[rows[k]])
+        .collect();
+    if !on.iter().any(|&b| b) {
+        return;
+    }
+    let x: Vec<Vector3<f64>> = rows.iter().map(|&i| p.x[i]).collect();
+    let normals: Vec<Vector3<f64>> = rows.iter().map(|&i| p.normal[i]).collect();
+    let vol: Vec<usize> = p.indices_of(Codim::Volume);
+    let xs: Vec<Vector3<f64>> = vol.iter().map(|&i| p.x[i]).collect();
+    let vs: Vec<f64> = vol.iter().map(|&i| p.m[i] / cfg.density).collect();
+    let d = super::skin_hold::hold(
+        &x,
+        &normals,
+        &on,
+        (&xs, &vs),
+        h,
+        cfg.spacing,
+        cfg.skin_fill,
+        kappa,
+    );
+    for (k, d) in d.into_iter().enumerate() {
+        p.x[rows[k]] += d;
+    }
 }
 
 /// [`tangential_shift`] of the immersed, not fixed skin after it moved, its neighbours those

@@ -39,6 +39,7 @@ pub mod filament;
 pub mod forces;
 pub mod outflow;
 pub mod reseed;
+pub mod skin_hold;
 pub mod stats;
 pub mod to_grid;
 pub mod transitions;
@@ -160,6 +161,15 @@ pub struct StepConfig {
     /// Tangential redistribution of an immersed skin per step, as a share β of the support
     /// `h` (`numerics.skin_shift`; 0 = off): see [`advect::tangential_shift`].
     pub skin_shift: f64,
+    /// Share κ of the Newton step that holds an immersed skin on its volume's boundary
+    /// (`numerics.skin_hold`; 0 = off): see [`skin_hold`].
+    pub skin_hold: f64,
+    /// Sample spacing `s = Δx / sampling` (m): the hold's largest move is `s/4`
+    /// ([`skin_hold`]).
+    pub spacing: f64,
+    /// The fill of its volume at which the hold keeps an immersed skin ([`skin_hold`]): the
+    /// seeded skin's, else a flat surface's `c(s/(2h))`.
+    pub skin_fill: f64,
     /// A free filament's own pressure along it (effect `filament-pressure`,
     /// [`crate::forces::filament`]): the solve keeps only its change across the filament.
     pub filament_pressure: bool,

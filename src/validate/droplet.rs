@@ -77,6 +77,8 @@ pub struct DropletParams {
     pub grid_viscosity: crate::grid::viscosity::ViscosityForm,
     /// `numerics.skin_shift` (immersed coupling). Default: the scene format's.
     pub skin_shift: f64,
+    /// `numerics.skin_hold` (immersed coupling). Default: the scene format's.
+    pub skin_hold: f64,
     /// `numerics.skin_merge` (share of `h`). Default: the scene format's.
     pub skin_merge: f64,
     /// `numerics.skin_cover` (share of `h`). Default: the scene format's.
@@ -109,6 +111,7 @@ impl Default for DropletParams {
             reseeding: false,
             grid_viscosity: numerics.grid_viscosity,
             skin_shift: numerics.skin_shift,
+            skin_hold: numerics.skin_hold,
             skin_merge: numerics.skin_merge,
             skin_cover: numerics.skin_cover,
         }
@@ -165,6 +168,7 @@ max_capillary_ratio = {mcr}
 capillary_step = "{cs}"
 grid_viscosity = "{gv}"
 skin_shift = {ss}
+skin_hold = {sh}
 skin_merge = {sm}
 skin_cover = {sc}
 [[emitter]]
@@ -187,6 +191,7 @@ radius = {r}
             cp = self.coupling.name(),
             gv = self.grid_viscosity.name(),
             ss = self.skin_shift,
+            sh = self.skin_hold,
             sm = self.skin_merge,
             sc = self.skin_cover,
             mcr = if self.max_capillary_ratio.is_finite() {
@@ -291,8 +296,12 @@ pub struct Rayleigh {
     /// ([`super::viscous_drop`]): Lamb's rate with the correction of the vortical surface layer
     /// (−16.6% at μ = 0.05 Pa·s here); `None` for an inviscid drop.
     pub viscous_mode: Option<super::viscous_drop::Mode>,
-    /// Relative volume change at the end (half-full estimate).
+    /// Relative volume change at the end (half-full estimate: whole cells, so at 12–24 cells
+    /// across it moves by a percent as the surface crosses cell centres).
     pub volume_drift: f64,
+    /// Relative change at the end of the volume the skin encloses ([`enclosed_volume`]): the
+    /// drop's own surface, not the cells it fills.
+    pub enclosed_volume_drift: f64,
     /// `(t, d(t))` samples (s, m²).
     pub signal: Vec<(f64, f64)>,
     /// The energy budget at the start of every step ([`Energy`]).
@@ -412,6 +421,8 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
     let mut sim = p.simulation()?;
     let steps = sim.scene.total_steps();
     let vol0 = volume(&sim);
+    let h = sim.lattice().dx;
+    let enclosed0 = enclosed_volume(&sim.state.particles, h);
     let clock = std::time::Instant::now();
     let mut signal = vec![(
         0.0,
@@ -457,6 +468,7 @@ pub fn rayleigh_observed(p: &DropletParams, obs: Observer<'_>) -> Result<Rayleig
         lamb_rate,
         viscous_mode,
         volume_drift: (volume(&sim) - vol0) / vol0,
+        enclosed_volume_drift: (enclosed_volume(&sim.state.particles, h) - enclosed0) / enclosed0,
         signal,
         energy,
         energy_drift_per_period,
@@ -481,6 +493,29 @@ pub fn drift_rate(e: &[Energy]) -> Option<f64> {
     let stt: f64 = e.iter().map(|x| (x.time - tm).powi(2)).sum();
     let ste: f64 = e.iter().map(|x| (x.time - tm) * (x.total - em)).sum();
     (stt > 0.0).then(|| ste / stt)
+}
+
+/// The volume (m³) that a volume's skin encloses, by the divergence theorem over its control
+/// areas: `V = ⅓ Σ_p S_p (x_p − c)·n_p` over the skin particles (codim 1, thickness 0), `S_p`
+/// the one-sided Voronoi area of paper §7 at support `h` (m), `n_p` the outward normal, `c`
+/// their centroid. For a closed skin it is the volume inside the skin to the areas' accuracy
+/// (a seeded ball: −0.43% of `4π r̄³/3`, `r̄` the skin's mean radius, at 12 cells across,
+/// −0.10% at 24; the skin is the outermost layer of samples, half a spacing inside the drop's
+/// `R`), and unlike the count of half-full cells it moves continuously with the surface.
+pub fn enclosed_volume(p: &crate::particles::Particles, h: f64) -> f64 {
+    use crate::particles::Codim;
+    let skin: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0)
+        .collect();
+    if skin.is_empty() {
+        return 0.0;
+    }
+    let c = skin.iter().map(|&i| p.x[i]).sum::<Vector3<f64>>() / skin.len() as f64;
+    let areas = crate::forces::area::control_areas(p, h, &vec![false; p.len()]);
+    skin.iter()
+        .map(|&i| areas[i].surface * (p.x[i] - c).dot(&p.normal[i]))
+        .sum::<f64>()
+        / 3.0
 }
 
 fn volume(sim: &Simulation) -> f64 {

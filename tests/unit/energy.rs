@@ -550,3 +550,52 @@ fn the_catenoids_neck_solves_its_equation_up_to_the_fold() {
     assert!((x * x.tanh() - 1.0).abs() < 1e-5 && (FOLD_NECK * x.cosh() - 1.0).abs() < 1e-5);
     assert!(catenoid_neck(1.33 * r, r).is_none());
 }
+
+/// An immersed skin held on its volume's boundary (`numerics.skin_hold`) keeps a resting drop's
+/// surface: a 12-cell drop (immersed, APIC, cover 0.4 h, 100 steps of 3 ms) loses, after its
+/// seeded skin's first 50 steps of settling, at most half the energy it loses without the
+/// hold, whose skin sinks into the liquid (measured: 5.6e-8 J without, −9e-10 J with), and
+/// at most 0.7 of its enclosed volume over the run (−1.71% without, −0.91% with).
+#[test]
+fn a_held_skin_does_not_sink_into_its_drop() {
+    use codim::scene::{CouplingKind, Transfer};
+    use codim::validate::droplet::rayleigh;
+    let run = |hold: f64| {
+        let p = DropletParams {
+            resolution: 12,
+            epsilon: 0.0,
+            duration: 0.3,
+            transfer: Transfer::Apic,
+            coupling: CouplingKind::Immersed,
+            skin_cover: 0.4,
+            skin_hold: hold,
+            max_capillary_ratio: f64::INFINITY,
+            ..DropletParams::default()
+        };
+        let r = rayleigh(&p).expect("drop");
+        let e = &r.energy;
+        // After the seeded skin's first 50 steps of settling.
+        let lost = e[50].total - e[e.len() - 1].total;
+        println!(
+            "hold {hold}: energy lost over steps 50-100 {lost:.3e} J of {:.4e} (from the start {:.3e}), enclosed volume {:+.3}%",
+            e[0].total,
+            e[0].total - e[e.len() - 1].total,
+            100.0 * r.enclosed_volume_drift
+        );
+        (lost, r.enclosed_volume_drift)
+    };
+    let (lost_free, vol_free) = run(0.0);
+    let (lost_held, vol_held) = run(0.5);
+    assert!(
+        lost_free > 0.0 && vol_free < 0.0,
+        "the free skin sinks: {lost_free:e} J, {vol_free:+e}"
+    );
+    assert!(
+        lost_held.abs() < 0.5 * lost_free,
+        "held {lost_held:e} J against {lost_free:e}"
+    );
+    assert!(
+        vol_held.abs() < 0.7 * vol_free.abs(),
+        "held {vol_held:+e} against {vol_free:+e}"
+    );
+}

@@ -1138,3 +1138,55 @@ fn rows_that_are_no_diffusion_stencil_get_no_implicit_tension() {
         }
     }
 }
+
+/// The volume a seeded drop's skin encloses (divergence theorem over its Voronoi areas) is
+/// the ball through its skin, `4π r̄³/3` with `r̄` the skin's mean distance from the centre
+/// (the skin is the outermost layer of samples, half a spacing inside `R`), at 12 and 24
+/// cells across; stretched by ε = 0.05 (radii `(1 + ε)`, `(1 − ε/2)²`) it scales by
+/// `(1 + ε)(1 − ε/2)²`; a rigid shift does not change it.
+#[test]
+fn a_skin_encloses_its_drops_volume() {
+    use codim::validate::droplet::enclosed_volume;
+    for resolution in [12, 24] {
+        let vol = |epsilon: f64| {
+            let d = DropletParams {
+                resolution,
+                epsilon,
+                ..DropletParams::default()
+            };
+            let sim = d.simulation().expect("sim");
+            (sim.state.particles.clone(), sim.lattice().dx, d.radius)
+        };
+        let (mut p, h, r) = vol(0.0);
+        let v = enclosed_volume(&p, h);
+        let centre = Vector3::repeat(2.0 * r);
+        let skin: Vec<f64> = (0..p.len())
+            .filter(|&i| p.codim[i] == Codim::Sheet)
+            .map(|i| (p.x[i] - centre).norm())
+            .collect();
+        let rbar = skin.iter().sum::<f64>() / skin.len() as f64;
+        let ball = 4.0 / 3.0 * std::f64::consts::PI * rbar.powi(3);
+        let err = (v - ball) / ball;
+        assert!(
+            err.abs() < 0.01,
+            "{resolution} cells: {v:.4e} against {ball:.4e} ({:+.3}%)",
+            100.0 * err
+        );
+        for x in &mut p.x {
+            *x += Vector3::new(0.3, -0.2, 0.1) * h;
+        }
+        let shifted = enclosed_volume(&p, h);
+        assert!(
+            ((shifted - v) / v).abs() < 1e-9,
+            "shift moved it: {shifted} against {v}"
+        );
+        let eps = 0.05;
+        let (q, _, _) = vol(eps);
+        let ratio = enclosed_volume(&q, h) / v;
+        let exact = (1.0 + eps) * (1.0 - 0.5 * eps).powi(2);
+        assert!(
+            (ratio / exact - 1.0).abs() < 5e-4,
+            "{resolution} cells: stretched by {ratio:.5} against {exact:.5}"
+        );
+    }
+}
