@@ -330,8 +330,8 @@ pub fn volume_transitions(
     let changes: Vec<Change> = candidates
         .par_iter()
         .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
-            nb.clear();
-            search.within(&pr.x[i], h, nb);
+            // The rules only test and sum over the neighbours: any order will do.
+            search.within_any_order(&pr.x[i], h, nb);
             nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
             rule(pr, i, nb, h, merge, cover, solid)
         })

@@ -110,24 +110,23 @@ impl Frame {
 /// the frame is then whatever the eigen-solver returns (always orthonormal and finite), and
 /// the caller can tell from [`Frame::eigenvalues`].
 pub fn pca_frame(center: &Vector3<f64>, x: &[Vector3<f64>], neighbors: &[usize], h: f64) -> Frame {
+    // One pass about `center` (offsets of order h, so the moments lose at most a few bits to
+    // the subtraction): `C = Σ w d dᵀ / Σ w − m mᵀ`, `m = Σ w d / Σ w`, `d = x_q − center`.
     let mut wsum = 0.0;
-    let mut mean = Vector3::zeros();
+    let mut first = Vector3::zeros();
+    let mut second = Matrix3::zeros();
     for &q in neighbors {
-        let w = pca_weight((x[q] - center).norm(), h);
+        let d = x[q] - center;
+        let w = pca_weight(d.norm(), h);
         wsum += w;
-        mean += w * x[q];
+        first += w * d;
+        second += w * d * d.transpose();
     }
     if !(wsum > 0.0) {
         return Frame::identity();
     }
-    mean /= wsum;
-    let mut cov = Matrix3::zeros();
-    for &q in neighbors {
-        let w = pca_weight((x[q] - center).norm(), h);
-        let d = x[q] - mean;
-        cov += w * d * d.transpose();
-    }
-    cov /= wsum;
+    let m = first / wsum;
+    let cov = second / wsum - m * m.transpose();
     frame_from_covariance(&cov)
 }
 

@@ -105,8 +105,12 @@ fn bbox_diagonal(points: &[Vector3<f64>]) -> f64 {
     }
 }
 
-impl NeighborSearch for CellGrid {
-    fn within(&self, center: &Vector3<f64>, radius: f64, out: &mut Vec<usize>) {
+impl CellGrid {
+    /// [`NeighborSearch::within`] without the final sort: the same indices in cell order
+    /// (deterministic, but not ascending). For callers that only sum or test over the
+    /// neighbours: at 64 particles a cell and `radius` = the cell, the sort of the ~270
+    /// indices costs about as much as the search.
+    pub fn within_any_order(&self, center: &Vector3<f64>, radius: f64, out: &mut Vec<usize>) {
         out.clear();
         if !(radius > 0.0) || !center.iter().all(|v| v.is_finite()) {
             return;
@@ -131,6 +135,12 @@ impl NeighborSearch for CellGrid {
                 }
             }
         }
+    }
+}
+
+impl NeighborSearch for CellGrid {
+    fn within(&self, center: &Vector3<f64>, radius: f64, out: &mut Vec<usize>) {
+        self.within_any_order(center, radius, out);
         out.sort_unstable();
     }
 
