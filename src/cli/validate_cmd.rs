@@ -199,6 +199,9 @@ struct CollisionArgs {
     /// sphere from about 4.5 s on (docs/validation.md); at 2 s it is still 5.7%.
     #[arg(long, default_value_t = 6.0)]
     duration: f64,
+    /// Relative tolerance of every linear solve (numerics.tolerance; default the scene's).
+    #[arg(long)]
+    tolerance: Option<f64>,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -679,8 +682,15 @@ fn on_plane(a: PlaneArgs) -> Result<()> {
 }
 
 fn collision(c: CollisionArgs) -> Result<()> {
+    if let Some(t) = c.tolerance {
+        if !(t > 0.0 && t <= 0.1) {
+            anyhow::bail!("--tolerance {t}: a relative residual in (0, 0.1] (the scenes' 1e-8)");
+        }
+    }
     let mut pr = Progress::new(c.stats.as_deref())?;
-    let r = droplet::collision_observed(c.resolution, c.duration, &mut |st, n| pr.step(st, n))?;
+    let r = droplet::collision_observed(c.resolution, c.duration, c.tolerance, &mut |st, n| {
+        pr.step(st, n)
+    })?;
     pr.finish()?;
     if c.json {
         println!("{}", serde_json::to_string_pretty(&r)?);

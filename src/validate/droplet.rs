@@ -610,6 +610,8 @@ pub struct Collision {
     pub resolution: usize,
     /// Simulated time (s).
     pub duration: f64,
+    /// Relative tolerance of every linear solve (`numerics.tolerance`).
+    pub tolerance: f64,
     /// Particles.
     pub particles: usize,
     /// `(Σm_end − Σm_start)/Σm_start` (no particle is created or removed: 0 exactly).
@@ -719,19 +721,26 @@ fn pieces(x: &[Vector3<f64>], link: f64) -> usize {
 /// # Errors
 /// [`RunError`] when the scene is invalid or a step fails.
 pub fn collision(resolution: usize, duration: f64) -> Result<Collision, RunError> {
-    collision_observed(resolution, duration, &mut |_, _| {})
+    collision_observed(resolution, duration, None, &mut |_, _| {})
 }
 
-/// [`collision`], calling `obs` after every step with its statistics and the step count.
+/// [`collision`] with every linear solve to `tolerance` (relative; `None`: the scene's
+/// `numerics.tolerance`), calling `obs` after every step with its statistics and the step
+/// count.
 ///
 /// # Errors
 /// As [`collision`].
 pub fn collision_observed(
     resolution: usize,
     duration: f64,
+    tolerance: Option<f64>,
     obs: Observer<'_>,
 ) -> Result<Collision, RunError> {
-    let sc = builtin_at("droplet-collision.toml", resolution, duration)?;
+    let mut sc = builtin_at("droplet-collision.toml", resolution, duration)?;
+    if let Some(t) = tolerance {
+        sc.numerics.tolerance = t;
+    }
+    let tolerance = sc.numerics.tolerance;
     let (rho, sigma) = (sc.fluid.density, sc.fluid.surface_tension.unwrap_or(0.0));
     let mut sim = Simulation::new(sc)?;
     let m0: f64 = sim.state.particles.m.iter().sum();
@@ -760,6 +769,7 @@ pub fn collision_observed(
     Ok(Collision {
         resolution,
         duration,
+        tolerance,
         particles: p.len(),
         mass_change: (p.m.iter().sum::<f64>() - m0) / m0,
         pieces: pieces(&p.x, 2.0 * sim.spacing),

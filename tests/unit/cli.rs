@@ -383,3 +383,40 @@ fn bench_times_a_scene_and_refuses_an_empty_window() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("first ≤ last"));
 }
+
+/// `codim validate droplet-collision --tolerance` runs every solve to the tolerance given and
+/// reports it; one outside (0, 0.1] is refused naming the range.
+#[test]
+fn validate_droplet_collision_takes_a_tolerance_in_range() {
+    let o = codim()
+        .args([
+            "validate",
+            "droplet-collision",
+            "--resolution",
+            "12",
+            "--duration",
+            "0.02",
+            "--tolerance",
+            "1e-6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["tolerance"].as_f64(), Some(1e-6));
+    assert_eq!(v["mass_change"].as_f64(), Some(0.0));
+    for bad in ["3", "0", "-1e-6"] {
+        let o = codim()
+            .args([
+                "validate",
+                "droplet-collision",
+                &format!("--tolerance={bad}"),
+            ])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "--tolerance {bad} ran");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("(0, 0.1]"), "{err}");
+    }
+}
