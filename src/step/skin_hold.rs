@@ -221,4 +221,46 @@ mod tests {
             Vector3::zeros()
         );
     }
+
+    /// Degenerate input moves nothing or moves finitely: a skin on top of a volume particle
+    /// (and of a coincident pair), a non-finite position, a zero normal.
+    #[test]
+    fn a_degenerate_skin_stays_finite() {
+        let s = 1.0e-3;
+        let h = 3.0 * s;
+        let xs = vec![
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector3::new(s, 0.0, 0.0),
+        ];
+        let vs = vec![s * s * s; 3];
+        let n = Vector3::z();
+        let target = boundary_fill(0.5 * s / h);
+        let on = [true];
+        let d = hold(
+            &[Vector3::zeros()],
+            &[n],
+            &on,
+            (&xs, &vs),
+            h,
+            s,
+            target,
+            1.0,
+        );
+        assert!(d[0].iter().all(|v| v.is_finite()) && d[0].norm() <= 0.25 * s + 1e-15);
+        let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+        let d = hold(&[nan], &[n], &on, (&xs, &vs), h, s, target, 1.0);
+        assert_eq!(d[0], Vector3::zeros());
+        let d = hold(
+            &[Vector3::new(0.0, 0.0, 0.5 * s)],
+            &[Vector3::zeros()],
+            &on,
+            (&xs, &vs),
+            h,
+            s,
+            target,
+            1.0,
+        );
+        assert_eq!(d[0], Vector3::zeros());
+    }
 }
