@@ -22,7 +22,7 @@
 //! (the share of the kernel's mass inside; `c(0) = ½`). A seeded skin is the outermost layer
 //! of samples, a spacing `s` outside the outermost volume particles, whose own liquid ends
 //! half a spacing outside them: the skin reads `c(s/(2h))` on a flat surface (0.302 at
-//! `h = 3s`), less on a curved one (0.278 measured on the 24-cell drop's seeded skin, whose
+//! `h = 3s`), less on a curved one (0.277 measured on the 24-cell drop's seeded skin, whose
 //! volume boundary has radius `5.7 h`). The target `F*` is therefore the mean fill of the
 //! seeded skin where the scene seeds one ([`seeded_fill`]), else the flat `c(s/(2h))`. Each
 //! step every immersed skin particle moves along its outward normal `n` by the Newton step
