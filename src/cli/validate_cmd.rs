@@ -682,11 +682,6 @@ fn on_plane(a: PlaneArgs) -> Result<()> {
 }
 
 fn collision(c: CollisionArgs) -> Result<()> {
-    if let Some(t) = c.tolerance {
-        if !(t > 0.0 && t <= 0.1) {
-            anyhow::bail!("--tolerance {t}: a relative residual in (0, 0.1] (the scenes' 1e-8)");
-        }
-    }
     let mut pr = Progress::new(c.stats.as_deref())?;
     let r = droplet::collision_observed(c.resolution, c.duration, c.tolerance, &mut |st, n| {
         pr.step(st, n)

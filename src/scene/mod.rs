@@ -200,6 +200,21 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
     Ok(scene)
 }
 
+/// A scene changed after [`parse`] (a built-in with its grid, duration or tolerance replaced)
+/// checked again by the same rules, on its TOML form; `file` names it in messages.
+///
+/// # Errors
+/// As [`parse`]: [`SceneError::Invalid`] naming the field that left its range.
+pub fn revalidated(scene: &Scene, file: &str) -> Result<Scene, SceneError> {
+    let text = toml::to_string(scene).map_err(|e| SceneError::Syntax {
+        file: file.to_string(),
+        line: 1,
+        column: 1,
+        msg: e.to_string(),
+    })?;
+    parse(&text, file)
+}
+
 /// One step of a field path.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Seg {

@@ -271,21 +271,12 @@ fn hold_immersed_skin(
     if !on.iter().any(|&b| b) {
         return;
     }
+    let Some(fill) = super::skin_hold::VolumeFill::of(p, h, cfg.density) else {
+        return;
+    };
     let x: Vec<Vector3<f64>> = rows.iter().map(|&i| p.x[i]).collect();
     let normals: Vec<Vector3<f64>> = rows.iter().map(|&i| p.normal[i]).collect();
-    let vol: Vec<usize> = p.indices_of(Codim::Volume);
-    let xs: Vec<Vector3<f64>> = vol.iter().map(|&i| p.x[i]).collect();
-    let vs: Vec<f64> = vol.iter().map(|&i| p.m[i] / cfg.density).collect();
-    let d = super::skin_hold::hold(
-        &x,
-        &normals,
-        &on,
-        (&xs, &vs),
-        h,
-        cfg.spacing,
-        cfg.skin_fill,
-        kappa,
-    );
+    let d = super::skin_hold::hold(&x, &normals, &on, &fill, cfg.spacing, cfg.skin_fill, kappa);
     for (k, d) in d.into_iter().enumerate() {
         p.x[rows[k]] += d;
     }

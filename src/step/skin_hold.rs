@@ -30,34 +30,63 @@
 //! within `h` or a fill that does not fall outwards (`∇F·n ≥ 0`) is left alone. The position
 //! is corrected, not the velocity: the liquid does not move.
 
-use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::neighbors::CellGrid;
+use crate::particles::{Codim, Particles};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// `64π/315`: `∫ W dV / h³` of the kernel `(1 − r²/h²)³`.
 const KERNEL_VOLUME: f64 = 64.0 * std::f64::consts::PI / 315.0;
 
-/// The volume particles' fill `F(x)` and its gradient `∇F` (1/m) at `x` (module docs), over
-/// the neighbours `nb` (indices into `xs`, `vs`) within `h` (m); `vs` the particle volumes
-/// (m³).
-pub fn volume_fill(
-    x: &Vector3<f64>,
-    xs: &[Vector3<f64>],
-    vs: &[f64],
-    nb: &[usize],
+/// The volume particles' fill `F` (module docs) at support `h`: their positions, volumes and
+/// a cell grid over them, built once and read at every skin particle.
+pub struct VolumeFill {
+    xs: Vec<Vector3<f64>>,
+    vs: Vec<f64>,
+    search: CellGrid,
     h: f64,
-) -> (f64, Vector3<f64>) {
-    let (h2, norm) = (h * h, 1.0 / (KERNEL_VOLUME * h * h * h));
-    let (mut f, mut g) = (0.0, Vector3::zeros());
-    for &j in nb {
-        let d = x - xs[j];
-        let q = 1.0 - d.norm_squared() / h2;
-        if q <= 0.0 {
-            continue;
-        }
-        f += vs[j] * q * q * q;
-        g -= vs[j] * 6.0 / h2 * q * q * d;
+}
+
+impl VolumeFill {
+    /// Over volume particles at `xs` (m) of volumes `vs` (m³), support `h` (m).
+    pub fn new(xs: Vec<Vector3<f64>>, vs: Vec<f64>, h: f64) -> Self {
+        let search = CellGrid::new(&xs, h);
+        Self { xs, vs, search, h }
     }
-    (f * norm, g * norm)
+
+    /// Over the codim-0 particles of `p` at density `rho` (kg/m³); `None` without any.
+    pub fn of(p: &Particles, h: f64, rho: f64) -> Option<Self> {
+        let vol = p.indices_of(Codim::Volume);
+        if vol.is_empty() || !(h > 0.0) || !(rho > 0.0) {
+            return None;
+        }
+        let xs = vol.iter().map(|&i| p.x[i]).collect();
+        let vs = vol.iter().map(|&i| p.m[i] / rho).collect();
+        Some(Self::new(xs, vs, h))
+    }
+
+    /// `F(x)` and `∇F(x)` (1/m), with `nb` as scratch for the neighbours; `None` with no
+    /// volume particle within `h` (or a non-finite `x`).
+    pub fn at(&self, x: &Vector3<f64>, nb: &mut Vec<usize>) -> Option<(f64, Vector3<f64>)> {
+        // Only sums over the neighbours: any order will do.
+        self.search.within_any_order(x, self.h, nb);
+        if nb.is_empty() {
+            return None;
+        }
+        let h2 = self.h * self.h;
+        let (mut f, mut g) = (0.0, Vector3::zeros());
+        for &j in nb.iter() {
+            let d = x - self.xs[j];
+            let q = 1.0 - d.norm_squared() / h2;
+            if q <= 0.0 {
+                continue;
+            }
+            f += self.vs[j] * q * q * q;
+            g -= self.vs[j] * 6.0 / h2 * q * q * d;
+        }
+        let norm = 1.0 / (KERNEL_VOLUME * h2 * self.h);
+        Some((f * norm, g * norm))
+    }
 }
 
 /// The fill `c(t)` at a distance `t h` outside a flat boundary of uniformly filled liquid
@@ -71,72 +100,55 @@ pub fn boundary_fill(t: f64) -> f64 {
 
 /// The mean fill (module docs) at the volume's skin particles of `p` (codim 1, thickness 0,
 /// not fixed) at support `h` (m) and density `rho` (kg/m³), `None` without skin or volume.
-pub fn seeded_fill(p: &crate::particles::Particles, h: f64, rho: f64) -> Option<f64> {
-    use crate::particles::Codim;
-    let vol = p.indices_of(Codim::Volume);
+pub fn seeded_fill(p: &Particles, h: f64, rho: f64) -> Option<f64> {
+    let fill = VolumeFill::of(p, h, rho)?;
     let skin: Vec<usize> = (0..p.len())
         .filter(|&i| p.is_volume_skin(i) && !p.fixed[i])
         .collect();
-    if vol.is_empty() || skin.is_empty() || !(h > 0.0) || !(rho > 0.0) {
+    if skin.is_empty() {
         return None;
     }
-    let xs: Vec<Vector3<f64>> = vol.iter().map(|&i| p.x[i]).collect();
-    let vs: Vec<f64> = vol.iter().map(|&i| p.m[i] / rho).collect();
-    let search = CellGrid::new(&xs, h);
     let mut nb = Vec::new();
     let sum: f64 = skin
         .iter()
-        .map(|&i| {
-            nb.clear();
-            search.within(&p.x[i], h, &mut nb);
-            volume_fill(&p.x[i], &xs, &vs, &nb, h).0
-        })
+        .filter_map(|&i| fill.at(&p.x[i], &mut nb).map(|(f, _)| f))
         .sum();
     let mean = sum / skin.len() as f64;
     (mean > 0.0 && mean < 1.0).then_some(mean)
 }
 
 /// The normal displacements (m) that hold the skin particles at `x` with outward normals
-/// `normals` at the fill `target` of their volume (module docs), for those with `on`:
-/// `volume` the volume particles' positions and volumes (m, m³), support `h` (m), sample
-/// spacing `s` (m), share `kappa` of the Newton step.
-#[allow(clippy::too_many_arguments)]
+/// `normals` at the fill `target` of their volume `fill` (module docs), for those with `on`:
+/// sample spacing `s` (m), share `kappa` of the Newton step.
 pub fn hold(
     x: &[Vector3<f64>],
     normals: &[Vector3<f64>],
     on: &[bool],
-    volume: (&[Vector3<f64>], &[f64]),
-    h: f64,
+    fill: &VolumeFill,
     s: f64,
     target: f64,
     kappa: f64,
 ) -> Vec<Vector3<f64>> {
-    let (xs, vs) = volume;
-    let mut out = vec![Vector3::zeros(); x.len()];
-    if xs.is_empty() || !(h > 0.0) || !(s > 0.0) || !(kappa > 0.0) {
-        return out;
+    if !(s > 0.0) || !(kappa > 0.0) {
+        return vec![Vector3::zeros(); x.len()];
     }
-    let search = CellGrid::new(xs, h);
-    let mut nb = Vec::new();
-    for (k, d) in out.iter_mut().enumerate() {
-        let n = normals.get(k).copied().unwrap_or_else(Vector3::zeros);
-        if !on.get(k).copied().unwrap_or(false) || n == Vector3::zeros() {
-            continue;
-        }
-        nb.clear();
-        search.within(&x[k], h, &mut nb);
-        if nb.is_empty() {
-            continue;
-        }
-        let (f, g) = volume_fill(&x[k], xs, vs, &nb, h);
-        let slope = g.dot(&n);
-        if !(slope < 0.0) || !f.is_finite() {
-            continue;
-        }
-        let a = (kappa * (target - f) / slope).clamp(-0.25 * s, 0.25 * s);
-        *d = a * n;
-    }
-    out
+    (0..x.len())
+        .into_par_iter()
+        .map_init(Vec::new, |nb, k| {
+            let n = normals.get(k).copied().unwrap_or_else(Vector3::zeros);
+            if !on.get(k).copied().unwrap_or(false) || n == Vector3::zeros() {
+                return Vector3::zeros();
+            }
+            let Some((f, g)) = fill.at(&x[k], nb) else {
+                return Vector3::zeros();
+            };
+            let slope = g.dot(&n);
+            if !(slope < 0.0) || !f.is_finite() {
+                return Vector3::zeros();
+            }
+            (kappa * (target - f) / slope).clamp(-0.25 * s, 0.25 * s) * n
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -187,6 +199,7 @@ mod tests {
             }
         }
         let vs = vec![s * s * s; xs.len()];
+        let fill = VolumeFill::new(xs, vs, h);
         let target = boundary_fill(0.5 * s / h);
         let seeded = 0.5 * s;
         let n = Vector3::z();
@@ -196,7 +209,7 @@ mod tests {
             (seeded + 0.15 * s, 0.035),
         ] {
             let x = vec![Vector3::new(0.2 * s, -0.1 * s, start)];
-            let d = hold(&x, &[n], &[true], (&xs, &vs), h, s, target, 1.0);
+            let d = hold(&x, &[n], &[true], &fill, s, target, 1.0);
             let end = start + d[0].z;
             assert!(
                 (end - seeded).abs() < tol * s,
@@ -212,12 +225,12 @@ mod tests {
         // Off: nothing moves; no volume within h: nothing moves.
         let x = vec![Vector3::new(0.0, 0.0, 0.3 * s)];
         assert_eq!(
-            hold(&x, &[n], &[false], (&xs, &vs), h, s, target, 1.0)[0],
+            hold(&x, &[n], &[false], &fill, s, target, 1.0)[0],
             Vector3::zeros()
         );
         let far = vec![Vector3::new(0.0, 0.0, 5.0 * s)];
         assert_eq!(
-            hold(&far, &[n], &[true], (&xs, &vs), h, s, target, 1.0)[0],
+            hold(&far, &[n], &[true], &fill, s, target, 1.0)[0],
             Vector3::zeros()
         );
     }
@@ -233,30 +246,20 @@ mod tests {
             Vector3::zeros(),
             Vector3::new(s, 0.0, 0.0),
         ];
-        let vs = vec![s * s * s; 3];
+        let fill = VolumeFill::new(xs, vec![s * s * s; 3], h);
         let n = Vector3::z();
         let target = boundary_fill(0.5 * s / h);
         let on = [true];
-        let d = hold(
-            &[Vector3::zeros()],
-            &[n],
-            &on,
-            (&xs, &vs),
-            h,
-            s,
-            target,
-            1.0,
-        );
+        let d = hold(&[Vector3::zeros()], &[n], &on, &fill, s, target, 1.0);
         assert!(d[0].iter().all(|v| v.is_finite()) && d[0].norm() <= 0.25 * s + 1e-15);
         let nan = Vector3::new(f64::NAN, 0.0, 0.0);
-        let d = hold(&[nan], &[n], &on, (&xs, &vs), h, s, target, 1.0);
+        let d = hold(&[nan], &[n], &on, &fill, s, target, 1.0);
         assert_eq!(d[0], Vector3::zeros());
         let d = hold(
             &[Vector3::new(0.0, 0.0, 0.5 * s)],
             &[Vector3::zeros()],
             &on,
-            (&xs, &vs),
-            h,
+            &fill,
             s,
             target,
             1.0,

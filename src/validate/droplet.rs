@@ -511,9 +511,16 @@ pub fn enclosed_volume(p: &crate::particles::Particles, h: f64) -> f64 {
         return 0.0;
     }
     let c = skin.iter().map(|&i| p.x[i]).sum::<Vector3<f64>>() / skin.len() as f64;
-    let areas = crate::forces::area::control_areas(p, h, &vec![false; p.len()]);
-    skin.iter()
-        .map(|&i| areas[i].surface * (p.x[i] - c).dot(&p.normal[i]))
+    // A sheet's area sees only its codim-1/2 neighbours: search those alone.
+    let thin: Vec<usize> = (0..p.len())
+        .filter(|&i| matches!(p.codim[i], Codim::Sheet | Codim::Filament))
+        .collect();
+    let areas = crate::forces::area::control_areas(&p.select(&thin), h, &vec![false; thin.len()]);
+    let is_skin = |i: usize| p.thickness[i] == 0.0 && p.codim[i] == Codim::Sheet;
+    thin.iter()
+        .zip(&areas)
+        .filter(|(&i, _)| is_skin(i))
+        .map(|(&i, a)| a.surface * (p.x[i] - c).dot(&p.normal[i]))
         .sum::<f64>()
         / 3.0
 }
@@ -736,10 +743,11 @@ pub fn collision_observed(
     tolerance: Option<f64>,
     obs: Observer<'_>,
 ) -> Result<Collision, RunError> {
-    let mut sc = builtin_at("droplet-collision.toml", resolution, duration)?;
-    if let Some(t) = tolerance {
-        sc.numerics.tolerance = t;
-    }
+    let sc = builtin_at("droplet-collision.toml", resolution, duration, |sc| {
+        if let Some(t) = tolerance {
+            sc.numerics.tolerance = t;
+        }
+    })?;
     let tolerance = sc.numerics.tolerance;
     let (rho, sigma) = (sc.fluid.density, sc.fluid.surface_tension.unwrap_or(0.0));
     let mut sim = Simulation::new(sc)?;
@@ -783,8 +791,14 @@ pub fn collision_observed(
     })
 }
 
-/// The built-in scene `file` with `resolution` cells across and `duration` seconds.
-fn builtin_at(file: &str, resolution: usize, duration: f64) -> Result<Scene, SceneError> {
+/// The built-in scene `file` with `resolution` cells across, `duration` seconds and `edit`
+/// applied, checked again as a scene file is.
+fn builtin_at(
+    file: &str,
+    resolution: usize,
+    duration: f64,
+    edit: impl FnOnce(&mut Scene),
+) -> Result<Scene, SceneError> {
     let text = scene::BUILTIN
         .iter()
         .find(|(f, _)| *f == file)
@@ -797,7 +811,8 @@ fn builtin_at(file: &str, resolution: usize, duration: f64) -> Result<Scene, Sce
     sc.domain.resolution = Some(resolution);
     sc.domain.cell_size = None;
     sc.time.duration = duration;
-    Ok(sc)
+    edit(&mut sc);
+    scene::revalidated(&sc, &format!("<built-in {file}, edited>"))
 }
 
 /// Droplet-on-plane result (the paper's scene at a chosen grid, viscosity and duration).
@@ -857,7 +872,7 @@ pub fn on_plane_observed(
     duration: f64,
     obs: Observer<'_>,
 ) -> Result<OnPlane, RunError> {
-    let mut sc = builtin_at("droplet-on-plane.toml", resolution, duration)?;
+    let mut sc = builtin_at("droplet-on-plane.toml", resolution, duration, |_| {})?;
     sc.fluid.viscosity = Some(mu);
     let plane_z = match sc.solids.first() {
         Some(crate::scene::Solid::Plane { point, .. }) => point[2],

@@ -385,7 +385,8 @@ fn bench_times_a_scene_and_refuses_an_empty_window() {
 }
 
 /// `codim validate droplet-collision --tolerance` runs every solve to the tolerance given and
-/// reports it; one outside (0, 0.1] is refused naming the range.
+/// reports it; one outside (0, 0.1] is refused naming the range, and so is a grid of 0 cells
+/// (the edited built-in is checked as a scene file is).
 #[test]
 fn validate_droplet_collision_takes_a_tolerance_in_range() {
     let o = codim()
@@ -419,4 +420,12 @@ fn validate_droplet_collision_takes_a_tolerance_in_range() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("(0, 0.1]"), "{err}");
     }
+    // The built-in's other replaced fields go through the same checks.
+    let o = codim()
+        .args(["validate", "droplet-collision", "--resolution", "0"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "--resolution 0 ran");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("domain.resolution"), "{err}");
 }
