@@ -33,6 +33,7 @@
 //!
 //! - **A balled-up filament piece** ([`filament_pieces_to_droplets`]) becomes one droplet.
 //! - **A droplet that touches the volume or a sheet** merges into it ([`droplet_merging`]).
+//! - **Two free films that meet** coalesce into one ([`film_merging`]).
 //! - **Rim accretion** ([`rim_accretion`]): a free rim takes up the film it reaches and its
 //!   side-by-side rows close into one tube, the inelastic merge behind the Taylor–Culick speed.
 //! - **Rule (b) of 0 → 1** ([`thin_volume_transitions`]): a volume particle between two skins
@@ -75,6 +76,10 @@
 //! (paper App. E–F). Only codim-0 particles next to a cell without codim-0 particles (the surface
 //! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
 
+mod film_merge;
+
+pub use film_merge::{film_merging, FILM_MERGE};
+
 use crate::grid::projection::SolidPhi;
 use crate::grid::Lattice;
 use crate::mls::frame::pca_frame;
@@ -113,6 +118,9 @@ pub struct TransitionReport {
     pub balled: usize,
     /// Droplets that touched the volume or a sheet and merged into it ([`droplet_merging`]).
     pub drops_merged: usize,
+    /// Free film particles that met a particle of another film and merged into it
+    /// ([`film_merging`]).
+    pub films_merged: usize,
     /// Volume and skin particles of liquid thinner than the threshold that became film (rule
     /// (b) of 0 → 1, [`thin_volume_transitions`]).
     pub to_film: usize,
@@ -137,6 +145,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.balled += o.balled;
         self.reversals += o.reversals;
         self.drops_merged += o.drops_merged;
+        self.films_merged += o.films_merged;
         self.to_film += o.to_film;
         self.released += o.released;
         self.captured += o.captured;

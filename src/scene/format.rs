@@ -349,6 +349,13 @@ pub struct Numerics {
     /// rim 1–3% faster (+2.3% at the default film, +5.8% at τ = 0.2 mm; docs/validation.md).
     #[serde(default = "default_edge_open_angle")]
     pub edge_open_angle: f64,
+    /// With `transitions`: two free films closer than `film_merge · h` (or that would cross
+    /// within the step), a particle of one across from a particle of the other, merge into one
+    /// film pairwise, mass, momentum and centre of mass exact (see
+    /// `codim::transitions::film_merging`). In [0, 2]; 0 = off, so films pass through each
+    /// other as the paper's do. Default 0.5.
+    #[serde(default = "default_film_merge")]
+    pub film_merge: f64,
     /// With `transitions`: a free film particle closer to a free rim particle than
     /// `rim_reach` times its patch length `√(m/(ρτ))` goes into the rim (see
     /// `codim::transitions::rim_accretion`). In (0, 2]; default 0.75, measured in
@@ -482,6 +489,7 @@ impl Default for Numerics {
             thin_volume: 0.0,
             skin_release: 0.0,
             edge_open_angle: default_edge_open_angle(),
+            film_merge: default_film_merge(),
             rim_reach: default_rim_reach(),
             reseed_removal: default_reseed_removal(),
             solver: default_solver(),
@@ -802,6 +810,9 @@ fn default_tension_damping() -> f64 {
 }
 fn default_edge_open_angle() -> f64 {
     120.0
+}
+fn default_film_merge() -> f64 {
+    crate::transitions::FILM_MERGE
 }
 
 fn default_film_step() -> CapillaryStep {

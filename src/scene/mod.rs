@@ -634,6 +634,7 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
     check_range(key("thin_volume"), n.thin_volume, 0.0, 1.0, false)?;
     check_range(key("skin_release"), n.skin_release, 0.0, 2.0, false)?;
     check_range(key("edge_open_angle"), n.edge_open_angle, 0.0, 180.0, false)?;
+    check_range(key("film_merge"), n.film_merge, 0.0, 2.0, false)?;
     if !(n.rim_reach > 0.0 && n.rim_reach <= 2.0) {
         return Err(bad(
             key("rim_reach"),

@@ -442,6 +442,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     density: scene.fluid.density,
                     nozzles: nozzles(scene),
                     edge_open: scene.numerics.edge_open_angle.to_radians(),
+                    film_merge: scene.numerics.film_merge * sc.h,
                 }),
             );
         }

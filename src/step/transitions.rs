@@ -1,7 +1,8 @@
 //! Codimension transitions (paper Alg. 1 step 2, §8): the volume↔skin rules, keeping the
 //! transfer's per-particle state with its particles, then a film's edge turning into rim
 //! (1 → 2), the rim gathering the film it reaches (its mass and momentum, through
-//! [`StepContext::edit_particles`]), and a lone filament particle into a droplet (2 → 3).
+//! [`StepContext::edit_particles`]), a lone filament particle into a droplet (2 → 3), droplets
+//! that touch liquid and films that meet merging.
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::grid::backend::remap_transfer_state;
@@ -90,6 +91,8 @@ pub struct Transitions {
     /// The open angle (rad) a film's edge must leave besides its one-sided cones
     /// ([`crate::transitions::sheet_edge_transitions_open`]).
     pub edge_open: f64,
+    /// Two free films closer than this merge (m; 0 = off): [`crate::transitions::film_merging`].
+    pub film_merge: f64,
 }
 
 /// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
@@ -204,6 +207,10 @@ impl Stage for Transitions {
         let merged = crate::transitions::droplet_merging(p, self.h);
         hand_over(ctx, &merged, &mut start)?;
         r.drops_merged = merged.len();
+        let p = &mut ctx.state.particles;
+        let films = crate::transitions::film_merging(p, self.film_merge, ctx.config.dt, self.h);
+        hand_over(ctx, &films, &mut start)?;
+        r.films_merged = films.len();
         let st = &mut *ctx.state;
         r.reversals = crate::transitions::record_codim_changes(
             &mut st.codim_changes,

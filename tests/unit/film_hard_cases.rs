@@ -87,12 +87,14 @@ fn a_film_thinning_to_nothing_stays_finite_with_mass_exact() {
 }
 
 #[test]
-fn two_films_meeting_stay_finite_with_mass_exact() {
-    // A second disc film 2 mm above the first, both flying at each other at 1 m/s: they
-    // pass within h in the second step.
+fn two_films_meeting_stay_finite_with_mass_exact_and_merge() {
+    // A second disc film 2.3 mm above the first, both flying at each other at 1 m/s: they
+    // would cross in the second step (h = 1 mm) and merge instead. With `film_merge = 0`
+    // they pass through each other: after the eight steps 301 of the upper disc's 755 film
+    // particles still fly down (measured).
     let second = r#"[[emitter]]
 kind = "disc-membrane"
-center = [0.0, 0.0, 0.002]
+center = [0.0, 0.0, 0.0023]
 normal = [0.0, 0.0, 1.0]
 radius = 0.008
 thickness = 1e-4
@@ -109,6 +111,14 @@ thickness = 1e-4
         p.u[i] = Vector3::new(0.0, 0.0, if p.x[i].z > 0.001 { -1.0 } else { 1.0 });
     }
     assert_eq!(run_checked(&mut s, 8), 8);
+    // The upper disc met the lower one: none of its film flies on down past it (the lower
+    // disc's annulus beyond the upper one's radius flies on up; rims move as their tension
+    // pulls them).
+    let p = &s.state.particles;
+    let down = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.u[i].z < -0.5)
+        .count();
+    assert_eq!(down, 0, "{down} film particles still fly down");
 }
 
 /// A filament of one particle (0.5 mm long, radius 0.3 mm) at `x` on the axis, with `effects`

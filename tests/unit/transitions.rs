@@ -1010,3 +1010,142 @@ fn a_film_that_meets_the_volume_becomes_its_skin_and_is_not_released_again() {
     assert_eq!(skin_release(&mut p, h, rho, None), 0);
     assert_eq!(film_capture(&mut p, CAPTURE_SHARE * h), 0);
 }
+
+/// A square film patch of `n × n` particles of spacing `s` in the plane `z = z0`, each of
+/// thickness `tau` and velocity `(0, 0, w)`, its lattice shifted by `shift` in x and y.
+fn film_patch(p: &mut Particles, n: usize, s: f64, z0: f64, w: f64, shift: f64) {
+    let tau = 1e-4;
+    for j in 0..n {
+        for i in 0..n {
+            p.push(ParticleInit {
+                m: 1000.0 * tau * s * s,
+                r: 0.5 * s,
+                u: Vector3::new(0.0, 0.0, w),
+                ..ParticleInit::at(
+                    Vector3::new((i as f64 + shift) * s, (j as f64 + shift) * s, z0),
+                    Codim::Sheet,
+                )
+            });
+            let k = p.len() - 1;
+            p.thickness[k] = tau;
+            p.normal[k] = if (i + j) % 2 == 0 {
+                Vector3::z()
+            } else {
+                -Vector3::z()
+            };
+        }
+    }
+}
+
+fn totals(p: &Particles) -> (f64, Vector3<f64>, Vector3<f64>) {
+    let m: f64 = p.m.iter().sum();
+    let mom: Vector3<f64> = (0..p.len()).map(|i| p.m[i] * p.u[i]).sum();
+    let com: Vector3<f64> = (0..p.len()).map(|i| p.m[i] * p.x[i]).sum::<Vector3<f64>>() / m;
+    (m, mom, com)
+}
+
+/// Two parallel film patches (spacing `s`, support `h = 2 s`) `0.4 h` apart merge pairwise
+/// into one film on their mid-plane, twice as thick, with mass, momentum and centre of mass
+/// exact; one patch alone, a flat or a curved one, merges nothing; normals of either sign.
+#[test]
+fn two_films_that_meet_merge_into_one_with_mass_momentum_and_centre_exact() {
+    use codim::transitions::film_merging;
+    let (s, h, dt) = (5e-4, 1e-3, 1e-4);
+    let delta = 0.5 * h;
+    let mut p = Particles::new();
+    film_patch(&mut p, 8, s, 0.0, 0.3, 0.0);
+    let alone = p.clone();
+    film_patch(&mut p, 8, s, 0.4 * h, -0.1, 0.1);
+    let (m0, mom0, com0) = totals(&p);
+    let removals = film_merging(&mut p, delta, dt, h);
+    assert_eq!(
+        removals.len(),
+        64,
+        "every particle finds its partner across"
+    );
+    p.edit(&[], &removals).expect("edit");
+    assert_eq!(p.len(), 64);
+    let (m1, mom1, com1) = totals(&p);
+    assert!((m1 - m0).abs() <= 1e-14 * m0, "mass {m0:e} → {m1:e}");
+    assert!((mom1 - mom0).norm() <= 1e-12 * mom0.norm(), "momentum");
+    assert!((com1 - com0).norm() <= 1e-15, "centre of mass");
+    for i in 0..p.len() {
+        assert!((p.x[i].z - 0.2 * h).abs() < 1e-15, "on the mid-plane");
+        assert!(
+            (p.thickness[i] / 2e-4 - 1.0).abs() < 1e-12,
+            "twice as thick"
+        );
+        assert!((p.u[i].z - 0.1).abs() < 1e-12, "the pair's mean velocity");
+    }
+    // One patch alone (its neighbours beside it), and the same patch bent onto a cylinder of
+    // radius 2h (neighbours off its tangent plane by s²/4h): nothing merges.
+    let mut one = alone.clone();
+    assert!(film_merging(&mut one, delta, dt, h).is_empty());
+    let mut bent = alone;
+    let r = 2.0 * h;
+    for i in 0..bent.len() {
+        let a = bent.x[i].x / r;
+        bent.x[i] = Vector3::new(r * a.sin(), bent.x[i].y, r * (1.0 - a.cos()));
+        bent.normal[i] = Vector3::new(-a.sin(), 0.0, a.cos());
+    }
+    assert!(film_merging(&mut bent, delta, dt, h).is_empty());
+}
+
+/// Films flying at each other faster than `δ/Δt` merge before they cross; the same films
+/// farther than `δ` apart and slower, or separating within `δ`, do not merge; fixed
+/// particles, films within `h` of a ring, a single particle off a sheet and `δ = 0` never do.
+#[test]
+fn films_merge_before_they_would_cross_and_not_while_they_separate() {
+    use codim::transitions::film_merging;
+    let (s, h) = (5e-4, 1e-3);
+    let delta = 0.5 * h;
+    let pair = |gap: f64, w: f64| {
+        let mut p = Particles::new();
+        film_patch(&mut p, 6, s, 0.0, w, 0.0);
+        film_patch(&mut p, 6, s, gap, -w, 0.0);
+        p
+    };
+    // 0.9 h apart at 1 m/s each: they would cross within a step of 0.5 ms (2 m/s × 0.5 ms
+    // = h), not within one of 0.1 ms (0.2 h closer, still 0.7 h apart).
+    assert_eq!(
+        film_merging(&mut pair(0.9 * h, 1.0), delta, 5e-4, h).len(),
+        36
+    );
+    assert!(film_merging(&mut pair(0.9 * h, 1.0), delta, 1e-4, h).is_empty());
+    // 0.3 h apart but separating at 1 m/s each: left alone; at rest: merged.
+    assert!(film_merging(&mut pair(0.3 * h, -1.0), delta, 1e-4, h).is_empty());
+    assert_eq!(
+        film_merging(&mut pair(0.3 * h, 0.0), delta, 1e-4, h).len(),
+        36
+    );
+    assert!(film_merging(&mut pair(0.3 * h, 0.0), 0.0, 1e-4, h).is_empty());
+    let mut held = pair(0.3 * h, 0.0);
+    held.fixed.iter_mut().for_each(|f| *f = true);
+    assert!(film_merging(&mut held, delta, 1e-4, h).is_empty());
+    // Films a ring holds (a fixed particle within h) do not merge: the ring stands beside the
+    // patches' corner, so the particles within h of it stay and the rest merge.
+    let mut ringed = pair(0.3 * h, 0.0);
+    ringed.push(ParticleInit::at(
+        Vector3::new(-s, -s, 0.15 * h),
+        Codim::Filament,
+    ));
+    let ring = ringed.len() - 1;
+    ringed.fixed[ring] = true;
+    let near_ring = (0..ring)
+        .filter(|&i| (ringed.x[i] - ringed.x[ring]).norm() <= h)
+        .count();
+    assert!(near_ring >= 2);
+    let merged = film_merging(&mut ringed, delta, 1e-4, h);
+    assert!(!merged.is_empty() && merged.len() <= 36 - near_ring / 2);
+    assert!(merged.iter().all(|r| {
+        (ringed.x[r.index] - ringed.x[ring]).norm() > h
+            && r.heirs
+                .iter()
+                .all(|&(j, _)| (ringed.x[j] - ringed.x[ring]).norm() > h)
+    }));
+    // One particle off a sheet, 0.3 h above its middle, is not another sheet.
+    let mut spike = Particles::new();
+    film_patch(&mut spike, 6, s, 0.0, 0.0, 0.0);
+    film_patch(&mut spike, 1, s, 0.3 * h, 0.0, 2.0);
+    assert!(film_merging(&mut spike, delta, 1e-4, h).is_empty());
+}
