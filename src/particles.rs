@@ -195,6 +195,12 @@ impl Particles {
         self.codim[i] == Codim::Sheet && self.thickness[i] == 0.0 && !self.fixed[i]
     }
 
+    /// Is particle `i` a free film: codim 1 with a film thickness, not fixed (moving with its
+    /// own velocity, not the skin of a volume)?
+    pub fn is_free_film(&self, i: usize) -> bool {
+        self.codim[i] == Codim::Sheet && self.thickness[i] > 0.0 && !self.fixed[i]
+    }
+
     /// Indices of the particles of codimension `c`, in storage order.
     pub fn indices_of(&self, c: Codim) -> Vec<usize> {
         (0..self.len()).filter(|&i| self.codim[i] == c).collect()

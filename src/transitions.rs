@@ -386,9 +386,7 @@ pub fn sheet_edge_transitions_open(
     solid: Option<SolidPhi<'_>>,
     open_angle: f64,
 ) -> usize {
-    let films: Vec<usize> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
-        .collect();
+    let films: Vec<usize> = (0..p.len()).filter(|&i| p.is_free_film(i)).collect();
     if films.is_empty() || !(h > 0.0) || !(rho > 0.0) {
         return 0;
     }
@@ -558,7 +556,7 @@ fn gather_film(
 ) -> Vec<(usize, usize)> {
     let reach = |i: usize| share * (p.m[i] / (rho * p.thickness[i])).sqrt();
     let films: Vec<usize> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+        .filter(|&i| p.is_free_film(i))
         .filter(|&i| reach(i).is_finite() && reach(i) > 0.0)
         .collect();
     films
@@ -881,9 +879,7 @@ pub fn film_capture(p: &mut Particles, reach: f64) -> usize {
     if !(reach > 0.0) {
         return 0;
     }
-    let films: Vec<usize> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
-        .collect();
+    let films: Vec<usize> = (0..p.len()).filter(|&i| p.is_free_film(i)).collect();
     if films.is_empty() {
         return 0;
     }

@@ -12,6 +12,7 @@ mod unit {
     mod film_hard_cases;
     mod forces;
     mod frames;
+    mod gas;
     mod geo;
     mod grid;
     mod hard_cases;

@@ -129,6 +129,9 @@ pub struct Fluid {
     pub gravity: [f64; 3],
     /// Wind velocity (m/s), used when `wind` is enabled.
     pub wind: Option<[f64; 3]>,
+    /// Ambient (outside) pressure `p_a` (Pa) for `enclosed-gas`. Default 101,325.
+    #[serde(default = "default_ambient_pressure")]
+    pub ambient_pressure: f64,
     /// Air density (kg/m³) for the wind's pressure on films. Default 1.2.
     #[serde(default = "default_air_density")]
     pub air_density: f64,
@@ -142,6 +145,7 @@ impl Default for Fluid {
             viscosity: None,
             gravity: default_gravity(),
             wind: None,
+            ambient_pressure: default_ambient_pressure(),
             air_density: default_air_density(),
         }
     }
@@ -172,6 +176,9 @@ pub enum Effect {
     Reseeding,
     /// The `[[solid]]` obstacles.
     Solids,
+    /// The gas a closed film encloses, isothermal (`fluid.ambient_pressure`; ours, the paper
+    /// has none: [`crate::step::enclosed_gas`]).
+    EnclosedGas,
     /// The wind's pressure on free films (`fluid.wind`, `fluid.air_density`;
     /// `codim::forces::Wind`).
     Wind,
@@ -179,7 +186,7 @@ pub enum Effect {
 
 impl Effect {
     /// All effects, in documentation order.
-    pub const ALL: [Effect; 10] = [
+    pub const ALL: [Effect; 11] = [
         Effect::Gravity,
         Effect::Viscosity,
         Effect::SurfaceTension,
@@ -189,6 +196,7 @@ impl Effect {
         Effect::Transitions,
         Effect::Reseeding,
         Effect::Solids,
+        Effect::EnclosedGas,
         Effect::Wind,
     ];
 
@@ -204,6 +212,7 @@ impl Effect {
             Effect::Transitions => "transitions",
             Effect::Reseeding => "reseeding",
             Effect::Solids => "solids",
+            Effect::EnclosedGas => "enclosed-gas",
             Effect::Wind => "wind",
         }
     }
@@ -220,6 +229,7 @@ impl Effect {
             | Effect::FilamentPressure
             | Effect::Transitions
             | Effect::Reseeding
+            | Effect::EnclosedGas
             | Effect::Wind => None,
         }
     }
@@ -807,6 +817,9 @@ fn default_skin_inertia() -> f64 {
 }
 fn default_tension_damping() -> f64 {
     1.0
+}
+fn default_ambient_pressure() -> f64 {
+    101_325.0
 }
 fn default_edge_open_angle() -> f64 {
     120.0

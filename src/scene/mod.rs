@@ -566,6 +566,7 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
         Effect::RimTension,
         Effect::BudTension,
         Effect::FilamentPressure,
+        Effect::EnclosedGas,
     ];
     if needs_sigma.iter().any(|e| has(*e)) && f.surface_tension.is_none() {
         return Err(bad(
@@ -595,6 +596,18 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
         return Err(bad(
             vec![Key("fluid"), Key("viscosity")],
             "is required (Pa·s, > 0) when `viscosity` is enabled",
+        ));
+    }
+    if has(Effect::EnclosedGas) && !has(Effect::Transitions) {
+        return Err(bad(
+            vec![Key("effects")],
+            "`enclosed-gas` needs `transitions`: a film's open edge must turn into rim for an open film to be told from a closed one",
+        ));
+    }
+    if has(Effect::EnclosedGas) && !(f.ambient_pressure.is_finite() && f.ambient_pressure > 0.0) {
+        return Err(bad(
+            vec![Key("fluid"), Key("ambient_pressure")],
+            "must be finite and > 0 (Pa) for enclosed-gas; the default is 101325",
         ));
     }
     if has(Effect::Wind) && !f.wind.as_ref().is_some_and(finite3) {

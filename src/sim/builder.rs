@@ -488,6 +488,16 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
             }),
         );
     }
+    if let (Some(sc), true) = (config.surface, scene.has(Effect::EnclosedGas)) {
+        p.push(
+            StageId::EnclosedGas,
+            Box::new(crate::step::enclosed_gas::EnclosedGas::new(
+                sc.h,
+                scene.fluid.surface_tension.unwrap_or(0.0),
+                scene.fluid.ambient_pressure,
+            )),
+        );
+    }
     p.push(StageId::ToParticles, Box::new(ToParticles));
     p.push(StageId::Advect, Box::new(Advect));
     p

@@ -29,7 +29,7 @@
 
 use super::StepError;
 use crate::forces::filament::{free_filaments, spacing_wave_frequency, tube_lengths};
-use crate::particles::{Codim, Particles};
+use crate::particles::Particles;
 
 /// The largest capillary Courant number of a free film, and where.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,7 +44,7 @@ pub struct FilmCourant {
 
 /// Is particle `i` a free film (a sheet with its own thickness, not fixed, with mass)?
 fn free_film(p: &Particles, i: usize) -> bool {
-    p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i] && p.m[i] > 0.0
+    p.is_free_film(i) && p.m[i] > 0.0
 }
 
 /// The largest `C_p = Δt √(2σ/m_p)` over the free film particles of `p` at tension `σ` (N/m)

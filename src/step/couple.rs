@@ -172,7 +172,7 @@ impl Couple {
             .rows
             .iter()
             .enumerate()
-            .filter(|&(_, &i)| p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i])
+            .filter(|&(_, &i)| p.is_free_film(i))
             .map(|(k, &i)| (k, p.normal[i], surface.u[k]))
             .collect();
         let filaments = Self::free_filament_rows(ctx, &surface);

@@ -31,12 +31,7 @@ impl Stage for FilamentPressure {
         let fp = filament_pressure(p, &free, self.h, self.sigma, self.density);
         let dt = ctx.config.dt;
         // Each particle's row in the solve's subset (the velocities the solve wrote).
-        let mut row = vec![None; p.len()];
-        if let Some(s) = ctx.surface.as_ref() {
-            for (k, &i) in s.system.rows.iter().enumerate() {
-                row[i] = Some(k);
-            }
-        }
+        let row = ctx.subset_rows();
         let p = &mut ctx.state.particles;
         for (a, &i) in fp.idx.iter().enumerate() {
             if !fp.radius[a].is_finite() || !(fp.radius[a] > 0.0) {

@@ -116,8 +116,7 @@ fn scale_skin_inertia(sys: &mut SurfaceSystem, p: &Particles, share: f64) {
 /// `τ = 2 m / (ρ S)` (m), so a film that stretches thins and one that gathers liquid thickens.
 /// A volume's skin (thickness 0), a fixed particle and an area of 0 are left as they are.
 fn film_thickness(p: &mut Particles, i: usize, rho: f64) {
-    use crate::particles::Codim;
-    if p.codim[i] == Codim::Sheet && p.thickness[i] > 0.0 && !p.fixed[i] && p.area[i] > 0.0 {
+    if p.is_free_film(i) && p.area[i] > 0.0 {
         let tau = 2.0 * p.m[i] / (rho * p.area[i]);
         if tau.is_finite() && tau > 0.0 {
             p.thickness[i] = tau;

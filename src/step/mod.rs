@@ -34,6 +34,7 @@ pub mod body_forces;
 pub mod capillary;
 pub mod couple;
 pub mod emit;
+pub mod enclosed_gas;
 pub mod energy;
 pub mod filament;
 pub mod forces;
@@ -313,6 +314,18 @@ pub struct StepContext<'a> {
 }
 
 impl StepContext<'_> {
+    /// Each particle's row in the codim-1/2 subset the solve wrote (`None` outside it, or
+    /// before the forces stage).
+    pub fn subset_rows(&self) -> Vec<Option<usize>> {
+        let mut row = vec![None; self.state.particles.len()];
+        if let Some(s) = self.surface.as_ref() {
+            for (k, &i) in s.system.rows.iter().enumerate() {
+                row[i] = Some(k);
+            }
+        }
+        row
+    }
+
     /// Is the grid in use this step (some particle on it)?
     pub fn has_grid(&self) -> bool {
         !self.grid.index.is_empty()
@@ -391,6 +404,8 @@ pub enum StageId {
     Couple,
     /// A free filament's pressure along it.
     FilamentPressure,
+    /// The gas that closed films enclose.
+    EnclosedGas,
     /// Grid → particles.
     ToParticles,
     /// Advection.
@@ -411,6 +426,7 @@ impl StageId {
             StageId::Forces => "forces",
             StageId::Couple => "couple",
             StageId::FilamentPressure => "filament-pressure",
+            StageId::EnclosedGas => "enclosed-gas",
             StageId::ToParticles => "to-particles",
             StageId::Advect => "advect",
         }

@@ -56,6 +56,9 @@ pub struct StepStats {
     /// The largest `ω Δt` of a free filament particle's spacing wave
     /// ([`crate::forces::filament::spacing_wave_frequency`]); 0 without the filament pressure.
     pub filament_wave_step: f64,
+    /// The closed films and the gas they hold ([`super::enclosed_gas`]); empty without the
+    /// `enclosed-gas` effect.
+    pub bubbles: Vec<BubbleStats>,
     /// The largest capillary Courant number `Δt √(2σ/m)` of a free film particle at the
     /// step's start, with the file's `Δt` ([`super::capillary`]); 0 without free film.
     pub film_courant: f64,
@@ -169,4 +172,15 @@ impl SolverReuse {
             viscosity: self.viscosity.since(&before.viscosity),
         }
     }
+}
+
+/// One closed film's gas in a step ([`super::enclosed_gas`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct BubbleStats {
+    /// Its film particles.
+    pub particles: usize,
+    /// The volume it encloses at the step's start (m³).
+    pub volume: f64,
+    /// The gas's excess pressure over the ambient at the step's end (Pa).
+    pub pressure: f64,
 }

@@ -29,7 +29,7 @@
 //! meeting a volume becomes its skin ([`super::film_capture`]), rims and fixed particles stay.
 
 use crate::neighbors::CellGrid;
-use crate::particles::{Codim, Particles, Removal};
+use crate::particles::{Particles, Removal};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -106,9 +106,7 @@ pub fn film_merging(p: &mut Particles, delta: f64, dt: f64, h: f64) -> Vec<Remov
     }
     let films: Vec<usize> = (0..p.len())
         .filter(|&i| {
-            p.codim[i] == Codim::Sheet
-                && p.thickness[i] > 0.0
-                && !p.fixed[i]
+            p.is_free_film(i)
                 && p.m[i] > 0.0
                 && p.x[i].iter().all(|c| c.is_finite())
                 && (p.normal[i].norm_squared() - 1.0).abs() < 1e-6

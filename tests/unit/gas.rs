@@ -1,0 +1,144 @@
+//! Enclosed gas: a closed film holds an isothermal gas, so a bubble keeps its size instead of
+//! collapsing under its own tension; an open one holds none.
+
+use codim::particles::Codim;
+use codim::scene;
+use codim::sim::Simulation;
+use codim::step::enclosed_gas::{closed_films, implicit_pressure};
+use nalgebra::Vector3;
+
+/// A soap bubble (sphere film, R = 6 mm, τ = 0.1 mm, σ = 0.03 N/m, `hole` its hole's radius)
+/// in a 24 mm box of 1 mm cells, sampling 2, Δt = 0.5 ms, with `effects`.
+fn bubble(effects: &str, hole: f64) -> Simulation {
+    let text = format!(
+        r#"name = "bubble"
+effects = [{effects}]
+[domain]
+min = [-0.012, -0.012, -0.012]
+max = [0.012, 0.012, 0.012]
+cell_size = 0.001
+[time]
+dt = 5e-4
+duration = 0.01
+[fluid]
+surface_tension = 0.03
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "sphere-membrane"
+center = [0.0, 0.0, 0.0]
+radius = 0.006
+thickness = 1e-4
+hole_radius = {hole}
+"#
+    );
+    Simulation::new(scene::parse(&text, "bubble").expect("scene")).expect("simulation")
+}
+
+/// The film's mean distance from its centroid (m).
+fn mean_radius(s: &Simulation) -> f64 {
+    let p = &s.state.particles;
+    let film = p.indices_of(Codim::Sheet);
+    let c: Vector3<f64> = film.iter().map(|&i| p.x[i]).sum::<Vector3<f64>>() / film.len() as f64;
+    film.iter().map(|&i| (p.x[i] - c).norm()).sum::<f64>() / film.len() as f64
+}
+
+/// The seeded bubble is one closed film, whose volume is the sphere's within 2% (the sampled
+/// shells sit half a spacing inside the radius at most); with a hole a quarter of its radius
+/// across, once its edge has turned into rim, it is not closed.
+#[test]
+fn a_closed_film_is_found_with_its_volume_and_an_open_one_is_not() {
+    let mut s = bubble(r#""surface-tension", "transitions", "enclosed-gas""#, 0.0);
+    s.step().expect("step");
+    let p = &s.state.particles;
+    let found = closed_films(p, 0.001);
+    assert_eq!(found.len(), 1);
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * 0.006f64.powi(3);
+    let v = found[0].volume;
+    assert!(
+        (v / exact - 1.0).abs() < 0.02,
+        "volume {v:e} against {exact:e} m³"
+    );
+    assert_eq!(found[0].members.len(), p.indices_of(Codim::Sheet).len());
+    let mut open = bubble(
+        r#""surface-tension", "transitions", "enclosed-gas""#,
+        0.0015,
+    );
+    open.step().expect("step");
+    let p = &open.state.particles;
+    assert!(
+        !p.indices_of(Codim::Filament).is_empty(),
+        "the hole's edge is rim"
+    );
+    assert!(closed_films(p, 0.001).is_empty());
+}
+
+/// Without gas a bubble collapses under its tension (`4σ/R` = 20 Pa on 0.1 kg/m² of film):
+/// its radius falls by more than a tenth in 10 ms (measured: 6 → 0.78 mm). With
+/// `enclosed-gas` its enclosed volume stays within 1e-4 of the start every step (measured:
+/// 1e-6), its radius within 1%, it stays at rest (every particle under 5 mm/s; measured
+/// 0.16 mm/s) and its gas's excess pressure is the Laplace pressure `4σ/R` of its two faces
+/// within 1% (measured 19.95 against 20 Pa: the discrete film's own balance).
+#[test]
+fn a_bubble_with_enclosed_gas_keeps_its_size_and_without_it_collapses() {
+    let mut free = bubble(r#""surface-tension", "transitions""#, 0.0);
+    let r0 = mean_radius(&free);
+    for _ in 0..20 {
+        free.step().expect("step");
+    }
+    let r_free = mean_radius(&free);
+    assert!(r_free < 0.9 * r0, "without gas: {r0:e} → {r_free:e} m");
+
+    let mut held = bubble(r#""surface-tension", "transitions", "enclosed-gas""#, 0.0);
+    let mut v0 = None;
+    for k in 0..20 {
+        let st = held.step().expect("step");
+        assert_eq!(st.bubbles.len(), 1, "step {k}: one bubble");
+        let b = st.bubbles[0];
+        let v0 = *v0.get_or_insert(b.volume);
+        assert!(
+            (b.volume / v0 - 1.0).abs() < 1e-4,
+            "step {k}: volume {:e} against {v0:e}",
+            b.volume
+        );
+        let laplace = 4.0 * 0.03 / r0;
+        assert!(
+            (b.pressure / laplace - 1.0).abs() < 0.01,
+            "step {k}: Δp {} against {laplace} Pa",
+            b.pressure
+        );
+    }
+    let r = mean_radius(&held);
+    assert!((r / r0 - 1.0).abs() < 0.01, "with gas: {r0:e} → {r:e} m");
+    let fastest = held
+        .state
+        .particles
+        .u
+        .iter()
+        .map(|u| u.norm())
+        .fold(0.0, f64::max);
+    assert!(fastest < 5e-3, "fastest particle {fastest} m/s");
+}
+
+/// The implicit pressure solves `(p_a + Δp)(W + k Δp) = pV`, explicitly `pV/W − p_a` at
+/// `k = 0`, and stays positive as the volume the films would reach without it goes to zero
+/// or below.
+#[test]
+fn the_implicit_gas_pressure_solves_its_equation() {
+    let pa = 101_325.0;
+    for &(w, k, pv) in &[
+        (1e-6, 1e-12, 0.1013),
+        (1e-6, 0.0, 0.1014),
+        (1e-9, 1e-10, 0.1013),
+        (-1e-7, 1e-11, 0.1013),
+    ] {
+        let dp = implicit_pressure(pa, w, k, pv).expect("a root");
+        let lhs = (pa + dp) * (w + k * dp);
+        assert!(
+            (lhs / pv - 1.0).abs() < 1e-9,
+            "w {w} k {k}: {lhs} against {pv}"
+        );
+        assert!(pa + dp > 0.0);
+    }
+    assert!(implicit_pressure(pa, -1e-6, 0.0, 0.1).is_none());
+}
