@@ -10,6 +10,11 @@ use nalgebra::Vector3;
 /// A soap bubble (sphere film, R = 6 mm, τ = 0.1 mm, σ = 0.03 N/m, `hole` its hole's radius)
 /// in a 24 mm box of 1 mm cells, sampling 2, Δt = 0.5 ms, with `effects`.
 fn bubble(effects: &str, hole: f64) -> Simulation {
+    bubble_of(effects, hole, 0.006)
+}
+
+/// [`bubble`] of radius `radius` (m).
+fn bubble_of(effects: &str, hole: f64, radius: f64) -> Simulation {
     let text = format!(
         r#"name = "bubble"
 effects = [{effects}]
@@ -27,7 +32,7 @@ sampling = 2
 [[emitter]]
 kind = "sphere-membrane"
 center = [0.0, 0.0, 0.0]
-radius = 0.006
+radius = {radius}
 thickness = 1e-4
 hole_radius = {hole}
 "#
