@@ -13,14 +13,18 @@
 //!    two surfaces, `p = p_a + 4σ/R`, `R = (3V/4π)^{1/3}`, `p_a` the ambient pressure; a bubble
 //!    seen before (its centroid within its mean radius of one of the last step's) keeps its
 //!    `pV`; pieces of one bubble share it by volume.
-//! 3. **The pressure, implicitly.** The excess pressure `Δp` acts on every particle of the
-//!    bubble, `uⁿ⁺¹_p = u*_p + Δt Δp A_p n̂_p / m_p`, taken at the end of the step (backward
-//!    Euler, so that the stiff gas, whose volume mode is far faster than any step, cannot blow
-//!    up): with `W = V + Δt Σ A_p n̂_p·u*_p` and `K = Σ A_p² / m_p`, the volume after the step
-//!    is `W + Δt² K Δp`, and `(p_a + Δp)(W + Δt² K Δp) = pV`, a quadratic in `Δp` whose
-//!    positive-pressure root is taken. The impulse's sum `Δt Δp Σ A_p n̂_p` (zero on a closed
-//!    smooth surface, small on a sampled one) is taken back from the bubble's particles in
-//!    proportion to their mass, so momentum is exact.
+//! 3. **The pressure, implicitly.** The excess pressure `Δp` accelerates the bubble's film
+//!    along its normals, `uⁿ⁺¹_p = u*_p + Δt Δp (A/M) n̂_p` with `A = Σ A_p` and `M = Σ m_p`
+//!    (the pressure per area of a film of the bubble's mean thickness), taken at the end of the
+//!    step (backward Euler, so that the stiff gas, whose volume mode is far faster than any
+//!    step, cannot blow up): with `W = V + Δt Σ A_p n̂_p·u*_p` and `K = A²/M`, the volume after
+//!    the step is `W + Δt² K Δp`, and `(p_a + Δp)(W + Δt² K Δp) = pV`, a quadratic in `Δp`
+//!    whose positive-pressure root is taken. The velocity change's mean over mass (zero on a
+//!    closed smooth surface, small on a sampled one) is taken back, so momentum is exact.
+//!    The pressure per particle, `Δt Δp A_p/m_p = Δt Δp/(ρ τ_p)`, was tried first: a thinner
+//!    patch is pushed out faster, thins as it bulges (`τ = 2m/(ρS)`), and a bubble of 320
+//!    particles (2.5 supports per radius) broke up within 80 steps, at half the step too; with
+//!    the mean acceleration it stays whole.
 //!
 //! What it leaves out: the gas's own energy (`pV ln(V₀/V)`) is not in the energy budget; a
 //! bubble that is not star-shaped about its centroid is measured wrongly (its normals turn
@@ -279,13 +283,15 @@ impl Stage for EnclosedGas {
                 .zip(&b.area_normal)
                 .map(|(&i, an)| an.dot(&u(i)))
                 .sum();
-            let k: f64 = b
+            let (area, mass): (f64, f64) = b
                 .members
                 .iter()
                 .zip(&b.area_normal)
-                .map(|(&i, an)| an.norm_squared() / pm[i])
-                .sum();
+                .fold((0.0, 0.0), |(a, m), (&i, an)| (a + an.norm(), m + pm[i]));
+            // The film's mean acceleration per pascal, A/M (m²/kg).
+            let per_pa = area / mass;
             let w = b.volume + dt * rate;
+            let k = area * per_pa;
             let dp = implicit_pressure(self.ambient, w, dt * dt * k, pv).ok_or_else(|| {
                 StepError::Stage {
                     stage: StageId::EnclosedGas.name(),
@@ -295,15 +301,24 @@ impl Stage for EnclosedGas {
                     ),
                 }
             })?;
-            let impulse: Vec<Vector3<f64>> = b.area_normal.iter().map(|an| dt * dp * an).collect();
-            let total: Vector3<f64> = impulse.iter().sum();
-            let mass: f64 = b.members.iter().map(|&i| pm[i]).sum();
-            for ((&i, j), _) in b.members.iter().zip(&impulse).zip(&b.area_normal) {
-                let m = ctx.state.particles.m[i];
-                let du = (j - total * (m / mass)) / m;
+            // The same normal acceleration for every particle, its mean over mass taken back.
+            let du: Vec<Vector3<f64>> = b
+                .area_normal
+                .iter()
+                .map(|an| dt * dp * per_pa * an.normalize())
+                .collect();
+            let drift: Vector3<f64> = b
+                .members
+                .iter()
+                .zip(&du)
+                .map(|(&i, d)| pm[i] * d)
+                .sum::<Vector3<f64>>()
+                / mass;
+            for (&i, d) in b.members.iter().zip(&du) {
+                let d = d - drift;
                 match (ctx.surface.as_mut(), row[i]) {
-                    (Some(s), Some(k)) => s.u[k] += du,
-                    _ => ctx.state.particles.u[i] += du,
+                    (Some(s), Some(k)) => s.u[k] += d,
+                    _ => ctx.state.particles.u[i] += d,
                 }
             }
             pressures.push(dp);

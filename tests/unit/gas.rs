@@ -81,9 +81,9 @@ fn a_closed_film_is_found_with_its_volume_and_an_open_one_is_not() {
 /// Without gas a bubble collapses under its tension (`4σ/R` = 20 Pa on 0.1 kg/m² of film):
 /// its radius falls by more than a tenth in 10 ms (measured: 6 → 0.78 mm). With
 /// `enclosed-gas` its enclosed volume stays within 1e-4 of the start every step (measured:
-/// 1e-6), its radius within 1%, it stays at rest (every particle under 5 mm/s; measured
-/// 0.16 mm/s) and its gas's excess pressure is the Laplace pressure `4σ/R` of its two faces
-/// within 1% (measured 19.95 against 20 Pa: the discrete film's own balance).
+/// 9e-7), its radius within 1%, it stays at rest (every particle under 5 mm/s; measured
+/// 0.38 mm/s) and its gas's excess pressure is the Laplace pressure `4σ/R` of its two faces
+/// within 1% (measured 19.93 against 20 Pa: the discrete film's own balance).
 #[test]
 fn a_bubble_with_enclosed_gas_keeps_its_size_and_without_it_collapses() {
     let mut free = bubble(r#""surface-tension", "transitions""#, 0.0);
@@ -146,4 +146,48 @@ fn the_implicit_gas_pressure_solves_its_equation() {
         assert!(pa + dp > 0.0);
     }
     assert!(implicit_pressure(pa, -1e-6, 0.0, 0.1).is_none());
+}
+
+/// A bubble of a few hundred particles (R = 2.5 mm at 1 mm cells, sampling 2: 320 film
+/// particles, 2.5 supports per radius) with its gas, over 120 steps of 0.5 ms: every state
+/// finite, mass exact, one bubble whose volume stays within 1e-4 and no particle faster than
+/// 5 mm/s (measured: 1.3 mm/s at the end; with the pressure taken per particle's own
+/// thickness instead of the film's mean it broke into droplets at step 80).
+#[test]
+fn a_bubble_of_a_few_hundred_particles_stays_whole_with_its_gas() {
+    let mut s = bubble_of(
+        r#""surface-tension", "transitions", "enclosed-gas""#,
+        0.0,
+        0.0025,
+    );
+    let n = s.state.particles.len();
+    assert!((250..400).contains(&n), "{n} particles");
+    let m0: f64 = s.state.particles.m.iter().sum();
+    let mut v0 = None;
+    for k in 0..120 {
+        let st = s.step().expect("step");
+        let p = &s.state.particles;
+        assert!(p
+            .x
+            .iter()
+            .chain(p.u.iter())
+            .all(|v| v.iter().all(|c| c.is_finite())));
+        let m: f64 = p.m.iter().sum();
+        assert!((m / m0 - 1.0).abs() < 1e-12, "step {k}: mass");
+        assert_eq!(st.bubbles.len(), 1, "step {k}: one bubble");
+        let v = st.bubbles[0].volume;
+        let v0 = *v0.get_or_insert(v);
+        assert!(
+            (v / v0 - 1.0).abs() < 1e-4,
+            "step {k}: volume {v:e} against {v0:e}"
+        );
+    }
+    let fastest = s
+        .state
+        .particles
+        .u
+        .iter()
+        .map(|u| u.norm())
+        .fold(0.0, f64::max);
+    assert!(fastest < 5e-3, "fastest particle {fastest} m/s");
 }
