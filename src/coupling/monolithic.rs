@@ -9,10 +9,14 @@
 //! impulse a face takes from the grid is exactly what its particles receive: momentum is
 //! conserved). The constraint (eq. 18) is `v_f = (J u)_f` on constraint faces.
 //!
-//! Unknowns, in this order: `q = Δt p / ρ` (m²/s) per fluid cell (as in
-//! [`crate::grid::projection`]), `u` (m/s, three per codim-1/2 particle, `3i + a`), and
+//! Unknowns, in this order: `u` (m/s, three per codim-1/2 particle, `3i + a`),
 //! `μ_f = λ_f / M_f` (m/s) per constraint face, the impulse `λ_f` (kg·m/s) over the face mass
-//! `M_f = ρ Δx³`. The grid velocity after the solve is `v = v** − G q + μ` (with `μ` on
+//! `M_f = ρ Δx³` (then an immersed skin's `ν`, below), and last `q = Δt p / ρ` (m²/s) per
+//! fluid cell (as in [`crate::grid::projection`]). The pressure comes last so that ILU(0)
+//! eliminates the particles and faces before it, as a Schur complement onto the pressure
+//! would: on a dumped 64³ collision system BiCGSTAB-ILU(0) took 37 iterations in this order
+//! against 66 with the pressure first (faces before the pressure is what matters: particles,
+//! pressure, faces also took 66; faces first has zero pivots). The grid velocity after the solve is `v = v** − G q + μ` (with `μ` on
 //! constraint faces only) and the particles' momentum is
 //! `M u = M u** + Δt f̄ + L̄ u − Jᵀ M_f μ`. Rows, each in m/s (eq. 24 up to row scaling):
 //! ```text
@@ -93,17 +97,34 @@ pub struct CoupledSystem {
     pub rhs: Vec<f64>,
     /// The solution found.
     pub solution: Vec<f64>,
-    /// Fluid-cell unknowns (first block).
+    /// Fluid-cell unknowns (the last block).
     pub cells: usize,
-    /// Velocity unknowns `3 n` (second block).
+    /// Velocity unknowns `3 n` (the first block).
     pub velocities: usize,
-    /// Constraint faces (third block).
+    /// Constraint faces (the second block).
     pub faces: usize,
-    /// Faces an immersed skin reaches, `(component, flat face)` (last block: `ν`, m/s).
+    /// Faces an immersed skin reaches, `(component, flat face)` (the third block: `ν`, m/s).
     pub immersed: Vec<(usize, usize)>,
 }
 
 impl CoupledSystem {
+    /// Where the velocity unknowns start.
+    pub fn velocity_start(&self) -> usize {
+        0
+    }
+    /// Where the constraint faces' unknowns start.
+    pub fn face_start(&self) -> usize {
+        self.velocities
+    }
+    /// Where the immersed faces' unknowns start.
+    pub fn immersed_start(&self) -> usize {
+        self.velocities + self.faces
+    }
+    /// Where the pressure unknowns start.
+    pub fn pressure_start(&self) -> usize {
+        self.velocities + self.faces + self.immersed.len()
+    }
+
     /// Write `matrix.mtx`, `rhs.mtx`, `solution.mtx` and `layout.json` into `dir`; `solver`
     /// names the solver that answered.
     ///
@@ -115,13 +136,13 @@ impl CoupledSystem {
         crate::io::mtx::write_vector(&dir.join("rhs.mtx"), &self.rhs)?;
         crate::io::mtx::write_vector(&dir.join("solution.mtx"), &self.solution)?;
         let mut blocks = vec![
-            serde_json::json!({"name": "pressure q = dt p / rho (m^2/s), one per fluid cell", "start": 0, "len": self.cells}),
-            serde_json::json!({"name": "codim-1/2 velocity (m/s), 3 per particle", "start": self.cells, "len": self.velocities}),
-            serde_json::json!({"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.cells + self.velocities, "len": self.faces}),
+            serde_json::json!({"name": "codim-1/2 velocity (m/s), 3 per particle", "start": self.velocity_start(), "len": self.velocities}),
+            serde_json::json!({"name": "constraint impulse mu = lambda / M_f (m/s), one per face", "start": self.face_start(), "len": self.faces}),
         ];
         if !self.immersed.is_empty() {
-            blocks.push(serde_json::json!({"name": "immersed skin impulse nu (m/s), one per face the skin reaches", "start": self.cells + self.velocities + self.faces, "len": self.immersed.len()}));
+            blocks.push(serde_json::json!({"name": "immersed skin impulse nu (m/s), one per face the skin reaches", "start": self.immersed_start(), "len": self.immersed.len()}));
         }
+        blocks.push(serde_json::json!({"name": "pressure q = dt p / rho (m^2/s), one per fluid cell", "start": self.pressure_start(), "len": self.cells}));
         let layout = serde_json::json!({
             "rows": self.rhs.len(),
             "blocks": blocks,
@@ -152,8 +173,13 @@ struct Layout {
 }
 
 impl Layout {
+    /// Where `q`, `u` and `μ` start (module docs: `u`, `μ`, `ν`, then `q`).
     fn offsets(&self) -> (usize, usize, usize) {
-        (0, self.nc, self.nc + 3 * self.ns)
+        (
+            3 * self.ns + self.faces.len() + self.imm.faces.len(),
+            0,
+            3 * self.ns,
+        )
     }
     /// Push `scale (G q)_f` into row `r`: `(q_hi − q_lo) / (θ_f Δx)` over the fluid cells on
     /// either side of face `f` of component `a`.
@@ -179,10 +205,10 @@ impl Layout {
     }
     /// Offset of the immersed faces' unknowns `ν`.
     fn no(&self) -> usize {
-        self.nc + 3 * self.ns + self.faces.len()
+        3 * self.ns + self.faces.len()
     }
     fn len(&self) -> usize {
-        self.no() + self.imm.faces.len()
+        self.no() + self.imm.faces.len() + self.nc
     }
 }
 

@@ -226,11 +226,14 @@ proptest! {
         let (d, n) = distance_to_lu(&k);
         prop_assert!(d <= 1e-8 * n, "iterative vs LU: {:e} of {:e}", d, n);
         // The spread impulses sum to the tension's: Σ_f M_f ν_f = Σ_p (Δt f̄ + L̄ u)_p.
-        let start = k.cells + k.velocities + k.faces;
-        let nu = &k.solution[start..];
+        let start = k.immersed_start();
+        let nu = &k.solution[start..start + k.immersed.len()];
         prop_assert!(!nu.is_empty());
         let u: Vec<Vector3<f64>> = (0..sys.rows.len())
-            .map(|p| Vector3::new(k.solution[k.cells + 3 * p], k.solution[k.cells + 3 * p + 1], k.solution[k.cells + 3 * p + 2]))
+            .map(|p| {
+                let o = k.velocity_start() + 3 * p;
+                Vector3::new(k.solution[o], k.solution[o + 1], k.solution[o + 2])
+            })
             .collect();
         let mut tension = Vector3::zeros();
         for p in 0..sys.rows.len() {
