@@ -146,52 +146,46 @@ pub fn film_merging(p: &mut Particles, delta: f64, dt: f64, h: f64) -> Vec<Remov
     let reach = (delta + 2.0 * dt * fastest).min(2.0 * h.max(delta));
     let xs: Vec<Vector3<f64>> = films.iter().map(|&i| p.x[i]).collect();
     let radius = reach.max(h);
-    let search = CellGrid::new(&xs, radius);
-    // Each film's film neighbours within max(reach, h), as indices into `films`.
-    let near: Vec<Vec<usize>> = xs
-        .par_iter()
-        .map_init(Vec::new, |nb: &mut Vec<usize>, x| {
-            search.within_any_order(x, radius, nb);
-            nb.clone()
-        })
-        .collect();
+    let search = CellGrid::new(&xs, h.max(delta));
     let pr: &Particles = p;
     let films = &films;
-    let layer = |a: usize, b: usize| {
+    // The two-layer test reads the particle's neighbours within `h`, or 1.5 |d| for a pair
+    // that meets across a wider gap within the step; it runs only for the few pairs that
+    // meet, so a film with nothing across from it costs one search within `reach`.
+    let layer = |a: usize, b: usize, nb: &mut Vec<usize>| {
         let (i, j) = (films[a], films[b]);
         let d = (pr.x[j] - pr.x[i]).dot(&pr.normal[i]);
-        // Within `h`, or 1.5 |d| for a pair that meets across a wider gap within the step.
         let r = h.max(1.5 * d.abs()).min(radius);
-        let within: Vec<usize> = near[a]
-            .iter()
-            .map(|&k| films[k])
-            .filter(|&k| k != i && (pr.x[k] - pr.x[i]).norm() <= r)
-            .collect();
+        search.within_any_order(&xs[a], r, nb);
+        let within: Vec<usize> = nb.iter().map(|&k| films[k]).filter(|&k| k != i).collect();
         two_layers(pr, i, &within, d)
     };
     let mut pairs: Vec<Pair> = (0..films.len())
         .into_par_iter()
-        .flat_map_iter(|a| {
-            let i = films[a];
-            let layer = &layer;
-            near[a]
-                .iter()
-                .copied()
-                .filter(move |&b| {
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(nb, scratch): &mut (Vec<usize>, Vec<usize>), a| {
+                let i = films[a];
+                search.within_any_order(&xs[a], reach, nb);
+                let mut found = Vec::new();
+                for &b in nb.iter() {
                     let j = films[b];
-                    j > i
-                        && (pr.x[j] - pr.x[i]).norm() <= reach
+                    if j > i
                         && meets(pr, i, j, delta, dt)
-                        && layer(a, b)
-                        && layer(b, a)
-                })
-                .map(move |b| Pair {
-                    i,
-                    j: films[b],
-                    dist: (pr.x[films[b]] - pr.x[i]).norm(),
-                })
-                .collect::<Vec<_>>()
-        })
+                        && layer(a, b, scratch)
+                        && layer(b, a, scratch)
+                    {
+                        found.push(Pair {
+                            i,
+                            j,
+                            dist: (pr.x[j] - pr.x[i]).norm(),
+                        });
+                    }
+                }
+                found
+            },
+        )
+        .flatten()
         .collect();
     pairs.sort_by(|a, b| {
         a.dist
