@@ -48,6 +48,37 @@ impl Hasher for CellHasher {
 }
 
 impl CellGrid {
+    /// The connected pieces of `points` (the points this grid was built from) with links
+    /// shorter than `link` (m): lists of indices, each ascending, in the order of their lowest
+    /// index.
+    pub fn pieces(&self, points: &[Vector3<f64>], link: f64) -> Vec<Vec<usize>> {
+        let mut piece = vec![usize::MAX; points.len()];
+        let mut out = Vec::new();
+        let (mut stack, mut nb) = (Vec::new(), Vec::new());
+        for start in 0..points.len() {
+            if piece[start] != usize::MAX {
+                continue;
+            }
+            let id = out.len();
+            let mut members = vec![start];
+            piece[start] = id;
+            stack.push(start);
+            while let Some(a) = stack.pop() {
+                self.within_any_order(&points[a], link, &mut nb);
+                for &b in &nb {
+                    if piece[b] == usize::MAX {
+                        piece[b] = id;
+                        members.push(b);
+                        stack.push(b);
+                    }
+                }
+            }
+            members.sort_unstable();
+            out.push(members);
+        }
+        out
+    }
+
     /// Bucket `points` into cells of edge `cell` (m). A non-finite or non-positive `cell` is
     /// replaced by the bounding-box diagonal (one cell), so the search stays correct.
     pub fn new(points: &[Vector3<f64>], cell: f64) -> Self {

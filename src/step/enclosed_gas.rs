@@ -70,7 +70,7 @@ pub fn closed_films(p: &Particles, h: f64) -> Vec<Bubble> {
     }
     let xs: Vec<Vector3<f64>> = films.iter().map(|&i| p.x[i]).collect();
     let search = CellGrid::new(&xs, h);
-    let pieces = connected(&xs, &search, h);
+    let pieces = search.pieces(&xs, h);
     let rims: Vec<Vector3<f64>> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Filament)
         .map(|i| p.x[i])
@@ -95,35 +95,6 @@ pub fn closed_films(p: &Particles, h: f64) -> Vec<Bubble> {
         if let Some(b) = bubble_of(p, members) {
             out.push(b);
         }
-    }
-    out
-}
-
-/// The connected pieces of `xs` linked within `h`, as lists of indices.
-fn connected(xs: &[Vector3<f64>], search: &CellGrid, h: f64) -> Vec<Vec<usize>> {
-    let mut piece = vec![usize::MAX; xs.len()];
-    let mut out = Vec::new();
-    let (mut stack, mut nb) = (Vec::new(), Vec::new());
-    for start in 0..xs.len() {
-        if piece[start] != usize::MAX {
-            continue;
-        }
-        let id = out.len();
-        let mut members = vec![start];
-        piece[start] = id;
-        stack.push(start);
-        while let Some(a) = stack.pop() {
-            search.within_any_order(&xs[a], h, &mut nb);
-            for &b in &nb {
-                if piece[b] == usize::MAX {
-                    piece[b] = id;
-                    members.push(b);
-                    stack.push(b);
-                }
-            }
-        }
-        members.sort_unstable();
-        out.push(members);
     }
     out
 }

@@ -104,6 +104,18 @@ pub fn film_merging(p: &mut Particles, delta: f64, dt: f64, h: f64) -> Vec<Remov
     if !(delta > 0.0) || !dt.is_finite() || dt < 0.0 {
         return Vec::new();
     }
+    let films = mergeable_films(p, h);
+    if films.len() < 2 {
+        return Vec::new();
+    }
+    let pairs = meeting_pairs(p, &films, delta, dt, h);
+    merge_pairs(p, pairs)
+}
+
+/// The free films that may merge: finite, with mass and a unit normal, and no fixed particle
+/// within `h` (a film a ring holds ends on its frame: its rows are drawn out of the ring and
+/// reseeded beside it, and they do not merge).
+fn mergeable_films(p: &Particles, h: f64) -> Vec<usize> {
     let films: Vec<usize> = (0..p.len())
         .filter(|&i| {
             p.is_free_film(i)
@@ -112,31 +124,27 @@ pub fn film_merging(p: &mut Particles, delta: f64, dt: f64, h: f64) -> Vec<Remov
                 && (p.normal[i].norm_squared() - 1.0).abs() < 1e-6
         })
         .collect();
-    if films.len() < 2 {
-        return Vec::new();
-    }
-    // A film a ring holds (a fixed particle within `h`) ends on its frame: its rows are drawn
-    // out of the ring and reseeded beside it, and they do not merge.
     let held: Vec<Vector3<f64>> = (0..p.len())
         .filter(|&i| p.fixed[i])
         .map(|i| p.x[i])
         .collect();
-    let films: Vec<usize> = if held.is_empty() || !(h > 0.0) {
-        films
-    } else {
-        let rings = CellGrid::new(&held, h);
-        films
-            .into_par_iter()
-            .filter(|&i| {
-                let mut nb = Vec::new();
-                rings.within_any_order(&p.x[i], h, &mut nb);
-                nb.is_empty()
-            })
-            .collect()
-    };
-    if films.len() < 2 {
-        return Vec::new();
+    if held.is_empty() || !(h > 0.0) || films.len() < 2 {
+        return films;
     }
+    let rings = CellGrid::new(&held, h);
+    films
+        .into_par_iter()
+        .map_init(Vec::new, |nb: &mut Vec<usize>, i| {
+            rings.within_any_order(&p.x[i], h, nb);
+            nb.is_empty().then_some(i)
+        })
+        .flatten()
+        .collect()
+}
+
+/// Every pair of `films` (indices into `p`) that meets within the step ([`meets`]) and lies
+/// across two layers each way ([`two_layers`]).
+fn meeting_pairs(p: &Particles, films: &[usize], delta: f64, dt: f64, h: f64) -> Vec<Pair> {
     // The farthest pair that can meet within the step closes at twice the fastest speed.
     let fastest = films
         .iter()
@@ -144,49 +152,49 @@ pub fn film_merging(p: &mut Particles, delta: f64, dt: f64, h: f64) -> Vec<Remov
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
     let reach = (delta + 2.0 * dt * fastest).min(2.0 * h.max(delta));
-    let xs: Vec<Vector3<f64>> = films.iter().map(|&i| p.x[i]).collect();
     let radius = reach.max(h);
+    let xs: Vec<Vector3<f64>> = films.iter().map(|&i| p.x[i]).collect();
     let search = CellGrid::new(&xs, h.max(delta));
-    let pr: &Particles = p;
-    let films = &films;
     // The two-layer test reads the particle's neighbours within `h`, or 1.5 |d| for a pair
     // that meets across a wider gap within the step; it runs only for the few pairs that
     // meet, so a film with nothing across from it costs one search within `reach`.
     let layer = |a: usize, b: usize, nb: &mut Vec<usize>| {
         let (i, j) = (films[a], films[b]);
-        let d = (pr.x[j] - pr.x[i]).dot(&pr.normal[i]);
-        let r = h.max(1.5 * d.abs()).min(radius);
-        search.within_any_order(&xs[a], r, nb);
-        let within: Vec<usize> = nb.iter().map(|&k| films[k]).filter(|&k| k != i).collect();
-        two_layers(pr, i, &within, d)
+        let d = (p.x[j] - p.x[i]).dot(&p.normal[i]);
+        search.within_any_order(&xs[a], h.max(1.5 * d.abs()).min(radius), nb);
+        nb.iter_mut().for_each(|k| *k = films[*k]);
+        nb.retain(|&k| k != i);
+        two_layers(p, i, nb, d)
     };
-    let mut pairs: Vec<Pair> = (0..films.len())
+    (0..films.len())
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new()),
             |(nb, scratch): &mut (Vec<usize>, Vec<usize>), a| {
                 let i = films[a];
                 search.within_any_order(&xs[a], reach, nb);
-                let mut found = Vec::new();
-                for &b in nb.iter() {
-                    let j = films[b];
-                    if j > i
-                        && meets(pr, i, j, delta, dt)
-                        && layer(a, b, scratch)
-                        && layer(b, a, scratch)
-                    {
-                        found.push(Pair {
-                            i,
-                            j,
-                            dist: (pr.x[j] - pr.x[i]).norm(),
-                        });
-                    }
-                }
-                found
+                nb.iter()
+                    .filter(|&&b| {
+                        films[b] > i
+                            && meets(p, i, films[b], delta, dt)
+                            && layer(a, b, scratch)
+                            && layer(b, a, scratch)
+                    })
+                    .map(|&b| Pair {
+                        i,
+                        j: films[b],
+                        dist: (p.x[films[b]] - p.x[i]).norm(),
+                    })
+                    .collect::<Vec<_>>()
             },
         )
         .flatten()
-        .collect();
+        .collect()
+}
+
+/// Merge `pairs` closest first, each particle at most once: the lower index moves to the
+/// pair's centre of mass and thickens with the liquid it takes; returns the removals.
+fn merge_pairs(p: &mut Particles, mut pairs: Vec<Pair>) -> Vec<Removal> {
     pairs.sort_by(|a, b| {
         a.dist
             .total_cmp(&b.dist)

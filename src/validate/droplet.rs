@@ -695,31 +695,9 @@ fn shape(p: &crate::particles::Particles) -> (f64, f64) {
 
 /// Connected pieces of `x` with links shorter than `link` (m).
 fn pieces(x: &[Vector3<f64>], link: f64) -> usize {
-    use crate::neighbors::{CellGrid, NeighborSearch};
-    let g = CellGrid::new(x, link);
-    let mut seen = vec![false; x.len()];
-    let mut count = 0;
-    let mut stack = Vec::new();
-    let mut nb = Vec::new();
-    for s in 0..x.len() {
-        if seen[s] {
-            continue;
-        }
-        count += 1;
-        seen[s] = true;
-        stack.push(s);
-        while let Some(i) = stack.pop() {
-            nb.clear();
-            g.within(&x[i], link, &mut nb);
-            for &j in &nb {
-                if !seen[j] {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            }
-        }
-    }
-    count
+    crate::neighbors::CellGrid::new(x, link)
+        .pieces(x, link)
+        .len()
 }
 
 /// Run the built-in droplet-collision scene with `resolution` cells across (the paper's 64)

@@ -15,7 +15,13 @@ fn bubble(effects: &str, hole: f64) -> Simulation {
 
 /// [`bubble`] of radius `radius` (m).
 fn bubble_of(effects: &str, hole: f64, radius: f64) -> Simulation {
-    let text = format!(
+    let text = bubble_text(effects, hole, radius, 0.03);
+    Simulation::new(scene::parse(&text, "bubble").expect("scene")).expect("simulation")
+}
+
+/// The scene of [`bubble_of`] at surface tension `sigma` (N/m).
+fn bubble_text(effects: &str, hole: f64, radius: f64, sigma: f64) -> String {
+    format!(
         r#"name = "bubble"
 effects = [{effects}]
 [domain]
@@ -26,7 +32,7 @@ cell_size = 0.001
 dt = 5e-4
 duration = 0.01
 [fluid]
-surface_tension = 0.03
+surface_tension = {sigma}
 [numerics]
 sampling = 2
 [[emitter]]
@@ -36,8 +42,17 @@ radius = {radius}
 thickness = 1e-4
 hole_radius = {hole}
 "#
-    );
-    Simulation::new(scene::parse(&text, "bubble").expect("scene")).expect("simulation")
+    )
+}
+
+/// The largest particle speed (m/s).
+fn fastest(s: &Simulation) -> f64 {
+    s.state
+        .particles
+        .u
+        .iter()
+        .map(|u| u.norm())
+        .fold(0.0, f64::max)
 }
 
 /// The film's mean distance from its centroid (m).
@@ -115,13 +130,7 @@ fn a_bubble_with_enclosed_gas_keeps_its_size_and_without_it_collapses() {
     }
     let r = mean_radius(&held);
     assert!((r / r0 - 1.0).abs() < 0.01, "with gas: {r0:e} → {r:e} m");
-    let fastest = held
-        .state
-        .particles
-        .u
-        .iter()
-        .map(|u| u.norm())
-        .fold(0.0, f64::max);
+    let fastest = fastest(&held);
     assert!(fastest < 5e-3, "fastest particle {fastest} m/s");
 }
 
@@ -182,12 +191,50 @@ fn a_bubble_of_a_few_hundred_particles_stays_whole_with_its_gas() {
             "step {k}: volume {v:e} against {v0:e}"
         );
     }
-    let fastest = s
-        .state
-        .particles
-        .u
-        .iter()
-        .map(|u| u.norm())
-        .fold(0.0, f64::max);
+    let fastest = fastest(&s);
     assert!(fastest < 5e-3, "fastest particle {fastest} m/s");
+}
+
+/// Degenerate bubbles: a particle with no normal makes the piece no bubble (nothing is
+/// pushed by a volume it cannot measure); one at a non-finite position is left out and the
+/// rest is still the bubble, its volume finite and within 2% of the sphere's; a hundredfold
+/// tension (3 N/m, the film's steps divided by its capillary limit) keeps the volume within
+/// 1% over 5 steps, every state finite.
+#[test]
+fn degenerate_bubbles_are_refused_or_measured_finitely() {
+    let mut s = bubble(r#""surface-tension", "transitions", "enclosed-gas""#, 0.0);
+    s.step().expect("step");
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * 0.006f64.powi(3);
+    let mut p = s.state.particles.clone();
+    p.normal[0] = Vector3::zeros();
+    assert!(closed_films(&p, 0.001).is_empty());
+    let mut p = s.state.particles.clone();
+    p.x[0] = Vector3::new(f64::NAN, 0.0, 0.0);
+    let found = closed_films(&p, 0.001);
+    assert_eq!(found.len(), 1);
+    assert!((found[0].volume / exact - 1.0).abs() < 0.02);
+
+    let text = bubble_text(
+        r#""surface-tension", "transitions", "enclosed-gas""#,
+        0.0,
+        0.006,
+        3.0,
+    );
+    let mut strong = Simulation::new(scene::parse(&text, "strong").expect("scene")).expect("sim");
+    let mut v0 = None;
+    for k in 0..5 {
+        let st = strong.step().expect("step");
+        let p = &strong.state.particles;
+        assert!(p
+            .x
+            .iter()
+            .chain(p.u.iter())
+            .all(|v| v.iter().all(|c| c.is_finite())));
+        let v = st.bubbles[0].volume;
+        let v0 = *v0.get_or_insert(v);
+        assert!(
+            (v / v0 - 1.0).abs() < 0.01,
+            "step {k}: volume {v:e} against {v0:e}"
+        );
+    }
 }
