@@ -46,6 +46,18 @@
 //! goes, and a heir is never removed after it inherited). Insertion runs first; removal sees
 //! the inserted particles.
 //!
+//! **Light particles** (a rule of ours; the paper is silent): a particle that gives mass to
+//! insertions step after step (at a stretching sheet's edge, up to half its mass a step) ends
+//! far lighter than its neighbours (on two colliding jets at sampling 3, skin particles of
+//! 1e-9 of their seeded mass by step 200), and a light particle coupled to the grid makes the
+//! coupled system ill-conditioned (its row carries `M_f/m_p` times the grid's impulse: there,
+//! BiCGSTAB-ILU(0) went from 40 to 600 iterations and stagnated). So a skin particle (codim 1
+//! of no thickness, a volume's surface) lighter than [`LIGHT`] of the mean mass of the skin
+//! within `h` is removed and its mass and momentum go to its nearest skin neighbour
+//! ([`plan_light_removals`]). Free films and filaments are left alone: they are solved without
+//! the grid, and a film drawn out of its ring's rows is light where it is drawn (the small
+//! catenoid of `docs/validation.md` tore at 0.79 R when its light films were removed).
+//!
 //! **Codim 2** (the paper's "similar process" on a one-dimensional grid): five cells of `0.4h`
 //! along a filament particle's `b1`; an empty cell next to it whose far neighbour cell is filled
 //! gets a particle midway between the two particles bounding the gap (the nearest of each
@@ -73,6 +85,10 @@ pub const MAX_RESIDUAL: f64 = 0.05;
 /// The widest open angle (rad) the filled cells around an empty cell may leave for it to
 /// count as inside the sheet (`surrounded`).
 pub const OPEN_ANGLE: f64 = 0.75 * std::f64::consts::PI;
+
+/// A skin particle lighter than this share of the mean mass of the skin within `h` is removed
+/// into its nearest skin neighbour ([`plan_light_removals`]).
+pub const LIGHT: f64 = 0.1;
 
 /// What a reseeding pass did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -540,6 +556,60 @@ fn removals_codim(p: &Particles, delta: f64, codim: Codim) -> Vec<Removal> {
             out.push(Removal {
                 index: sheet[j],
                 heirs: vec![(sheet[k], 1.0)],
+            });
+        }
+    }
+    out
+}
+
+/// The light removals of one pass at support `h` (m) (module docs): every skin particle
+/// (codim 1 of thickness 0, not fixed) lighter than [`LIGHT`] of the mean mass of the skin
+/// within `h` goes, with its mass and momentum, to the nearest skin particle. In index order; a
+/// particle that has received mass in this pass is kept, and one removed is no heir.
+pub fn plan_light_removals(p: &Particles, h: f64) -> Vec<Removal> {
+    let sheets: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && p.thickness[i] == 0.0 && !p.fixed[i])
+        .collect();
+    if sheets.len() < 2 || !(h > 0.0) {
+        return Vec::new();
+    }
+    let xs: Vec<Vector3<f64>> = sheets.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
+    // Of each light particle, its neighbours of the same kind, nearest first.
+    let light: Vec<(usize, Vec<usize>)> = (0..sheets.len())
+        .into_par_iter()
+        .filter_map(|k| {
+            let i = sheets[k];
+            let mut nb = Vec::new();
+            search.within(&xs[k], h, &mut nb);
+            nb.retain(|&j| j != k);
+            if nb.is_empty() {
+                return None;
+            }
+            let mean = nb.iter().map(|&j| p.m[sheets[j]]).sum::<f64>() / nb.len() as f64;
+            if !(p.m[i] < LIGHT * mean) {
+                return None;
+            }
+            nb.sort_by(|&a, &b| {
+                let (da, db) = ((xs[a] - xs[k]).norm(), (xs[b] - xs[k]).norm());
+                da.total_cmp(&db).then(a.cmp(&b))
+            });
+            Some((k, nb))
+        })
+        .collect();
+    let mut gone = vec![false; sheets.len()];
+    let mut heir = vec![false; sheets.len()];
+    let mut out = Vec::new();
+    for (k, nb) in light {
+        if heir[k] {
+            continue;
+        }
+        if let Some(&j) = nb.iter().find(|&&j| !gone[j]) {
+            gone[k] = true;
+            heir[j] = true;
+            out.push(Removal {
+                index: sheets[k],
+                heirs: vec![(sheets[j], 1.0)],
             });
         }
     }

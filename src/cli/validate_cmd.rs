@@ -6,6 +6,7 @@ use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
 use codim::validate::{
     catenoid, droplet, filament_breakup, sphere_deformation, sphere_diffusion, taylor_culick,
+    water_bell,
 };
 
 #[derive(Args)]
@@ -38,6 +39,9 @@ enum Which {
     DropletCollision(CollisionArgs),
     /// The paper's droplet-on-plane scene at one or more viscosities: height and spread.
     DropletOnPlane(PlaneArgs),
+    /// Two opposed jets without gravity spread a flat (Savart) sheet: its radius against
+    /// ρQU/(4πσ) (Clanet & Villermaux 2002), the water bell's sheet.
+    WaterBell(BellArgs),
 }
 
 #[derive(Args)]
@@ -539,7 +543,133 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::TaylorCulick(c) => culick(c),
         Which::FilamentBreakup(b) => filament(b),
         Which::Catenoid(c) => catenoid_run(c),
+        Which::WaterBell(b) => bell(b),
     }
+}
+
+#[derive(Args)]
+struct BellArgs {
+    /// Jet radius a (m).
+    #[arg(long, default_value_t = 0.005)]
+    jet_radius: f64,
+    /// Jet speed U (m/s).
+    #[arg(long, default_value_t = 0.2)]
+    speed: f64,
+    /// Distance of each nozzle from the mid-plane (m).
+    #[arg(long, default_value_t = 0.007)]
+    gap: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 3)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 1e-3)]
+    dt: f64,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 0.3)]
+    duration: f64,
+    /// numerics.max_film_courant (inf: unchecked).
+    #[arg(long, default_value_t = 1.0)]
+    max_film_courant: f64,
+    /// numerics.thin_volume: rule (b) of 0 → 1, a volume thinner than this share of h becomes
+    /// film (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    thin_volume: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw the sheet's edge over time against ρQU/(4πσ) into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+fn bell(a: BellArgs) -> Result<()> {
+    let p = water_bell::Params {
+        jet_radius: a.jet_radius,
+        speed: a.speed,
+        gap: a.gap,
+        sigma: a.sigma,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        duration: a.duration,
+        max_film_courant: a.max_film_courant,
+        thin_volume: a.thin_volume,
+        ..water_bell::Params::default()
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = water_bell::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if let Some(png) = &a.plot {
+        let edge: Vec<(f64, f64)> = r
+            .samples
+            .iter()
+            .filter_map(|s| Some((s.t, 1e3 * s.edge?)))
+            .collect();
+        let flat = vec![
+            (0.0, 1e3 * r.savart_radius),
+            (p.duration, 1e3 * r.savart_radius),
+        ];
+        measured_and_exact(
+            png,
+            &format!(
+                "Savart sheet: jets a = {} m at {} m/s, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s",
+                p.jet_radius, p.speed, p.sigma, p.cell, p.sampling, p.dt
+            ),
+            ("time (s)", "sheet's edge (mm)"),
+            ("99th percentile of the sheet's radius", edge),
+            ("ρQU/(4πσ)", flat),
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    let last = r.samples.last().map_or([0; 4], |s| s.particles);
+    println!(
+        "water-bell sheet: jets a = {} m at {} m/s, {} m from the mid-plane, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, {} s",
+        p.jet_radius, p.speed, p.gap, p.sigma, p.cell, p.sampling, p.dt, p.duration
+    );
+    match (r.edge, r.edge_error, r.edge_speed) {
+        (Some(e), Some(err), Some(v)) => println!(
+            "  sheet's edge over the last fifth {:.2} mm against ρQU/(4πσ) = {:.2} mm ({:+.1}%), still moving at {:.4} m/s",
+            1e3 * e,
+            1e3 * r.savart_radius,
+            100.0 * err,
+            v
+        ),
+        _ => println!("  the jets did not spread a sheet"),
+    }
+    if let Some(e) = r.final_edge {
+        println!(
+            "  at the end {:.2} mm ({:+.1}%)",
+            1e3 * e,
+            100.0 * (e / r.savart_radius - 1.0)
+        );
+    }
+    println!(
+        "  flux {:+.2}% of ρQt ({:.3e} kg left by the open faces); peak kinetic energy {:.3e} J",
+        100.0 * r.flux_error,
+        r.outflow,
+        r.peak_kinetic_energy
+    );
+    println!(
+        "  over the run: {} became film, {} captured, {} became rim, {} reversals; at most {} film substeps",
+        r.transitions[0], r.transitions[1], r.transitions[2], r.transitions[3], r.most_film_substeps
+    );
+    println!(
+        "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
+        last, r.seconds_per_step
+    );
+    Ok(())
 }
 
 #[derive(Args)]

@@ -31,7 +31,7 @@ mod wind;
 
 pub use contact_line::ContactLine;
 pub use geometry::{StencilGeometry, Subset, TensionGeometry};
-pub use rim::{BudTension, RimTension};
+pub use rim::{BudTension, Modulation, RimTension};
 pub use system::SurfaceSystem;
 pub use tension::SurfaceTension;
 pub use viscosity::MlsViscosity;
@@ -134,6 +134,8 @@ pub struct SurfaceParams {
     pub basis: BasisKind,
     /// Add rim tension on codim-2 particles next to codim-1 ones.
     pub rim_tension: bool,
+    /// The rim tension's saw-tooth of the yaw angle (the fluid polygon), or none.
+    pub rim_modulation: Option<Modulation>,
     /// Add bud tension on filament ends.
     pub bud_tension: bool,
     /// Add the line tension `σ l_p` on a volume skin's open edge at a solid (a contact line;
@@ -147,7 +149,10 @@ impl SurfaceParams {
     pub fn forces(&self, has_solid: bool) -> Vec<Box<dyn Force>> {
         let mut v: Vec<Box<dyn Force>> = vec![Box::new(SurfaceTension { sigma: self.sigma })];
         if self.rim_tension {
-            v.push(Box::new(RimTension { sigma: self.sigma }));
+            v.push(Box::new(RimTension {
+                sigma: self.sigma,
+                modulation: self.rim_modulation,
+            }));
         }
         if self.skin_edge_tension && has_solid {
             v.push(Box::new(ContactLine::new(self.sigma)));

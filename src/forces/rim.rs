@@ -12,6 +12,55 @@ use nalgebra::Vector3;
 pub struct RimTension {
     /// Surface tension coefficient σ (N/m).
     pub sigma: f64,
+    /// A saw-tooth of the yaw angle on it (the fluid polygon), or none.
+    pub modulation: Option<Modulation>,
+}
+
+/// The rim tension's factor `1 + a (2 frac(N θ / 2π) − 1)` at the yaw angle `θ` of a position
+/// about an axis (paper §10.2: "we multiply the rim surface tension with a period saw-tooth
+/// function parameterized by the yaw angle of the relative particle position").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Modulation {
+    /// Periods `N` over a turn.
+    pub corners: usize,
+    /// Amplitude `a`, in [0, 1).
+    pub amplitude: f64,
+    /// A point on the axis (m).
+    pub center: Vector3<f64>,
+    /// The axis (unit).
+    pub axis: Vector3<f64>,
+}
+
+impl Modulation {
+    /// From a scene's `fluid.rim_modulation` (checked there: axis ≠ 0).
+    pub fn new(corners: usize, amplitude: f64, center: Vector3<f64>, axis: Vector3<f64>) -> Self {
+        Self {
+            corners,
+            amplitude,
+            center,
+            axis: axis.normalize(),
+        }
+    }
+
+    /// The yaw angle `θ ∈ (−π, π]` of `x` about the axis, from a fixed direction normal to it;
+    /// 0 on the axis.
+    pub fn yaw(&self, x: &Vector3<f64>) -> f64 {
+        let e1 = self.axis.cross(&Vector3::x());
+        let e1 = if e1.norm_squared() > 1e-6 {
+            e1.normalize()
+        } else {
+            self.axis.cross(&Vector3::z()).normalize()
+        };
+        let e2 = self.axis.cross(&e1);
+        let d = x - self.center;
+        d.dot(&e2).atan2(d.dot(&e1))
+    }
+
+    /// The factor at `x`, in `[1 − a, 1 + a)`.
+    pub fn factor(&self, x: &Vector3<f64>) -> f64 {
+        let turns = self.corners as f64 * self.yaw(x) / std::f64::consts::TAU;
+        1.0 + self.amplitude * (2.0 * turns.rem_euclid(1.0) - 1.0)
+    }
 }
 
 impl Force for RimTension {
@@ -21,7 +70,7 @@ impl Force for RimTension {
     fn add_force(
         &self,
         ctx: &ForceContext<'_>,
-        _x: &[Vector3<f64>],
+        x: &[Vector3<f64>],
         _u: &[Vector3<f64>],
         f: &mut [Vector3<f64>],
     ) -> Result<(), ForceError> {
@@ -32,7 +81,8 @@ impl Force for RimTension {
                 continue;
             }
             let rp = r[ctx.subset.rows[i]].max(f64::MIN_POSITIVE);
-            f[i] += self.sigma * g.areas[i].rim / rp * g.rim_dir[i];
+            let k = self.modulation.map_or(1.0, |m| m.factor(&x[i]));
+            f[i] += k * self.sigma * g.areas[i].rim / rp * g.rim_dir[i];
         }
         Ok(())
     }

@@ -36,8 +36,15 @@ fn extend(grid: &mut MacGrid, dom: &Domain, solid: bool) {
             .faces(a)
             .map(|(idx, _)| dom.touches_fluid(grid, a, idx))
             .collect();
+        // The first layer's candidates are the unknown neighbours of every known face; each
+        // later layer's those of the faces the layer before made known (the band grows from
+        // the liquid, so the work is that of the band, not of the grid).
+        let mut front: Vec<usize> = (0..known.len()).filter(|&f| known[f]).collect();
         for _layer in 0..4 {
-            known = extend_layer(grid, a, &known);
+            front = extend_layer(grid, a, &mut known, &front);
+            if front.is_empty() {
+                break;
+            }
         }
         for (v, k) in grid.u[a].iter_mut().zip(&known) {
             if !k {
@@ -52,39 +59,45 @@ fn extend(grid: &mut MacGrid, dom: &Domain, solid: bool) {
     }
 }
 
-/// One layer: every unknown face of component `a` with a known face-neighbour takes their
-/// mean and becomes known; returns the new known set.
-fn extend_layer(grid: &mut MacGrid, a: usize, known: &[bool]) -> Vec<bool> {
+/// The face-neighbours (same component, within the grid) of face `f` of component `a`.
+fn neighbours(grid: &MacGrid, a: usize, f: usize) -> impl Iterator<Item = usize> + '_ {
     let d = grid.face_dims(a);
-    let mut next = known.to_vec();
-    let mut vals = grid.u[a].clone();
-    for (idx, f) in grid.faces(a) {
-        if known[f] {
-            continue;
-        }
-        let (mut s, mut c) = (0.0, 0);
-        let idx = [idx[0] as isize, idx[1] as isize, idx[2] as isize];
-        for b in 0..3 {
-            for off in [-1isize, 1] {
-                let mut q = idx;
-                q[b] += off;
-                if q.iter()
-                    .zip(&d)
-                    .all(|(&v, &dim)| v >= 0 && (v as usize) < dim)
-                {
-                    let g = grid.face_index(a, q[0] as usize, q[1] as usize, q[2] as usize);
-                    if known[g] {
-                        s += grid.u[a][g];
-                        c += 1;
-                    }
-                }
-            }
-        }
-        if c > 0 {
-            vals[f] = s / c as f64;
-            next[f] = true;
-        }
+    let idx = grid.face_ijk(a, f);
+    (0..3).flat_map(move |b| {
+        [-1isize, 1].into_iter().filter_map(move |off| {
+            let mut q = idx;
+            let v = q[b] as isize + off;
+            (v >= 0 && (v as usize) < d[b]).then(|| {
+                q[b] = v as usize;
+                grid.face_index(a, q[0], q[1], q[2])
+            })
+        })
+    })
+}
+
+/// One layer: every unknown face of component `a` next to a face of `front` (the faces made
+/// known by the layer before) takes the mean of its known face-neighbours and becomes known;
+/// returns the faces it made known, in ascending order.
+fn extend_layer(grid: &mut MacGrid, a: usize, known: &mut [bool], front: &[usize]) -> Vec<usize> {
+    let mut next: Vec<usize> = front
+        .iter()
+        .flat_map(|&f| neighbours(grid, a, f))
+        .filter(|&g| !known[g])
+        .collect();
+    next.sort_unstable();
+    next.dedup();
+    let vals: Vec<f64> = next
+        .iter()
+        .map(|&f| {
+            let (s, c) = neighbours(grid, a, f)
+                .filter(|&g| known[g])
+                .fold((0.0, 0usize), |(s, c), g| (s + grid.u[a][g], c + 1));
+            s / c as f64
+        })
+        .collect();
+    for (&f, v) in next.iter().zip(vals) {
+        grid.u[a][f] = v;
+        known[f] = true;
     }
-    grid.u[a] = vals;
     next
 }

@@ -135,6 +135,32 @@ pub struct Fluid {
     /// Air density (kg/m³) for the wind's pressure on films. Default 1.2.
     #[serde(default = "default_air_density")]
     pub air_density: f64,
+    /// A saw-tooth of the yaw angle on the rim tension (the fluid polygon), with
+    /// `rim-tension`. Default none.
+    #[serde(default)]
+    pub rim_modulation: Option<RimModulation>,
+}
+
+/// The rim tension multiplied by a periodic saw-tooth of the yaw angle `θ` of a rim
+/// particle's position about an axis (paper §10.2, the fluid polygon):
+/// `1 + amplitude · (2 frac(corners θ / 2π) − 1)`, so the rim retracts fastest just before
+/// each of the `corners` jumps and the sheet's outline takes that many corners.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RimModulation {
+    /// Periods over a turn: the polygon's corners (≥ 2).
+    pub corners: usize,
+    /// Relative amplitude, in [0, 1) (the tension stays positive).
+    pub amplitude: f64,
+    /// A point on the axis (m).
+    pub center: [f64; 3],
+    /// The axis the yaw is measured about (≠ 0). Default +y.
+    #[serde(default = "default_modulation_axis")]
+    pub axis: [f64; 3],
+}
+
+fn default_modulation_axis() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
 }
 
 impl Default for Fluid {
@@ -147,6 +173,7 @@ impl Default for Fluid {
             wind: None,
             ambient_pressure: default_ambient_pressure(),
             air_density: default_air_density(),
+            rim_modulation: None,
         }
     }
 }

@@ -6,8 +6,8 @@ pub mod emit;
 pub mod format;
 
 pub use format::{
-    BoxFace, CapillaryStep, CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output, Scene,
-    Solid, Time, Transfer,
+    BoxFace, CapillaryStep, CouplingKind, Domain, Effect, Emitter, Fluid, Numerics, Output,
+    RimModulation, Scene, Solid, Time, Transfer,
 };
 
 use nalgebra::Vector3;
@@ -622,6 +622,36 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
             format!("is {}; it must be finite and ≥ 0 (kg/m³)", f.air_density),
         ));
     }
+    if let Some(r) = &f.rim_modulation {
+        let key = |k: &'static str| vec![Key("fluid"), Key("rim_modulation"), Key(k)];
+        if !has(Effect::RimTension) {
+            return Err(bad(
+                vec![Key("fluid"), Key("rim_modulation")],
+                "modulates the rim tension: list `rim-tension` in `effects` or remove it",
+            ));
+        }
+        if r.corners < 2 {
+            return Err(bad(
+                key("corners"),
+                format!("is {}; it must be ≥ 2", r.corners),
+            ));
+        }
+        if !(r.amplitude >= 0.0 && r.amplitude < 1.0) {
+            return Err(bad(
+                key("amplitude"),
+                format!(
+                    "is {}; it must be in [0, 1) so that the rim tension stays positive",
+                    r.amplitude
+                ),
+            ));
+        }
+        if !finite3(&r.center) {
+            return Err(bad(key("center"), "must be finite (m)"));
+        }
+        if !(finite3(&r.axis) && r.axis.iter().any(|a| *a != 0.0)) {
+            return Err(bad(key("axis"), "must be finite and non-zero"));
+        }
+    }
     if !s.solids.is_empty() && !has(Effect::Solids) {
         return Err(bad(
             vec![Key("effects")],
@@ -967,6 +997,11 @@ pub fn grid_of(d: &Domain) -> GridSpec {
     }
 }
 
+/// The least `numerics.sampling` at which a scene with jets and transitions runs
+/// ([`Scene::missing_physics`]): a jet's sheet must be about five particles thick where it
+/// reaches its rim to stay whole.
+pub const MIN_JET_SAMPLING: usize = 3;
+
 impl Scene {
     /// What physics this scene needs that is not built yet (empty: runnable).
     pub fn missing_physics(&self) -> Vec<&'static str> {
@@ -977,16 +1012,17 @@ impl Scene {
             .chain(self.emitters.iter().filter_map(|e| e.missing()))
             .collect();
         // Of paper §8 the volume↔skin rules (0 → 1 (a) and (b), 1 → 0), a film's edge (1 → 2)
-        // and the filament's 2 → 3 exist: films and rings run. A jet's sheet must leave the
-        // grid's velocity for its own (`numerics.skin_release`, with the pipes it runs) and
-        // stay whole: on colliding jets at 3–4 particle layers its surface tears into rim
-        // everywhere (docs/accuracy/transitions.md).
+        // and the filament's 2 → 3 exist: films and rings run. A jet's sheet leaves the grid's
+        // velocity for its own (`numerics.skin_release`, with the pipes it runs) and must be
+        // resolved across: on colliding jets at sampling 2 (3–4 particle layers) its surface
+        // tears into rim everywhere, at sampling 3 it stays whole and spreads to Clanet and
+        // Villermaux's radius (docs/accuracy/transitions.md, `codim validate water-bell`).
         let jets = self
             .emitters
             .iter()
             .any(|e| matches!(e, Emitter::Jet { .. }));
-        if self.has(Effect::Transitions) && jets {
-            v.push("a jet's sheet that leaves the volume with its own velocity and stays whole (paper §8): with their pipes and numerics.skin_release two colliding jets spread a sheet to Clanet and Villermaux's radius, but a sheet 3–4 particles thick tears into rim all over its surface and reseeding multiplies the rims until a step takes 30 s (docs/accuracy/transitions.md); `codim run --experimental` runs it anyway");
+        if self.has(Effect::Transitions) && jets && self.numerics.sampling < MIN_JET_SAMPLING {
+            v.push("a jet's sheet resolved at numerics.sampling ≥ 3 (paper §10: the jet scenes sample Δx/3): at sampling 2 the sheet of two colliding jets is 3–4 particles thick, tears into rim all over its surface and reseeding multiplies the rims until a step takes 30 s, where at 3 it stays whole (docs/accuracy/transitions.md); `codim run --experimental` runs it anyway");
         }
         v.sort_unstable();
         v.dedup();

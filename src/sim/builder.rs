@@ -340,6 +340,14 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
         dt: scene.time.dt,
         basis: scene.numerics.mls_basis,
         rim_tension: scene.has(Effect::RimTension),
+        rim_modulation: scene.fluid.rim_modulation.map(|m| {
+            crate::forces::Modulation::new(
+                m.corners,
+                m.amplitude,
+                Vector3::from(m.center),
+                Vector3::from(m.axis),
+            )
+        }),
         bud_tension: scene.has(Effect::BudTension),
         skin_edge_tension: scene.numerics.skin_edge_tension,
     };

@@ -66,6 +66,7 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
                 let mut info = self.fallback.solve_prepared(a, b, x)?;
                 info.solver = format!("{} → direct (fallback)", self.primary.name());
                 info.fallback = true;
+                info.fallback_reason = Some(e.to_string());
                 self.fallbacks += 1;
                 Ok(info)
             }

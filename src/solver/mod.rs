@@ -118,6 +118,9 @@ pub struct SolveInfo {
     pub solve_seconds: f64,
     /// The direct LU answered after the configured solver failed ([`WithFallback`]).
     pub fallback: bool,
+    /// Why the configured solver failed when the direct LU answered (its error).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback_reason: Option<String>,
 }
 
 /// How often a solver kept alive across solves could reuse its set-up work.

@@ -20,6 +20,7 @@ fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize
         residual,
         solver: info.map(|i| i.solver.clone()).unwrap_or_default(),
         fallback: info.is_some_and(|i| i.fallback),
+        fallback_reason: info.and_then(|i| i.fallback_reason.clone()),
     };
 }
 

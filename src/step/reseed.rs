@@ -3,7 +3,7 @@
 //! ([`StepContext::edit_particles`]).
 
 use super::{Stage, StageId, StepContext, StepError};
-use crate::reseed::{plan_insertions_spaced, plan_removals, ReseedReport};
+use crate::reseed::{plan_insertions_spaced, plan_light_removals, plan_removals, ReseedReport};
 
 /// The reseeding stage at support `h` (m), removing below `delta` (m).
 #[derive(Debug, Clone, Copy)]
@@ -36,7 +36,11 @@ impl Stage for Reseeding {
         if !rem.is_empty() {
             ctx.edit_particles(&[], &rem).map_err(fail)?;
         }
-        let (inserted, removed) = (ins.len(), rem.len());
+        let light = plan_light_removals(&ctx.state.particles, self.h);
+        if !light.is_empty() {
+            ctx.edit_particles(&[], &light).map_err(fail)?;
+        }
+        let (inserted, removed) = (ins.len(), rem.len() + light.len());
         ctx.stats.reseeding = ReseedReport { inserted, removed };
         ctx.stats.wall.surface += clock.elapsed().as_secs_f64();
         Ok(())

@@ -71,7 +71,8 @@ pub struct StepStats {
 
 impl StepStats {
     /// Fold in the statistics of the next substep of the same step: counts, calls and wall
-    /// times add up, the energy at the step's start stays, and the rest is the later one's.
+    /// times add up, the energy at the step's start stays, a solve that fell back to the
+    /// direct LU stays, and the rest is the later one's.
     pub fn absorb(&mut self, o: StepStats) {
         let w = &mut self.wall;
         w.emit += o.wall.emit;
@@ -89,7 +90,10 @@ impl StepStats {
             a.iterations += b.iterations;
             a.seconds += b.seconds;
         }
-        self.pressure = o.pressure;
+        // A fallback in an earlier substep is kept: it is what a reader looks for.
+        if !self.pressure.fallback || o.pressure.fallback {
+            self.pressure = o.pressure;
+        }
         self.coupling = o.coupling;
         self.transitions += o.transitions;
         self.reseeding.inserted += o.reseeding.inserted;
@@ -139,6 +143,9 @@ pub struct SolverStats {
     pub solver: String,
     /// The direct LU answered after the configured solver failed.
     pub fallback: bool,
+    /// Why the configured solver failed, when the direct LU answered.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback_reason: Option<String>,
 }
 
 /// Calls and time of one optional effect.

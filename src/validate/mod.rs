@@ -8,3 +8,4 @@ pub mod sphere_deformation;
 pub mod sphere_diffusion;
 pub mod taylor_culick;
 pub mod viscous_drop;
+pub mod water_bell;

@@ -36,6 +36,7 @@ fn surface(st: &DropletState, dt: f64) -> SurfaceSystem {
             dt,
             basis: BasisKind::Quadratic,
             rim_tension: false,
+            rim_modulation: None,
             bud_tension: false,
             skin_edge_tension: false,
         },

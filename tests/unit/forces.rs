@@ -22,7 +22,10 @@ fn wall(x: &Vector3<f64>) -> f64 {
 fn built_in() -> Vec<Box<dyn Force>> {
     vec![
         Box::new(SurfaceTension { sigma: 0.03 }),
-        Box::new(RimTension { sigma: 0.03 }),
+        Box::new(RimTension {
+            sigma: 0.03,
+            modulation: None,
+        }),
         Box::new(ContactLine::new(0.03)),
         Box::new(BudTension { sigma: 0.03 }),
         Box::new(MlsViscosity {
@@ -153,7 +156,10 @@ proptest! {
         // Rim tension on a full circular rim pulls inwards all round: it sums to zero.
         let rim: f64 = p.codim.iter().filter(|c| **c == codim::Codim::Filament).count() as f64;
         if rim > 0.0 {
-            let r = evaluate(&RimTension { sigma: 0.03 }, &ctx, &subset.x, &uniform);
+            let r = evaluate(&RimTension {
+            sigma: 0.03,
+            modulation: None,
+        }, &ctx, &subset.x, &uniform);
             let net: Vector3<f64> = r.iter().sum();
             let total: f64 = r.iter().map(|w| w.norm()).sum();
             prop_assert!(total > 0.0, "the rim is found");
@@ -250,4 +256,49 @@ fn the_wind_presses_on_a_film_with_the_stagnation_pressure_across_it() {
     let mut held = film(Vector3::z(), Vector3::zeros());
     held.fixed.iter_mut().for_each(|f| *f = true);
     assert_eq!(push(&held).0, Vector3::zeros());
+}
+
+/// The fluid polygon's saw-tooth on the rim tension: over a turn about its axis the factor
+/// jumps down `corners` times, stays within `[1 − a, 1 + a]`, repeats after `2π/corners`, and
+/// does not depend on the distance from the axis or the height along it.
+#[test]
+fn the_rim_tensions_saw_tooth_has_as_many_teeth_as_corners() {
+    use codim::forces::Modulation;
+    for (corners, a, axis) in [
+        (6, 0.5, Vector3::new(0.0, 1.0, 0.0)),
+        (8, 0.3, Vector3::new(1.0, 1.0, 0.0)),
+    ] {
+        let c = Vector3::new(0.01, 0.02, -0.03);
+        let m = Modulation::new(corners, a, c, axis);
+        let n = axis.normalize();
+        let e1 = n.cross(&Vector3::z()).normalize();
+        let e2 = n.cross(&e1);
+        let at = |theta: f64, r: f64, along: f64| {
+            c + (e1 * theta.cos() + e2 * theta.sin()) * r + n * along
+        };
+        let samples = 3600;
+        let f: Vec<f64> = (0..samples)
+            .map(|k| {
+                m.factor(&at(
+                    std::f64::consts::TAU * k as f64 / samples as f64,
+                    0.01,
+                    0.0,
+                ))
+            })
+            .collect();
+        let drops = (0..samples)
+            .filter(|&k| f[(k + 1) % samples] < f[k] - a)
+            .count();
+        assert_eq!(drops, corners, "teeth");
+        assert!(f.iter().all(|&v| v >= 1.0 - a - 1e-12 && v < 1.0 + a));
+        for k in [7, 100, 1234] {
+            let t = std::f64::consts::TAU * k as f64 / samples as f64 + 1e-4;
+            let period = std::f64::consts::TAU / corners as f64;
+            let (x, y) = (
+                m.factor(&at(t, 0.01, 0.0)),
+                m.factor(&at(t + period, 0.03, 0.005)),
+            );
+            assert!((x - y).abs() < 1e-9, "{x} against {y} one period on");
+        }
+    }
 }

@@ -163,3 +163,39 @@ max = [0.2, 0.1, 0.15]
         sim.state.particles.len()
     );
 }
+
+/// A hard case: two opposed jets at 0.4 m/s (twice the fluid chain's 0.2 m/s, the fastest of
+/// the paper's jets), r = 3 mm, 4 mm from the mid-plane, at the paper's sampling 3, 40 steps of
+/// 1 ms (they meet at step ~10 and spread a sheet). Every step succeeds without the direct
+/// LU's fallback, the box holds the jets' flux `ρQt` (within 5%: whole layers), and the
+/// kinetic energy stays below the `½ ρQt U²` the jets brought in.
+#[test]
+fn two_jets_at_twice_the_papers_speed_spread_a_sheet_without_blowing_up() {
+    use codim::validate::water_bell::{run, Params};
+    let p = Params {
+        jet_radius: 0.003,
+        speed: 0.4,
+        gap: 0.004,
+        duration: 0.04,
+        ..Params::default()
+    };
+    let mut fallbacks = 0;
+    let r = run(&p, &mut |st, _| {
+        fallbacks += usize::from(st.pressure.fallback)
+    })
+    .expect("run");
+    assert_eq!(fallbacks, 0, "steps that fell back to the direct LU");
+    assert!(r.flux_error.abs() < 0.05, "flux {:+.3}", r.flux_error);
+    let brought = 0.5 * p.density * p.flow_rate() * p.duration * p.speed * p.speed;
+    assert!(
+        r.peak_kinetic_energy.is_finite() && r.peak_kinetic_energy < brought,
+        "peak kinetic energy {:e} J against {:e} J brought in",
+        r.peak_kinetic_energy,
+        brought
+    );
+    let spread = r.final_edge.expect("a sheet");
+    assert!(
+        spread > 2.0 * p.jet_radius,
+        "the jets did not spread: {spread}"
+    );
+}

@@ -3,7 +3,7 @@
 //! loses one member to the other.
 
 use codim::particles::{Codim, ParticleInit, Particles};
-use codim::reseed::{plan_insertions, plan_removals};
+use codim::reseed::{plan_insertions, plan_light_removals, plan_removals, LIGHT};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
@@ -491,4 +491,56 @@ fn a_sheet_sampled_at_half_the_support_is_reseeded_at_three_spacings() {
     let bowl = sheet(15, s, |x, y| (x * x + y * y) / (20.0 * H), &[]);
     assert!(plan_insertions(&bowl, H).len() > 20);
     assert!(plan_insertions_spaced(&bowl, H, s).is_empty());
+}
+
+/// A skin particle drained to 1e-9 of its mass goes into its nearest neighbour with its mass
+/// and momentum (the heir's velocity the mass-weighted mean); a uniform skin, one only half as
+/// heavy as its neighbours, a light skin whose only neighbours are films and a light film
+/// lose nothing.
+#[test]
+fn a_light_particle_goes_into_its_nearest_neighbour_of_its_kind() {
+    let s = H / 3.0;
+    assert!(plan_light_removals(&sheet(9, s, |_, _| 0.0, &[]), H).is_empty());
+    let light_at = |m: f64| {
+        let mut p = sheet(9, s, |_, _| 0.0, &[]);
+        let k = (0..p.len())
+            .find(|&i| p.x[i].norm() < 1e-12)
+            .expect("centre");
+        p.m[k] = m;
+        (p, k)
+    };
+    let (p, _) = light_at(0.5e-6);
+    assert!(
+        plan_light_removals(&p, H).is_empty(),
+        "half as heavy is not light"
+    );
+    let (mut p, k) = light_at(1e-15);
+    p.u[k] = Vector3::new(0.0, 0.0, 7.0);
+    let (m0, q0) = totals(&p);
+    let rem = plan_light_removals(&p, H);
+    assert_eq!(rem.len(), 1, "{rem:?}");
+    assert_eq!(rem[0].index, k);
+    let (heir, share) = rem[0].heirs[0];
+    assert_eq!(share, 1.0);
+    let d = (p.x[heir] - p.x[k]).norm();
+    assert!((d - s).abs() < 1e-12, "heir at {d}, not the nearest");
+    p.edit(&[], &rem).expect("edit");
+    let (m1, q1) = totals(&p);
+    assert!((m1 - m0).abs() <= 1e-15 * m0 && (q1 - q0).norm() <= 1e-13 * q0.norm());
+    assert!(plan_light_removals(&p, H).is_empty());
+    // A light skin among films: films are not its kind.
+    let (mut p, k) = light_at(LIGHT * 1e-3);
+    for i in (0..p.len()).filter(|&i| i != k) {
+        p.thickness[i] = 1e-4;
+    }
+    assert!(
+        plan_light_removals(&p, H).is_empty(),
+        "a skin merged into a film"
+    );
+    let (mut p, _) = light_at(LIGHT * 1e-3);
+    p.thickness.iter_mut().for_each(|t| *t = 1e-4);
+    assert!(
+        plan_light_removals(&p, H).is_empty(),
+        "a light film was removed"
+    );
 }

@@ -208,14 +208,17 @@ fn bad_scene_files_exit_non_zero_and_write_nothing() {
         assert!(err.contains(&format!("{name}.toml:")), "{name}: {err}");
         assert!(!out.exists(), "{name}: output folder was created");
     }
-    // A scene that needs physics not built yet names it.
+    // A scene that needs physics not built yet names it: the water bell sampled at 2.
+    let coarse = dir.path().join("coarse-bell.toml");
+    let bell = std::fs::read_to_string("scenes/waterbell.toml").unwrap();
+    std::fs::write(&coarse, bell.replace("sampling = 3", "sampling = 2")).unwrap();
     let o = codim()
-        .args(["run", "scenes/waterbell.toml", "--out"])
+        .args(["run", coarse.to_str().unwrap(), "--out"])
         .arg(dir.path().join("out-dc"))
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("own velocity"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sampling ≥ 3"));
     assert!(!dir.path().join("out-dc").exists());
     // A missing file.
     let o = codim()

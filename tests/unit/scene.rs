@@ -55,33 +55,28 @@ fn line_of(text: &str, needle: &str) -> usize {
 
 #[test]
 fn every_builtin_scene_parses_and_says_whether_it_can_run() {
-    let runnable = [
-        "default.toml",
-        "dam-break.toml",
-        "viscous-drop.toml",
-        "droplet-collision.toml",
-        "droplet-on-plane.toml",
-        "film-catenoid.toml",
-        "bursting-bubble.toml",
-        "filament-breakup.toml",
-        "blowing-bubble.toml",
-    ];
+    // Every built-in scene runs; a jet scene sampled at 2 per cell waits for a sheet that is
+    // resolved across (its sheet tears into rim at 3–4 particle layers).
     for (file, text) in scene::BUILTIN {
         let s = scene::parse(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
         let missing = s.missing_physics();
-        if runnable.contains(&file) {
-            assert!(missing.is_empty(), "{file} should run: {missing:?}");
-        } else {
-            assert!(!missing.is_empty(), "{file} needs a jet's sheet");
-            let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
-            assert!(jets, "{file}: only jet scenes wait");
-            match Simulation::new(s) {
-                Err(SceneError::NotRunnable { needs, .. }) => {
-                    assert!(needs.contains("own velocity"), "{file}: {needs}")
-                }
-                Ok(_) => panic!("{file} must not run yet"),
-                Err(e) => panic!("{file}: {e}"),
+        assert!(missing.is_empty(), "{file} should run: {missing:?}");
+        let jets = s.emitters.iter().any(|e| matches!(e, Emitter::Jet { .. }));
+        if !jets || !s.effects.contains(&codim::scene::Effect::Transitions) {
+            continue;
+        }
+        let coarse = text.replace(
+            "sampling = 3",
+            &format!("sampling = {}", codim::scene::MIN_JET_SAMPLING - 1),
+        );
+        let c = scene::parse(&coarse, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(!c.missing_physics().is_empty(), "{file} at sampling 2 runs");
+        match Simulation::new(c) {
+            Err(SceneError::NotRunnable { needs, .. }) => {
+                assert!(needs.contains("sampling ≥ 3"), "{file}: {needs}")
             }
+            Ok(_) => panic!("{file} must not run at sampling 2"),
+            Err(e) => panic!("{file}: {e}"),
         }
     }
     // The files on disk are the built-in ones.

@@ -54,6 +54,7 @@ fn params(sigma: f64, h: f64, dt: f64) -> SurfaceParams {
         dt,
         basis: BasisKind::Quadratic,
         rim_tension: false,
+        rim_modulation: None,
         bud_tension: false,
         skin_edge_tension: false,
     }
@@ -156,6 +157,7 @@ fn bud_tension_pulls_filament_ends_inwards() {
         dt: 1e-3,
         basis: BasisKind::Quadratic,
         rim_tension: false,
+        rim_modulation: None,
         bud_tension: true,
         skin_edge_tension: false,
     };
@@ -211,6 +213,7 @@ fn rim_tension_pulls_the_edge_into_the_sheet() {
         dt: 1e-3,
         basis: BasisKind::Quadratic,
         rim_tension: true,
+        rim_modulation: None,
         bud_tension: false,
         skin_edge_tension: false,
     };
@@ -976,6 +979,7 @@ fn no_surface_particles_give_an_empty_system() {
         dt: 1e-3,
         basis: BasisKind::Quadratic,
         rim_tension: true,
+        rim_modulation: None,
         bud_tension: true,
         skin_edge_tension: false,
     };
