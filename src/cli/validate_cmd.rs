@@ -5,8 +5,8 @@ use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
 use codim::validate::{
-    catenoid, droplet, filament_breakup, sphere_deformation, sphere_diffusion, taylor_culick,
-    water_bell,
+    catenoid, droplet, filament_breakup, fluid_chain, sphere_deformation, sphere_diffusion,
+    taylor_culick, water_bell,
 };
 
 #[derive(Args)]
@@ -42,6 +42,9 @@ enum Which {
     /// Two opposed jets without gravity spread a flat (Savart) sheet: its radius against
     /// ρQU/(4πσ) (Clanet & Villermaux 2002), the water bell's sheet.
     WaterBell(BellArgs),
+    /// Two jets at 90°: the sheet between them lies in the plane normal to theirs (the fluid
+    /// chain's first link, Bush & Hasha 2004).
+    FluidChain(ChainArgs),
 }
 
 #[derive(Args)]
@@ -544,7 +547,77 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::FilamentBreakup(b) => filament(b),
         Which::Catenoid(c) => catenoid_run(c),
         Which::WaterBell(b) => bell(b),
+        Which::FluidChain(c) => chain(c),
     }
+}
+
+#[derive(Args)]
+struct ChainArgs {
+    /// Jet radius a (m).
+    #[arg(long, default_value_t = 0.003)]
+    jet_radius: f64,
+    /// Jet speed U (m/s).
+    #[arg(long, default_value_t = 0.33)]
+    speed: f64,
+    /// Distance of each nozzle from the meeting point (m).
+    #[arg(long, default_value_t = 0.006)]
+    gap: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.045)]
+    sigma: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 3)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 1e-3)]
+    dt: f64,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 0.08)]
+    duration: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+}
+
+fn chain(a: ChainArgs) -> Result<()> {
+    let p = fluid_chain::Params {
+        jet_radius: a.jet_radius,
+        speed: a.speed,
+        gap: a.gap,
+        sigma: a.sigma,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        duration: a.duration,
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = fluid_chain::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "fluid-chain link: jets a = {} m at {} m/s at 90° (We = ρU²a/σ = {:.1}), {} m from the meeting point, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, {} s",
+        p.jet_radius, p.speed, p.weber(), p.gap, p.sigma, p.cell, p.sampling, p.dt, p.duration
+    );
+    match (r.tilt, r.largest_tilt, r.aspect) {
+        (Some(t), Some(m), Some(asp)) => println!(
+            "  the sheet's fitted normal is {t:.1}° from x (0°: the sheet lies in the plane normal to the jets' plane), at most {m:.1}° over the last half; its spread along z over that along x {asp:.2}"
+        ),
+        _ => println!("  no sheet formed"),
+    }
+    println!(
+        "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
+        r.particles, r.seconds_per_step
+    );
+    Ok(())
 }
 
 #[derive(Args)]

@@ -3,6 +3,7 @@
 pub mod catenoid;
 pub mod droplet;
 pub mod filament_breakup;
+pub mod fluid_chain;
 pub mod shear_mode;
 pub mod sphere_deformation;
 pub mod sphere_diffusion;

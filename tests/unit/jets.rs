@@ -199,3 +199,32 @@ fn two_jets_at_twice_the_papers_speed_spread_a_sheet_without_blowing_up() {
         "the jets did not spread: {spread}"
     );
 }
+
+/// The fluid chain's first link (Bush & Hasha 2004): two jets at 90° (r = 3 mm, at the paper's
+/// Weber number ρU²a/σ ≈ 7) spread a sheet normal to their plane, the fitted normal within
+/// 20° of the axis across the jets' plane and the sheet at least 1.5 times wider across than
+/// thick. At We = 2.7 (0.2 m/s) they merge into a stream instead, no flatter across than along,
+/// which shows the check can fail.
+#[test]
+fn two_jets_at_ninety_degrees_spread_a_sheet_normal_to_their_plane() {
+    use codim::validate::fluid_chain::{run, Params};
+    let link = |speed: f64| {
+        let p = Params {
+            speed,
+            duration: 0.045,
+            ..Params::default()
+        };
+        let r = run(&p, &mut |_, _| {}).expect("run");
+        (r.tilt.expect("a sheet"), r.aspect.expect("a sheet"))
+    };
+    let (tilt, aspect) = link(0.33);
+    assert!(
+        tilt < 20.0 && aspect > 1.5,
+        "tilt {tilt:.1}°, aspect {aspect:.2}"
+    );
+    let (tilt, aspect) = link(0.2);
+    assert!(
+        aspect < 1.5,
+        "a sheet at We 2.7: tilt {tilt:.1}°, aspect {aspect:.2}"
+    );
+}
