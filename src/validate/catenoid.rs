@@ -1,4 +1,4 @@
-//! A soap-film catenoid (paper Fig. 8, the film catenoid scene): a cylindrical film between
+//! A soap-film catenoid (paper Fig. 6, the film catenoid scene): a cylindrical film between
 //! two coaxial rings of radius `R`, drawn out as the rings move apart. A film of uniform
 //! tension between two rings at separation `d` takes the minimal surface of revolution, the
 //! catenoid `r(z) = a cosh(z/a)`, whose neck radius `a` solves `a cosh(d/(2a)) = R`. The

@@ -1,4 +1,4 @@
-//! The first link of a fluid chain (paper Fig. 12, the fluid chain scene): two equal jets in
+//! The first link of a fluid chain (paper Fig. 3, the fluid chain scene): two equal jets in
 //! the `x–y` plane, each at 45° from the vertical, meet at the origin. Their momenta along `x`
 //! cancel, so the liquid leaves the meeting point in a sheet **normal to the jets' plane**,
 //! the `y–z` plane through their bisector, bounded by two rims that close it below into the

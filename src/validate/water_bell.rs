@@ -1,4 +1,4 @@
-//! A Savart sheet (paper Fig. 11, the water bell without gravity): two equal opposed jets of
+//! A Savart sheet (paper Fig. 5, the water bell without gravity): two equal opposed jets of
 //! radius `a` at speed `U` collide and spread a flat sheet in their mid-plane. The sheet
 //! carries the jets' flux `Q = 2πa²U` outward at `U` (inviscid, no gravity), so its thickness
 //! at radius `r` is `t(r) = Q/(2πrU) = a²/r`; its edge stops where the Taylor–Culick speed of
