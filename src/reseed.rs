@@ -576,12 +576,13 @@ pub fn plan_light_removals(p: &Particles, h: f64) -> Vec<Removal> {
     let xs: Vec<Vector3<f64>> = sheets.iter().map(|&i| p.x[i]).collect();
     let search = CellGrid::new(&xs, h);
     // Of each light particle, its neighbours of the same kind, nearest first.
+    // Only the light ones keep their neighbour list: one search buffer per thread.
     let light: Vec<(usize, Vec<usize>)> = (0..sheets.len())
         .into_par_iter()
-        .filter_map(|k| {
+        .map_init(Vec::new, |nb: &mut Vec<usize>, k| {
             let i = sheets[k];
-            let mut nb = Vec::new();
-            search.within(&xs[k], h, &mut nb);
+            nb.clear();
+            search.within(&xs[k], h, nb);
             nb.retain(|&j| j != k);
             if nb.is_empty() {
                 return None;
@@ -590,12 +591,14 @@ pub fn plan_light_removals(p: &Particles, h: f64) -> Vec<Removal> {
             if !(p.m[i] < LIGHT * mean) {
                 return None;
             }
+            let mut nb = nb.clone();
             nb.sort_by(|&a, &b| {
                 let (da, db) = ((xs[a] - xs[k]).norm(), (xs[b] - xs[k]).norm());
                 da.total_cmp(&db).then(a.cmp(&b))
             });
             Some((k, nb))
         })
+        .flatten()
         .collect();
     let mut gone = vec![false; sheets.len()];
     let mut heir = vec![false; sheets.len()];

@@ -548,6 +548,41 @@ fn validate_fluid(f: &Fluid) -> Result<(), Invalid> {
     Ok(())
 }
 
+/// `fluid.rim_modulation`: with `rim-tension`, corners ≥ 2, amplitude in [0, 1), a finite
+/// centre and a finite non-zero axis.
+fn validate_rim_modulation(r: &RimModulation, rim_tension: bool) -> Result<(), Invalid> {
+    use Seg::Key;
+    let key = |k: &'static str| vec![Key("fluid"), Key("rim_modulation"), Key(k)];
+    if !rim_tension {
+        return Err(bad(
+            vec![Key("fluid"), Key("rim_modulation")],
+            "modulates the rim tension: list `rim-tension` in `effects` or remove it",
+        ));
+    }
+    if r.corners < 2 {
+        return Err(bad(
+            key("corners"),
+            format!("is {}; it must be ≥ 2", r.corners),
+        ));
+    }
+    if !(r.amplitude >= 0.0 && r.amplitude < 1.0) {
+        return Err(bad(
+            key("amplitude"),
+            format!(
+                "is {}; it must be in [0, 1) so that the rim tension stays positive",
+                r.amplitude
+            ),
+        ));
+    }
+    if !finite3(&r.center) {
+        return Err(bad(key("center"), "must be finite (m)"));
+    }
+    if !(finite3(&r.axis) && r.axis.iter().any(|a| *a != 0.0)) {
+        return Err(bad(key("axis"), "must be finite and non-zero"));
+    }
+    Ok(())
+}
+
 /// `effects`: no duplicates, and every constant an effect needs is given.
 fn validate_effects(s: &Scene) -> Result<(), Invalid> {
     use Seg::Key;
@@ -623,34 +658,7 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
         ));
     }
     if let Some(r) = &f.rim_modulation {
-        let key = |k: &'static str| vec![Key("fluid"), Key("rim_modulation"), Key(k)];
-        if !has(Effect::RimTension) {
-            return Err(bad(
-                vec![Key("fluid"), Key("rim_modulation")],
-                "modulates the rim tension: list `rim-tension` in `effects` or remove it",
-            ));
-        }
-        if r.corners < 2 {
-            return Err(bad(
-                key("corners"),
-                format!("is {}; it must be ≥ 2", r.corners),
-            ));
-        }
-        if !(r.amplitude >= 0.0 && r.amplitude < 1.0) {
-            return Err(bad(
-                key("amplitude"),
-                format!(
-                    "is {}; it must be in [0, 1) so that the rim tension stays positive",
-                    r.amplitude
-                ),
-            ));
-        }
-        if !finite3(&r.center) {
-            return Err(bad(key("center"), "must be finite (m)"));
-        }
-        if !(finite3(&r.axis) && r.axis.iter().any(|a| *a != 0.0)) {
-            return Err(bad(key("axis"), "must be finite and non-zero"));
-        }
+        validate_rim_modulation(r, has(Effect::RimTension))?;
     }
     if !s.solids.is_empty() && !has(Effect::Solids) {
         return Err(bad(

@@ -10,3 +10,18 @@ pub mod sphere_diffusion;
 pub mod taylor_culick;
 pub mod viscous_drop;
 pub mod water_bell;
+
+/// Least-squares slope of `(t, y)`; `None` with fewer than three points.
+pub(crate) fn slope(pts: &[(f64, f64)]) -> Option<f64> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mt, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let num: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
+    let den: f64 = pts.iter().map(|p| (p.0 - mt) * (p.0 - mt)).sum();
+    (den > 0.0).then(|| num / den)
+}

@@ -199,21 +199,6 @@ fn sample(p: &Particles, t: f64) -> Sample {
     }
 }
 
-/// Least-squares slope of `(t, y)`; `None` with fewer than three points.
-fn slope(pts: &[(f64, f64)]) -> Option<f64> {
-    if pts.len() < 3 {
-        return None;
-    }
-    let n = pts.len() as f64;
-    let (mt, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / n,
-        pts.iter().map(|p| p.1).sum::<f64>() / n,
-    );
-    let num: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
-    let den: f64 = pts.iter().map(|p| (p.0 - mt) * (p.0 - mt)).sum();
-    (den > 0.0).then(|| num / den)
-}
-
 /// Run the retraction; `obs` sees every step.
 ///
 /// # Errors
@@ -244,7 +229,7 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
         .filter(|s| s.rim_radius > 0.0)
         .collect();
     let pts: Vec<(f64, f64)> = inside.iter().map(|s| (s.t, s.rim_radius)).collect();
-    let rim_speed = slope(&pts).map(|v| -v);
+    let rim_speed = super::slope(&pts).map(|v| -v);
     let material_speed = (!inside.is_empty())
         .then(|| -inside.iter().map(|s| s.rim_velocity).sum::<f64>() / inside.len() as f64);
     let window = (inside.len() >= 2).then(|| (inside[0].t, inside[inside.len() - 1].t));

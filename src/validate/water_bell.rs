@@ -239,7 +239,7 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
         .collect();
     let edge =
         (!tail.is_empty()).then(|| tail.iter().map(|s| s.1).sum::<f64>() / tail.len() as f64);
-    let edge_speed = (tail.len() >= 2).then(|| slope(&tail));
+    let edge_speed = super::slope(&tail);
     let savart = params.savart_radius();
     let in_box: f64 = sim.state.particles.m.iter().sum();
     let nominal = params.density * params.flow_rate() * sim.time();
@@ -258,20 +258,4 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
         seconds_per_step,
         samples,
     })
-}
-
-/// The least-squares slope of `y` over `x`.
-fn slope(xy: &[(f64, f64)]) -> f64 {
-    let n = xy.len() as f64;
-    let (mx, my) = xy
-        .iter()
-        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x / n, b + y / n));
-    let (sxy, sxx) = xy.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
-        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
-    });
-    if sxx > 0.0 {
-        sxy / sxx
-    } else {
-        0.0
-    }
 }

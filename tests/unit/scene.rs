@@ -547,3 +547,44 @@ fn box_and_jet_skins_start_with_outward_normals() {
         );
     }
 }
+
+/// A bad `fluid.rim_modulation` is refused at the field that is wrong: without `rim-tension`,
+/// fewer than two corners, an amplitude that would make the tension negative, a zero axis.
+#[test]
+fn a_bad_rim_modulation_names_its_field() {
+    let with = |effects: &str, table: &str| {
+        SMALL.replace(r#"effects = ["gravity"]"#, effects).replace(
+            "density = 1000.0",
+            &format!("density = 1000.0\nsurface_tension = 0.03\nrim_modulation = {table}"),
+        )
+    };
+    let on = r#"effects = ["surface-tension", "rim-tension"]"#;
+    let good = "{ corners = 6, amplitude = 0.5, center = [0.5, 0.2, 0.5] }";
+    assert!(scene::parse(&with(on, good), "t.toml").is_ok());
+    let cases = [
+        (
+            r#"effects = ["surface-tension"]"#,
+            good,
+            "fluid.rim_modulation",
+        ),
+        (
+            on,
+            "{ corners = 1, amplitude = 0.5, center = [0.5, 0.2, 0.5] }",
+            "fluid.rim_modulation.corners",
+        ),
+        (
+            on,
+            "{ corners = 6, amplitude = 1.0, center = [0.5, 0.2, 0.5] }",
+            "fluid.rim_modulation.amplitude",
+        ),
+        (
+            on,
+            "{ corners = 6, amplitude = 0.5, center = [0.5, 0.2, 0.5], axis = [0.0, 0.0, 0.0] }",
+            "fluid.rim_modulation.axis",
+        ),
+    ];
+    for (effects, table, field) in cases {
+        let (_, _, f, msg) = invalid(&with(effects, table));
+        assert_eq!(f, field, "{table}: {msg}");
+    }
+}
