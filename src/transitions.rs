@@ -69,12 +69,26 @@
 //! `h/2` or `h` along it) holds codim-0 "particles". Without this a volume resting on a wall
 //! grows a skin against the wall (measured: a droplet landing on a plane at 16 cells across
 //! turned 850 volume particles per step into skin, and the coupled solve of the skin squeezed
-//! between volume and wall fell back to the direct LU for 14 s in one step). The paper is
-//! silent on solids here (paper §8).
+//! between volume and wall fell back to the direct LU for 14 s in one step). The domain's
+//! closed faces are solid walls and count the same way (the step passes them in `φ`); an
+//! outflow face does not. The paper is silent on solids here (paper §8).
+//!
+//! **An exposed particle needs volume beneath it** (a rule of ours; the paper is silent): rule
+//! (a) looks at the state before any particle changes, so liquid two particles thick (a
+//! splash, a lamella) has both faces exposed at once and would turn into skin entirely, which
+//! the grid, seeing codim-0 particles only, takes for air. A volume particle that rule (a)
+//! exposes becomes skin only if a volume particle that is not itself exposed, or a solid, lies
+//! in its filled cone; otherwise it stays volume. (Liquid one particle thick on a solid still
+//! becomes skin, as before: left as volume, a droplet's lamella on a plane felt no tension and
+//! crept to the domain's edge, 70.6 mm against 64.9 mm at 32 cells.) Measured on a dam break of water (32 × 16 × 32 cells,
+//! σ = 0.072 N/m, Bond number about 10⁴, 2 s), together with the walls above: skin 73.6% of
+//! the liquid at the end and a kinetic-energy peak 82 times the volume-only run's before, 10.3%
+//! and +8.8% after (docs/accuracy/surface-tension.md).
 //!
 //! Masses need no change: a volume particle and a skin particle both carry `ρ s³`
-//! (paper App. E–F). Only codim-0 particles next to a cell without codim-0 particles (the surface
-//! band) are tested for 0 → 1, so the cost follows the surface, not the volume.
+//! (paper App. E–F). Only codim-0 particles next to a cell without liquid (codim-0 or skin
+//! particles: the surface band) are tested for 0 → 1, so the cost follows the surface, not the
+//! volume, and a gap inside liquid that a skin fills is not taken for an opening to air.
 
 mod film_merge;
 
@@ -208,12 +222,14 @@ fn cone_side(p: &Particles, i: usize, j: usize, axis: &Vector3<f64>, c: f64) -> 
 }
 
 /// The particles the rules test: skin particles, and volume particles in the surface band
-/// (next to a cell without codim-0 particles, or at the grid's edge).
+/// (next to a cell without liquid, that is without codim-0 or skin particles, or at the
+/// grid's edge). A cell that only skin fills is liquid too: the volume next to it is not at
+/// the surface, and a gap between its particles is no opening to air.
 fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
     let n = grid.n;
     let mut occupied = vec![false; grid.cells()];
-    for (x, c) in p.x.iter().zip(&p.codim) {
-        if *c == Codim::Volume {
+    for ((x, c), t) in p.x.iter().zip(&p.codim).zip(&p.thickness) {
+        if *c == Codim::Volume || (*c == Codim::Sheet && *t == 0.0) {
             if let Some(q) = grid.cell_of(x) {
                 occupied[grid.cell_index(q[0], q[1], q[2])] = true;
             }
@@ -274,11 +290,22 @@ fn rule(
         Codim::Volume => {
             let filled = |c| matches!(c, Codim::Volume | Codim::Sheet);
             let (up, down) = cones(p, i, nb, &b3, FRAC_PI_3, filled, solid, h);
+            let c = FRAC_PI_3.cos();
+            let (wall_up, wall_down) = cones(p, i, &[], &b3, FRAC_PI_3, |_| false, solid, h);
+            let on_solid = if up { wall_up } else { wall_down };
             (up != down).then(|| Change {
+                on_solid,
                 i,
                 codim: Codim::Sheet,
                 normal: if up { -b3 } else { b3 },
                 merged: false,
+                support: nb
+                    .iter()
+                    .copied()
+                    .filter(|&j| {
+                        p.codim[j] == Codim::Volume && cone_side(p, i, j, &b3, c) == Some(up)
+                    })
+                    .collect(),
             })
         }
         _ => {
@@ -302,6 +329,10 @@ struct Change {
     normal: Vector3<f64>,
     /// A skin particle merged into the volume by crowding.
     merged: bool,
+    /// For a volume particle exposed by rule (a): the volume particles in its filled cone.
+    support: Vec<usize>,
+    /// For a volume particle exposed by rule (a): its filled cone enters a solid.
+    on_solid: bool,
 }
 
 impl Change {
@@ -311,8 +342,25 @@ impl Change {
             codim: Codim::Volume,
             normal: Vector3::zeros(),
             merged,
+            support: Vec::new(),
+            on_solid: false,
         }
     }
+}
+
+/// Of the changes proposed on one state, drop each exposure (0 → 1) that no volume particle
+/// stays beneath: rule (a) exposes both faces of liquid two particles thick at once, and a
+/// particle becomes skin only where a volume particle that is not itself exposed lies in its
+/// filled cone (see the module docs).
+fn supported(changes: Vec<Change>, n: usize) -> Vec<Change> {
+    let mut exposed = vec![false; n];
+    for c in changes.iter().filter(|c| c.codim == Codim::Sheet) {
+        exposed[c.i] = true;
+    }
+    changes
+        .into_iter()
+        .filter(|c| c.codim != Codim::Sheet || c.on_solid || c.support.iter().any(|&j| !exposed[j]))
+        .collect()
 }
 
 /// Apply the 0 → 1 and 1 → 0 rules at support `h` (m; the scenes use `h = Δx`) to the
@@ -346,6 +394,7 @@ pub fn volume_transitions(
         })
         .flatten()
         .collect();
+    let changes = supported(changes, p.len());
     let mut r = TransitionReport::default();
     for c in changes {
         p.codim[c.i] = c.codim;

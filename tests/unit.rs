@@ -36,5 +36,6 @@ mod unit {
     mod threads;
     mod transitions;
     mod viscous_drop;
+    mod weak_tension;
     mod wind;
 }

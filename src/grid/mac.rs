@@ -45,6 +45,23 @@ impl Lattice {
     pub fn upper(&self) -> Vector3<f64> {
         self.origin + Vector3::new(self.n[0] as f64, self.n[1] as f64, self.n[2] as f64) * self.dx
     }
+
+    /// Signed distance (m, > 0 inside the box) from `x` to the nearest of the box's closed
+    /// faces, `closed[axis][upper]`; `+∞` when every face is open. The grid's walls are solid
+    /// where they are closed, so this is the domain's part of the solid distance `φ`.
+    pub fn wall_distance(&self, closed: &[[bool; 2]; 3], x: &Vector3<f64>) -> f64 {
+        let hi = self.upper();
+        let mut d = f64::INFINITY;
+        for a in 0..3 {
+            if closed[a][0] {
+                d = d.min(x[a] - self.origin[a]);
+            }
+            if closed[a][1] {
+                d = d.min(hi[a] - x[a]);
+            }
+        }
+        d
+    }
 }
 
 /// Face velocities and the masses transferred to them.

@@ -1,5 +1,7 @@
 //! Sampling of emitters into particles (paper App. E–F): spacing `s = Δx / sampling` (`sampling` 2,
-//! 3 or 4); a volume's outermost layer is codim 1; spheres are concentric shells sampled along
+//! 3 or 4); a volume's outermost layer is codim 1 where it meets air (not on a wall,
+//! [`free_surface_only`]; none at all in a scene without a codim-1 stage); spheres are
+//! concentric shells sampled along
 //! circles of latitude; jets are discs whose outline is codim 1; films are codim 1 with a
 //! thickness; rings are fixed codim-2 particles. Also the solids' signed distance.
 //!
@@ -443,6 +445,46 @@ pub fn jet_layer(
             }
         })
         .collect()
+}
+
+/// A volume's skin sample whose outward side lies against a wall is no skin there: the
+/// liquid meets the solid, not air, and a skin on it would pull the liquid along the wall with
+/// a tension the interface does not have. Each axis component `n_a` of a skin sample's normal
+/// is dropped where the point a spacing `s` (m) out along that axis, `x + sign(n_a) s e_a`, is
+/// inside a wall (`phi < 0`: the solids and the domain's closed faces, m, > 0 outside); a
+/// sample left with no component becomes a volume sample, the others keep the renormalised
+/// rest (an edge of a box whose other face is free stays skin, with that face's normal).
+pub fn free_surface_only(samples: &mut [Sample], s: f64, phi: impl Fn(&Vector3<f64>) -> f64) {
+    for smp in samples.iter_mut().filter(|m| m.codim == Codim::Sheet) {
+        let mut n = smp.normal;
+        for a in 0..3 {
+            if n[a] != 0.0 {
+                let mut probe = smp.x;
+                probe[a] += s * n[a].signum();
+                if phi(&probe) < 0.0 {
+                    n[a] = 0.0;
+                }
+            }
+        }
+        if n == smp.normal {
+            continue;
+        }
+        match n.try_normalize(0.0) {
+            Some(u) => smp.normal = u,
+            None => {
+                smp.codim = Codim::Volume;
+                smp.normal = Vector3::zeros();
+            }
+        }
+    }
+}
+
+/// Turn a volume's skin samples into volume samples (a scene without a codim-1 stage).
+pub fn all_volume(samples: &mut [Sample]) {
+    for smp in samples.iter_mut().filter(|m| m.codim == Codim::Sheet) {
+        smp.codim = Codim::Volume;
+        smp.normal = Vector3::zeros();
+    }
 }
 
 /// Append samples to `p` with velocity `u`, the masses and radii of the module docs, and

@@ -62,6 +62,19 @@ pub struct Domain {
     pub outflow: Vec<BoxFace>,
 }
 
+impl Domain {
+    /// Which faces of the box are closed walls, `[axis][upper]` (every face not listed in
+    /// `outflow`).
+    pub fn closed_faces(&self) -> [[bool; 2]; 3] {
+        let mut closed = [[true; 2]; 3];
+        for f in &self.outflow {
+            let (a, upper) = f.axis();
+            closed[a][usize::from(upper)] = false;
+        }
+        closed
+    }
+}
+
 /// A face of the simulation box.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum BoxFace {

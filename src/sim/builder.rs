@@ -451,6 +451,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
                     nozzles: nozzles(scene),
                     edge_open: scene.numerics.edge_open_angle.to_radians(),
                     film_merge: scene.numerics.film_merge * sc.h,
+                    closed: scene.domain.closed_faces(),
                 }),
             );
         }
@@ -514,8 +515,20 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
 impl Simulation {
     /// Particles the emitters place at time 0 (jets emit during the run).
     fn place_initial_particles(&mut self) {
+        let spec = grid_of(&self.scene.domain);
+        let lattice = crate::grid::Lattice {
+            n: spec.n,
+            dx: spec.dx,
+            origin: spec.origin,
+        };
+        let closed = self.scene.domain.closed_faces();
+        let solids = solids_enabled(&self.scene).then_some(&self.scene.solids[..]);
+        let wall = |x: &Vector3<f64>| {
+            let s = solids.map_or(f64::INFINITY, |s| emit::solid_distance(s, x));
+            s.min(lattice.wall_distance(&closed, x))
+        };
         for e in &self.scene.emitters {
-            let samples = emit::sample(e, self.spacing, grid_of(&self.scene.domain).origin);
+            let mut samples = emit::sample(e, self.spacing, spec.origin);
             let u = match e {
                 Emitter::Box { velocity, .. }
                 | Emitter::Sphere { velocity, .. }
@@ -531,6 +544,14 @@ impl Simulation {
                 Emitter::Ring { .. } => (None, true),
                 _ => (None, false),
             };
+            if thickness.is_none() && !fixed {
+                if self.config.surface.is_some() {
+                    emit::free_surface_only(&mut samples, self.spacing, wall);
+                } else {
+                    // No codim-1 stage moves or uses a skin: the whole liquid is volume.
+                    emit::all_volume(&mut samples);
+                }
+            }
             let first = self.state.particles.len();
             self.emit
                 .add(&mut self.state.particles, &samples, u, thickness, fixed);

@@ -93,6 +93,9 @@ pub struct Transitions {
     pub edge_open: f64,
     /// Two free films closer than this merge (m; 0 = off): [`crate::transitions::film_merging`].
     pub film_merge: f64,
+    /// The domain's closed faces, `[axis][upper]`: solid walls that fill a cone like a solid
+    /// does, so liquid against a wall is not exposed to air there.
+    pub closed: [[bool; 2]; 3],
 }
 
 /// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
@@ -148,9 +151,15 @@ impl Stage for Transitions {
                 .map(|n| n.phi(x, h))
                 .fold(f64::INFINITY, f64::min)
         };
-        let filled = |x: &Vector3<f64>| solid.map_or(f64::INFINITY, |f| f(x)).min(nozzle_phi(x));
+        let closed = self.closed;
+        let filled = |x: &Vector3<f64>| {
+            solid
+                .map_or(f64::INFINITY, |f| f(x))
+                .min(nozzle_phi(x))
+                .min(lattice.wall_distance(&closed, x))
+        };
         let filled_phi: SolidPhi<'_> = &filled;
-        let walls = (ctx.solid.is_some() || !self.nozzles.is_empty()).then_some(filled_phi);
+        let walls = Some(filled_phi);
         let r = crate::transitions::volume_transitions(
             p, self.h, self.merge, self.cover, &lattice, walls,
         );

@@ -1149,3 +1149,136 @@ fn films_merge_before_they_would_cross_and_not_while_they_separate() {
     film_patch(&mut spike, 1, s, 0.3 * h, 0.0, 2.0);
     assert!(film_merging(&mut spike, delta, 1e-4, h).is_empty());
 }
+
+/// `layers` layers of codim-0 particles (24 × 24 across, spacing `s`) in the middle of a grid
+/// of cell `h = 2 s` with room above and below.
+fn volume_slab(layers: usize) -> (Particles, MacGrid, f64, f64) {
+    let s = 0.001;
+    let h = 2.0 * s;
+    let mut p = Particles::new();
+    for k in 0..layers {
+        for j in 0..24 {
+            for i in 0..24 {
+                let x = Vector3::new(
+                    0.008 + (i as f64 + 0.5) * s,
+                    0.008 + (j as f64 + 0.5) * s,
+                    0.010 + (k as f64 + 0.5) * s,
+                );
+                p.push(ParticleInit {
+                    m: 1000.0 * s * s * s,
+                    r: 0.5 * s,
+                    ..ParticleInit::at(x, Codim::Volume)
+                });
+            }
+        }
+    }
+    (p, MacGrid::new([20, 20, 12], h, Vector3::zeros()), s, h)
+}
+
+/// Rule (a) exposes both faces of liquid two particles thick at once, which would leave no
+/// volume in it (and the grid, which sees volume only, none of its liquid). A particle becomes
+/// skin only over a volume particle that stays: two layers stay volume, four layers get a skin
+/// on both faces over the volume between them.
+#[test]
+fn liquid_two_particles_thick_keeps_its_volume_and_thicker_liquid_gets_skins_on_both_faces() {
+    let (mut p, grid, s, h) = volume_slab(2);
+    let r = volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), None);
+    assert_eq!(r.to_sheet, 0, "{r:?}");
+    assert!(p.codim.iter().all(|c| *c == Codim::Volume));
+    let (mut p, grid, ..) = volume_slab(4);
+    let r = volume_transitions(&mut p, h, 0.0, 0.0, &grid.lattice(), None);
+    // Away from the slab's sides (more than h in): the faces are skin, the inside volume.
+    let inner = |x: &Vector3<f64>| {
+        (x.x - 0.020).abs() < 0.012 - h - s && (x.y - 0.020).abs() < 0.012 - h - s
+    };
+    let (mut faces, mut inside) = (0, 0);
+    for i in (0..p.len()).filter(|&i| inner(&p.x[i])) {
+        let face = p.x[i].z < 0.010 + s || p.x[i].z > 0.010 + 3.0 * s;
+        if face {
+            assert_eq!(
+                p.codim[i],
+                Codim::Sheet,
+                "face particle {i} at {:?}",
+                p.x[i]
+            );
+            faces += 1;
+        } else {
+            assert_eq!(
+                p.codim[i],
+                Codim::Volume,
+                "inner particle {i} at {:?}",
+                p.x[i]
+            );
+            inside += 1;
+        }
+    }
+    assert!(
+        faces > 500 && inside > 500,
+        "{faces} face, {inside} inner: {r:?}"
+    );
+}
+
+/// A box of liquid in a corner of the domain has skin on its free faces only: the faces on
+/// the closed walls are volume (the liquid meets the solid there, not air), and rule (a) does
+/// not expose the liquid along a wall afterwards.
+#[test]
+fn a_box_against_the_walls_has_skin_on_its_free_faces_only() {
+    let text = r#"
+name = "walls"
+description = "a box in the corner"
+source = "test"
+effects = ["surface-tension", "transitions"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.016, 0.016, 0.016]
+resolution = 8
+[time]
+dt = 0.001
+duration = 0.002
+frame_rate = 1000
+[fluid]
+surface_tension = 1e-6
+[numerics]
+sampling = 2
+[[emitter]]
+kind = "box"
+min = [0.0, 0.004, 0.0]
+max = [0.008, 0.012, 0.008]
+"#;
+    let mut sim = codim::sim::Simulation::new(codim::scene::parse(text, "walls").expect("scene"))
+        .expect("simulation");
+    let s = 0.001;
+    // Skin particles within a spacing of the walls x = 0 and z = 0 that face them, and the
+    // others.
+    let count = |sim: &codim::sim::Simulation| {
+        let p = &sim.state.particles;
+        let skin = (0..p.len()).filter(|&i| p.codim[i] == Codim::Sheet);
+        let facing = |i: usize| {
+            (p.x[i].x < s && p.normal[i].x < -0.7) || (p.x[i].z < s && p.normal[i].z < -0.7)
+        };
+        let on_walls = skin.clone().filter(|&i| facing(i)).count();
+        (on_walls, skin.count() - on_walls)
+    };
+    let (walls, free) = count(&sim);
+    assert_eq!(walls, 0, "skin on the closed walls x-, z-");
+    // The free faces x+, y-, y+, z+: 8 × 8 particles each, edges shared.
+    assert!(free >= 4 * 7 * 7, "free {free}");
+    let p = &sim.state.particles;
+    let volume_on_walls = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Volume && (p.x[i].x < s || p.x[i].z < s))
+        .count();
+    assert!(
+        volume_on_walls >= 2 * 6 * 6,
+        "{volume_on_walls} volume particles on the walls"
+    );
+    for _ in 0..2 {
+        sim.step().expect("step");
+    }
+    let p = &sim.state.particles;
+    let exposed = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet && (p.x[i].x < s || p.x[i].z < s))
+        .filter(|&i| p.x[i].y > 0.004 + s && p.x[i].y < 0.012 - s)
+        .filter(|&i| p.x[i].x < 0.008 - s && p.x[i].z < 0.008 - s)
+        .count();
+    assert_eq!(exposed, 0, "rule (a) exposed liquid along a wall");
+}

@@ -1,0 +1,157 @@
+//! Weak tension changes nothing: a dam break of water (σ = 0.072 N/m at Δx = 1/16 m, a Bond
+//! number of about 10⁴) with `surface-tension` and `transitions` must behave like the same
+//! dam break with its volume alone: its energy does not grow, its kinetic-energy peak and its
+//! volume are the volume-only run's, and its skin stays a skin on the surface instead of
+//! taking over the liquid (before walls counted as filled and exposures needed volume
+//! beneath, the skin took 65% of the liquid, and the kinetic-energy peak was 3.4 times the
+//! volume-only run's).
+
+use codim::particles::Codim;
+use codim::scene;
+use codim::sim::Simulation;
+
+/// The small dam break (16 × 8 × 16 cells, Δt = 0.01 s), with `extra` effects and numerics.
+fn dam_break(effects: &str, numerics: &str) -> String {
+    format!(
+        r#"
+name = "weak-tension"
+description = "a dam break of water"
+source = "test"
+effects = ["gravity"{effects}]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [1.0, 0.5, 1.0]
+resolution = 16
+[time]
+dt = 0.01
+duration = 0.6
+frame_rate = 25
+[fluid]
+surface_tension = 0.072
+[numerics]
+transfer = "flip"
+flip_pic_ratio = 0.05
+sampling = 2
+{numerics}
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.5, 0.6]
+"#
+    )
+}
+
+/// What a run of `steps` steps shows.
+struct Run {
+    /// Total energy at the start and its largest value (J).
+    start: f64,
+    largest: f64,
+    /// Largest kinetic energy (J).
+    peak: f64,
+    /// Mean of the half-full volume estimate over the steps (m³).
+    volume: f64,
+    /// Skin particles at the end, all particles, and the skin within two cells of a cell
+    /// that holds no liquid.
+    skin: usize,
+    all: usize,
+    near_air: usize,
+}
+
+fn run(text: &str, steps: usize) -> Run {
+    let mut sim = Simulation::new(scene::parse(text, "weak").expect("scene")).expect("simulation");
+    let (mut start, mut largest, mut peak, mut volume) = (f64::NAN, 0.0f64, 0.0f64, 0.0);
+    for k in 0..steps {
+        let s = sim.step().expect("step");
+        if k == 0 {
+            start = s.energy.total;
+        }
+        largest = largest.max(s.energy.total);
+        peak = peak.max(s.kinetic_energy);
+        volume += s.volume / steps as f64;
+    }
+    let p = &sim.state.particles;
+    let (n, dx) = ([16i64, 8, 16], 1.0 / 16.0);
+    let cell = |x: &nalgebra::Vector3<f64>| [0, 1, 2].map(|a| (x[a] / dx).floor() as i64);
+    let mut filled = std::collections::HashSet::new();
+    for i in 0..p.len() {
+        filled.insert(cell(&p.x[i]));
+    }
+    let skin: Vec<usize> = (0..p.len())
+        .filter(|&i| p.codim[i] == Codim::Sheet)
+        .collect();
+    let near_air = skin
+        .iter()
+        .filter(|&&i| {
+            let c = cell(&p.x[i]);
+            (-2..=2).any(|a| {
+                (-2..=2).any(|b| {
+                    (-2..=2).any(|d| {
+                        let q = [c[0] + a, c[1] + b, c[2] + d];
+                        (0..3).all(|k| q[k] >= 0 && q[k] < n[k]) && !filled.contains(&q)
+                    })
+                })
+            })
+        })
+        .count();
+    Run {
+        start,
+        largest,
+        peak,
+        volume,
+        skin: skin.len(),
+        all: p.len(),
+        near_air,
+    }
+}
+
+/// Measured here (60 steps, 0.6 s): volume only, kinetic peak 147.6 J, mean volume
+/// 0.1209 m³; with tension and transitions, the cell free surface 148.2 J (+0.4%), 0.1202 m³,
+/// skin 1,375 of 3,952 (93% near air); the ghost fluid 152.2 J (+3.1%), 0.1214 m³, skin 1,098
+/// (86% near air). The ghost fluid places the surface at the skin, half a spacing out, and
+/// loses less energy to the coarse surface than the cell free surface of the volume-only run
+/// does: its peak is bounded at 10% here, the like-for-like cell surface at the 5% asked.
+#[test]
+fn a_dam_break_with_weak_tension_behaves_like_its_volume_alone() {
+    let steps = 60;
+    let volume = run(&dam_break("", ""), steps);
+    assert_eq!(volume.skin, 0, "a scene without tension seeds no skin");
+    let tension = r#", "surface-tension", "transitions""#;
+    for (surface, peak_tolerance) in [("cell", 0.05), ("ghost-fluid", 0.10)] {
+        let r = run(
+            &dam_break(tension, &format!("free_surface = \"{surface}\"")),
+            steps,
+        );
+        let what = format!(
+            "{surface}: total energy {:.1} J at the start, at most {:.1}; kinetic peak {:.1} J \
+             (volume only {:.1}); mean volume {:.4} m³ (volume only {:.4}); skin {} of {} \
+             ({} within two cells of air)",
+            r.start,
+            r.largest,
+            r.peak,
+            volume.peak,
+            r.volume,
+            volume.volume,
+            r.skin,
+            r.all,
+            r.near_air
+        );
+        println!("{what}");
+        assert!(r.largest <= r.start * 1.005, "energy grew: {what}");
+        assert!(
+            (r.peak / volume.peak - 1.0).abs() <= peak_tolerance,
+            "kinetic peak: {what}"
+        );
+        assert!(
+            (r.volume / volume.volume - 1.0).abs() <= 0.02,
+            "volume: {what}"
+        );
+        assert!(
+            r.skin * 10 <= r.all * 4,
+            "the skin took over the liquid: {what}"
+        );
+        assert!(
+            r.near_air * 10 >= r.skin * 8,
+            "skin inside the liquid: {what}"
+        );
+    }
+}
