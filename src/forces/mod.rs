@@ -33,7 +33,7 @@ pub use contact_line::ContactLine;
 pub use geometry::{StencilGeometry, Subset, TensionGeometry};
 pub use rim::{BudTension, Modulation, RimTension};
 pub use system::SurfaceSystem;
-pub use tension::SurfaceTension;
+pub use tension::{max_curvature, SurfaceTension};
 pub use viscosity::MlsViscosity;
 pub use wind::Wind;
 

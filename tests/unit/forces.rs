@@ -302,3 +302,96 @@ fn the_rim_tensions_saw_tooth_has_as_many_teeth_as_corners() {
         }
     }
 }
+
+/// A fit that reports a bend tighter than the support resolves does not throw its particle.
+/// The neighbourhood (offsets in units of `h` = 1 mm) of the skin particle with the largest
+/// `|L x|` in a Savart sheet's thick edge (step 148 of `codim validate water-bell`, whose next
+/// step threw 233 particles to 5–24 m/s): a stray particle 0.9 h off a patch of skin, with one
+/// companion 0.16 h from it. Its stencil is a diffusion row and reports `|L x|` above `4/h`;
+/// the explicit tension on every particle stays within `σ S (4/h)`. On a sphere of radius `2h`
+/// (|L x| = 2/R = 1/h) nothing is held back.
+#[test]
+fn a_noisy_fit_gives_no_tension_beyond_the_tightest_bend_the_support_resolves() {
+    use codim::forces::max_curvature;
+    use codim::particles::{Codim, ParticleInit, Particles};
+    let (h, sigma) = (0.001, 0.03);
+    let s = h / 3.0;
+    let skin = |p: &mut Particles, x: Vector3<f64>, n: Vector3<f64>| {
+        let k = p.push(ParticleInit {
+            m: 1000.0 * s * s * s,
+            ..ParticleInit::at(x, Codim::Sheet)
+        });
+        p.normal[k] = n;
+    };
+    let mut p = Particles::default();
+    for d in [
+        [0.0, 0.0, 0.0],
+        [0.0157, -0.0361, 0.1610],
+        [0.2234, -0.9534, 0.1864],
+        [0.2606, -0.9287, 0.0038],
+        [0.2810, -0.8944, -0.1862],
+        [0.2957, -0.8454, -0.3679],
+        [-0.1976, -0.9423, 0.1253],
+        [-0.1538, -0.9076, -0.0764],
+        [-0.1282, -0.8550, -0.2666],
+        [-0.1058, -0.7955, -0.4471],
+    ] {
+        skin(&mut p, Vector3::from(d) * h, Vector3::y());
+    }
+    let subset = Subset::of(&p);
+    let ctx = ForceContext::new(&p, &subset, h, BasisKind::Quadratic, DT).expect("context");
+    let g = ctx.tension().expect("geometry");
+    assert!(
+        g.operator.diffusive[0],
+        "the stray particle's row is a diffusion stencil"
+    );
+    let worst = g.curvature[0].norm();
+    assert!(worst > 2.0 * max_curvature(h), "|L x| = {worst:e} 1/m");
+    let zero = vec![Vector3::zeros(); subset.len()];
+    let f = evaluate(&SurfaceTension { sigma }, &ctx, &subset.x, &zero);
+    for (i, fi) in f.iter().enumerate() {
+        let bound = sigma * g.areas[i].surface * max_curvature(h);
+        assert!(
+            fi.norm() <= bound * (1.0 + 1e-12),
+            "particle {i}: {:e} > {bound:e}",
+            fi.norm()
+        );
+    }
+    // A sphere of radius 2h sampled at spacing about h/3: every force is the stencil's own.
+    let r = 2.0 * h;
+    let mut p = Particles::default();
+    let rings = (std::f64::consts::PI * r / s).round() as usize;
+    for a in 0..=rings {
+        let theta = std::f64::consts::PI * a as f64 / rings as f64;
+        let count = ((2.0 * std::f64::consts::PI * r * theta.sin() / s).round() as usize).max(1);
+        for b in 0..count {
+            let phi = 2.0 * std::f64::consts::PI * b as f64 / count as f64;
+            let n = Vector3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            skin(&mut p, r * n, n);
+        }
+    }
+    let subset = Subset::of(&p);
+    let ctx = ForceContext::new(&p, &subset, h, BasisKind::Quadratic, DT).expect("context");
+    let g = ctx.tension().expect("geometry");
+    let zero = vec![Vector3::zeros(); subset.len()];
+    let f = evaluate(&SurfaceTension { sigma }, &ctx, &subset.x, &zero);
+    for (i, fi) in f.iter().enumerate() {
+        if !g.operator.diffusive[i] {
+            continue;
+        }
+        let own = sigma * g.areas[i].surface * g.curvature[i];
+        assert!(
+            (fi - own).norm() <= 1e-12 * own.norm(),
+            "particle {i} held back on a sphere"
+        );
+        assert!(
+            g.curvature[i].norm() < max_curvature(h),
+            "{:e}",
+            g.curvature[i].norm()
+        );
+    }
+}
