@@ -290,22 +290,31 @@ fn rule(
         Codim::Volume => {
             let filled = |c| matches!(c, Codim::Volume | Codim::Sheet);
             let (up, down) = cones(p, i, nb, &b3, FRAC_PI_3, filled, solid, h);
-            let c = FRAC_PI_3.cos();
+            if up == down {
+                return None;
+            }
+            // Only an exposed particle looks at what holds it up: a solid, or the volume
+            // particles in its filled cone (kept for [`supported`]).
             let (wall_up, wall_down) = cones(p, i, &[], &b3, FRAC_PI_3, |_| false, solid, h);
             let on_solid = if up { wall_up } else { wall_down };
-            (up != down).then(|| Change {
-                on_solid,
-                i,
-                codim: Codim::Sheet,
-                normal: if up { -b3 } else { b3 },
-                merged: false,
-                support: nb
-                    .iter()
+            let c = FRAC_PI_3.cos();
+            let support = if on_solid {
+                Vec::new()
+            } else {
+                nb.iter()
                     .copied()
                     .filter(|&j| {
                         p.codim[j] == Codim::Volume && cone_side(p, i, j, &b3, c) == Some(up)
                     })
-                    .collect(),
+                    .collect()
+            };
+            Some(Change {
+                i,
+                codim: Codim::Sheet,
+                normal: if up { -b3 } else { b3 },
+                merged: false,
+                support,
+                on_solid,
             })
         }
         _ => {

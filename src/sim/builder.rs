@@ -515,12 +515,7 @@ fn pipeline(scene: &Scene, config: &StepConfig, emit: Emit) -> Pipeline {
 impl Simulation {
     /// Particles the emitters place at time 0 (jets emit during the run).
     fn place_initial_particles(&mut self) {
-        let spec = grid_of(&self.scene.domain);
-        let lattice = crate::grid::Lattice {
-            n: spec.n,
-            dx: spec.dx,
-            origin: spec.origin,
-        };
+        let lattice = self.lattice();
         let closed = self.scene.domain.closed_faces();
         let solids = solids_enabled(&self.scene).then_some(&self.scene.solids[..]);
         let wall = |x: &Vector3<f64>| {
@@ -528,7 +523,7 @@ impl Simulation {
             s.min(lattice.wall_distance(&closed, x))
         };
         for e in &self.scene.emitters {
-            let mut samples = emit::sample(e, self.spacing, spec.origin);
+            let mut samples = emit::sample(e, self.spacing, lattice.origin);
             let u = match e {
                 Emitter::Box { velocity, .. }
                 | Emitter::Sphere { velocity, .. }

@@ -12,10 +12,11 @@
 //! is that between the fitted normal and `x` (0 when the sheet is normal to the jets' plane,
 //! 90° when it lies in it).
 
+use crate::mls::frame::frame_from_covariance;
 use crate::particles::Codim;
 use crate::scene;
 use crate::sim::{RunError, Simulation, StepStats};
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 /// Parameters; defaults: water jets of radius 3 mm at 0.33 m/s, 6 mm from the meeting point,
@@ -192,9 +193,8 @@ fn sample(sim: &Simulation, params: &Params) -> Sample {
             .map(|x| (x - mean) * (x - mean).transpose())
             .fold(Matrix3::zeros(), |a, b| a + b)
             / n;
-        let e = SymmetricEigen::new(cov);
-        let k = e.eigenvalues.imin();
-        let normal = e.eigenvectors.column(k).into_owned();
+        // The fitted plane's normal: the axis of least spread.
+        let normal = frame_from_covariance(&cov).axis(2);
         let tilt = normal.x.abs().min(1.0).acos().to_degrees();
         let spread = |axis: Vector3<f64>| {
             (pts.iter()

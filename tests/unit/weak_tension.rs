@@ -79,17 +79,17 @@ fn run(text: &str, steps: usize) -> Run {
     let skin: Vec<usize> = (0..p.len())
         .filter(|&i| p.codim[i] == Codim::Sheet)
         .collect();
+    // The cells within two of a skin particle's, inside the box.
+    let block: Vec<[i64; 3]> = (0..125)
+        .map(|k| [k % 5 - 2, (k / 5) % 5 - 2, k / 25 - 2])
+        .collect();
     let near_air = skin
         .iter()
         .filter(|&&i| {
             let c = cell(&p.x[i]);
-            (-2..=2).any(|a| {
-                (-2..=2).any(|b| {
-                    (-2..=2).any(|d| {
-                        let q = [c[0] + a, c[1] + b, c[2] + d];
-                        (0..3).all(|k| q[k] >= 0 && q[k] < n[k]) && !filled.contains(&q)
-                    })
-                })
+            block.iter().any(|o| {
+                let q = [c[0] + o[0], c[1] + o[1], c[2] + o[2]];
+                (0..3).all(|k| q[k] >= 0 && q[k] < n[k]) && !filled.contains(&q)
             })
         })
         .count();
@@ -106,7 +106,7 @@ fn run(text: &str, steps: usize) -> Run {
 
 /// Measured here (60 steps, 0.6 s): volume only, kinetic peak 147.6 J, mean volume
 /// 0.1209 m³; with tension and transitions, the cell free surface 148.2 J (+0.4%), 0.1202 m³,
-/// skin 1,375 of 3,952 (93% near air); the ghost fluid 152.2 J (+3.1%), 0.1214 m³, skin 1,098
+/// skin 1,373 of 3,952 (93% near air); the ghost fluid 152.2 J (+3.1%), 0.1214 m³, skin 1,098
 /// (86% near air). The ghost fluid places the surface at the skin, half a spacing out, and
 /// loses less energy to the coarse surface than the cell free surface of the volume-only run
 /// does: its peak is bounded at 10% here, the like-for-like cell surface at the 5% asked.
