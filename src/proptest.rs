@@ -4,6 +4,9 @@
 //!
 //! - [`sparse_system`]: a random sparse, well-posed linear system (non-symmetric and
 //!   diagonally dominant, or symmetric positive definite);
+//! - [`replicated_system`]: a random system `[I₃ ⊗ K, B; C, R]` as the coupled solve builds
+//!   ([`crate::solver::ReplicatedSystem`]); [`replicated_system_of`] makes one of a given
+//!   size from a seed;
 //! - [`surface_cloud`]: a random codim-1 point cloud — a closed ellipsoid or an open wavy
 //!   disc, optionally with a codim-2 rim — jittered, at a support radius `h`;
 //! - [`droplet_state`]: a random small droplet (a volume with its skin, or the skin alone) on
@@ -11,7 +14,7 @@
 
 use crate::grid::MacGrid;
 use crate::particles::{Codim, ParticleInit, Particles};
-use crate::solver::CsrMatrix;
+use crate::solver::{CsrMatrix, ReplicatedSystem};
 use crate::validate::droplet::DropletParams;
 use ::proptest::prelude::*;
 use nalgebra::{Matrix3, Vector3};
@@ -72,6 +75,93 @@ pub fn sparse_system(spd: bool) -> impl Strategy<Value = (CsrMatrix, Vec<f64>)> 
         let b = (0..n).map(|_| rnd.range(-1.0, 1.0)).collect();
         (a, b)
     })
+}
+
+/// A random [`ReplicatedSystem`] of 1–40 particles and 0–30 other unknowns, with a
+/// right-hand side (see [`replicated_system_of`]).
+pub fn replicated_system() -> impl Strategy<Value = (ReplicatedSystem, Vec<f64>)> {
+    (1usize..40, 0usize..30, any::<bool>(), any::<u64>())
+        .prop_map(|(ns, nr, sym, seed)| replicated_system_of(ns, nr, 4, sym, seed))
+}
+
+/// A diagonally dominant `[I₃ ⊗ K, B; C, R]` of `ns` particles and `nr` other unknowns:
+/// `K` with about `per_row` off-diagonal entries a row anywhere (its pattern
+/// structurally symmetric when `symmetric`), each particle row reaching 0–3 of the others in
+/// `B`, each other row 0–4 particle rows of one component in `C` and 0–2 others in `R`; and a
+/// right-hand side. Same seed, same system.
+pub fn replicated_system_of(
+    ns: usize,
+    nr: usize,
+    per_row: usize,
+    symmetric: bool,
+    seed: u64,
+) -> (ReplicatedSystem, Vec<f64>) {
+    let mut rnd = Rng::new(seed);
+    let n3 = 3 * ns;
+    let pick = |rnd: &mut Rng, n: usize| (rnd.unit() * n as f64) as usize % n.max(1);
+    let mut kt = Vec::new();
+    let mut ksum = vec![0.0; ns];
+    for p in 0..ns {
+        for _ in 0..per_row {
+            let q = pick(&mut rnd, ns);
+            if q == p {
+                continue;
+            }
+            let v = rnd.range(-1.0, 1.0);
+            kt.push((p, q, v));
+            ksum[p] += v.abs();
+            if symmetric {
+                let v = rnd.range(-1.0, 1.0);
+                kt.push((q, p, v));
+                ksum[q] += v.abs();
+            }
+        }
+    }
+    let mut bt = Vec::new();
+    let mut bsum = vec![0.0; n3];
+    if nr > 0 {
+        for (r, s) in bsum.iter_mut().enumerate() {
+            for _ in 0..pick(&mut rnd, 4) {
+                let v = rnd.range(-1.0, 1.0);
+                bt.push((r, pick(&mut rnd, nr), v));
+                *s += v.abs();
+            }
+        }
+    }
+    for p in 0..ns {
+        let most = (0..3).map(|a| bsum[3 * p + a]).fold(0.0, f64::max);
+        let d = ksum[p] + most + 0.5 + rnd.unit();
+        kt.push((p, p, if rnd.unit() < 0.5 { d } else { -d }));
+    }
+    let mut rt = Vec::new();
+    for i in 0..nr {
+        let mut sum = 0.0;
+        let a = pick(&mut rnd, 3);
+        if ns > 0 {
+            for _ in 0..pick(&mut rnd, 5) {
+                let v = rnd.range(-1.0, 1.0);
+                rt.push((i, 3 * pick(&mut rnd, ns) + a, v));
+                sum += v.abs();
+            }
+        }
+        for _ in 0..pick(&mut rnd, 3) {
+            let j = pick(&mut rnd, nr);
+            if j != i {
+                let v = rnd.range(-1.0, 1.0);
+                rt.push((i, n3 + j, v));
+                sum += v.abs();
+            }
+        }
+        rt.push((i, n3 + i, sum + 0.5 + rnd.unit()));
+    }
+    let sys = ReplicatedSystem::new(
+        CsrMatrix::from_triplets(ns, ns, &kt).expect("valid K"),
+        CsrMatrix::from_triplets(n3, nr, &bt).expect("valid B"),
+        CsrMatrix::from_triplets(nr, n3 + nr, &rt).expect("valid rest"),
+    )
+    .expect("blocks that fit");
+    let b = (0..n3 + nr).map(|_| rnd.range(-1.0, 1.0)).collect();
+    (sys, b)
 }
 
 /// A random surface cloud: its particles and the MLS support radius `h` (m).

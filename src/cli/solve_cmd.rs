@@ -4,7 +4,8 @@ use anyhow::{ensure, Result};
 use clap::Args;
 use codim::io::mtx;
 use codim::solver::{
-    by_name, CsrMatrix, GridCells, LinearSolverExt, Params, Precision, SOLVER_NAMES,
+    by_name, CsrMatrix, GridCells, LinearSolverExt, Params, Precision, ReplicatedSystem,
+    SOLVER_NAMES,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -48,6 +49,12 @@ pub struct SolveArgs {
     /// beyond it, as `codim gallery poisson` writes them; needed by `cg-mg`.
     #[arg(long, value_parser = parse_dims)]
     grid: Option<[usize; 3]>,
+    /// The first 3·N unknowns are the velocities of N particles, whose block is the same for
+    /// each component (a coupled system from `codim run --dump-system`: N is layout.json's
+    /// velocity block / 3): solve it as the simulation does, storing that block once
+    /// (bicgstab/gmres with ilu0; other solvers get the assembled matrix).
+    #[arg(long, value_name = "N")]
+    replicated: Option<usize>,
     /// Write the solution as MatrixMarket array.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -97,7 +104,19 @@ pub fn run(a: SolveArgs) -> Result<()> {
     let csr = CsrMatrix::from_sprs(&m)?;
     drop(m);
     let read_seconds = t_read.elapsed().as_secs_f64();
-    let (x, info) = solver.solve(&csr, &b)?;
+    let replicated = a
+        .replicated
+        .map(|ns| ReplicatedSystem::from_csr(&csr, ns))
+        .transpose()?;
+    let (x, info) = match replicated.as_ref().map(|sys| {
+        let mut x = vec![0.0; b.len()];
+        solver
+            .solve_replicated(sys, &b, &mut x)
+            .map(|r| r.map(|i| (x, i)))
+    }) {
+        Some(Some(answer)) => answer?,
+        _ => solver.solve(&csr, &b)?,
+    };
     if let Some(p) = &a.out {
         mtx::write_vector(p, &x)?;
     }

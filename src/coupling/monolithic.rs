@@ -27,15 +27,26 @@
 //! with `A = −D G` the projection's matrix, `D` the θ-weighted divergence and `t` the volume
 //! correction's divergence target. The system is not symmetric (the MLS `L` is not); the paper
 //! solves it with BiCGSTAB and incomplete LU (`bicgstab-ilu0` here).
+//!
+//! The particle block is `I₃ ⊗ K` with `K = (L̄ − M)/m` row by row: `L̄` and the mass act on
+//! each component alike. The system is assembled as a [`ReplicatedSystem`] that stores `K`
+//! once; a Krylov solver with ILU(0) solves it in that form ([`crate::solver::ReplicatedIlu0`],
+//! the assembled matrix's ILU(0) to rounding, so the same iterations), any other solver gets
+//! the assembled matrix. On the dumped step-12 system of the 64³ droplet collision (87,876
+//! unknowns, 5.76M non-zeros of which the particle block is 4.95M) the set-up took 0.21 s
+//! against 0.59–0.73 s assembled and the 26 iterations 0.33–0.40 s against 0.60–0.72 s.
 
 use super::ghost::ghost_fractions;
 use super::immersed::Immersion;
 use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
 use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
 use crate::grid::{FluidBackend, MacGrid, MacState, Weights8};
-use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, SolveError};
+use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, ReplicatedSystem, SolveError};
 use nalgebra::Vector3;
 use std::path::Path;
+
+/// `(row, column, value)` entries of a matrix being assembled.
+type Triplets = Vec<(usize, usize, f64)>;
 
 /// How a volume's skin particles enter the coupled system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -391,14 +402,16 @@ fn cell_rows(
 
 /// Particle rows: `((L̄ − M) u)_p / m_p − (M_f / m_p)(Jᵀ μ)_p = −Δt f̄_p / m_p − u**_p`; without
 /// `forces` the `L̄` and `f̄` terms are left out (the split scheme's projection step). A fixed
-/// particle keeps its velocity.
+/// particle keeps its velocity. The per-component block `K = (L̄ − M)/m` goes into `ktrip`
+/// once per particle (`(p, q, K_pq)`), each row's entries in the other unknowns into `btrip`
+/// (row `3p + a`, global column).
 fn particle_rows(
     grid: &MacGrid,
     input: &CouplingInput<'_>,
     lay: &Layout,
     mf0: f64,
     forces: bool,
-    trip: &mut Vec<(usize, usize, f64)>,
+    (ktrip, btrip): (&mut Triplets, &mut Triplets),
     rhs: &mut [f64],
 ) {
     let (_, uo, mo) = lay.offsets();
@@ -410,29 +423,34 @@ fn particle_rows(
     }
     let sys = input.surface;
     for p in 0..lay.ns {
+        if sys.fixed[p] {
+            ktrip.push((p, p, 1.0));
+            for a in 0..3 {
+                rhs[uo + 3 * p + a] = input.u[p][a];
+            }
+            continue;
+        }
+        if lay.imm.is_immersed(p) {
+            ktrip.push((p, p, 1.0));
+            for a in 0..3 {
+                rhs[uo + 3 * p + a] = immersed_particle_row(grid, lay, 3 * p + a, btrip);
+            }
+            continue;
+        }
+        let m = sys.mass[p];
+        ktrip.push((p, p, -1.0));
+        if forces {
+            let (cols, vals) = sys.lbar.row(p);
+            for (&q, &v) in cols.iter().zip(vals) {
+                ktrip.push((p, q as usize, v / m));
+            }
+        }
         for a in 0..3 {
             let r = uo + 3 * p + a;
-            if sys.fixed[p] {
-                trip.push((r, r, 1.0));
-                rhs[r] = input.u[p][a];
-                continue;
-            }
-            if lay.imm.is_immersed(p) {
-                rhs[r] = immersed_particle_row(grid, lay, 3 * p + a, trip);
-                continue;
-            }
-            let m = sys.mass[p];
-            trip.push((r, r, -1.0));
-            if forces {
-                let (cols, vals) = sys.lbar.row(p);
-                for (&q, &v) in cols.iter().zip(vals) {
-                    trip.push((r, uo + 3 * q as usize + a, v / m));
-                }
-            }
             for &(l, w) in &jt[p] {
                 let (fa, ff) = lay.faces[l];
                 if fa == a {
-                    trip.push((r, mo + l, -mf0 * lay.ghost[fa][ff] / m * w));
+                    btrip.push((r, mo + l, -mf0 * lay.ghost[fa][ff] / m * w));
                 }
             }
             let fbar = if forces { sys.fbar[p][a] } else { 0.0 };
@@ -464,7 +482,8 @@ fn constraint_rows(
 }
 
 /// An immersed particle's row `3 p + a` (written at row `uo + 3 p + a`):
-/// `u_pa − Σ_f w̃_pf (−(G q)_f + μ_f + ν_f) = Σ_f w̃_pf v**_f`; returns the right-hand side.
+/// `u_pa − Σ_f w̃_pf (−(G q)_f + μ_f + ν_f) = Σ_f w̃_pf v**_f`, its diagonal left to `K`;
+/// returns the right-hand side.
 fn immersed_particle_row(
     grid: &MacGrid,
     lay: &Layout,
@@ -473,7 +492,6 @@ fn immersed_particle_row(
 ) -> f64 {
     let (_, uo, mo) = lay.offsets();
     let r = uo + pa;
-    trip.push((r, r, 1.0));
     let mut rhs = 0.0;
     for &(l, w) in lay.imm.spread(pa / 3, pa % 3) {
         let (a, f) = lay.imm.faces[l];
@@ -520,6 +538,40 @@ fn immersed_face_rows(
             }
         }
     }
+}
+
+/// Assemble the rows of the module docs as a [`ReplicatedSystem`]: `K = (L̄ − M)/m` once per
+/// particle, the particle rows' other entries, and the constraint, immersed-face and cell
+/// rows; `rhs` is filled in.
+fn assemble(
+    grid: &MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    lay: &Layout,
+    input: &CouplingInput<'_>,
+    forces: bool,
+    rhs: &mut [f64],
+) -> Result<ReplicatedSystem, SolveError> {
+    let (n, n3) = (lay.len(), 3 * lay.ns);
+    let mut ktrip = Vec::with_capacity(lay.ns + input.surface.lbar.nnz());
+    let mut btrip = Vec::with_capacity(8 * n3);
+    let mut rtrip = Vec::with_capacity(7 * lay.nc + 16 * lay.faces.len());
+    let mf0 = input.density * grid.dx * grid.dx * grid.dx;
+    cell_rows(grid, dom, target, lay, &mut rtrip, rhs);
+    particle_rows(grid, input, lay, mf0, forces, (&mut ktrip, &mut btrip), rhs);
+    constraint_rows(grid, lay, &mut rtrip, rhs);
+    immersed_face_rows(input, lay, mf0, forces, &mut rtrip, rhs);
+    for t in &mut btrip {
+        t.1 -= n3;
+    }
+    for t in &mut rtrip {
+        t.0 -= n3;
+    }
+    ReplicatedSystem::new(
+        CsrMatrix::from_triplets(lay.ns, lay.ns, &ktrip)?,
+        CsrMatrix::from_triplets(n3, n - n3, &btrip)?,
+        CsrMatrix::from_triplets(n - n3, n, &rtrip)?,
+    )
 }
 
 /// Apply the solution: `grid.u` becomes `v = v** − G q + μ`, the particles `uⁿ⁺¹`; returns the
@@ -593,15 +645,8 @@ pub fn solve_coupled(
     zero_solid_faces(grid, dom);
     let lay = layout(grid, dom, &input, skin);
     let n = lay.len();
-    let mut trip: Vec<(usize, usize, f64)> =
-        Vec::with_capacity(7 * lay.nc + 3 * input.surface.lbar.nnz() + 16 * lay.faces.len());
     let mut rhs = vec![0.0; n];
-    cell_rows(grid, dom, target, &lay, &mut trip, &mut rhs);
-    let mf0 = input.density * grid.dx * grid.dx * grid.dx;
-    particle_rows(grid, &input, &lay, mf0, forces, &mut trip, &mut rhs);
-    constraint_rows(grid, &lay, &mut trip, &mut rhs);
-    immersed_face_rows(&input, &lay, mf0, forces, &mut trip, &mut rhs);
-    let matrix = CsrMatrix::from_triplets(n, n, &trip)?;
+    let sys = assemble(grid, dom, target, &lay, &input, forces, &mut rhs)?;
     let (_, uo, _) = lay.offsets();
     let mut sol = vec![0.0; n];
     for p in 0..lay.ns {
@@ -609,19 +654,23 @@ pub fn solve_coupled(
             sol[uo + 3 * p + a] = input.u[p][a];
         }
     }
-    let info = solver.solve_with_guess(&matrix, &rhs, &mut sol)?;
+    let info = match solver.solve_replicated(&sys, &rhs, &mut sol) {
+        Some(answer) => answer?,
+        None => solver.solve_with_guess(&sys.to_csr()?, &rhs, &mut sol)?,
+    };
     let pressure = apply_solution(grid, dom, &lay, &sol, &mut input);
-    let system = input.keep_system.then(|| {
-        SystemDump::Coupled(CoupledSystem {
-            matrix,
+    let system = match input.keep_system {
+        true => Some(SystemDump::Coupled(CoupledSystem {
+            matrix: sys.to_csr()?,
             rhs,
             solution: sol,
             cells: lay.nc,
             velocities: 3 * lay.ns,
             faces: lay.faces.len(),
             immersed: lay.imm.faces.clone(),
-        })
-    });
+        })),
+        false => None,
+    };
     Ok(CouplingReport {
         solves: vec![info],
         constraint_faces: lay.faces.len(),

@@ -17,6 +17,12 @@ pub enum SolveError {
         /// Solution length.
         x: usize,
     },
+    /// A matrix split as a [`super::ReplicatedSystem`] whose leading block is not `I₃ ⊗ K`.
+    #[error("row {row}: the leading block is not the same per-component block for each of three interleaved components; give the number of particles whose velocities come first (layout.json's velocity block / 3), or solve without --replicated")]
+    NotReplicated {
+        /// First row that differs.
+        row: usize,
+    },
     /// BiCGSTAB broke down (`ρ` or `ω` vanished) and restarting did not help.
     #[error("{solver} broke down {restarts} times (relative residual {residual:.3e}); try gmres or a direct solve")]
     Breakdown {

@@ -9,7 +9,7 @@
 //! at step 419 of a droplet spread on a plane at 32³.
 
 use super::direct::DirectLu;
-use super::{CsrMatrix, LinearSolver, ReuseStats, SolveError, SolveInfo};
+use super::{CsrMatrix, LinearSolver, ReplicatedSystem, ReuseStats, SolveError, SolveInfo};
 
 /// `primary`, falling back to the direct LU where it fails numerically.
 pub struct WithFallback<S: LinearSolver + ?Sized = dyn LinearSolver> {
@@ -87,5 +87,37 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
     }
     fn uses_grid(&self) -> bool {
         self.primary.uses_grid()
+    }
+    fn solve_replicated(
+        &mut self,
+        sys: &ReplicatedSystem,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Option<Result<SolveInfo, SolveError>> {
+        let guess = x.to_vec();
+        match self.primary.solve_replicated(sys, b, x)? {
+            Err(e) if numerical(&e) && !self.primary.is_direct() => {
+                x.copy_from_slice(&guess);
+                let answer = sys.to_csr().and_then(|a| {
+                    let t0 = std::time::Instant::now();
+                    self.fallback.setup(&a)?;
+                    let setup = t0.elapsed().as_secs_f64();
+                    let t1 = std::time::Instant::now();
+                    let mut info = self.fallback.solve_prepared(&a, b, x)?;
+                    info.setup_seconds = setup;
+                    info.solve_seconds = t1.elapsed().as_secs_f64();
+                    info.residual = super::relative_residual(&a, b, x);
+                    Ok(info)
+                });
+                Some(answer.map(|mut info| {
+                    info.solver = format!("{} → direct (fallback)", self.primary.name());
+                    info.fallback = true;
+                    info.fallback_reason = Some(e.to_string());
+                    self.fallbacks += 1;
+                    info
+                }))
+            }
+            r => Some(r),
+        }
     }
 }

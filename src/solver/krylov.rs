@@ -22,7 +22,10 @@ use super::precond::{
 };
 use super::scalar::{Precision, REFINE_INNER_TOL, REFINE_MAX_STEPS};
 use super::vector::{self, CHUNK};
-use super::{LinearOperator, LinearSolver, Params, ReuseStats, SolveError, SolveInfo};
+use super::{
+    LinearOperator, LinearSolver, Params, ReplicatedIlu0, ReplicatedSystem, ReuseStats, SolveError,
+    SolveInfo,
+};
 use rayon::prelude::*;
 
 struct Monitor<'a> {
@@ -875,6 +878,36 @@ macro_rules! krylov_solver {
             }
             fn reuse(&self) -> ReuseStats {
                 self.reuse
+            }
+            fn solve_replicated(&mut self, sys: &ReplicatedSystem, b: &[f64], x: &mut [f64]) -> Option<Result<SolveInfo, SolveError>> {
+                // Iterative refinement keeps an f32 copy of the assembled matrix: not here.
+                if !P::replicates(&self.options) || self.params.precision == Precision::Refined {
+                    return None;
+                }
+                let n = sys.dim();
+                if b.len() != n || x.len() != n {
+                    return Some(Err(SolveError::Dimension { rows: n, cols: n, rhs: b.len(), x: x.len() }));
+                }
+                let name = self.name();
+                let t0 = std::time::Instant::now();
+                let pre: Result<Box<dyn Preconditioner>, SolveError> = if self.params.precision.f32_factor() {
+                    ReplicatedIlu0::<f32>::new(sys).map(|p| Box::new(p) as Box<dyn Preconditioner>)
+                } else {
+                    ReplicatedIlu0::<f64>::new(sys).map(|p| Box::new(p) as Box<dyn Preconditioner>)
+                };
+                let pre = match pre {
+                    Ok(p) => p,
+                    Err(e) => return Some(Err(e)),
+                };
+                self.reuse.record(false);
+                let setup = t0.elapsed().as_secs_f64();
+                let t1 = std::time::Instant::now();
+                Some($f(sys, &*pre, b, x, &self.params, &name).map(|mut info| {
+                    info.setup_seconds = setup;
+                    info.solve_seconds = t1.elapsed().as_secs_f64();
+                    info.residual = super::relative_residual(sys, b, x);
+                    info
+                }))
             }
             fn fresh(&self) -> Box<dyn LinearSolver> {
                 Box::new(Self::with_options(self.params, self.options.clone()))

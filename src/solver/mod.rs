@@ -35,6 +35,7 @@ pub mod gallery;
 mod krylov;
 mod multigrid;
 mod precond;
+mod replicated;
 pub mod scalar;
 mod spec;
 mod trisolve;
@@ -50,6 +51,7 @@ pub use precond::{
     AnyPreconditioner, Factor, Ic0, Identity, Ilu0, Jacobi, Mic0, PermutedPreconditioner,
     Preconditioner, PreconditionerKind, MIC_OMEGA,
 };
+pub use replicated::{ReplicatedIlu0, ReplicatedSystem};
 pub use scalar::{Precision, Scalar};
 pub use spec::{Krylov, SolverSpec, SOLVER_NAMES};
 
@@ -192,6 +194,21 @@ pub trait LinearSolver: Send {
     fn uses_grid(&self) -> bool {
         false
     }
+    /// Set up for and solve `sys x = b` from the guess in `x` in the system's own storage,
+    /// with timings and the independently recomputed residual filled in, where this solver
+    /// has such a form (a Krylov method with ILU(0): [`ReplicatedIlu0`], the same factor as
+    /// the assembled matrix's). `None`: it has none, and the caller assembles the matrix
+    /// ([`ReplicatedSystem::to_csr`]) for [`LinearSolver::setup`] and
+    /// [`LinearSolver::solve_prepared`].
+    fn solve_replicated(
+        &mut self,
+        sys: &ReplicatedSystem,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Option<Result<SolveInfo, SolveError>> {
+        let _ = (sys, b, x);
+        None
+    }
 }
 
 impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
@@ -223,6 +240,14 @@ impl<S: LinearSolver + ?Sized> LinearSolver for Box<S> {
     }
     fn uses_grid(&self) -> bool {
         (**self).uses_grid()
+    }
+    fn solve_replicated(
+        &mut self,
+        sys: &ReplicatedSystem,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Option<Result<SolveInfo, SolveError>> {
+        (**self).solve_replicated(sys, b, x)
     }
 }
 

@@ -72,12 +72,18 @@ pub trait Factor: Preconditioner + Sized + 'static {
         let _ = options;
         false
     }
+    /// Is it ILU(0), which a Krylov solver can build and apply in a
+    /// [`super::ReplicatedSystem`]'s block form ([`super::ReplicatedIlu0`])?
+    fn replicates(options: &Self::Options) -> bool {
+        let _ = options;
+        false
+    }
 }
 
 /// `Factor` for a preconditioner without options, by its suffix and constructor (the
 /// incomplete factorisations for either stored scalar).
 macro_rules! plain_factor {
-    ($([$($generics:tt)*] $ty:ty, $suffix:expr, $build:expr;)*) => {$(
+    ($([$($generics:tt)*] $ty:ty, $suffix:expr, $build:expr, $replicates:expr;)*) => {$(
         impl<$($generics)*> Factor for $ty {
             type Options = ();
             fn suffix(_: &()) -> &'static str {
@@ -86,16 +92,19 @@ macro_rules! plain_factor {
             fn factor(a: &CsrMatrix, _: &()) -> Result<Self, SolveError> {
                 $build(a)
             }
+            fn replicates(_: &()) -> bool {
+                $replicates
+            }
         }
     )*};
 }
 
 plain_factor! {
-    [] Identity, "", |_a: &CsrMatrix| Ok(Identity);
-    [] Jacobi, "-jacobi", Jacobi::new;
-    [T: Scalar] Ilu0<T>, "-ilu0", Ilu0::new;
-    [T: Scalar] Ic0<T>, "-ic0", |a: &CsrMatrix| Ic0::new(a, 0.0);
-    [T: Scalar] Mic0<T>, "-mic0", Mic0::new;
+    [] Identity, "", |_a: &CsrMatrix| Ok(Identity), false;
+    [] Jacobi, "-jacobi", Jacobi::new, false;
+    [T: Scalar] Ilu0<T>, "-ilu0", Ilu0::new, true;
+    [T: Scalar] Ic0<T>, "-ic0", |a: &CsrMatrix| Ic0::new(a, 0.0), false;
+    [T: Scalar] Mic0<T>, "-mic0", Mic0::new, false;
 }
 
 /// Modified incomplete Cholesky MIC(0) with ω = 0.99 (the projection's default
@@ -167,6 +176,9 @@ impl Factor for AnyPreconditioner {
     }
     fn follows_precision(kind: &PreconditionerKind) -> bool {
         kind.has_factor()
+    }
+    fn replicates(kind: &PreconditionerKind) -> bool {
+        *kind == PreconditionerKind::Ilu0
     }
 }
 
@@ -323,6 +335,18 @@ impl Levels {
     }
 }
 
+/// An [`Ilu0`]'s storage seen from outside: `A`'s pattern, `L` below and `U` above the
+/// diagonal in `lu`, the diagonal's positions, `1/u_ii`, and the fused level-ordered copy when
+/// there is one.
+pub(super) struct IluParts<'a, T: Scalar> {
+    pub(super) indptr: &'a [usize],
+    pub(super) indices: &'a [u32],
+    pub(super) lu: &'a [T],
+    pub(super) diag: &'a [usize],
+    pub(super) inv_diag: &'a [f64],
+    pub(super) fused: Option<&'a LevelLu<T>>,
+}
+
 /// ILU(0) factors: `L` (strict lower, unit diagonal implied) and `U` (strict upper) in `A`'s
 /// pattern, and `1/u_ii`; computed in f64, the off-diagonal factor stored as `T` (f64 by
 /// default; `1/u_ii` stays f64).
@@ -348,6 +372,8 @@ pub struct Ilu0<T: Scalar = f64> {
     ybuf: std::sync::Mutex<Vec<f64>>,
     /// MIC ω (0 = plain ILU(0)/IC(0)).
     omega: f64,
+    /// The mean level width from which the sweeps run level-ordered ([`LEVEL_WIDTH`]).
+    min_width: f64,
     spd: bool,
     structurally_symmetric: bool,
 }
@@ -361,7 +387,23 @@ impl<T: Scalar> Ilu0<T> {
         Self::with_options(a, 0.0, false)
     }
 
+    /// ILU(0) of a block applied to three components at once ([`super::ReplicatedIlu0`]):
+    /// a row's sweep does three rows' work, so its levels run in parallel from a third of
+    /// the usual width.
+    pub(super) fn for_three_components(a: &CsrMatrix) -> Result<Self, SolveError> {
+        Self::with_width(a, 0.0, false, LEVEL_WIDTH / 3.0)
+    }
+
     fn with_options(a: &CsrMatrix, omega: f64, spd: bool) -> Result<Self, SolveError> {
+        Self::with_width(a, omega, spd, LEVEL_WIDTH)
+    }
+
+    fn with_width(
+        a: &CsrMatrix,
+        omega: f64,
+        spd: bool,
+        min_width: f64,
+    ) -> Result<Self, SolveError> {
         let n = a.nrows();
         if a.ncols() != n {
             return Err(SolveError::Dimension {
@@ -409,6 +451,7 @@ impl<T: Scalar> Ilu0<T> {
             omega,
             spd,
             structurally_symmetric,
+            min_width,
         };
         me.factor(a)?;
         me.build_tri();
@@ -478,7 +521,7 @@ impl<T: Scalar> Ilu0<T> {
 
     /// Build (or refill) the level-ordered factors when levels are wide enough to share.
     fn build_tri(&mut self) {
-        if self.lower.mean_width() < LEVEL_WIDTH {
+        if self.lower.mean_width() < self.min_width {
             return;
         }
         if self.structurally_symmetric {
@@ -524,6 +567,19 @@ impl<T: Scalar> Ilu0<T> {
                 );
                 self.tri = Some((l, u));
             }
+        }
+    }
+
+    /// The factor's storage, for a solver that applies it in another form
+    /// ([`super::replicated`]).
+    pub(super) fn parts(&self) -> IluParts<'_, T> {
+        IluParts {
+            indptr: &self.indptr,
+            indices: &self.indices,
+            lu: &self.lu,
+            diag: &self.diag,
+            inv_diag: &self.inv_diag,
+            fused: self.fused.as_deref(),
         }
     }
 

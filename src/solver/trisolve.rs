@@ -392,6 +392,56 @@ impl<T: Scalar> LevelLu<T> {
     }
 }
 
+impl<T: Scalar> LevelLu<T> {
+    /// `w[3k + a] = r[3 σ(k) + a]`: three interleaved components gathered into level order.
+    pub(crate) fn gather3(&self, r: &[f64], w: &mut [f64]) {
+        w.par_chunks_mut(3)
+            .zip(self.order.par_iter())
+            .for_each(|(w, &i)| w.copy_from_slice(&r[3 * i as usize..3 * i as usize + 3]));
+    }
+
+    /// The inverse of [`LevelLu::gather3`].
+    pub(crate) fn scatter3(&self, w: &[f64], r: &mut [f64]) {
+        for (k, &i) in self.order.iter().enumerate() {
+            r[3 * i as usize..3 * i as usize + 3].copy_from_slice(&w[3 * k..3 * k + 3]);
+        }
+    }
+
+    /// One sweep, `L` (`lower`) or `U` with its `1/u_kk`, on three interleaved right-hand
+    /// sides at once, in place and in level order (`z[3k + a]`): the factor is read once for
+    /// the three. Each component's arithmetic is that of the one-component sweep.
+    pub(crate) fn sweep3_in_place(&self, z: &mut [f64], lower: bool) {
+        let zp = SendPtr(z.as_mut_ptr());
+        let (ptr, col, val) = if lower {
+            (&self.l_ptr, &self.l_col, &self.l_val)
+        } else {
+            (&self.u_ptr, &self.u_col, &self.u_val)
+        };
+        // SAFETY: as in `solve_in_place`, with three slots per position.
+        let row = |k: usize| {
+            let mut acc = unsafe {
+                [
+                    *zp.get().add(3 * k),
+                    *zp.get().add(3 * k + 1),
+                    *zp.get().add(3 * k + 2),
+                ]
+            };
+            for p in ptr[k]..ptr[k + 1] {
+                let v = val[p].widen();
+                let c = 3 * col[p] as usize;
+                for (a, acc) in acc.iter_mut().enumerate() {
+                    *acc -= v * unsafe { *zp.get().add(c + a) };
+                }
+            }
+            let s = if lower { 1.0 } else { self.inv_diag[k] };
+            for (a, acc) in acc.iter().enumerate() {
+                unsafe { *zp.get().add(3 * k + a) = if lower { *acc } else { acc * s } };
+            }
+        };
+        run_sweeps(&self.bounds, &[!lower], |_, k| row(k));
+    }
+}
+
 /// A level-ordered factor applied in its own numbering, whatever scalar it stores (what a
 /// [`super::PermutedPreconditioner`] holds).
 pub(crate) trait LevelSolve: Send + Sync + std::fmt::Debug {

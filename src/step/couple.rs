@@ -21,6 +21,8 @@ fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize
         solver: info.map(|i| i.solver.clone()).unwrap_or_default(),
         fallback: info.is_some_and(|i| i.fallback),
         fallback_reason: info.and_then(|i| i.fallback_reason.clone()),
+        setup_seconds: info.map_or(0.0, |i| i.setup_seconds),
+        solve_seconds: info.map_or(0.0, |i| i.solve_seconds),
     };
 }
 
@@ -208,6 +210,8 @@ impl Couple {
         }
         let (it, res) = (report.iterations(), report.residual());
         record(ctx, report.answered_by(), it, res);
+        ctx.stats.pressure.setup_seconds = report.solves.iter().map(|i| i.setup_seconds).sum();
+        ctx.stats.pressure.solve_seconds = report.solves.iter().map(|i| i.solve_seconds).sum();
         ctx.stats.surface_tension.iterations += it;
         ctx.stats.surface_tension.calls = 1;
         ctx.stats.coupling = ctx.coupling.name();

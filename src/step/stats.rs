@@ -90,10 +90,14 @@ impl StepStats {
             a.iterations += b.iterations;
             a.seconds += b.seconds;
         }
-        // A fallback in an earlier substep is kept: it is what a reader looks for.
+        // A fallback in an earlier substep is kept: it is what a reader looks for. The
+        // solver's seconds add up over the substeps.
+        let (setup, solve) = (self.pressure.setup_seconds, self.pressure.solve_seconds);
         if !self.pressure.fallback || o.pressure.fallback {
-            self.pressure = o.pressure;
+            self.pressure = o.pressure.clone();
         }
+        self.pressure.setup_seconds = setup + o.pressure.setup_seconds;
+        self.pressure.solve_seconds = solve + o.pressure.solve_seconds;
         self.coupling = o.coupling;
         self.transitions += o.transitions;
         self.reseeding.inserted += o.reseeding.inserted;
@@ -146,6 +150,11 @@ pub struct SolverStats {
     /// Why the configured solver failed, when the direct LU answered.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback_reason: Option<String>,
+    /// Wall seconds in the solver's set-up (preconditioner or factorisation), summed over the
+    /// step's solves; the rest of `wall.projection` is the assembly and the update.
+    pub setup_seconds: f64,
+    /// Wall seconds in the iterations (or the direct solve), summed over the step's solves.
+    pub solve_seconds: f64,
 }
 
 /// Calls and time of one optional effect.

@@ -417,3 +417,120 @@ fn block_operator_without_assembly_matches_assembled_direct_solve() {
         assert_eq!(op.dim(), 2 * n);
     }
 }
+
+/// `z = M⁻¹ r` of a preconditioner.
+fn precondition(m: &dyn codim::solver::Preconditioner, r: &[f64]) -> Vec<f64> {
+    let mut z = vec![0.0; r.len()];
+    m.apply(r, &mut z);
+    z
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// A system stored as `[I₃ ⊗ K, B; C, R]` is its assembled matrix: the same product to
+    /// the bit, the same ILU(0) to rounding, the same answer as the direct LU, and it splits
+    /// back from the assembled matrix.
+    #[test]
+    fn a_replicated_system_is_its_assembled_matrix((sys, b) in codim::proptest::replicated_system()) {
+        use codim::solver::{LinearOperator, ReplicatedIlu0, ReplicatedSystem};
+        let a = sys.to_csr().unwrap();
+        prop_assert_eq!(a.nnz(), sys.assembled_nnz());
+        let (mut y, mut ya) = (vec![0.0; b.len()], vec![0.0; b.len()]);
+        sys.apply(&b, &mut y);
+        a.apply(&b, &mut ya);
+        prop_assert_eq!(bits(&y), bits(&ya));
+        let back = ReplicatedSystem::from_csr(&a, sys.particles()).unwrap();
+        prop_assert_eq!(back.to_csr().unwrap(), a.clone());
+        let z = precondition(&ReplicatedIlu0::<f64>::new(&sys).unwrap(), &b);
+        let za = precondition(&Ilu0::<f64>::new(&a).unwrap(), &b);
+        prop_assert!(rel_diff(&z, &za) < 1e-12, "ILU(0) differs: {}", rel_diff(&z, &za));
+        let (xd, _) = DirectLu::default().solve(&a, &b).unwrap();
+        for mut s in [by_name("bicgstab-ilu0", params(1e-11)).unwrap(), by_name("gmres-ilu0", params(1e-11)).unwrap()] {
+            let mut x = vec![0.0; b.len()];
+            let info = s.solve_replicated(&sys, &b, &mut x).expect("ILU(0) has a replicated form").unwrap();
+            prop_assert!(info.residual <= 1e-11 && relative_residual(&a, &b, &x) <= 1e-11);
+            prop_assert!(rel_diff(&x, &xd) < 1e-8);
+        }
+    }
+}
+
+#[test]
+fn solvers_without_a_replicated_form_say_so_and_a_mixed_block_is_refused() {
+    use codim::solver::ReplicatedSystem;
+    let (sys, b) = codim::proptest::replicated_system_of(20, 10, 3, false, 7);
+    for name in ["bicgstab-jacobi", "gmres", "direct", "cg-ic0"] {
+        let mut x = vec![0.0; b.len()];
+        assert!(
+            by_name(name, params(1e-9))
+                .unwrap()
+                .solve_replicated(&sys, &b, &mut x)
+                .is_none(),
+            "{name}"
+        );
+    }
+    let refined = Params {
+        precision: codim::solver::Precision::Refined,
+        ..params(1e-9)
+    };
+    let mut x = vec![0.0; b.len()];
+    assert!(by_name("bicgstab-ilu0", refined)
+        .unwrap()
+        .solve_replicated(&sys, &b, &mut x)
+        .is_none());
+    // Component 1 of particle 3 coupled to component 0 of particle 4: not I₃ ⊗ K.
+    let a = sys.to_csr().unwrap();
+    let mut t = Vec::new();
+    for i in 0..a.nrows() {
+        let (c, v) = a.row(i);
+        t.extend(c.iter().zip(v).map(|(&j, &v)| (i, j as usize, v)));
+    }
+    t.push((10, 12, 0.25));
+    let mixed = CsrMatrix::from_triplets(a.nrows(), a.ncols(), &t).unwrap();
+    assert!(matches!(
+        ReplicatedSystem::from_csr(&mixed, 20),
+        Err(SolveError::NotReplicated { row: 10 })
+    ));
+}
+
+/// At the size where the sweeps over `K` run level-scheduled on all threads (a random `K` of
+/// 6,000 particles, its levels wide): the same factor as the assembled matrix's,
+/// and the same bits with one thread and two.
+#[test]
+fn the_replicated_ilu0_sweeps_on_all_threads_as_on_one() {
+    use codim::solver::ReplicatedIlu0;
+    let (sys, b) = codim::proptest::replicated_system_of(6000, 900, 6, true, 11);
+    let a = sys.to_csr().unwrap();
+    let run = |t: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .unwrap()
+            .install(|| {
+                let z = precondition(&ReplicatedIlu0::<f64>::new(&sys).unwrap(), &b);
+                let za = precondition(&Ilu0::<f64>::new(&a).unwrap(), &b);
+                let mut x = vec![0.0; b.len()];
+                let mut s = by_name("bicgstab-ilu0", params(1e-10)).unwrap();
+                let info = s.solve_replicated(&sys, &b, &mut x).unwrap().unwrap();
+                (z, za, x, info.iterations)
+            })
+    };
+    let (z1, za1, x1, it1) = run(1);
+    let (z2, za2, x2, it2) = run(2);
+    assert!(rel_diff(&z1, &za1) < 1e-12 && rel_diff(&z2, &za2) < 1e-12);
+    assert_eq!(
+        bits(&z1),
+        bits(&z2),
+        "the factor's sweeps depend on the thread count"
+    );
+    assert_eq!((bits(&x1), it1), (bits(&x2), it2));
+    let assembled = by_name("bicgstab-ilu0", params(1e-10))
+        .unwrap()
+        .solve(&a, &b)
+        .unwrap()
+        .1;
+    assert_eq!(
+        assembled.iterations, it1,
+        "the same factor takes the same iterations"
+    );
+}
