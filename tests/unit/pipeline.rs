@@ -34,6 +34,20 @@ struct FailOn {
     fail: Vec<usize>,
 }
 
+impl FailOn {
+    /// Count a solve; on a failing call leave a half-written answer behind, as a failing
+    /// solver may, and say why.
+    fn injected(&self, x: &mut [f64]) -> Option<SolveError> {
+        let k = self.calls.fetch_add(1, Ordering::SeqCst) + 1;
+        self.fail.contains(&k).then(|| {
+            x.iter_mut().for_each(|v| *v = 1e30);
+            SolveError::Singular {
+                detail: format!("injected failure on call {k}"),
+            }
+        })
+    }
+}
+
 impl LinearSolver for FailOn {
     fn name(&self) -> String {
         "fail-on".into()
@@ -47,15 +61,21 @@ impl LinearSolver for FailOn {
         b: &[f64],
         x: &mut [f64],
     ) -> Result<SolveInfo, SolveError> {
-        let k = self.calls.fetch_add(1, Ordering::SeqCst) + 1;
-        if self.fail.contains(&k) {
-            // Leave a half-written answer behind, as a failing solver may.
-            x.iter_mut().for_each(|v| *v = 1e30);
-            return Err(SolveError::Singular {
-                detail: format!("injected failure on call {k}"),
-            });
+        if let Some(e) = self.injected(x) {
+            return Err(e);
         }
         self.inner.solve_prepared(a, b, x)
+    }
+    fn solve_replicated(
+        &mut self,
+        sys: &codim::solver::ReplicatedSystem,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Option<Result<SolveInfo, SolveError>> {
+        if let Some(e) = self.injected(x) {
+            return Some(Err(e));
+        }
+        self.inner.solve_replicated(sys, b, x)
     }
     fn reuse(&self) -> ReuseStats {
         self.inner.reuse()
