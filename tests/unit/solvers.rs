@@ -534,3 +534,25 @@ fn the_replicated_ilu0_sweeps_on_all_threads_as_on_one() {
         "the same factor takes the same iterations"
     );
 }
+
+/// Where BiCGSTAB-ILU(0) on a replicated system fails, the direct LU answers it assembled,
+/// and the answer says so.
+#[test]
+fn a_failed_replicated_solve_falls_back_to_the_direct_lu() {
+    let (sys, b) = codim::proptest::replicated_system_of(30, 12, 4, false, 3);
+    let a = sys.to_csr().unwrap();
+    let (xd, _) = DirectLu::default().solve(&a, &b).unwrap();
+    let starved = Params {
+        max_iter: 1,
+        ..params(1e-14)
+    };
+    let mut s = WithFallback::new(by_name("bicgstab-ilu0", starved).unwrap());
+    let mut x = vec![0.0; b.len()];
+    let info = s.solve_replicated(&sys, &b, &mut x).unwrap().unwrap();
+    assert!(
+        info.fallback && info.solver.ends_with("→ direct (fallback)"),
+        "{info:?}"
+    );
+    assert!(info.fallback_reason.is_some() && s.fallbacks == 1);
+    assert!(rel_diff(&x, &xd) < 1e-12 && info.residual < 1e-12);
+}
