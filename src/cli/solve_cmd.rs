@@ -104,18 +104,15 @@ pub fn run(a: SolveArgs) -> Result<()> {
     let csr = CsrMatrix::from_sprs(&m)?;
     drop(m);
     let read_seconds = t_read.elapsed().as_secs_f64();
-    let replicated = a
-        .replicated
-        .map(|ns| ReplicatedSystem::from_csr(&csr, ns))
-        .transpose()?;
-    let (x, info) = match replicated.as_ref().map(|sys| {
-        let mut x = vec![0.0; b.len()];
-        solver
-            .solve_replicated(sys, &b, &mut x)
-            .map(|r| r.map(|i| (x, i)))
-    }) {
-        Some(Some(answer)) => answer?,
-        _ => solver.solve(&csr, &b)?,
+    // A solver without a replicated form answers `None` and gets the assembled matrix.
+    let mut x = vec![0.0; b.len()];
+    let replicated = match a.replicated {
+        Some(ns) => solver.solve_replicated(&ReplicatedSystem::from_csr(&csr, ns)?, &b, &mut x),
+        None => None,
+    };
+    let (x, info) = match replicated {
+        Some(answer) => (x, answer?),
+        None => solver.solve(&csr, &b)?,
     };
     if let Some(p) = &a.out {
         mtx::write_vector(p, &x)?;

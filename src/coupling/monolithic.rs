@@ -201,7 +201,7 @@ impl Layout {
         a: usize,
         f: usize,
         scale: f64,
-        trip: &mut Vec<(usize, usize, f64)>,
+        trip: &mut Triplets,
     ) {
         let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
         let g = scale / (self.ghost[a][f] * grid.dx);
@@ -349,7 +349,7 @@ fn cell_rows(
     dom: &Domain,
     target: Option<&[f64]>,
     lay: &Layout,
-    trip: &mut Vec<(usize, usize, f64)>,
+    trip: &mut Triplets,
     rhs: &mut [f64],
 ) {
     let dx = grid.dx;
@@ -460,12 +460,7 @@ fn particle_rows(
 }
 
 /// Constraint rows: `−(G q)_f + μ_f − (J u)_f = −v**_f`.
-fn constraint_rows(
-    grid: &MacGrid,
-    lay: &Layout,
-    trip: &mut Vec<(usize, usize, f64)>,
-    rhs: &mut [f64],
-) {
+fn constraint_rows(grid: &MacGrid, lay: &Layout, trip: &mut Triplets, rhs: &mut [f64]) {
     let (_, uo, mo) = lay.offsets();
     for (l, &(a, f)) in lay.faces.iter().enumerate() {
         let r = mo + l;
@@ -484,12 +479,7 @@ fn constraint_rows(
 /// An immersed particle's row `3 p + a` (written at row `uo + 3 p + a`):
 /// `u_pa − Σ_f w̃_pf (−(G q)_f + μ_f + ν_f) = Σ_f w̃_pf v**_f`, its diagonal left to `K`;
 /// returns the right-hand side.
-fn immersed_particle_row(
-    grid: &MacGrid,
-    lay: &Layout,
-    pa: usize,
-    trip: &mut Vec<(usize, usize, f64)>,
-) -> f64 {
+fn immersed_particle_row(grid: &MacGrid, lay: &Layout, pa: usize, trip: &mut Triplets) -> f64 {
     let (_, uo, mo) = lay.offsets();
     let r = uo + pa;
     let mut rhs = 0.0;
@@ -513,7 +503,7 @@ fn immersed_face_rows(
     lay: &Layout,
     mf0: f64,
     forces: bool,
-    trip: &mut Vec<(usize, usize, f64)>,
+    trip: &mut Triplets,
     rhs: &mut [f64],
 ) {
     let (_, uo, _) = lay.offsets();
@@ -659,8 +649,8 @@ pub fn solve_coupled(
         None => solver.solve_with_guess(&sys.to_csr()?, &rhs, &mut sol)?,
     };
     let pressure = apply_solution(grid, dom, &lay, &sol, &mut input);
-    let system = match input.keep_system {
-        true => Some(SystemDump::Coupled(CoupledSystem {
+    let system = if input.keep_system {
+        Some(SystemDump::Coupled(CoupledSystem {
             matrix: sys.to_csr()?,
             rhs,
             solution: sol,
@@ -668,8 +658,9 @@ pub fn solve_coupled(
             velocities: 3 * lay.ns,
             faces: lay.faces.len(),
             immersed: lay.imm.faces.clone(),
-        })),
-        false => None,
+        }))
+    } else {
+        None
     };
     Ok(CouplingReport {
         solves: vec![info],

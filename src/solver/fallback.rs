@@ -45,6 +45,34 @@ fn numerical(e: &SolveError) -> bool {
     }
 }
 
+impl<S: LinearSolver + ?Sized> WithFallback<S> {
+    /// Answer `a x = b` with the direct LU from `guess` after the primary solver failed with
+    /// `e`: the answer says so and why, and carries the LU's set-up, solve time and residual.
+    fn fall_back(
+        &mut self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+        guess: &[f64],
+        e: &SolveError,
+    ) -> Result<SolveInfo, SolveError> {
+        x.copy_from_slice(guess);
+        let t0 = std::time::Instant::now();
+        self.fallback.setup(a)?;
+        let setup = t0.elapsed().as_secs_f64();
+        let t1 = std::time::Instant::now();
+        let mut info = self.fallback.solve_prepared(a, b, x)?;
+        info.setup_seconds = setup;
+        info.solve_seconds = t1.elapsed().as_secs_f64();
+        info.residual = super::relative_residual(a, b, x);
+        info.solver = format!("{} → direct (fallback)", self.primary.name());
+        info.fallback = true;
+        info.fallback_reason = Some(e.to_string());
+        self.fallbacks += 1;
+        Ok(info)
+    }
+}
+
 impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
     fn name(&self) -> String {
         self.primary.name()
@@ -61,14 +89,7 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
         let guess = x.to_vec();
         match self.primary.solve_prepared(a, b, x) {
             Err(e) if numerical(&e) && !self.primary.is_direct() => {
-                x.copy_from_slice(&guess);
-                self.fallback.setup(a)?;
-                let mut info = self.fallback.solve_prepared(a, b, x)?;
-                info.solver = format!("{} → direct (fallback)", self.primary.name());
-                info.fallback = true;
-                info.fallback_reason = Some(e.to_string());
-                self.fallbacks += 1;
-                Ok(info)
+                self.fall_back(a, b, x, &guess, &e)
             }
             r => r,
         }
@@ -96,27 +117,10 @@ impl<S: LinearSolver + ?Sized> LinearSolver for WithFallback<S> {
     ) -> Option<Result<SolveInfo, SolveError>> {
         let guess = x.to_vec();
         match self.primary.solve_replicated(sys, b, x)? {
-            Err(e) if numerical(&e) && !self.primary.is_direct() => {
-                x.copy_from_slice(&guess);
-                let answer = sys.to_csr().and_then(|a| {
-                    let t0 = std::time::Instant::now();
-                    self.fallback.setup(&a)?;
-                    let setup = t0.elapsed().as_secs_f64();
-                    let t1 = std::time::Instant::now();
-                    let mut info = self.fallback.solve_prepared(&a, b, x)?;
-                    info.setup_seconds = setup;
-                    info.solve_seconds = t1.elapsed().as_secs_f64();
-                    info.residual = super::relative_residual(&a, b, x);
-                    Ok(info)
-                });
-                Some(answer.map(|mut info| {
-                    info.solver = format!("{} → direct (fallback)", self.primary.name());
-                    info.fallback = true;
-                    info.fallback_reason = Some(e.to_string());
-                    self.fallbacks += 1;
-                    info
-                }))
-            }
+            Err(e) if numerical(&e) && !self.primary.is_direct() => Some(
+                sys.to_csr()
+                    .and_then(|a| self.fall_back(&a, b, x, &guess, &e)),
+            ),
             r => Some(r),
         }
     }

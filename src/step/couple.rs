@@ -14,15 +14,21 @@ use nalgebra::Vector3;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Couple;
 
-fn record(ctx: &mut StepContext<'_>, info: Option<&SolveInfo>, iterations: usize, residual: f64) {
+fn record(
+    ctx: &mut StepContext<'_>,
+    info: Option<&SolveInfo>,
+    solves: &[SolveInfo],
+    iterations: usize,
+    residual: f64,
+) {
     ctx.stats.pressure = SolverStats {
         iterations,
         residual,
         solver: info.map(|i| i.solver.clone()).unwrap_or_default(),
         fallback: info.is_some_and(|i| i.fallback),
         fallback_reason: info.and_then(|i| i.fallback_reason.clone()),
-        setup_seconds: info.map_or(0.0, |i| i.setup_seconds),
-        solve_seconds: info.map_or(0.0, |i| i.solve_seconds),
+        setup_seconds: solves.iter().map(|i| i.setup_seconds).sum(),
+        solve_seconds: solves.iter().map(|i| i.solve_seconds).sum(),
     };
 }
 
@@ -209,9 +215,7 @@ impl Couple {
             ctx.backend.extrapolate();
         }
         let (it, res) = (report.iterations(), report.residual());
-        record(ctx, report.answered_by(), it, res);
-        ctx.stats.pressure.setup_seconds = report.solves.iter().map(|i| i.setup_seconds).sum();
-        ctx.stats.pressure.solve_seconds = report.solves.iter().map(|i| i.solve_seconds).sum();
+        record(ctx, report.answered_by(), &report.solves, it, res);
         ctx.stats.surface_tension.iterations += it;
         ctx.stats.surface_tension.calls = 1;
         ctx.stats.coupling = ctx.coupling.name();
@@ -232,7 +236,8 @@ impl Stage for Couple {
         } else if ctx.has_grid() {
             let info = ctx.backend.project(ctx.solvers.pressure.as_mut())?;
             ctx.backend.extrapolate();
-            record(ctx, Some(&info), info.iterations, info.residual);
+            let (it, res) = (info.iterations, info.residual);
+            record(ctx, Some(&info), std::slice::from_ref(&info), it, res);
         }
         ctx.stats.wall.projection += clock.elapsed().as_secs_f64();
         Ok(())

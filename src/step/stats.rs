@@ -92,12 +92,13 @@ impl StepStats {
         }
         // A fallback in an earlier substep is kept: it is what a reader looks for. The
         // solver's seconds add up over the substeps.
-        let (setup, solve) = (self.pressure.setup_seconds, self.pressure.solve_seconds);
+        let setup = self.pressure.setup_seconds + o.pressure.setup_seconds;
+        let solve = self.pressure.solve_seconds + o.pressure.solve_seconds;
         if !self.pressure.fallback || o.pressure.fallback {
-            self.pressure = o.pressure.clone();
+            self.pressure = o.pressure;
         }
-        self.pressure.setup_seconds = setup + o.pressure.setup_seconds;
-        self.pressure.solve_seconds = solve + o.pressure.solve_seconds;
+        self.pressure.setup_seconds = setup;
+        self.pressure.solve_seconds = solve;
         self.coupling = o.coupling;
         self.transitions += o.transitions;
         self.reseeding.inserted += o.reseeding.inserted;

@@ -364,32 +364,28 @@ fn without_the_volume_correction_the_dam_break_loses_volume() {
 fn a_volume_step_is_identical_for_one_and_two_threads() {
     use codim::grid::step::{step, FluidParams};
     let run = |t: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .unwrap()
-            .install(|| {
-                let dx = 1.0 / 16.0;
-                let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
-                let mut x = dam_break_particles(dx);
-                let mut u = vec![Vector3::zeros(); x.len()];
-                let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
-                let mut apic = Apic::default();
-                for _ in 0..5 {
-                    step(
-                        &mut g,
-                        &mut apic,
-                        &mut x,
-                        &mut u,
-                        &m,
-                        1.0 / 60.0,
-                        &FluidParams::default(),
-                        None,
-                    )
-                    .unwrap();
-                }
-                (x, u)
-            })
+        super::threads::on_threads(t, || {
+            let dx = 1.0 / 16.0;
+            let mut g = MacGrid::new([16, 16, 16], dx, Vector3::zeros());
+            let mut x = dam_break_particles(dx);
+            let mut u = vec![Vector3::zeros(); x.len()];
+            let m = vec![1000.0 * (dx / 2.0).powi(3); x.len()];
+            let mut apic = Apic::default();
+            for _ in 0..5 {
+                step(
+                    &mut g,
+                    &mut apic,
+                    &mut x,
+                    &mut u,
+                    &m,
+                    1.0 / 60.0,
+                    &FluidParams::default(),
+                    None,
+                )
+                .unwrap();
+            }
+            (x, u)
+        })
     };
     let (x1, u1) = run(1);
     let (x2, u2) = run(2);

@@ -287,13 +287,7 @@ fn cg_mg_is_identical_for_one_and_two_threads() {
     let b: Vec<f64> = (0..a.nrows())
         .map(|i| ((i * 31) % 17) as f64 - 8.0)
         .collect();
-    let run = |t: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .unwrap()
-            .install(|| mg_solve(&cells, &a, &b, 1e-10))
-    };
+    let run = |t: usize| super::threads::on_threads(t, || mg_solve(&cells, &a, &b, 1e-10));
     let (x1, i1) = run(1);
     let (x2, i2) = run(2);
     assert_eq!(i1, i2);

@@ -206,17 +206,13 @@ fn a_non_finite_state_is_refused_and_rolled_back() {
 #[test]
 fn a_coupled_droplet_is_bit_identical_on_one_and_two_threads() {
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool")
-            .install(|| {
-                let mut sim = Simulation::new(droplet_scene()).expect("runnable");
-                for _ in 0..6 {
-                    sim.step().expect("step");
-                }
-                sim.snapshot()
-            })
+        super::threads::on_threads(threads, || {
+            let mut sim = Simulation::new(droplet_scene()).expect("runnable");
+            for _ in 0..6 {
+                sim.step().expect("step");
+            }
+            sim.snapshot()
+        })
     };
     let (one, two) = (run(1), run(2));
     assert!(same_bits(&one.particles, &two.particles));

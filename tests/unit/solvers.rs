@@ -336,11 +336,9 @@ fn results_are_identical_for_one_and_two_threads() {
             a.clone()
         };
         let run = |t: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .unwrap()
-                .install(|| by_name(name, params(1e-10)).unwrap().solve(&a, &b).unwrap())
+            super::threads::on_threads(t, || {
+                by_name(name, params(1e-10)).unwrap().solve(&a, &b).unwrap()
+            })
         };
         let (x1, i1) = run(1);
         let (x2, i2) = run(2);
@@ -502,18 +500,14 @@ fn the_replicated_ilu0_sweeps_on_all_threads_as_on_one() {
     let (sys, b) = codim::proptest::replicated_system_of(6000, 900, 6, true, 11);
     let a = sys.to_csr().unwrap();
     let run = |t: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .unwrap()
-            .install(|| {
-                let z = precondition(&ReplicatedIlu0::<f64>::new(&sys).unwrap(), &b);
-                let za = precondition(&Ilu0::<f64>::new(&a).unwrap(), &b);
-                let mut x = vec![0.0; b.len()];
-                let mut s = by_name("bicgstab-ilu0", params(1e-10)).unwrap();
-                let info = s.solve_replicated(&sys, &b, &mut x).unwrap().unwrap();
-                (z, za, x, info.iterations)
-            })
+        super::threads::on_threads(t, || {
+            let z = precondition(&ReplicatedIlu0::<f64>::new(&sys).unwrap(), &b);
+            let za = precondition(&Ilu0::<f64>::new(&a).unwrap(), &b);
+            let mut x = vec![0.0; b.len()];
+            let mut s = by_name("bicgstab-ilu0", params(1e-10)).unwrap();
+            let info = s.solve_replicated(&sys, &b, &mut x).unwrap().unwrap();
+            (z, za, x, info.iterations)
+        })
     };
     let (z1, za1, x1, it1) = run(1);
     let (z2, za2, x2, it2) = run(2);
@@ -555,4 +549,25 @@ fn a_failed_replicated_solve_falls_back_to_the_direct_lu() {
     );
     assert!(info.fallback_reason.is_some() && s.fallbacks == 1);
     assert!(rel_diff(&x, &xd) < 1e-12 && info.residual < 1e-12);
+}
+
+/// A zero pivot in `K` (a particle row with nothing on its diagonal) is a typed error from
+/// the replicated ILU(0), as from the assembled one, and the guess is left as it was.
+#[test]
+fn a_zero_pivot_in_the_particle_block_is_a_typed_error() {
+    use codim::solver::ReplicatedSystem;
+    let k = CsrMatrix::from_triplets(2, 2, &[(0, 0, 2.0), (0, 1, 1.0), (1, 1, 0.0)]).unwrap();
+    let b = CsrMatrix::from_triplets(6, 1, &[(0, 0, 0.5)]).unwrap();
+    let rest = CsrMatrix::from_triplets(1, 7, &[(0, 0, 0.5), (0, 6, 3.0)]).unwrap();
+    let sys = ReplicatedSystem::new(k, b, rest).unwrap();
+    let rhs = vec![1.0; 7];
+    let mut x = vec![0.25; 7];
+    let mut s = WithFallback::new(by_name("bicgstab-ilu0", params(1e-9)).unwrap());
+    let r = s.solve_replicated(&sys, &rhs, &mut x).unwrap();
+    assert!(matches!(r, Err(SolveError::Singular { .. })), "{r:?}");
+    assert!(matches!(
+        Ilu0::<f64>::new(&sys.to_csr().unwrap()),
+        Err(SolveError::Singular { .. })
+    ));
+    assert!(x.iter().all(|&v| v == 0.25));
 }

@@ -21,18 +21,19 @@ fn assemble() -> sprs::CsMat<f64> {
     .laplacian_matrix()
 }
 
+/// `f` run inside a rayon pool of `threads` threads (the tests that compare thread counts).
+pub(super) fn on_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}
+
 #[test]
 fn laplacian_is_bit_identical_for_one_and_two_threads() {
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(assemble);
-    let two = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap()
-        .install(assemble);
+    let one = on_threads(1, assemble);
+    let two = on_threads(2, assemble);
     assert_eq!(one.indptr().raw_storage(), two.indptr().raw_storage());
     assert_eq!(one.indices(), two.indices());
     assert!(one
