@@ -203,6 +203,46 @@ fn cones(
     (up, down)
 }
 
+/// The threshold of [`surrounded`]'s direction bins: a direction `u` (unit) falls in the bin
+/// `(s_x, s_y, s_z)`, `s_a = sign(u_a)` where `|u_a| > BIN_T` and 0 elsewhere.
+const BIN_T: f64 = 0.42;
+
+/// Are both cones of half-angle π/3 at a volume particle at `x` filled by the points of
+/// `search` (the volume and skin particles) within `h` along **every** axis? Then rule (a) cannot expose it, whatever its
+/// PCA frame, and neither the frame nor the full neighbour list is needed (most of the
+/// surface band: the volume beneath and beside it, the skin above). The search visits the
+/// nearest cells first and stops once the answer is yes.
+///
+/// The directions to the neighbours are sorted into the 26 bins of [`BIN_T`]; with every bin
+/// holding a neighbour the answer is yes. Why: for every unit axis `b` some bin lies wholly
+/// within 53° of `b` (measured over a dense sampling of axes and of the bins, 0.3° and
+/// 0.45° apart; the worst axis, near (0.95, 0.30, 0.10), has its nearest whole bin within
+/// 52.8°), so every cone of half-angle 60° holds a whole bin and with it a neighbour. The
+/// test is sufficient, not necessary: a particle that fails it is tested by the frame as
+/// before, so the rule's answer is unchanged.
+fn surrounded(search: &CellGrid, x: &Vector3<f64>, h: f64) -> bool {
+    const ALL: u32 = ((1 << 27) - 1) & !(1 << 13);
+    let mut bins = 0u32;
+    search.any_within(x, h, |_, y| {
+        let d = y - x;
+        let t = BIN_T * d.norm();
+        if !(t > 0.0) {
+            return false;
+        }
+        let digit = |v: f64| -> u32 {
+            if v > t {
+                2
+            } else if v < -t {
+                0
+            } else {
+                1
+            }
+        };
+        bins |= 1 << (digit(d.x) * 9 + digit(d.y) * 3 + digit(d.z));
+        bins == ALL
+    })
+}
+
 /// Is particle `j` in the cone along `+axis` (`Some(true)`) or `−axis` (`Some(false)`) at
 /// particle `i`, of half-angle `acos(c)`, or in neither (also when it coincides with `i`)?
 fn cone_side(p: &Particles, i: usize, j: usize, axis: &Vector3<f64>, c: f64) -> Option<bool> {
@@ -391,14 +431,24 @@ pub fn volume_transitions(
     if candidates.is_empty() {
         return TransitionReport::default();
     }
-    let search = CellGrid::new(&p.x, h);
+    // Only volume and skin particles enter the rules: search those alone (`own` maps the
+    // search's indices back; ascending, so a cell's neighbours keep their order).
+    let own: Vec<usize> = (0..p.len())
+        .filter(|&i| matches!(p.codim[i], Codim::Volume | Codim::Sheet))
+        .collect();
+    let xs: Vec<Vector3<f64>> = own.iter().map(|&i| p.x[i]).collect();
+    let search = CellGrid::new(&xs, h);
     let pr: &Particles = p;
     let changes: Vec<Change> = candidates
         .par_iter()
         .map_init(Vec::new, |nb: &mut Vec<usize>, &i| {
+            if pr.codim[i] == Codim::Volume && surrounded(&search, &pr.x[i], h) {
+                // Both cones filled whatever the frame: the particle stays.
+                return None;
+            }
             // The rules only test and sum over the neighbours: any order will do.
             search.within_any_order(&pr.x[i], h, nb);
-            nb.retain(|&j| matches!(pr.codim[j], Codim::Volume | Codim::Sheet));
+            nb.iter_mut().for_each(|j| *j = own[*j]);
             rule(pr, i, nb, h, merge, cover, solid)
         })
         .flatten()
@@ -1021,4 +1071,170 @@ pub fn thin_volume_transitions(p: &mut Particles, h: f64, thin: f64) -> usize {
         }
     }
     changed.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Both cones of half-angle π/3 along `±b` hold one of the points `ys` (seen from 0)?
+    fn both_cones(ys: &[Vector3<f64>], b: &Vector3<f64>) -> (bool, bool) {
+        let c = FRAC_PI_3.cos();
+        let side = |s: f64| {
+            ys.iter()
+                .any(|y| y.norm() > 0.0 && s * y.dot(b) / y.norm() >= c)
+        };
+        (side(1.0), side(-1.0))
+    }
+
+    fn unit(a: f64, b: f64) -> Vector3<f64> {
+        let (z, phi) = (2.0 * a - 1.0, 2.0 * PI * b);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vector3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    /// The bin of [`surrounded`] a direction `u` falls in (-1, 0, 1 per axis).
+    fn bin_of(u: &Vector3<f64>) -> [i32; 3] {
+        let t = BIN_T * u.norm();
+        [u.x, u.y, u.z].map(|v| i32::from(v > t) - i32::from(v < -t))
+    }
+
+    /// 20,000 directions spread evenly over the sphere (a Fibonacci lattice, about 1.4°
+    /// apart), sorted into the 26 bins.
+    fn bins_of_the_sphere() -> Vec<Vec<Vector3<f64>>> {
+        let n = 20_000;
+        let mut bins = vec![Vec::new(); 27];
+        for i in 0..n {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let phi = PI * (3.0 - 5f64.sqrt()) * i as f64;
+            let r = (1.0 - z * z).sqrt();
+            let u = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+            let b = bin_of(&u);
+            bins[((b[0] + 1) * 9 + (b[1] + 1) * 3 + b[2] + 1) as usize].push(u);
+        }
+        bins
+    }
+
+    /// The axes tried: `random` ones, the coordinate and diagonal axes, and the measured
+    /// worst axis of the bins in all its symmetric placements.
+    fn axes_to_try(random: &[(f64, f64)]) -> Vec<Vector3<f64>> {
+        let mut tried: Vec<Vector3<f64>> = random.iter().map(|&(a, b)| unit(a, b)).collect();
+        let w = [0.9494890566394594, 0.2984877996931523, 0.0968275];
+        for s in 0..8 {
+            let sg = |k: usize| if s >> k & 1 == 1 { -1.0 } else { 1.0 };
+            for p in [
+                [0, 1, 2],
+                [0, 2, 1],
+                [1, 0, 2],
+                [1, 2, 0],
+                [2, 0, 1],
+                [2, 1, 0],
+            ] {
+                let b = Vector3::new(sg(0) * w[p[0]], sg(1) * w[p[1]], sg(2) * w[p[2]]);
+                tried.push(b.normalize());
+            }
+            tried.push(Vector3::new(sg(0), sg(1), sg(2)).normalize());
+        }
+        tried.extend([Vector3::x(), Vector3::y(), Vector3::z()]);
+        tried
+    }
+
+    /// The claim behind [`surrounded`], against the worst neighbourhood for each axis: for
+    /// every axis tried, the neighbours placed one per bin each at the direction of its bin
+    /// most nearly perpendicular to the axis (the hardest for both cones) are called
+    /// surrounded and do fill both cones of half-angle π/3 along the axis; and neighbours
+    /// kept out of the cone along the axis, as close to it as each bin allows, are not
+    /// called surrounded.
+    #[test]
+    fn a_surrounded_particle_has_both_cones_filled_along_every_axis() {
+        let bins = bins_of_the_sphere();
+        let random: Vec<(f64, f64)> = (0..400)
+            .map(|k| ((k as f64 * 0.618_034) % 1.0, (k as f64 * 0.414_214) % 1.0))
+            .collect();
+        let (h, x) = (0.01, Vector3::new(0.3, 0.2, 0.1));
+        for b in axes_to_try(&random) {
+            let mut ys = vec![Vector3::zeros()];
+            for (k, bin) in bins.iter().enumerate() {
+                if k == 13 {
+                    continue;
+                }
+                let worst = bin
+                    .iter()
+                    .min_by(|u, v| u.dot(&b).abs().total_cmp(&v.dot(&b).abs()))
+                    .expect("every bin holds directions");
+                ys.push(worst * (0.5 * h));
+            }
+            let pts: Vec<Vector3<f64>> = ys.iter().map(|y| x + y).collect();
+            assert!(surrounded(&CellGrid::new(&pts, h), &x, h), "axis {b:?}");
+            assert_eq!(both_cones(&ys, &b), (true, true), "axis {b:?}");
+            // The other way, an exposed particle: each bin's direction farthest from `b`,
+            // kept only outside the cone along `b`. Some bin lies wholly inside the cone, so
+            // it is empty, and the particle is not called surrounded.
+            let mut ys = vec![Vector3::zeros()];
+            for (k, bin) in bins.iter().enumerate() {
+                let far = bin.iter().min_by(|u, v| u.dot(&b).total_cmp(&v.dot(&b)));
+                if let Some(u) = far.filter(|u| k != 13 && u.dot(&b) < FRAC_PI_3.cos()) {
+                    ys.push(u * (0.5 * h));
+                }
+            }
+            let pts: Vec<Vector3<f64>> = ys.iter().map(|y| x + y).collect();
+            assert!(
+                !surrounded(&CellGrid::new(&pts, h), &x, h),
+                "exposed along {b:?}"
+            );
+        }
+    }
+
+    proptest! {
+        /// A neighbourhood with directions in every bin (drawn at random within each,
+        /// at random distances, plus `extra` anywhere) is called surrounded; with the cap of
+        /// half-angle π/3 about a random axis emptied (an exposed particle) it is not.
+        #[test]
+        fn a_particle_with_an_empty_cone_is_not_surrounded(
+            picks in prop::collection::vec((any::<prop::sample::Index>(), 0.05f64..0.99), 26),
+            extra in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.05f64..0.99), 0..40),
+            cap in (0.0f64..1.0, 0.0f64..1.0),
+        ) {
+            let bins = bins_of_the_sphere();
+            let (h, x) = (0.01, Vector3::new(0.3, 0.2, 0.1));
+            let mut ys = vec![Vector3::zeros()];
+            let others = bins.iter().enumerate().filter(|(k, _)| *k != 13);
+            for ((_, bin), (i, r)) in others.zip(&picks) {
+                ys.push(*i.get(bin) * (r * h));
+            }
+            ys.extend(extra.iter().map(|&(a, b, r)| unit(a, b) * (r * h)));
+            let pts: Vec<Vector3<f64>> = ys.iter().map(|y| x + y).collect();
+            prop_assert!(surrounded(&CellGrid::new(&pts, h), &x, h));
+            let n = unit(cap.0, cap.1);
+            let pts: Vec<Vector3<f64>> = ys
+                .iter()
+                .filter(|y| y.norm() == 0.0 || y.dot(&n) / y.norm() < FRAC_PI_3.cos())
+                .map(|y| x + y)
+                .collect();
+            prop_assert!(!surrounded(&CellGrid::new(&pts, h), &x, h));
+        }
+    }
+
+    /// Neighbours in every direction, on a lattice about the particle (spacing h/4, as a
+    /// volume at sampling 4): surrounded; the same with the layer above removed (a flat
+    /// surface with no skin): not.
+    #[test]
+    fn a_lattice_interior_is_surrounded_and_its_top_is_not() {
+        let h = 1.0;
+        let mut pts = Vec::new();
+        for i in -4i32..=4 {
+            for j in -4i32..=4 {
+                for k in -4i32..=4 {
+                    pts.push(
+                        Vector3::new(i as f64, j as f64, k as f64) * 0.25 + Vector3::repeat(10.05),
+                    );
+                }
+            }
+        }
+        let x = Vector3::repeat(10.05);
+        assert!(surrounded(&CellGrid::new(&pts, h), &x, h));
+        let below: Vec<Vector3<f64>> = pts.iter().copied().filter(|p| p.z <= x.z).collect();
+        assert!(!surrounded(&CellGrid::new(&below, h), &x, h));
+    }
 }

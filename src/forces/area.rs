@@ -34,13 +34,22 @@ pub fn voronoi_cell_area(points: &[Vector2<f64>], h: f64) -> f64 {
         Vector2::new(h, h),
         Vector2::new(-h, h),
     ];
+    let mut next = Vec::with_capacity(8);
+    // The largest squared distance of a vertex from the origin: a bisector beyond it
+    // (`|q|/2 > √r2`, with a margin for rounding) has the whole polygon on its inner side,
+    // and clipping by it would return the polygon unchanged, so it is skipped (most
+    // neighbours, once the nearest have clipped).
+    let mut r2 = 2.0 * h * h;
     for q in points {
         let qq = q.norm_squared();
         if !(qq > 0.0) {
             continue; // A coincident neighbour carries no bisector.
         }
+        if 0.25 * qq > r2 * (1.0 + 1e-9) {
+            continue;
+        }
         let f = |y: &Vector2<f64>| y.dot(q) - 0.5 * qq;
-        let mut next = Vec::with_capacity(poly.len() + 1);
+        next.clear();
         for e in 0..poly.len() {
             let (a, b) = (poly[e], poly[(e + 1) % poly.len()]);
             let (fa, fb) = (f(&a), f(&b));
@@ -52,10 +61,11 @@ pub fn voronoi_cell_area(points: &[Vector2<f64>], h: f64) -> f64 {
                 next.push(a + t * (b - a));
             }
         }
-        poly = next;
+        std::mem::swap(&mut poly, &mut next);
         if poly.len() < 3 {
             return 0.0;
         }
+        r2 = poly.iter().map(|y| y.norm_squared()).fold(0.0, f64::max);
     }
     let mut area = 0.0;
     for e in 0..poly.len() {

@@ -112,19 +112,33 @@ impl Frame {
 pub fn pca_frame(center: &Vector3<f64>, x: &[Vector3<f64>], neighbors: &[usize], h: f64) -> Frame {
     // One pass about `center` (offsets of order h, so the moments lose at most a few bits to
     // the subtraction): `C = Σ w d dᵀ / Σ w − m mᵀ`, `m = Σ w d / Σ w`, `d = x_q − center`.
+    // The second moment's lower triangle only (`s[r][c] += (w d_r) d_c`, `r ≥ c`), mirrored
+    // after the sum: the eigen-solver reads the lower triangle.
     let mut wsum = 0.0;
-    let mut first = Vector3::zeros();
-    let mut second = Matrix3::zeros();
+    let mut first = Vector3::<f64>::zeros();
+    let mut s = [0.0f64; 6];
     for &q in neighbors {
         let d = x[q] - center;
         let w = pca_weight(d.norm(), h);
         wsum += w;
-        first += w * d;
-        second += w * d * d.transpose();
+        let wd = w * d;
+        first += wd;
+        s[0] += wd.x * d.x;
+        s[1] += wd.y * d.x;
+        s[2] += wd.y * d.y;
+        s[3] += wd.z * d.x;
+        s[4] += wd.z * d.y;
+        s[5] += wd.z * d.z;
     }
     if !(wsum > 0.0) {
         return Frame::identity();
     }
+    #[rustfmt::skip]
+    let second = Matrix3::new(
+        s[0], s[1], s[3],
+        s[1], s[2], s[4],
+        s[3], s[4], s[5],
+    );
     let m = first / wsum;
     let cov = second / wsum - m * m.transpose();
     frame_from_covariance(&cov)

@@ -410,8 +410,7 @@ fn row_stencil<O: LocalOperator + ?Sized>(
 /// pointing away from codim-0 neighbours; codim-2 rows by tangent. Uses each row's 8 nearest
 /// same-codim neighbours as the graph.
 fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
-    let local: std::collections::HashMap<usize, usize> =
-        rows.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+    const NONE: usize = usize::MAX;
     for (codim, axis) in [
         (Codim::Sheet, OrientAxis::Normal),
         (Codim::Filament, OrientAxis::Tangent),
@@ -422,8 +421,13 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
         if members.is_empty() {
             continue;
         }
-        let pos_in: std::collections::HashMap<usize, usize> =
-            members.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+        // Particle → its place among `members` (NONE if not one): a dense table, as every
+        // member looks up each of its ~100–300 neighbours.
+        let mut member_of = vec![NONE; cloud.x.len()];
+        for (k, &i) in members.iter().enumerate() {
+            member_of[rows[i]] = k;
+        }
+        let member_of = &member_of;
         let graph: Vec<Vec<usize>> = members
             .par_iter()
             .map(|&i| {
@@ -432,21 +436,24 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
                     .neighbors
                     .of(p)
                     .iter()
-                    .filter(|&&q| q != p && cloud.codim[q] == codim)
-                    .filter_map(|q| {
-                        local
-                            .get(q)
-                            .and_then(|li| pos_in.get(li))
-                            .map(|&k| ((cloud.x[*q] - cloud.x[p]).norm_squared(), k))
-                    })
+                    .filter(|&&q| q != p && member_of[q] != NONE)
+                    .map(|&q| ((cloud.x[q] - cloud.x[p]).norm_squared(), member_of[q]))
                     .collect();
-                nb.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-                nb.truncate(8);
+                // The 8 nearest, by distance and then place (a total order: the same 8 in
+                // the same order as a full sort).
+                let by = |a: &(f64, usize), b: &(f64, usize)| {
+                    a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal)
+                };
+                if nb.len() > 8 {
+                    nb.select_nth_unstable_by(8, by);
+                    nb.truncate(8);
+                }
+                nb.sort_by(by);
                 nb.into_iter().map(|(_, k)| k).collect()
             })
             .collect();
         let hints: Vec<Option<Vector3<f64>>> = members
-            .iter()
+            .par_iter()
             .map(|&i| {
                 let p = rows[i];
                 if axis != OrientAxis::Normal {

@@ -143,31 +143,110 @@ impl CellGrid {
     /// indices costs about as much as the search.
     pub fn within_any_order(&self, center: &Vector3<f64>, radius: f64, out: &mut Vec<usize>) {
         out.clear();
+        self.scan(center, radius, false, |q, _| {
+            out.push(q);
+            false
+        });
+    }
+
+    /// Visit the points within `radius` of `center` (index and position) until `visit`
+    /// returns true; returns whether it did. When `radius` is at most the cell, the cells
+    /// are visited nearest first (the centre, its 6 faces, 12 edges, 8 corners): for a test
+    /// that most points pass early (e.g. "are there neighbours in every direction?"), which
+    /// then need not scan the whole neighbourhood.
+    pub fn any_within(
+        &self,
+        center: &Vector3<f64>,
+        radius: f64,
+        visit: impl FnMut(usize, &Vector3<f64>) -> bool,
+    ) -> bool {
+        self.scan(center, radius, true, visit)
+    }
+
+    /// The scan behind [`Self::within_any_order`] (cells in `(i, j, l)` order) and
+    /// [`Self::any_within`] (`nearest_first`). A cell whose box is farther than `radius` holds
+    /// no neighbour and is skipped (about a quarter of the 27 cells at `radius` = the cell).
+    fn scan(
+        &self,
+        center: &Vector3<f64>,
+        radius: f64,
+        nearest_first: bool,
+        mut visit: impl FnMut(usize, &Vector3<f64>) -> bool,
+    ) -> bool {
         if !(radius > 0.0) || !center.iter().all(|v| v.is_finite()) {
-            return;
+            return false;
         }
         let r2 = radius * radius;
         let k = (radius / self.cell).ceil() as i64;
-        let c = [
-            (center.x / self.cell).floor() as i64,
-            (center.y / self.cell).floor() as i64,
-            (center.z / self.cell).floor() as i64,
-        ];
+        // The centre in cell units, and its cell.
+        let s = center / self.cell;
+        let c = [s.x.floor() as i64, s.y.floor() as i64, s.z.floor() as i64];
+        // The slack keeps a cell whose gap equals the radius to rounding, so the answer is
+        // exactly the unpruned one.
+        let reach2 = (radius / self.cell).powi(2) * (1.0 + 1e-9);
+        let mut cell = |o: [i64; 3]| -> bool {
+            let g2 = slab_gap2(&s, &c, 0, o[0]) + slab_gap2(&s, &c, 1, o[1]);
+            if g2 > reach2 || g2 + slab_gap2(&s, &c, 2, o[2]) > reach2 {
+                return false;
+            }
+            let Some(&(b, e)) = self.cells.get(&[c[0] + o[0], c[1] + o[1], c[2] + o[2]]) else {
+                return false;
+            };
+            self.sorted[b..e]
+                .iter()
+                .zip(&self.order[b..e])
+                .any(|(x, &q)| (x - center).norm_squared() < r2 && visit(q, x))
+        };
+        if nearest_first && k <= 1 {
+            return BY_RING.iter().any(|&o| cell(o));
+        }
         for i in -k..=k {
+            if slab_gap2(&s, &c, 0, i) > reach2 {
+                continue;
+            }
             for j in -k..=k {
                 for l in -k..=k {
-                    if let Some(&(s, e)) = self.cells.get(&[c[0] + i, c[1] + j, c[2] + l]) {
-                        for (x, &q) in self.sorted[s..e].iter().zip(&self.order[s..e]) {
-                            if (x - center).norm_squared() < r2 {
-                                out.push(q);
-                            }
-                        }
+                    if cell([i, j, l]) {
+                        return true;
                     }
                 }
             }
         }
+        false
     }
 }
+
+/// Squared gap (cell units²) from the centre `s` (cell units, in cell `c`) to the slab of
+/// cells `c_a + o` along axis `a`: 0 in its own slab.
+fn slab_gap2(s: &Vector3<f64>, c: &[i64; 3], a: usize, o: i64) -> f64 {
+    let g = match o.cmp(&0) {
+        std::cmp::Ordering::Equal => 0.0,
+        std::cmp::Ordering::Greater => (c[a] + o) as f64 - s[a],
+        std::cmp::Ordering::Less => s[a] - (c[a] + o + 1) as f64,
+    };
+    g * g
+}
+
+/// The 27 cell offsets of a query of one cell's reach, nearest first: the centre, its 6
+/// faces, 12 edges and 8 corners.
+const BY_RING: [[i64; 3]; 27] = {
+    let mut out = [[0i64; 3]; 27];
+    let mut n = 0;
+    let mut ring = 0;
+    while ring <= 3 {
+        let mut a = 0;
+        while a < 27 {
+            let o = [a as i64 / 9 - 1, (a as i64 / 3) % 3 - 1, a as i64 % 3 - 1];
+            if o[0].abs() + o[1].abs() + o[2].abs() == ring {
+                out[n] = o;
+                n += 1;
+            }
+            a += 1;
+        }
+        ring += 1;
+    }
+    out
+};
 
 impl NeighborSearch for CellGrid {
     fn within(&self, center: &Vector3<f64>, radius: f64, out: &mut Vec<usize>) {

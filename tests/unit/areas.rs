@@ -113,7 +113,8 @@ fn lonely_and_coincident_particles_get_finite_positive_areas() {
 proptest! {
     #[test]
     fn voronoi_cells_match_a_nearest_point_count(
-        pts in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 1..12)
+        // Out to 2.5 h: bisectors that miss the cell, skipped, among those that cut it.
+        pts in prop::collection::vec((-2.5f64..2.5, -2.5f64..2.5), 1..24)
     ) {
         let q: Vec<Vector2<f64>> = pts.iter().map(|&(a, b)| Vector2::new(a, b))
             .filter(|v| v.norm() > 0.05).collect();

@@ -32,6 +32,34 @@ proptest! {
         grid.within(&probe, r, &mut c);
         prop_assert_eq!(&a, &c);
     }
+
+    /// `any_within` visits exactly the points `within` finds, each once with its position,
+    /// and stops at the first that the visitor accepts.
+    #[test]
+    fn any_within_visits_the_neighbours_and_stops_when_told(points in cloud(), r in 0.01f64..0.8, cell_factor in 0.3f64..2.0, stop in 0usize..40) {
+        let brute = BruteForce::new(&points);
+        let grid = CellGrid::new(&points, r * cell_factor);
+        let mut want = Vec::new();
+        for x in points.iter().take(30) {
+            brute.within(x, r, &mut want);
+            let mut seen = Vec::new();
+            let stopped = grid.any_within(x, r, |q, y| {
+                assert_eq!(*y, points[q]);
+                seen.push(q);
+                false
+            });
+            prop_assert!(!stopped);
+            seen.sort_unstable();
+            prop_assert_eq!(&seen, &want);
+            let mut count = 0;
+            let stopped = grid.any_within(x, r, |_, _| {
+                count += 1;
+                count > stop
+            });
+            prop_assert_eq!(stopped, want.len() > stop);
+            prop_assert_eq!(count, want.len().min(stop + 1));
+        }
+    }
 }
 
 #[test]
