@@ -422,6 +422,24 @@ fn particle_rows(
         }
     }
     let sys = input.surface;
+    // Some rows of `K` hold their diagonal alone (a fixed or immersed particle's identity
+    // row; a particle without off-diagonal `L̄` entries, e.g. one whose stencil found no
+    // neighbours) while the rows around them keep `L̄` entries in their column (measured on
+    // the 64³ collision at step 29: 72 such rows, 2,848 entries). Each such entry gets an
+    // explicit zero at its transpose, so `K`'s pattern stays symmetric and its ILU(0) sweeps
+    // run level-ordered on all threads (its two triangular sweeps share one schedule only
+    // then; without, they ran serially). The zeros change no value: a diagonal-only row has
+    // nothing to eliminate (its multipliers are 0 / u_kk = 0), so its factor row is its
+    // diagonal, and the zeros only ever subtract zero.
+    let diagonal_only: Vec<bool> = (0..lay.ns)
+        .map(|p| {
+            let (cols, _) = sys.lbar.row(p);
+            sys.fixed[p]
+                || lay.imm.is_immersed(p)
+                || !forces
+                || cols.iter().all(|&q| q as usize == p)
+        })
+        .collect();
     for p in 0..lay.ns {
         if sys.fixed[p] {
             ktrip.push((p, p, 1.0));
@@ -442,7 +460,11 @@ fn particle_rows(
         if forces {
             let (cols, vals) = sys.lbar.row(p);
             for (&q, &v) in cols.iter().zip(vals) {
-                ktrip.push((p, q as usize, v / m));
+                let q = q as usize;
+                ktrip.push((p, q, v / m));
+                if diagonal_only[q] && q != p {
+                    ktrip.push((q, p, 0.0));
+                }
             }
         }
         for a in 0..3 {

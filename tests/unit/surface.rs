@@ -911,6 +911,83 @@ fn coupled_solve_falls_back_to_direct_lu() {
     assert!(kept.solution.iter().all(|v| v.is_finite()));
 }
 
+/// A particle whose `L̄` row is empty (a non-diffusive stencil, as the 64³ collision has some
+/// tens of a step) while its neighbours' rows keep its column: the coupled system's particle
+/// block `K` still has a symmetric pattern (an explicit zero at each such entry's transpose,
+/// so its ILU(0) sweeps can run level-ordered), and the zeros change nothing: the same system
+/// without them, solved the same way from the same guess, gives the same solution bit for bit.
+#[test]
+fn an_empty_lbar_row_keeps_the_particle_block_symmetric_and_its_zeros_change_nothing() {
+    use codim::solver::{CsrMatrix, ReplicatedSystem};
+    let p = DropletParams {
+        resolution: 12,
+        epsilon: 0.0,
+        ..DropletParams::default()
+    };
+    let sim = p.simulation().expect("sim");
+    let parts = &sim.state.particles;
+    let sp = params(p.sigma, sim.lattice().dx, p.dt);
+    let mut sys = surface_tension::build(parts, &sp).expect("build");
+    let ns = sys.rows.len();
+    let emptied = [0, ns / 3, ns / 2 + 1];
+    let mut trip = Vec::new();
+    for r in 0..ns {
+        let (c, v) = sys.lbar.row(r);
+        if !emptied.contains(&r) {
+            trip.extend(c.iter().zip(v).map(|(&c, &v)| (r, c as usize, v)));
+        }
+    }
+    sys.lbar = CsrMatrix::from_triplets(ns, ns, &trip).expect("lbar");
+    let vol: Vec<Vector3<f64>> = (0..parts.len())
+        .filter(|&i| parts.codim[i] == Codim::Volume)
+        .map(|i| parts.x[i])
+        .collect();
+    let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| parts.x[i]).collect();
+    let mut us = vec![Vector3::zeros(); ns];
+    let mut grid = {
+        let l = sim.lattice();
+        MacGrid::new(l.n, l.dx, l.origin)
+    };
+    let dom = Domain::new(&grid, &vol, None);
+    let mut inp = input(&sys, &xs, &mut us, p.dt);
+    inp.keep_system = true;
+    let mut solver = coupled_solver(1e-10);
+    let report = solve_on_grid(&mut grid, &dom, None, inp, &mut solver).expect("solve");
+    assert!(!report.solves[0].fallback);
+    let Some(codim::coupling::SystemDump::Coupled(kept)) = report.system else {
+        panic!("the coupled system is kept");
+    };
+    let with = ReplicatedSystem::from_csr(&kept.matrix, ns).expect("replicated");
+    assert!(with.k().is_structurally_symmetric());
+    for &r in &emptied {
+        let (c, v) = with.k().row(r);
+        let zeros = c.iter().zip(v).filter(|(&c, _)| c as usize != r).count();
+        assert!(zeros > 0, "row {r} gets its transposed entries");
+        assert!(c.iter().zip(v).all(|(&c, &v)| c as usize == r || v == 0.0));
+    }
+    // The same matrix without the explicit zeros of its particle block.
+    let (n, n3) = (kept.matrix.nrows(), 3 * ns);
+    let mut trip = Vec::new();
+    for r in 0..n {
+        let (c, v) = kept.matrix.row(r);
+        for (&c, &v) in c.iter().zip(v) {
+            if !(r < n3 && (c as usize) < n3 && v == 0.0) {
+                trip.push((r, c as usize, v));
+            }
+        }
+    }
+    let bare = CsrMatrix::from_triplets(n, n, &trip).expect("bare");
+    let without = ReplicatedSystem::from_csr(&bare, ns).expect("replicated");
+    assert!(!without.k().is_structurally_symmetric());
+    let mut sol = vec![0.0; n];
+    let info = solver
+        .solve_replicated(&without, &kept.rhs, &mut sol)
+        .expect("a replicated solve")
+        .expect("solved");
+    assert_eq!(info.iterations, report.solves[0].iterations);
+    assert!(sol == kept.solution, "the zeros changed the solution");
+}
+
 /// Implicit MLS viscosity on a flat sheet (eq. 13): a shear wave `u_z = sin(kx)` decays in one
 /// backward-Euler step to `u / (1 + ν Δt k²)` (the MLS Laplacian of `sin kx` on a plane is
 /// `−k² sin kx`), here with `ν Δt k² ≈ 0.2`, checked away from the sheet's edges (measured
