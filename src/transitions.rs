@@ -89,6 +89,11 @@
 //! (paper App. E–F). Only codim-0 particles next to a cell without liquid (codim-0 or skin
 //! particles: the surface band) are tested for 0 → 1, so the cost follows the surface, not the
 //! volume, and a gap inside liquid that a skin fills is not taken for an opening to air.
+//! Of those, a volume particle with volume or skin neighbours in every direction (the 26
+//! direction bins of `surrounded`, which imply both cones filled along any axis) stays as it
+//! is without its frame being fitted: on the 64³ droplet collision that is every one of the
+//! surface band's 58–67k volume particles over the first steps and 75–90% of them later on
+//! (counted to step 40).
 
 mod film_merge;
 
