@@ -423,8 +423,8 @@ fn particle_rows(
     }
     let sys = input.surface;
     // Some rows of `K` hold their diagonal alone (a fixed or immersed particle's identity
-    // row; a particle without off-diagonal `L̄` entries, e.g. one whose stencil found no
-    // neighbours) while the rows around them keep `L̄` entries in their column (measured on
+    // row; a particle without off-diagonal `L̄` entries: one whose Laplacian row is not
+    // diffusive gets an empty `L̄` row that step) while the rows around them keep `L̄` entries in their column (measured on
     // the 64³ collision at step 29: 72 such rows, 2,848 entries). Each such entry gets an
     // explicit zero at its transpose, so `K`'s pattern stays symmetric and its ILU(0) sweeps
     // run level-ordered on all threads (its two triangular sweeps share one schedule only
