@@ -1223,7 +1223,7 @@ mod tests {
 
     /// Neighbours in every direction, on a lattice about the particle (spacing h/4, as a
     /// volume at sampling 4): surrounded; the same with the layer above removed (a flat
-    /// surface with no skin): not.
+    /// surface with no skin): not; nor a particle whose neighbours all coincide with it.
     #[test]
     fn a_lattice_interior_is_surrounded_and_its_top_is_not() {
         let h = 1.0;
@@ -1241,5 +1241,7 @@ mod tests {
         assert!(surrounded(&CellGrid::new(&pts, h), &x, h));
         let below: Vec<Vector3<f64>> = pts.iter().copied().filter(|p| p.z <= x.z).collect();
         assert!(!surrounded(&CellGrid::new(&below, h), &x, h));
+        // Coincident neighbours carry no direction: not surrounded (the rule then decides).
+        assert!(!surrounded(&CellGrid::new(&vec![x; 50], h), &x, h));
     }
 }

@@ -374,6 +374,10 @@ pub struct Ilu0<T: Scalar = f64> {
     omega: f64,
     /// The mean level width from which the sweeps run level-ordered ([`LEVEL_WIDTH`]).
     min_width: f64,
+    /// Applied three components at a time through [`Ilu0::parts`], which has only the fused
+    /// level-ordered form: the separate L and U schedules of a non-symmetric pattern would
+    /// go unused and are not built.
+    three_wide: bool,
     spd: bool,
     structurally_symmetric: bool,
 }
@@ -391,11 +395,11 @@ impl<T: Scalar> Ilu0<T> {
     /// a row's sweep does three rows' work, so its levels run in parallel from a third of
     /// the usual width.
     pub(super) fn for_three_components(a: &CsrMatrix) -> Result<Self, SolveError> {
-        Self::with_width(a, 0.0, false, LEVEL_WIDTH / 3.0)
+        Self::with_width(a, 0.0, false, LEVEL_WIDTH / 3.0, true)
     }
 
     fn with_options(a: &CsrMatrix, omega: f64, spd: bool) -> Result<Self, SolveError> {
-        Self::with_width(a, omega, spd, LEVEL_WIDTH)
+        Self::with_width(a, omega, spd, LEVEL_WIDTH, false)
     }
 
     fn with_width(
@@ -403,6 +407,7 @@ impl<T: Scalar> Ilu0<T> {
         omega: f64,
         spd: bool,
         min_width: f64,
+        three_wide: bool,
     ) -> Result<Self, SolveError> {
         let n = a.nrows();
         if a.ncols() != n {
@@ -428,7 +433,7 @@ impl<T: Scalar> Ilu0<T> {
         let lower = schedule(a, &diag, true);
         let structurally_symmetric = a.is_structurally_symmetric();
         // The fused parallel sweep reuses L's schedule for U on symmetric patterns.
-        let upper = if structurally_symmetric {
+        let upper = if structurally_symmetric || three_wide {
             Levels {
                 rows: Vec::new(),
                 bounds: vec![0, 0],
@@ -452,6 +457,7 @@ impl<T: Scalar> Ilu0<T> {
             spd,
             structurally_symmetric,
             min_width,
+            three_wide,
         };
         me.factor(a)?;
         me.build_tri();
@@ -521,7 +527,9 @@ impl<T: Scalar> Ilu0<T> {
 
     /// Build (or refill) the level-ordered factors when levels are wide enough to share.
     fn build_tri(&mut self) {
-        if self.lower.mean_width() < self.min_width {
+        if self.lower.mean_width() < self.min_width
+            || (self.three_wide && !self.structurally_symmetric)
+        {
             return;
         }
         if self.structurally_symmetric {

@@ -871,12 +871,20 @@ fn skin_curvature_follows_an_ellipsoid() {
     assert!((slope - 1.0).abs() < 0.05, "slope {slope}");
 }
 
-/// When BiCGSTAB cannot reach the tolerance (here 1e-17, below round-off) the coupled solve
-/// falls back to the direct sparse LU, says so, and its answer solves the system.
-#[test]
-fn coupled_solve_falls_back_to_direct_lu() {
+/// A resting droplet at `resolution` cells across (no deformation): its simulation, its skin's
+/// surface system, the volume particles' positions and the skin's, and an empty grid over its
+/// domain, for a coupled solve.
+fn resting_droplet(
+    resolution: usize,
+) -> (
+    DropletParams,
+    surface_tension::SurfaceSystem,
+    Vec<Vector3<f64>>,
+    Vec<Vector3<f64>>,
+    MacGrid,
+) {
     let p = DropletParams {
-        resolution: 12,
+        resolution,
         epsilon: 0.0,
         ..DropletParams::default()
     };
@@ -889,11 +897,17 @@ fn coupled_solve_falls_back_to_direct_lu() {
         .map(|i| parts.x[i])
         .collect();
     let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| parts.x[i]).collect();
+    let l = sim.lattice();
+    let grid = MacGrid::new(l.n, l.dx, l.origin);
+    (p, sys, vol, xs, grid)
+}
+
+/// When BiCGSTAB cannot reach the tolerance (here 1e-17, below round-off) the coupled solve
+/// falls back to the direct sparse LU, says so, and its answer solves the system.
+#[test]
+fn coupled_solve_falls_back_to_direct_lu() {
+    let (p, sys, vol, xs, mut grid) = resting_droplet(12);
     let mut us = vec![Vector3::zeros(); xs.len()];
-    let mut grid = {
-        let l = sim.lattice();
-        MacGrid::new(l.n, l.dx, l.origin)
-    };
     let dom = Domain::new(&grid, &vol, None);
     let mut inp = input(&sys, &xs, &mut us, p.dt);
     inp.keep_system = true;
@@ -919,15 +933,7 @@ fn coupled_solve_falls_back_to_direct_lu() {
 #[test]
 fn an_empty_lbar_row_keeps_the_particle_block_symmetric_and_its_zeros_change_nothing() {
     use codim::solver::{CsrMatrix, ReplicatedSystem};
-    let p = DropletParams {
-        resolution: 12,
-        epsilon: 0.0,
-        ..DropletParams::default()
-    };
-    let sim = p.simulation().expect("sim");
-    let parts = &sim.state.particles;
-    let sp = params(p.sigma, sim.lattice().dx, p.dt);
-    let mut sys = surface_tension::build(parts, &sp).expect("build");
+    let (p, mut sys, vol, xs, mut grid) = resting_droplet(12);
     let ns = sys.rows.len();
     let emptied = [0, ns / 3, ns / 2 + 1];
     let mut trip = Vec::new();
@@ -938,16 +944,7 @@ fn an_empty_lbar_row_keeps_the_particle_block_symmetric_and_its_zeros_change_not
         }
     }
     sys.lbar = CsrMatrix::from_triplets(ns, ns, &trip).expect("lbar");
-    let vol: Vec<Vector3<f64>> = (0..parts.len())
-        .filter(|&i| parts.codim[i] == Codim::Volume)
-        .map(|i| parts.x[i])
-        .collect();
-    let xs: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| parts.x[i]).collect();
     let mut us = vec![Vector3::zeros(); ns];
-    let mut grid = {
-        let l = sim.lattice();
-        MacGrid::new(l.n, l.dx, l.origin)
-    };
     let dom = Domain::new(&grid, &vol, None);
     let mut inp = input(&sys, &xs, &mut us, p.dt);
     inp.keep_system = true;
