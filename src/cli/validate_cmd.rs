@@ -5,8 +5,8 @@ use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
 use codim::validate::{
-    catenoid, droplet, filament_breakup, fluid_chain, sphere_deformation, sphere_diffusion,
-    taylor_culick, water_bell,
+    bursting_bubble, catenoid, droplet, filament_breakup, fluid_chain, sphere_deformation,
+    sphere_diffusion, taylor_culick, water_bell,
 };
 
 #[derive(Args)]
@@ -25,6 +25,9 @@ enum Which {
     /// A free circular film retracting from its edge: the rim's speed against Culick's
     /// √(2σ/(ρτ)) (paper §8, App. D).
     TaylorCulick(CulickArgs),
+    /// A spherical film with a hole bursts: the rim's speed over the sphere against Culick's
+    /// √(2σ/(ρτ)), the bubble held at its radius by its gas (or, with --no-gas, collapsing).
+    BurstingBubble(BurstArgs),
     /// A film between two rings drawn apart: its neck against the catenoid a cosh(d/2a) = R,
     /// and the separation at collapse against 1.3255 R.
     Catenoid(CatenoidArgs),
@@ -86,6 +89,54 @@ struct CulickArgs {
     #[arg(long)]
     stats: Option<std::path::PathBuf>,
     /// Also draw the rim's radius against Culick's line into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+struct BurstArgs {
+    /// Film thickness τ (m).
+    #[arg(long, default_value_t = 2.5e-5)]
+    thickness: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Bubble radius R₀ (m).
+    #[arg(long, default_value_t = 0.02)]
+    radius: f64,
+    /// Radius of the hole about the +z pole (m).
+    #[arg(long, default_value_t = 0.003)]
+    hole: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 2)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 2.5e-4)]
+    dt: f64,
+    /// The most film spacings per step at Culick's speed (numerics.max_film_courant; steps
+    /// above it are divided).
+    #[arg(long, default_value_t = 1.0)]
+    max_courant: f64,
+    /// No gas inside: the film collapses under its own tension while it opens (as in the
+    /// paper's scene) instead of being held at its radius.
+    #[arg(long)]
+    no_gas: bool,
+    /// Stop once the rim has travelled this many R₀ of arc past the hole's edge (the
+    /// measured window ends at 1/3; beyond it the plot shows the rim slowing).
+    #[arg(long, default_value_t = 1.0)]
+    travel: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw the rim's speed along the sphere over Culick's against the arc travelled,
+    /// beside what a quasi-steady balance of the film's bending and the rim's own tension
+    /// leaves of it, into this PNG.
     #[arg(long)]
     plot: Option<std::path::PathBuf>,
 }
@@ -544,6 +595,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::SphereDiffusion(s) => sphere(s),
         Which::SphereDeformation(d) => deformation(d),
         Which::TaylorCulick(c) => culick(c),
+        Which::BurstingBubble(b) => burst(b),
         Which::FilamentBreakup(b) => filament(b),
         Which::Catenoid(c) => catenoid_run(c),
         Which::WaterBell(b) => bell(b),
@@ -1100,6 +1152,105 @@ fn culick(a: CulickArgs) -> Result<()> {
     println!(
         "  mass {:.6e} → {:.6e} kg; kinetic energy {:.2} of the surface energy released (Culick: 0.5); {:.3} s/step",
         r.mass.0, r.mass.1, r.kinetic_share, r.seconds_per_step
+    );
+    Ok(())
+}
+
+fn burst(a: BurstArgs) -> Result<()> {
+    anyhow::ensure!(
+        a.travel.is_finite() && a.travel > 0.0,
+        "--travel is {}; it must be a finite number of R₀ > 0 (above 1/3 for a rim speed: the window ends there)",
+        a.travel
+    );
+    let p = bursting_bubble::Params {
+        thickness: a.thickness,
+        sigma: a.sigma,
+        radius: a.radius,
+        hole: a.hole,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        max_courant: a.max_courant,
+        travel: a.travel,
+        gas: if a.no_gas {
+            bursting_bubble::Gas::None
+        } else {
+            bursting_bubble::Gas::Held
+        },
+        ..bursting_bubble::Params::default()
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = bursting_bubble::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if let Some(png) = &a.plot {
+        let rim = r.local_speeds();
+        let last = rim.last().map_or(1.0, |q| q.0);
+        let model: Vec<(f64, f64)> = (0..=100)
+            .map(|k| k as f64 * last / 100.0)
+            .map(|x| (x, r.quasi_steady_factor(x)))
+            .collect();
+        measured_and_exact(
+            png,
+            &format!(
+                "Bursting bubble: R₀ = {} m, τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s{}",
+                p.radius,
+                p.thickness,
+                p.sigma,
+                p.cell,
+                p.sampling,
+                p.dt,
+                if a.no_gas { ", no gas" } else { "" }
+            ),
+            (
+                "arc travelled past the hole's edge, s / R₀",
+                "rim speed over Culick's √(2σ/(ρτ))",
+            ),
+            ("rim (mass-weighted mean angle)", rim),
+            ("quasi-steady: the film's bending and the rim's own tension", model),
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "bursting-bubble: R₀ = {} m, hole {} m, τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, {} particles, rim Courant number {:.2}, gas {}",
+        p.radius,
+        p.hole,
+        p.thickness,
+        p.sigma,
+        p.cell,
+        p.sampling,
+        p.dt,
+        r.particles,
+        r.courant,
+        if a.no_gas { "none" } else { "held" }
+    );
+    match (r.rim_speed, r.relative_error, r.window) {
+        (Some(v), Some(e), Some((t0, t1))) => println!(
+            "  rim speed {v:.4} m/s over the sphere against Culick's {:.4} m/s ({:+.2}%), from {t0:.4} s to {t1:.4} s",
+            r.culick,
+            100.0 * e
+        ),
+        _ => println!(
+            "  no rim speed: the rim did not travel from 2h to R₀/3 past the hole's edge in three steps or more (Culick's {:.4} m/s)",
+            r.culick
+        ),
+    }
+    if let (Some(t), Some(v)) = (r.thickness_ahead, r.culick_ahead) {
+        println!("  film ahead of the rim {t:.4e} m thick (Culick's speed there {v:.4} m/s)");
+    }
+    println!(
+        "  film's mean radius {:.4} → {:.4} mm over the window",
+        1e3 * r.film_radius.0,
+        1e3 * r.film_radius.1
+    );
+    if let Some((dp, laplace)) = r.gas_pressure {
+        println!("  held gas: {dp:.3} Pa against the intact bubble's 4σ/R₀ = {laplace:.3} Pa");
+    }
+    println!(
+        "  mass {:.6e} → {:.6e} kg; {:.3} s/step",
+        r.mass.0, r.mass.1, r.seconds_per_step
     );
     Ok(())
 }

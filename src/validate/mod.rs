@@ -1,5 +1,6 @@
 //! The paper's numerical validations (paper §10.1), runnable as `codim validate NAME`.
 
+pub mod bursting_bubble;
 pub mod catenoid;
 pub mod droplet;
 pub mod filament_breakup;

@@ -66,7 +66,7 @@ impl Default for Params {
 impl Params {
     /// Culick's speed `√(2σ/(ρτ))` (m/s).
     pub fn culick(&self) -> f64 {
-        (2.0 * self.sigma / (self.density * self.thickness)).sqrt()
+        culick(self.sigma, self.density, self.thickness)
     }
 
     /// The scene: the disc film in a box a cell wider than it, run until the rim would have
@@ -117,6 +117,12 @@ thickness = {tau}
         );
         scene::parse(&text, "taylor-culick")
     }
+}
+
+/// Culick's speed `√(2σ/(ρτ))` (m/s) of a rim gathering film of thickness `τ` (m) at rest,
+/// for `σ` in N/m and `ρ` in kg/m³.
+pub fn culick(sigma: f64, density: f64, thickness: f64) -> f64 {
+    (2.0 * sigma / (density * thickness)).sqrt()
 }
 
 /// One step's rim.

@@ -228,9 +228,11 @@ fn line_panel(
         .x_desc(xlabel)
         .y_desc(ylabel)
         .y_label_formatter(&|v| {
-            // Plain numbers where the axis spans ordinary magnitudes, exponents otherwise.
-            if (1.0..1e4).contains(&y0.abs().max(y1.abs())) {
-                format!("{v:.1}")
+            // Plain numbers where the axis spans ordinary magnitudes, with as many decimals
+            // as tell ticks a tenth of the span apart; exponents otherwise.
+            if (1e-2..1e4).contains(&y0.abs().max(y1.abs())) {
+                let decimals = (-((y1 - y0) / 10.0).log10()).ceil().clamp(0.0, 4.0) as usize;
+                format!("{v:.decimals$}")
             } else {
                 format!("{v:.2e}")
             }

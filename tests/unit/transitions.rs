@@ -594,6 +594,54 @@ fn a_free_films_rim_retracts_at_the_taylor_culick_speed() {
     }
 }
 
+/// A bursting bubble (`codim validate bursting-bubble`'s default: R₀ = 20 mm, hole 3 mm,
+/// τ = 25 µm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.25 ms), held at its radius by its
+/// gas: the rim runs over the sphere at Culick's `√(2σ/(ρτ))` within 10% while it travels
+/// from 2h to R₀/3 past the hole's edge; the gas that holds the film stands for the intact
+/// bubble's `4σ/R₀` within 2% (a check of the film's curvature force), the mass is exact.
+/// Without the gas the film falls inwards at `2V²/R₀` at first (`4σ/(ρτR₀)`), so its mean
+/// radius has lost `V²t²/R₀` after a time `t`, within 15%.
+#[test]
+fn a_bursting_bubbles_rim_runs_over_the_sphere_at_the_taylor_culick_speed() {
+    use codim::validate::bursting_bubble::{run, Gas, Params};
+    let held = Params {
+        travel: 0.4,
+        ..Params::default()
+    };
+    let r = run(&held, &mut |_, _| {}).expect("burst");
+    let e = r.relative_error.expect("a rim speed");
+    let (dp, laplace) = r.gas_pressure.expect("the held gas");
+    println!(
+        "held: rim {:.4} m/s, Culick {:.4} m/s ({:+.2}%), gas {dp:.3} Pa against {laplace:.3} Pa, film radius {:?}",
+        r.rim_speed.unwrap_or(0.0),
+        r.culick,
+        100.0 * e,
+        r.film_radius
+    );
+    assert!(e.abs() < 0.10, "{:+.2}%", 100.0 * e);
+    assert!((dp / laplace - 1.0).abs() < 0.02, "{dp} Pa");
+    assert!((r.film_radius.1 / held.radius - 1.0).abs() < 1e-3);
+    assert!((r.mass.1 - r.mass.0).abs() <= 1e-12 * r.mass.0);
+    let free = Params {
+        gas: Gas::None,
+        travel: 0.2,
+        ..Params::default()
+    };
+    let r = run(&free, &mut |_, _| {}).expect("collapse");
+    let early: Vec<_> = r.samples.iter().filter(|s| s.t <= 0.0025).collect();
+    let last = early.last().expect("samples");
+    let fallen = free.radius - last.film_radius;
+    let expected = r.culick * r.culick * last.t * last.t / free.radius;
+    println!(
+        "no gas: fallen {fallen:.4e} m in {} s against {expected:.4e} m",
+        last.t
+    );
+    assert!(
+        (fallen / expected - 1.0).abs() < 0.15,
+        "{fallen} against {expected}"
+    );
+}
+
 #[test]
 fn a_change_back_within_ten_steps_is_a_reversal_and_a_later_one_is_not() {
     use codim::transitions::{record_codim_changes, REVERSAL_STEPS};
