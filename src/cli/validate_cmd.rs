@@ -629,12 +629,19 @@ struct ChainArgs {
     /// Simulated time (s).
     #[arg(long, default_value_t = 0.08)]
     duration: f64,
+    /// How far the box reaches below the meeting point (m); default 2.5 gap + 4a, enough for
+    /// the first link. The next link needs about 0.05 (and --duration 0.2).
+    #[arg(long)]
+    depth: Option<f64>,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
     /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
     #[arg(long)]
     stats: Option<std::path::PathBuf>,
+    /// Also draw the chain's spread along x and along z down its length into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
 }
 
 fn chain(a: ChainArgs) -> Result<()> {
@@ -647,10 +654,14 @@ fn chain(a: ChainArgs) -> Result<()> {
         sampling: a.sampling,
         dt: a.dt,
         duration: a.duration,
+        depth: a.depth,
     };
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = fluid_chain::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;
+    if let Some(png) = &a.plot {
+        plot_chain(png, &p, &r.slices)?;
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
@@ -665,11 +676,59 @@ fn chain(a: ChainArgs) -> Result<()> {
         ),
         _ => println!("  no sheet formed"),
     }
+    for (k, l) in r.links.iter().enumerate() {
+        println!(
+            "  link {}: y = {:.1} … {:.1} mm, spread along {:.1}° from x, aspect up to {:.2}",
+            k + 1,
+            1e3 * l.top,
+            1e3 * l.bottom,
+            l.orientation,
+            l.peak_aspect
+        );
+    }
+    match r.turn {
+        Some(t) => println!("  the second link is turned {t:.1}° from the first (Bush & Hasha: 90°)"),
+        None => println!(
+            "  {} link(s) over the last fifth of the run: no turn measured (a deeper box, --depth, and a longer run show the next)",
+            r.links.len()
+        ),
+    }
     println!(
         "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
         r.particles, r.seconds_per_step
     );
     Ok(())
+}
+
+/// The root-mean-square spread along `x` and along `z` (mm) of each slice, against depth below
+/// the meeting point (mm): the curves cross at each node.
+fn plot_chain(
+    png: &std::path::Path,
+    p: &fluid_chain::Params,
+    slices: &[fluid_chain::Slice],
+) -> Result<()> {
+    use codim::viz::plot::RGBColor;
+    let spread = |k: usize| -> Vec<(f64, f64)> {
+        slices
+            .iter()
+            .filter(|s| s.particles > 0)
+            .map(|s| (-1e3 * s.y, 1e3 * (s.moment[k] / s.particles as f64).sqrt()))
+            .collect()
+    };
+    codim::viz::plot::plot_lines(
+        png,
+        &format!(
+            "Fluid chain: jets a = {} m at {} m/s at 90°, σ = {} N/m, Δx = {} m, sampling {}, last fifth of {} s",
+            p.jet_radius, p.speed, p.sigma, p.cell, p.sampling, p.duration
+        ),
+        "depth below the meeting point (mm)",
+        "rms spread (mm)",
+        &[
+            ("along x (in the jets' plane)", spread(0), RGBColor(200, 60, 40)),
+            ("along z (across it)", spread(1), RGBColor(40, 90, 200)),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))
 }
 
 #[derive(Args)]

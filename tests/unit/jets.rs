@@ -228,3 +228,55 @@ fn two_jets_at_ninety_degrees_spread_a_sheet_normal_to_their_plane() {
         "a sheet at We 2.7: tilt {tilt:.1}°, aspect {aspect:.2}"
     );
 }
+
+/// The second moment `[xx, zz, xz]` of an ellipse of axes `major`, `minor` whose major axis
+/// lies at `phi` degrees from `x`.
+fn ellipse(major: f64, minor: f64, phi: f64) -> [f64; 3] {
+    let (s, c) = phi.to_radians().sin_cos();
+    let (a, b) = (major * major, minor * minor);
+    [
+        a * c * c + b * s * s,
+        a * s * s + b * c * c,
+        (a - b) * s * c,
+    ]
+}
+
+/// The links are found from slices' moments: a link spread along `z` (tilted 10°), a round
+/// node, a link spread along `x` and a round tail give two links at their orientations, the
+/// turn between them 90°, and a link whose axis swings by 60° without a node is two links.
+#[test]
+fn a_chains_links_are_runs_of_elongated_slices_split_at_round_nodes() {
+    use codim::validate::fluid_chain::{links, Slice};
+    let slices = |shapes: &[(f64, f64, f64)]| -> Vec<Slice> {
+        shapes
+            .iter()
+            .enumerate()
+            .map(|(k, &(major, minor, phi))| Slice {
+                y: -0.001 * k as f64,
+                particles: 100,
+                moment: ellipse(major, minor, phi),
+            })
+            .collect()
+    };
+    let chain = slices(&[
+        (2.0, 1.0, 100.0),
+        (2.5, 1.0, 98.0),
+        (2.0, 1.0, 102.0),
+        (1.05, 1.0, 40.0),
+        (1.0, 1.0, 0.0),
+        (1.6, 1.0, 2.0),
+        (1.8, 1.0, 178.0),
+        (1.05, 1.0, 120.0),
+    ]);
+    let found = links(&chain);
+    assert_eq!(found.len(), 2, "{found:?}");
+    assert!((found[0].orientation - 100.0).abs() < 2.0, "{found:?}");
+    assert!((found[0].peak_aspect - 2.5).abs() < 1e-9, "{found:?}");
+    assert!((found[0].top - 0.0).abs() < 1e-12 && (found[0].bottom + 0.002).abs() < 1e-12);
+    let o = found[1].orientation;
+    assert!(o.min(180.0 - o) < 2.0, "{found:?}");
+    let d = (found[0].orientation - o).rem_euclid(180.0);
+    assert!((d.min(180.0 - d) - 90.0).abs() < 12.0, "{found:?}");
+    let swing = slices(&[(2.0, 1.0, 0.0), (2.0, 1.0, 20.0), (2.0, 1.0, 60.0)]);
+    assert_eq!(links(&swing).len(), 2, "{:?}", links(&swing));
+}
