@@ -33,7 +33,8 @@ fn record(
 }
 
 /// A free film keeps only the normal part of the solve's change of its velocity:
-/// `u ← u** + n (n · (u − u**))` for every free film row `(k, n, u**)`.
+/// `u ← u** + n (n · (u − u**))` for every free film row `(k, n, u**)` not held by a ring
+/// ([`held_films`]).
 ///
 /// With a uniform σ the capillary force on a sheet is `σ κ n` (the exact `∇²x = κ n`): it has
 /// no part in the sheet's plane, and what the MLS `∇²x` has there is the error of the fit,
@@ -51,6 +52,54 @@ fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vec
             u[k] = before + n * n.dot(&du);
         }
     }
+}
+
+/// Which of the free film rows `(k, ·, ·)` belong to a film held by a boundary: a piece of
+/// film (its particles joined by links shorter than `h`) with a fixed particle (a ring's)
+/// within `h` of one of its particles. Such a film keeps the solve's whole change
+/// ([`keep_normal_change`] is for the others); none is held without fixed particles or `h`.
+///
+/// The change's part in the film's plane is the implicit tension's `L̄` acting on the
+/// tangential velocity, which diffuses it (a viscosity `2σΔt/(ρτ)`): on a free film next to
+/// a rim it made the rim 26% too fast, but on a film drawn out between two rings it is what
+/// carries the rings' motion into the film, as a soap film's elasticity does. Without it the
+/// middle of a drawn catenoid (R = 10 mm, τ = 0.1 mm, σ = 0.015 N/m) stayed where it was, all
+/// the new area was inserted beside the rings out of their rows' mass (particles down to a
+/// sixth of their mass, a seventh of the thickness, at 0.74 R of separation), and the film tore
+/// before the fold at every ring speed but one of 2.5, 5, 7.5 and 10 mm/s; with it the
+/// collapse is within 1–2.6% of the fold at all four (docs/validation.md).
+fn held_films(
+    films: &[(usize, Vector3<f64>, Vector3<f64>)],
+    rows: &[usize],
+    p: &crate::particles::Particles,
+    h: Option<f64>,
+) -> Vec<bool> {
+    let mut held = vec![false; films.len()];
+    let Some(h) = h.filter(|h| *h > 0.0) else {
+        return held;
+    };
+    let fixed: Vec<Vector3<f64>> = (0..p.len())
+        .filter(|&i| p.fixed[i])
+        .map(|i| p.x[i])
+        .collect();
+    if fixed.is_empty() || films.is_empty() {
+        return held;
+    }
+    let rings = crate::neighbors::CellGrid::new(&fixed, h);
+    let xs: Vec<Vector3<f64>> = films.iter().map(|&(k, _, _)| p.x[rows[k]]).collect();
+    let mut nb = Vec::new();
+    for piece in crate::neighbors::CellGrid::new(&xs, h).pieces(&xs, h) {
+        let touches = piece.iter().any(|&f| {
+            crate::neighbors::NeighborSearch::within(&rings, &xs[f], h, &mut nb);
+            !nb.is_empty()
+        });
+        if touches {
+            for f in piece {
+                held[f] = true;
+            }
+        }
+    }
+    held
 }
 
 /// A free filament keeps only the part of the solve's change of its velocity across its
@@ -73,6 +122,10 @@ fn drop_tangential_change(
     }
 }
 
+/// The distance from a fixed particle, as a share of `h`, within which a film particle moves
+/// with it wholly ([`follow_boundary`]).
+pub const ATTACHED: f64 = 0.25;
+
 /// A free film held by a boundary moves along its plane with it: a film row `(k, n, ·)` whose
 /// particle has a fixed particle (a ring's) within `h` takes that nearest fixed particle's
 /// velocity in its tangent plane and keeps its own along `n`:
@@ -84,6 +137,12 @@ fn drop_tangential_change(
 /// behind after 40 steps), and the film tore from its rings as soon as they were `h` away.
 /// Held, the film is pulled out of the ring the way a soap film is drawn from the wire's
 /// meniscus, and reseeding fills the band it stretches.
+///
+/// A film particle closer than [`ATTACHED`]` · h` to the fixed particle is on the ring (the
+/// rows a ring is seeded with) and takes its whole velocity: such a row's neighbourhood is the
+/// film on one side and the ring's line through it, its normal can tilt far off the film's
+/// (measured: 45°, with the particle thrown at 23 m/s in one step on a drawn catenoid), and a
+/// film's edge on its wire moves with the wire.
 fn follow_boundary(
     u: &mut [Vector3<f64>],
     films: &[(usize, Vector3<f64>, Vector3<f64>)],
@@ -113,7 +172,11 @@ fn follow_boundary(
             .min_by(|&a, &b| (xs[a] - x).norm().total_cmp(&(xs[b] - x).norm()));
         if let Some(j) = nearest {
             let ring = p.u[fixed[j]];
-            u[k] = n * n.dot(&u[k]) + (ring - n * n.dot(&ring));
+            if (xs[j] - x).norm() < ATTACHED * h {
+                u[k] = ring;
+            } else {
+                u[k] = n * n.dot(&u[k]) + (ring - n * n.dot(&ring));
+            }
         }
     }
 }
@@ -205,7 +268,21 @@ impl Couple {
                 coupled: ctx.solvers.coupled.as_mut(),
             },
         )?;
-        keep_normal_change(&mut surface.u, &films);
+        let free: Vec<(usize, Vector3<f64>, Vector3<f64>)> = {
+            let held = held_films(
+                &films,
+                &surface.system.rows,
+                p,
+                ctx.config.surface.map(|sc| sc.h),
+            );
+            films
+                .iter()
+                .zip(&held)
+                .filter(|(_, &h)| !h)
+                .map(|(f, _)| *f)
+                .collect()
+        };
+        keep_normal_change(&mut surface.u, &free);
         if let Some(sc) = ctx.config.surface {
             let p = &ctx.state.particles;
             follow_boundary(&mut surface.u, &films, &surface.system.rows, p, sc.h);

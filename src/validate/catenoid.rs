@@ -9,8 +9,8 @@
 //! The scene: the cylinder film (`cylinder-membrane`, radius `R`, length `0.6 R`) between two
 //! rings moving apart at `speed` each, film-only, effects `surface-tension`, `reseeding`,
 //! `transitions`, no gravity. Measured every step: the separation `d` of the rings and the
-//! neck, the mean distance from the axis of the film particles within half a spacing of the
-//! mid-plane. Reported: the neck against the stable catenoid from `d = 0.8 R` (the cylinder has
+//! neck, the distance from the axis at the mid-plane of the film particles within `h` of it
+//! (a least-squares `r = c₀ + c₂ ζ²` in the height `ζ` above it). Reported: the neck against the stable catenoid from `d = 0.8 R` (the cylinder has
 //! relaxed) to `1.25 R` and `1.3 R`, the separation
 //! at which the neck falls below `a*` (it has left the stable family: the collapse) and the one
 //! at which no film is left at the mid-plane (the pinch).
@@ -201,16 +201,43 @@ fn sample(sim: &Simulation, params: &Params) -> Sample {
     }
     let separation = hi - lo;
     let mid = 0.5 * (hi + lo);
-    let band = 0.5 * params.cell / params.sampling as f64;
-    let waist: Vec<f64> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Sheet && !p.fixed[i] && (p.x[i].z - mid).abs() < band)
-        .map(|i| p.x[i].xy().norm())
+    let waist: Vec<(f64, f64)> = (0..p.len())
+        .filter(|&i| {
+            p.codim[i] == Codim::Sheet && !p.fixed[i] && (p.x[i].z - mid).abs() < params.cell
+        })
+        .map(|i| (p.x[i].z - mid, p.x[i].xy().norm()))
         .collect();
     Sample {
         t: sim.time(),
         separation,
-        neck: (!waist.is_empty()).then(|| waist.iter().sum::<f64>() / waist.len() as f64),
+        neck: neck_of(&waist),
         catenoid: catenoid_neck(separation, params.ring_radius),
+    }
+}
+
+/// The neck from the film's `(ζ, r)` within `h` of the mid-plane (`ζ = z − mid`): the least
+/// squares `r = c₀ + c₂ ζ²` (the catenoid's `a cosh(ζ/a)` to second order), `c₀`; the mean
+/// radius where the particles lie at one height (the fit is singular there); `None` with no
+/// film. A band `h` wide holds film rows however reseeding has placed them (one half a spacing
+/// wide found none at the mid-plane once rows had been inserted and removed off-centre).
+fn neck_of(waist: &[(f64, f64)]) -> Option<f64> {
+    if waist.is_empty() {
+        return None;
+    }
+    let n = waist.len() as f64;
+    let (mut s2, mut s4, mut sr, mut sr2) = (0.0, 0.0, 0.0, 0.0);
+    for &(z, r) in waist {
+        let z2 = z * z;
+        s2 += z2;
+        s4 += z2 * z2;
+        sr += r;
+        sr2 += r * z2;
+    }
+    let det = n * s4 - s2 * s2;
+    if det > 1e-9 * n * s4 {
+        Some((s4 * sr - s2 * sr2) / det)
+    } else {
+        Some(sr / n)
     }
 }
 

@@ -522,6 +522,43 @@ velocity = [0.0, 0.0, -0.005]
     );
 }
 
+/// A film drawn slowly between rings stays whole: the catenoid validation's film (R = 10 mm,
+/// τ = 0.1 mm, σ = 0.015 N/m, Δx = 1 mm, sampling 2, Δt = 1 ms) between rings moving apart at
+/// 2.5 mm/s each, 80 steps (to d = 0.64 R): no film particle turns rim or droplet, and after the
+/// cylinder's first relaxation (20 steps) the kinetic energy stays below that relaxation's
+/// peak. When a held film kept only the normal part of the solve's change, the film beside
+/// the rings grew 1.2–2.4× a step from step 27, to 2.5 times that peak by step 36, and tore
+/// into 15 rim and 7 droplet particles at step 37.
+#[test]
+fn a_film_drawn_slowly_between_rings_stays_whole() {
+    use codim::validate::catenoid::Params;
+    let params = Params {
+        speed: 0.0025,
+        ..Params::default()
+    };
+    let mut sim = Simulation::new(params.scene().expect("scene")).expect("simulation");
+    let mut first_peak: f64 = 0.0;
+    let mut later: f64 = 0.0;
+    for step in 1..=80 {
+        let st = sim.step().expect("step");
+        let ke = st.kinetic_energy;
+        if step <= 20 {
+            first_peak = first_peak.max(ke);
+        } else {
+            later = later.max(ke);
+        }
+    }
+    let p = &sim.state.particles;
+    let torn = (0..p.len())
+        .filter(|&i| !p.fixed[i] && matches!(p.codim[i], Codim::Filament | Codim::Droplet))
+        .count();
+    assert_eq!(torn, 0, "{torn} rim or droplet particles");
+    assert!(
+        later < first_peak,
+        "kinetic energy {later:e} J after the relaxation's peak {first_peak:e} J"
+    );
+}
+
 /// The catenoid's neck (`codim::validate::catenoid`): `a cosh(d/(2a)) = R` on the stable
 /// branch, `R` at `d = 0`, falling with `d` to the fold `a* = 0.5524 R` at `d* = 1.3255 R`,
 /// none beyond; the fold is where the two roots meet (`x tanh x = 1`, `x = d/(2a)`).
