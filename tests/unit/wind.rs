@@ -64,8 +64,10 @@ radius = {a}
 /// A disc film (R = 10 mm, τ = 0.1 mm, σ = 0.03 N/m, Δx = 1 mm, sampling 2, Δt = 0.5 ms,
 /// reseeding and transitions on) held by its ring in a wind of 2 m/s along its axis: started
 /// flat and undamped it oscillates about the equilibrium, and its centre's mean height over
-/// 50–150 ms is the equilibrium's (1.000 mm) within 4% (measured +1.0%); mass exact. Without
-/// reseeding the film crowds beside its ring and blows out by 90 ms (docs/validation.md).
+/// 50–150 ms is the equilibrium's (1.000 mm) within 4% (measured −0.02%; +1.0% before a
+/// held film kept the solve's whole change); mass exact. Without reseeding the film crowded
+/// beside its ring and blew out by 90 ms when held films kept only the normal change
+/// (docs/validation.md).
 #[test]
 fn a_held_film_in_the_wind_bulges_to_the_membranes_equilibrium() {
     let (sigma, a, w) = (0.03, 0.01, 2.0);
