@@ -45,8 +45,12 @@ fn record(
 /// released surface energy in motion (Culick: 50%); with the projection it ran at +1.3% when
 /// this was measured (docs/validation.md has the current figure). A volume's skin (thickness
 /// 0) is not touched: it follows the grid.
-fn keep_normal_change(u: &mut [Vector3<f64>], films: &[(usize, Vector3<f64>, Vector3<f64>)]) {
-    for &(k, n, before) in films {
+fn keep_normal_change(
+    u: &mut [Vector3<f64>],
+    films: &[(usize, Vector3<f64>, Vector3<f64>)],
+    held: &[bool],
+) {
+    for (&(k, n, before), _) in films.iter().zip(held).filter(|(_, &h)| !h) {
         if n.norm_squared() > 0.5 {
             let du = u[k] - before;
             u[k] = before + n * n.dot(&du);
@@ -72,25 +76,18 @@ fn held_films(
     films: &[(usize, Vector3<f64>, Vector3<f64>)],
     rows: &[usize],
     p: &crate::particles::Particles,
-    h: Option<f64>,
+    rings: Option<&Rings>,
 ) -> Vec<bool> {
     let mut held = vec![false; films.len()];
-    let Some(h) = h.filter(|h| *h > 0.0) else {
+    let Some(rings) = rings.filter(|_| !films.is_empty()) else {
         return held;
     };
-    let fixed: Vec<Vector3<f64>> = (0..p.len())
-        .filter(|&i| p.fixed[i])
-        .map(|i| p.x[i])
-        .collect();
-    if fixed.is_empty() || films.is_empty() {
-        return held;
-    }
-    let rings = crate::neighbors::CellGrid::new(&fixed, h);
+    let h = rings.h;
     let xs: Vec<Vector3<f64>> = films.iter().map(|&(k, _, _)| p.x[rows[k]]).collect();
     let mut nb = Vec::new();
     for piece in crate::neighbors::CellGrid::new(&xs, h).pieces(&xs, h) {
         let touches = piece.iter().any(|&f| {
-            crate::neighbors::NeighborSearch::within(&rings, &xs[f], h, &mut nb);
+            crate::neighbors::NeighborSearch::within(&rings.search, &xs[f], h, &mut nb);
             !nb.is_empty()
         });
         if touches {
@@ -100,6 +97,36 @@ fn held_films(
         }
     }
     held
+}
+
+/// The fixed particles (the rings') and their search at the support `h`, built once a step
+/// for [`held_films`] and [`follow_boundary`]; `None` without fixed particles or a support.
+struct Rings {
+    /// Their particle indices.
+    index: Vec<usize>,
+    /// Their positions (m).
+    x: Vec<Vector3<f64>>,
+    search: crate::neighbors::CellGrid,
+    /// The support `h` (m).
+    h: f64,
+}
+
+impl Rings {
+    fn new(p: &crate::particles::Particles, h: Option<f64>) -> Option<Self> {
+        let h = h.filter(|h| *h > 0.0)?;
+        let index: Vec<usize> = (0..p.len()).filter(|&i| p.fixed[i]).collect();
+        if index.is_empty() {
+            return None;
+        }
+        let x: Vec<Vector3<f64>> = index.iter().map(|&i| p.x[i]).collect();
+        let search = crate::neighbors::CellGrid::new(&x, h);
+        Some(Self {
+            index,
+            x,
+            search,
+            h,
+        })
+    }
 }
 
 /// A free filament keeps only the part of the solve's change of its velocity across its
@@ -148,31 +175,22 @@ fn follow_boundary(
     films: &[(usize, Vector3<f64>, Vector3<f64>)],
     rows: &[usize],
     p: &crate::particles::Particles,
-    h: f64,
+    rings: &Rings,
 ) {
-    if films.is_empty() {
-        return;
-    }
-    let fixed: Vec<usize> = (0..p.len()).filter(|&i| p.fixed[i]).collect();
-    if fixed.is_empty() {
-        return;
-    }
-    let xs: Vec<Vector3<f64>> = fixed.iter().map(|&i| p.x[i]).collect();
-    let search = crate::neighbors::CellGrid::new(&xs, h);
     let mut nb = Vec::new();
     for &(k, n, _) in films {
         if n.norm_squared() < 0.5 {
             continue;
         }
         let x = p.x[rows[k]];
-        crate::neighbors::NeighborSearch::within(&search, &x, h, &mut nb);
+        crate::neighbors::NeighborSearch::within(&rings.search, &x, rings.h, &mut nb);
         let nearest = nb
             .iter()
             .copied()
-            .min_by(|&a, &b| (xs[a] - x).norm().total_cmp(&(xs[b] - x).norm()));
+            .min_by(|&a, &b| (rings.x[a] - x).norm().total_cmp(&(rings.x[b] - x).norm()));
         if let Some(j) = nearest {
-            let ring = p.u[fixed[j]];
-            if (xs[j] - x).norm() < ATTACHED * h {
+            let ring = p.u[rings.index[j]];
+            if (rings.x[j] - x).norm() < ATTACHED * rings.h {
                 u[k] = ring;
             } else {
                 u[k] = n * n.dot(&u[k]) + (ring - n * n.dot(&ring));
@@ -268,24 +286,11 @@ impl Couple {
                 coupled: ctx.solvers.coupled.as_mut(),
             },
         )?;
-        let free: Vec<(usize, Vector3<f64>, Vector3<f64>)> = {
-            let held = held_films(
-                &films,
-                &surface.system.rows,
-                p,
-                ctx.config.surface.map(|sc| sc.h),
-            );
-            films
-                .iter()
-                .zip(&held)
-                .filter(|(_, &h)| !h)
-                .map(|(f, _)| *f)
-                .collect()
-        };
-        keep_normal_change(&mut surface.u, &free);
-        if let Some(sc) = ctx.config.surface {
-            let p = &ctx.state.particles;
-            follow_boundary(&mut surface.u, &films, &surface.system.rows, p, sc.h);
+        let rings = Rings::new(p, ctx.config.surface.map(|sc| sc.h));
+        let held = held_films(&films, &surface.system.rows, p, rings.as_ref());
+        keep_normal_change(&mut surface.u, &films, &held);
+        if let Some(rings) = &rings {
+            follow_boundary(&mut surface.u, &films, &surface.system.rows, p, rings);
         }
         drop_tangential_change(&mut surface.u, &filaments);
         if grid {
