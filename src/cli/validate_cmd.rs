@@ -5,8 +5,8 @@ use clap::{Args, Subcommand};
 use codim::integrate::Integrator;
 use codim::mls::{BasisKind, MetricTerms, WeightKind};
 use codim::validate::{
-    bursting_bubble, catenoid, droplet, filament_breakup, fluid_chain, sphere_deformation,
-    sphere_diffusion, taylor_culick, water_bell,
+    bursting_bubble, catenoid, dripping, droplet, filament_breakup, fluid_chain,
+    sphere_deformation, sphere_diffusion, taylor_culick, water_bell,
 };
 
 #[derive(Args)]
@@ -48,6 +48,9 @@ enum Which {
     /// Two jets at 90°: the sheet between them lies in the plane normal to theirs (the fluid
     /// chain's first link, Bush & Hasha 2004).
     FluidChain(ChainArgs),
+    /// A jet falls from a pipe, thins and drips: the spacing of its pinch-offs against
+    /// Rayleigh–Plateau's fastest wave 9.01 R at the local jet radius.
+    Dripping(DripArgs),
 }
 
 #[derive(Args)]
@@ -600,7 +603,230 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::Catenoid(c) => catenoid_run(c),
         Which::WaterBell(b) => bell(b),
         Which::FluidChain(c) => chain(c),
+        Which::Dripping(d) => drip(d),
     }
+}
+
+#[derive(Args)]
+struct DripArgs {
+    /// Nozzle radius a (m).
+    #[arg(long, default_value_t = 0.004)]
+    jet_radius: f64,
+    /// Exit speed U₀ (m/s).
+    #[arg(long, default_value_t = 0.07)]
+    speed: f64,
+    /// The nozzle's height above the open floor (m).
+    #[arg(long, default_value_t = 0.1)]
+    fall: f64,
+    /// Surface tension σ (N/m).
+    #[arg(long, default_value_t = 0.03)]
+    sigma: f64,
+    /// Gravity g (m/s²), downwards.
+    #[arg(long, default_value_t = 9.81)]
+    gravity: f64,
+    /// Grid cell Δx (m), also the MLS support h.
+    #[arg(long, default_value_t = 1e-3)]
+    cell: f64,
+    /// Particles per cell edge.
+    #[arg(long, default_value_t = 3)]
+    sampling: usize,
+    /// Time step (s).
+    #[arg(long, default_value_t = 2.5e-3)]
+    dt: f64,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 0.8)]
+    duration: f64,
+    /// numerics.max_film_courant (inf: unchecked). The free films here are spray thrown off
+    /// the jet; unchecked, the run blew up in its 17th step.
+    #[arg(long, default_value_t = 1.0)]
+    max_film_courant: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+    /// Also draw each pinch-off's spacing against 9.01 R down the jet into this PNG.
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+}
+
+fn drip(a: DripArgs) -> Result<()> {
+    let p = dripping::Params {
+        jet_radius: a.jet_radius,
+        speed: a.speed,
+        fall: a.fall,
+        sigma: a.sigma,
+        cell: a.cell,
+        sampling: a.sampling,
+        dt: a.dt,
+        duration: a.duration,
+        gravity: a.gravity,
+        max_film_courant: a.max_film_courant,
+    };
+    let mut pr = Progress::new(a.stats.as_deref())?;
+    let r = dripping::run(&p, &mut |st, n| pr.step(st, n))?;
+    pr.finish()?;
+    if let Some(png) = &a.plot {
+        plot_drip(png, &r)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "dripping: a jet of radius {} m at {} m/s from {} m up, σ = {} N/m, g = {} m/s², Δx = {} m, sampling {}, Δt = {} s, {} s",
+        p.jet_radius, p.speed, p.fall, p.sigma, p.gravity, p.cell, p.sampling, p.dt, p.duration
+    );
+    match r.breakup {
+        Some(b) => println!(
+            "  the jet breaks {:.1} mm below the nozzle (± {:.1} mm over the steps), where it falls at {:.3} m/s: R = √(Q/(πU)) = {:.2} mm (its mean section {:.2} mm, a free fall {:.2} mm)",
+            1e3 * b.depth,
+            1e3 * b.spread,
+            b.speed,
+            1e3 * b.radius,
+            1e3 * b.area_radius,
+            1e3 * b.free_fall_radius
+        ),
+        None => println!("  no drop reached the counting plane: the jet did not break in the box (a longer run, or a taller box with --fall)"),
+    }
+    for (k, (d, l)) in r.drops.iter().zip(&r.spacings).enumerate() {
+        println!(
+            "  drop {}: t = {:.4} s, {:.2} mm³ at {:.3} m/s: λ = V/(πR²) = {:.2} mm{}",
+            k + 1,
+            d.t,
+            1e9 * d.volume,
+            d.speed,
+            1e3 * l,
+            r.breakup
+                .map(|b| format!(" = {:.2} R", l / b.radius))
+                .unwrap_or_default()
+        );
+    }
+    match (r.ratio, r.error) {
+        (Some(x), Some(e)) => println!(
+            "  λ/R over the drops at the plane 2–{}: {x:.2} against Rayleigh's {} ({:+.1}%)",
+            r.drops.len().min(dripping::FIRST_DROPS + 1),
+            dripping::RAYLEIGH_SPACING,
+            100.0 * e
+        ),
+        _ => println!("  {} drop(s): no spacing measured", r.drops.len()),
+    }
+    for (k, (q, x)) in r.pinches.iter().zip(&r.pinch_ratio).enumerate() {
+        println!(
+            "  pinch-off {}: t = {:.4} s, {:.1} mm below the nozzle, {:.2} mm³ (+ {:.2} mm³ of satellites){}",
+            k + 1,
+            q.t,
+            1e3 * q.depth,
+            1e9 * q.volume,
+            1e9 * q.satellites,
+            x.map(|x| format!(": λ = V/(πR²) = {x:.2} R")).unwrap_or_default()
+        );
+    }
+    match (r.pinch_mean, r.pinch_error) {
+        (Some(x), Some(e)) => println!(
+            "  λ/R over pinch-offs 2–{}: {x:.2} against Rayleigh's {} ({:+.1}%): the check",
+            r.pinches.len().min(dripping::FIRST_DROPS + 1),
+            dripping::RAYLEIGH_SPACING,
+            100.0 * e
+        ),
+        _ => println!("  {} pinch-off(s): no spacing measured", r.pinches.len()),
+    }
+    match (r.wave, r.wave_error) {
+        (Some(w), Some(e)) => println!(
+            "  the varicose wave on the {} mm of jet above its tip (mean middle {:.1} mm down, R = {:.2} mm, {} steps): λ = {:.2} mm = {:.2} R ({:+.1}% against {})",
+            dripping::WAVE_CELLS as f64 * 1e3 * p.cell,
+            1e3 * w.depth,
+            1e3 * w.radius,
+            w.steps,
+            1e3 * w.wavelength,
+            w.ratio(),
+            100.0 * e,
+            dripping::RAYLEIGH_SPACING
+        ),
+        _ => println!("  no varicose wave measured on the jet (too short above its tip, or no peak in its autocorrelation)"),
+    }
+    println!(
+        "  smaller pieces (satellites, spray) that crossed the plane: {}, {:.2} mm³",
+        r.small_pieces,
+        1e9 * r.small_volume
+    );
+    if r.floor_steps > 0 {
+        println!(
+            "  the jet reached the floor unbroken in {} steps (no pinch counted there)",
+            r.floor_steps
+        );
+    }
+    println!(
+        "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
+        r.particles, r.seconds_per_step
+    );
+    Ok(())
+}
+
+/// The jet's radius down its length (from the flux at its measured speed, and of a free fall)
+/// beside each drop's `λ/9.01` at the breakup depth: a drop of Rayleigh's wave lies on the
+/// first curve there.
+fn plot_drip(png: &std::path::Path, r: &dripping::Report) -> Result<()> {
+    use codim::viz::plot::RGBColor;
+    let p = &r.params;
+    let q = p.flow_rate();
+    let measured: Vec<(f64, f64)> = r
+        .profile
+        .iter()
+        .filter(|s| s.speed > 0.0)
+        .map(|s| {
+            (
+                1e3 * s.depth,
+                1e3 * (q / (std::f64::consts::PI * s.speed)).sqrt(),
+            )
+        })
+        .collect();
+    let free: Vec<(f64, f64)> = measured
+        .iter()
+        .map(|&(d, _)| (d, 1e3 * p.free_fall_radius(1e-3 * d)))
+        .collect();
+    let mut lines = vec![
+        (
+            "R = √(Q/(πU)), U the jet's measured speed",
+            measured,
+            RGBColor(40, 90, 200),
+        ),
+        ("R of a free fall", free, RGBColor(150, 150, 150)),
+    ];
+    // Each pinch-off after the first as a short tick at its depth: its λ/9.01.
+    for q in r.pinches.iter().skip(1) {
+        let Some(rq) = dripping::local_radius(p, &r.profile, q.depth) else {
+            continue;
+        };
+        let l = q.volume / (std::f64::consts::PI * rq * rq);
+        let (d, y) = (1e3 * q.depth, 1e3 * l / dripping::RAYLEIGH_SPACING);
+        lines.push(("", vec![(d - 0.6, y), (d + 0.6, y)], RGBColor(200, 60, 40)));
+    }
+    if let Some(w) = r.wave {
+        let (d, y) = (
+            1e3 * w.depth,
+            1e3 * w.wavelength / dripping::RAYLEIGH_SPACING,
+        );
+        lines.push(("", vec![(d - 1.5, y), (d + 1.5, y)], RGBColor(40, 160, 60)));
+    }
+    codim::viz::plot::plot_lines(
+        png,
+        &format!(
+            "Dripping jet, a = {} mm, Δx = {} mm; red: pinch-offs' λ/9.01{}",
+            1e3 * p.jet_radius,
+            1e3 * p.cell,
+            if r.wave.is_some() {
+                ", green: the wave's"
+            } else {
+                ""
+            }
+        ),
+        "depth below the nozzle (mm)",
+        "radius (mm)",
+        &lines,
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))
 }
 
 #[derive(Args)]
@@ -880,6 +1106,13 @@ struct CatenoidArgs {
     #[arg(long, default_value_t = 1e-3)]
     dt: f64,
     /// Print JSON instead of a summary.
+    /// The rings' separation at the start, over R (the paper's scene: 0.75).
+    #[arg(long, default_value_t = 0.6)]
+    start: f64,
+    /// End the film's rows a spacing inside the rings, as the paper's scene file does (at the
+    /// paper's scale a row on the ring makes the film solve fall back to LU).
+    #[arg(long)]
+    inset: bool,
     #[arg(long)]
     json: bool,
     /// Write every step's statistics (as `codim run`'s stats.jsonl) into this file.
@@ -891,6 +1124,12 @@ struct CatenoidArgs {
 }
 
 fn catenoid_run(a: CatenoidArgs) -> Result<()> {
+    if !(a.start > 0.0 && a.start < 1.3) {
+        anyhow::bail!(
+            "--start is {}; it must be a separation over R in (0, 1.3): the run draws the rings to 1.6 R and the catenoid folds at 1.3255 R",
+            a.start
+        );
+    }
     let p = catenoid::Params {
         ring_radius: a.ring_radius,
         speed: a.speed,
@@ -899,7 +1138,8 @@ fn catenoid_run(a: CatenoidArgs) -> Result<()> {
         cell: a.cell,
         sampling: a.sampling,
         dt: a.dt,
-        ..catenoid::Params::default()
+        start: a.start,
+        inset: a.inset,
     };
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = catenoid::run(&p, &mut |st, n| pr.step(st, n))?;

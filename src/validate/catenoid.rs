@@ -8,7 +8,8 @@
 //!
 //! The scene: the cylinder film (`cylinder-membrane`, radius `R`, length `0.6 R`) between two
 //! rings moving apart at `speed` each, film-only, effects `surface-tension`, `reseeding`,
-//! `transitions`, no gravity. Measured every step: the separation `d` of the rings and the
+//! `transitions`, no gravity (with [`Params::inset`] the film's rows end a spacing inside the
+//! rings, as in the paper's scene file). Measured every step: the separation `d` of the rings and the
 //! neck, the distance from the axis at the mid-plane of the film particles within `h` of it
 //! (a least-squares `r = c₀ + c₂ ζ²` in the height `ζ` above it). Reported: the neck against the stable catenoid from `d = 0.8 R` (the cylinder has
 //! relaxed) to `1.25 R` and `1.3 R`, the separation
@@ -49,6 +50,12 @@ pub struct Params {
     pub sampling: usize,
     /// Time step (s).
     pub dt: f64,
+    /// End the film's own rows a spacing `Δx/sampling` inside each ring, as the paper's scene
+    /// file does (`scenes/film-catenoid.toml`), instead of on the rings: at the paper's scale a
+    /// film row on the ring makes the film solve fall back to the direct LU from the first
+    /// row reseeding draws out beside it (measured from step 33: BiCGSTAB-ILU(0) stagnated
+    /// after 1,696 iterations, 20–37 s a step against 1–2 s).
+    pub inset: bool,
 }
 
 impl Default for Params {
@@ -62,6 +69,7 @@ impl Default for Params {
             cell: 1e-3,
             sampling: 2,
             dt: 1e-3,
+            inset: false,
         }
     }
 }
@@ -118,7 +126,11 @@ velocity = [0.0, 0.0, {nv}]
             dt = self.dt,
             sigma = self.sigma,
             sampling = self.sampling,
-            length = 2.0 * half,
+            length = if self.inset {
+                2.0 * (half - self.cell / self.sampling as f64)
+            } else {
+                2.0 * half
+            },
             tau = self.thickness,
             nhalf = -half,
             v = self.speed,

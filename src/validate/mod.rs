@@ -2,6 +2,7 @@
 
 pub mod bursting_bubble;
 pub mod catenoid;
+pub mod dripping;
 pub mod droplet;
 pub mod filament_breakup;
 pub mod fluid_chain;

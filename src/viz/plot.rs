@@ -239,13 +239,17 @@ fn line_panel(
         })
         .draw()
         .map_err(|e| e.to_string())?;
+    // A series without a name draws no legend entry (e.g. ticks beside a named curve).
     for (name, pts, colour) in lines {
         let c = *colour;
-        chart
+        let series = chart
             .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .map_err(|e| e.to_string())?;
+        if !name.is_empty() {
+            series.label(*name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+            });
+        }
     }
     chart
         .configure_series_labels()

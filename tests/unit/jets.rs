@@ -280,3 +280,235 @@ fn a_chains_links_are_runs_of_elongated_slices_split_at_round_nodes() {
     let swing = slices(&[(2.0, 1.0, 0.0), (2.0, 1.0, 20.0), (2.0, 1.0, 60.0)]);
     assert_eq!(links(&swing).len(), 2, "{:?}", links(&swing));
 }
+
+/// A dripping jet's free piece of `volume` (m³) centred at height `y` (m), falling at 1 m/s.
+fn free_piece(volume: f64, y: f64) -> codim::validate::dripping::Piece {
+    codim::validate::dripping::Piece {
+        volume,
+        centre: nalgebra::Vector3::new(0.0, y, 0.0),
+        velocity: nalgebra::Vector3::new(0.0, -1.0, 0.0),
+    }
+}
+
+/// One step's pieces of a dripping jet: its tip at `tip` (m) and the `free` pieces.
+fn tip_step(
+    tip: f64,
+    free: Vec<codim::validate::dripping::Piece>,
+) -> codim::validate::dripping::Pieces {
+    codim::validate::dripping::Pieces {
+        tip: Some(tip),
+        free,
+        section: Vec::new(),
+    }
+}
+
+/// A synthetic dripping jet: a column of particles hanging from the nozzle, a gap of `2Δx`
+/// 40 mm below it and a drop below that. The pieces give the jet's tip at the gap, the drop as
+/// one free piece with its volume, centre and velocity, the profile the jet's speed. The census
+/// counts a drop whose centre crossed the plane in the step (once: not again one step later, not
+/// a drop still above it), sums a fleck below `DROP_CELLS` apart, follows the tip from the
+/// first drop on and counts the steps the jet touches the floor; the breakup's `R` is
+/// `√(Q/(πU))` at the tips' mean depth.
+#[test]
+fn a_dripping_jets_drops_are_counted_once_at_the_plane_beside_its_local_radius() {
+    use codim::particles::{ParticleInit, Particles};
+    use codim::validate::dripping::{
+        breakup, empty_profile, finish_profile, pieces, pinch_ratios, Census, Params, Pinch,
+        COUNT_CELLS, DROP_CELLS,
+    };
+    use nalgebra::Vector3;
+    let p = Params::default();
+    let dx = p.cell;
+    let top = 0.1; // the nozzle's height at the defaults (fall 0.1 m, Δx 1 mm)
+    let (m, s) = (1e-6, dx / 3.0);
+    let mut parts = Particles::new();
+    let mut add = |y: f64, u: f64| {
+        parts.push(ParticleInit {
+            x: Vector3::new(0.0, y, 0.0),
+            u: Vector3::new(0.0, -u, 0.0),
+            m,
+            r: 0.0,
+            codim: Codim::Volume,
+        });
+    };
+    // The jet: nozzle down to 40 mm below it at 0.5 m/s; the drop: 42–50 mm below at 0.9 m/s.
+    for k in 0..=120 {
+        add(top - k as f64 * s, 0.5);
+    }
+    let drop: Vec<f64> = (0..=24).map(|k| top - 0.042 - k as f64 * s).collect();
+    for &y in &drop {
+        add(y, 0.9);
+    }
+    let mut profile = empty_profile(&p);
+    let seen = pieces(&parts, &p, &mut profile);
+    let tip = seen.tip.expect("a jet hangs from the nozzle");
+    assert!((tip - (top - 0.040)).abs() < 1e-12, "{seen:?}");
+    assert_eq!(seen.free.len(), 1, "{seen:?}");
+    let q = seen.free[0];
+    let mean = drop.iter().sum::<f64>() / drop.len() as f64;
+    assert!(
+        (q.volume - drop.len() as f64 * m / 1000.0).abs() < 1e-15,
+        "{q:?}"
+    );
+    assert!((q.centre.y - mean).abs() < 1e-12 && (q.velocity.y + 0.9).abs() < 1e-12);
+    finish_profile(&p, &mut profile);
+    assert!((profile[20].speed - 0.5).abs() < 1e-12, "{:?}", profile[20]);
+    assert_eq!(profile[45].steps, 0, "the drop is not the jet");
+    let b = breakup(&p, &profile, &[0.0395, 0.0395]).expect("the jet reaches 39.5 mm");
+    let r = (p.flow_rate() / (std::f64::consts::PI * 0.5)).sqrt();
+    assert!(
+        (b.radius - r).abs() < 1e-12 && b.spread.abs() < 1e-12,
+        "{b:?}"
+    );
+    assert!(
+        breakup(&p, &profile, &[0.045]).is_none(),
+        "the jet never reached 45 mm"
+    );
+    let v = 30.0 * dx.powi(3);
+    let at = |depth: f64| Pinch {
+        t: 0.0,
+        depth,
+        volume: v,
+        satellites: 0.0,
+    };
+    let ratios = pinch_ratios(&p, &profile, &[at(0.02), at(0.045)]);
+    assert!((ratios[0].expect("reached") - v / (std::f64::consts::PI * r.powi(3))).abs() < 1e-9);
+    assert_eq!(ratios[1], None, "no speed where the jet never reached");
+
+    let (plane, dt) = (COUNT_CELLS * dx, 0.0025);
+    let big = DROP_CELLS * dx.powi(3) * 3.0;
+    let mut c = Census::new(&p);
+    c.observe(
+        0.01,
+        dt,
+        &tip_step(0.06, vec![free_piece(big, plane + 0.001)]),
+    ); // above the plane
+    assert!(
+        c.tips.is_empty(),
+        "no tip is followed before the first drop"
+    );
+    c.observe(
+        0.02,
+        dt,
+        &tip_step(0.06, vec![free_piece(big, plane - 0.001)]),
+    ); // crossed it
+    c.observe(
+        0.03,
+        dt,
+        &tip_step(0.065, vec![free_piece(big, plane - 0.0035)]),
+    ); // below: counted once
+    c.observe(
+        0.04,
+        dt,
+        &tip_step(0.001, vec![free_piece(0.5 * big / 3.0, plane - 0.002)]),
+    ); // a fleck
+    c.observe(
+        0.05,
+        dt,
+        &tip_step(0.07, vec![free_piece(2.0 * big, plane - 0.0005)]),
+    );
+    assert_eq!(c.drops.len(), 2, "{:?}", c.drops);
+    assert!(c.drops[0].t == 0.02 && c.drops[0].volume == big && c.drops[0].speed == 1.0);
+    assert!(c.drops[1].t == 0.05 && c.drops[1].volume == 2.0 * big);
+    assert_eq!(c.small.1, 1);
+    assert_eq!(c.floor_steps, 1);
+    let depths: Vec<f64> = c.tips.iter().map(|d| (d * 1e4).round() / 1e4).collect();
+    assert_eq!(depths, vec![0.04, 0.035, 0.03], "{:?}", c.tips);
+}
+
+/// The census's varicose wave: a jet whose section varies as `1 + 0.2 cos(2π k/9.4)` down its
+/// slices, on a section that thins by half over the window, gives, over the `WAVE_CELLS` slices
+/// above its tip, an autocorrelation whose peak past its first zero lies at 9.4 slices (within
+/// a tenth of one); the thinning alone, or a correlation that never turns up again, gives none.
+#[test]
+fn a_dripping_jets_varicose_wave_is_the_peak_of_its_sections_autocorrelation() {
+    use codim::validate::dripping::{peak_lag, Census, Params, Piece, Pieces};
+    use nalgebra::Vector3;
+    let p = Params::default();
+    let period = 9.4;
+    let thin = |k: usize| 2.0 - k as f64 / 32.0;
+    let wavy: Vec<f64> = (0..100)
+        .map(|k| thin(k) + 0.2 * (2.0 * std::f64::consts::PI * k as f64 / period).cos())
+        .collect();
+    let drop = Piece {
+        volume: 1e-7,
+        centre: Vector3::new(0.0, 0.004, 0.0),
+        velocity: Vector3::new(0.0, -1.0, 0.0),
+    };
+    let mut c = Census::new(&p);
+    // The first drop crosses the plane: from then on the wave is measured, each step's window
+    // a little further down.
+    for (k, tip) in [0.060, 0.062, 0.065, 0.07].into_iter().enumerate() {
+        let free = if k == 0 { vec![drop] } else { Vec::new() };
+        c.observe(
+            0.01 * k as f64,
+            0.0025,
+            &Pieces {
+                tip: Some(p.fall - tip),
+                free,
+                section: wavy.clone(),
+            },
+        );
+    }
+    assert_eq!(c.wave_steps.0, 4, "{:?}", c.wave_steps);
+    let lag = peak_lag(&c.correlation).expect("a wave");
+    assert!((lag - period).abs() < 0.1, "{lag} against {period}");
+    let mut trend = Census::new(&p);
+    let thinning: Vec<f64> = (0..100).map(thin).collect();
+    for (k, tip) in [0.060, 0.062].into_iter().enumerate() {
+        let free = if k == 0 { vec![drop] } else { Vec::new() };
+        let now = Pieces {
+            tip: Some(p.fall - tip),
+            free,
+            section: thinning.clone(),
+        };
+        trend.observe(0.01 * k as f64, 0.0025, &now);
+    }
+    assert_eq!(
+        trend.wave_steps.0, 0,
+        "a straight thinning has nothing about its line"
+    );
+    let falling: Vec<f64> = (0..17).map(|j| 1.0 - j as f64 / 8.0).collect();
+    assert_eq!(peak_lag(&falling), None, "past its zero it only falls");
+}
+
+/// A pinch-off is a step in which the jet's tip rises by at least `PINCH_CELLS` cells: the
+/// largest free piece between the new tip and the old one (less its fall in the step) is its
+/// drop and the others its satellites; a drop further down, a tip that rises less, falls, or
+/// rises off the floor makes none.
+#[test]
+fn a_dripping_jets_pinch_off_is_the_piece_that_leaves_its_rising_tip() {
+    use codim::validate::dripping::{Census, Params, PINCH_CELLS};
+    let p = Params::default();
+    let (dx, dt) = (p.cell, 0.0025);
+    let (big, small, old) = (4e-8, 2e-9, 3e-8);
+    let mut c = Census::new(&p);
+    c.observe(0.00, dt, &tip_step(0.060, vec![free_piece(old, 0.02)]));
+    // The tip rises 5 mm: the piece just below it left, the one 40 mm down is older.
+    c.observe(
+        0.01,
+        dt,
+        &tip_step(
+            0.065,
+            vec![
+                free_piece(big, 0.058),
+                free_piece(small, 0.0635),
+                free_piece(old, 0.018),
+            ],
+        ),
+    );
+    assert_eq!(c.pinches.len(), 1, "{:?}", c.pinches);
+    let q = c.pinches[0];
+    assert!(
+        q.t == 0.01 && q.volume == big && q.satellites == small,
+        "{q:?}"
+    );
+    assert!((q.depth - (0.1 - 0.065)).abs() < 1e-12, "{q:?}");
+    c.observe(0.02, dt, &tip_step(0.065, vec![free_piece(big, 0.055)])); // the tip stays
+    c.observe(0.03, dt, &tip_step(0.059, vec![free_piece(big, 0.052)])); // it falls
+    let less = 0.059 + 0.9 * PINCH_CELLS * dx;
+    c.observe(0.04, dt, &tip_step(less, vec![free_piece(big, 0.05)])); // rises less than PINCH_CELLS
+    c.observe(0.05, dt, &tip_step(0.001, Vec::new())); // reaches the floor
+    c.observe(0.06, dt, &tip_step(0.03, vec![free_piece(big, 0.02)])); // rises off the floor
+    assert_eq!(c.pinches.len(), 1, "{:?}", c.pinches);
+}
