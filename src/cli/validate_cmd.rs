@@ -1193,7 +1193,7 @@ fn catenoid_run(a: CatenoidArgs) -> Result<()> {
         _ => println!("  no collapse before d = 1.6 R"),
     }
     if let Some(pinch) = r.pinch {
-        println!("  pinched (no film at the mid-plane) at d = {pinch:.4} R");
+        println!("  pinched (the neck within h of the axis, or no film at the mid-plane) at d = {pinch:.4} R");
     }
     println!(
         "  mass {:.6e} → {:.6e} kg; {:.3} s per step",

@@ -14,7 +14,7 @@
 //! (a least-squares `r = c₀ + c₂ ζ²` in the height `ζ` above it). Reported: the neck against the stable catenoid from `d = 0.8 R` (the cylinder has
 //! relaxed) to `1.25 R` and `1.3 R`, the separation
 //! at which the neck falls below `a*` (it has left the stable family: the collapse) and the one
-//! at which no film is left at the mid-plane (the pinch).
+//! at which no film is left at the mid-plane or the neck is within `h` of the axis (the pinch).
 //!
 //! The films' capillary limit is off here (`max_film_courant = inf`): the film is drawn out of
 //! the rows the rings hold, reseeding's insertions take half their mass each time, and their
@@ -192,7 +192,8 @@ pub struct Report {
     pub collapse: Option<f64>,
     /// `collapse / 1.3255 − 1`.
     pub collapse_error: Option<f64>,
-    /// Separation over `R` where no film is left at the mid-plane (the pinch).
+    /// Separation over `R` where no film is left at the mid-plane or its neck is within `h` of
+    /// the axis (the pinch).
     pub pinch: Option<f64>,
     /// Total mass at the start and at the end (kg).
     pub mass: (f64, f64),
@@ -253,6 +254,13 @@ fn neck_of(waist: &[(f64, f64)]) -> Option<f64> {
     }
 }
 
+/// The film has pinched: no film is left at the mid-plane, or its neck is within `h` of the
+/// axis (past that the torn film's pieces near the mid-plane are no neck: at the paper's scale
+/// the fit read them as a neck growing past `R`).
+pub fn pinched(s: &Sample, params: &Params) -> bool {
+    s.neck.map_or(true, |n| n < params.cell)
+}
+
 /// Run the drawn catenoid until it has pinched (or the rings are `1.6 R` apart); `obs` sees
 /// every step.
 ///
@@ -271,7 +279,7 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
         obs(&st, steps as u64);
         let s = sample(&sim, params);
         samples.push(s);
-        if s.neck.is_none() {
+        if pinched(&s, params) {
             break;
         }
     }
@@ -292,7 +300,7 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
         .map(|s| s.separation / r);
     let pinch = samples
         .iter()
-        .find(|s| s.neck.is_none())
+        .find(|s| pinched(s, params))
         .map(|s| s.separation / r);
     Ok(Report {
         params: *params,

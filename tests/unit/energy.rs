@@ -588,6 +588,24 @@ fn the_catenoids_neck_solves_its_equation_up_to_the_fold() {
     assert!(catenoid_neck(1.33 * r, r).is_none());
 }
 
+/// The drawn catenoid has pinched when no film is at its mid-plane or its neck is within `h`
+/// of the axis; a neck of a cell and more, at or past the fold, has not.
+#[test]
+fn a_catenoid_has_pinched_when_its_neck_is_within_a_cell_of_the_axis() {
+    use codim::validate::catenoid::{pinched, Params, Sample};
+    let p = Params::default();
+    let at = |neck: Option<f64>| Sample {
+        t: 0.0,
+        separation: 1.4 * p.ring_radius,
+        neck,
+        catenoid: None,
+    };
+    assert!(pinched(&at(None), &p));
+    assert!(pinched(&at(Some(0.5 * p.cell)), &p));
+    assert!(!pinched(&at(Some(1.5 * p.cell)), &p));
+    assert!(!pinched(&at(Some(0.5 * p.ring_radius)), &p));
+}
+
 /// An immersed skin held on its volume's boundary (`numerics.skin_hold`) keeps a resting drop's
 /// surface: a 12-cell drop (immersed, APIC, cover 0.4 h, 100 steps of 3 ms) loses, after its
 /// seeded skin's first 50 steps of settling, at most half the energy it loses without the
