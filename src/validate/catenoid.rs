@@ -258,7 +258,7 @@ fn neck_of(waist: &[(f64, f64)]) -> Option<f64> {
 /// axis (past that the torn film's pieces near the mid-plane are no neck: at the paper's scale
 /// the fit read them as a neck growing past `R`).
 pub fn pinched(s: &Sample, params: &Params) -> bool {
-    s.neck.map_or(true, |n| n < params.cell)
+    s.neck.is_none_or(|n| n < params.cell)
 }
 
 /// Run the drawn catenoid until it has pinched (or the rings are `1.6 R` apart); `obs` sees
