@@ -354,7 +354,8 @@ pub fn pieces(parts: &Particles, p: &Params, profile: &mut [Slice]) -> Pieces {
     Pieces { tip, free, section }
 }
 
-/// Counts the drops that cross the plane and follows the jet's tip (module docs).
+/// Follows the jet step by step (module docs): its pinch-offs, the drops that cross the plane
+/// above the floor, its tip, and the varicose wave above the tip.
 #[derive(Debug, Clone)]
 pub struct Census {
     nozzle: f64,
