@@ -664,6 +664,9 @@ fn drip(a: DripArgs) -> Result<()> {
         gravity: a.gravity,
         max_film_courant: a.max_film_courant,
     };
+    if let Some(why) = p.invalid() {
+        anyhow::bail!(why);
+    }
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = dripping::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;

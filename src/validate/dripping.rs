@@ -110,6 +110,42 @@ impl Params {
             * (1.0 + 2.0 * self.gravity * depth.max(0.0) / self.speed.powi(2)).powf(-0.25)
     }
 
+    /// What is wrong with the parameters, as a sentence naming the flag and what to do;
+    /// `None` when the run can measure something: every length, speed and time finite and
+    /// positive (σ and `g` may be 0), the nozzle at least a cell wide and the fall at least
+    /// [`MIN_FALL_CELLS`] cells (the counting plane sits [`COUNT_CELLS`] above the floor).
+    pub fn invalid(&self) -> Option<String> {
+        let positive = [
+            ("--jet-radius", self.jet_radius),
+            ("--speed", self.speed),
+            ("--fall", self.fall),
+            ("--cell", self.cell),
+            ("--dt", self.dt),
+            ("--duration", self.duration),
+        ];
+        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return Some(format!("{flag} is {v}; it must be a finite number > 0"));
+        }
+        for (flag, v) in [("--sigma", self.sigma), ("--gravity", self.gravity)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Some(format!("{flag} is {v}; it must be a finite number ≥ 0"));
+            }
+        }
+        if self.jet_radius < self.cell {
+            return Some(format!(
+                "--jet-radius {} m is below one cell ({} m): the jet would not be seeded; use a wider nozzle or a finer --cell",
+                self.jet_radius, self.cell
+            ));
+        }
+        if self.fall < MIN_FALL_CELLS * self.cell {
+            return Some(format!(
+                "--fall {} m is under {MIN_FALL_CELLS} cells of {} m: no room for the jet to break above the counting plane; use a longer --fall",
+                self.fall, self.cell
+            ));
+        }
+        None
+    }
+
     /// The box's half-width: the nozzle and its pipe's wall with four cells to spare.
     fn half_width(&self) -> f64 {
         ((self.jet_radius + 4.0 * self.cell) / self.cell).ceil() * self.cell
@@ -279,6 +315,9 @@ pub const DROP_CELLS: f64 = 10.0;
 /// The counting plane's height above the floor, in cells (the open floor removes what comes
 /// within one cell of it).
 pub const COUNT_CELLS: f64 = 5.0;
+
+/// The least fall, in cells.
+pub const MIN_FALL_CELLS: f64 = 20.0;
 
 /// How many drops after the first the check averages.
 pub const FIRST_DROPS: usize = 6;

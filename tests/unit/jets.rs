@@ -512,3 +512,52 @@ fn a_dripping_jets_pinch_off_is_the_piece_that_leaves_its_rising_tip() {
     c.observe(0.06, dt, &tip_step(0.03, vec![free_piece(big, 0.02)])); // rises off the floor
     assert_eq!(c.pinches.len(), 1, "{:?}", c.pinches);
 }
+
+/// The dripping validation's parameters: the defaults pass; a non-positive or non-finite
+/// length, speed or time, a negative tension, a nozzle under a cell and a fall under
+/// `MIN_FALL_CELLS` cells are each refused with a sentence naming the flag.
+#[test]
+fn a_dripping_jets_bad_parameters_are_refused_naming_their_flag() {
+    use codim::validate::dripping::{Params, MIN_FALL_CELLS};
+    let ok = Params::default();
+    assert_eq!(ok.invalid(), None);
+    let cases: [(Params, &str); 6] = [
+        (
+            Params {
+                jet_radius: -0.004,
+                ..ok
+            },
+            "--jet-radius",
+        ),
+        (Params { cell: 0.0, ..ok }, "--cell"),
+        (Params { dt: f64::NAN, ..ok }, "--dt"),
+        (Params { sigma: -1.0, ..ok }, "--sigma"),
+        (
+            Params {
+                jet_radius: 0.5 * ok.cell,
+                ..ok
+            },
+            "--jet-radius",
+        ),
+        (
+            Params {
+                fall: 0.5 * MIN_FALL_CELLS * ok.cell,
+                ..ok
+            },
+            "--fall",
+        ),
+    ];
+    for (p, flag) in cases {
+        let why = p.invalid().unwrap_or_else(|| panic!("{p:?} passed"));
+        assert!(why.starts_with(flag), "{why}");
+    }
+    assert_eq!(
+        Params {
+            sigma: 0.0,
+            gravity: 0.0,
+            ..ok
+        }
+        .invalid(),
+        None
+    );
+}
