@@ -1144,6 +1144,9 @@ fn catenoid_run(a: CatenoidArgs) -> Result<()> {
         start: a.start,
         inset: a.inset,
     };
+    if let Some(why) = p.invalid() {
+        anyhow::bail!(why);
+    }
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = catenoid::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;

@@ -74,7 +74,32 @@ impl Default for Params {
     }
 }
 
+/// The fewest cells across the ring's radius the validation runs with.
+pub const MIN_RADIUS_CELLS: f64 = 4.0;
+
 impl Params {
+    /// What is wrong with the parameters, as a sentence naming the flag and what to do; `None`
+    /// when the run can measure a neck: a finite ring radius, ring speed and cell above 0, the
+    /// ring at least [`MIN_RADIUS_CELLS`] cells in radius (the other fields the scene checks).
+    pub fn invalid(&self) -> Option<String> {
+        for (flag, v) in [
+            ("--ring-radius", self.ring_radius),
+            ("--speed", self.speed),
+            ("--cell", self.cell),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Some(format!("{flag} is {v}; it must be a finite number > 0"));
+            }
+        }
+        if self.ring_radius < MIN_RADIUS_CELLS * self.cell {
+            return Some(format!(
+                "--cell {} m leaves the ring of --ring-radius {} m under {MIN_RADIUS_CELLS} cells in radius: no film at its mid-plane to measure; use a finer --cell",
+                self.cell, self.ring_radius
+            ));
+        }
+        None
+    }
+
     /// The scene, run until the separation is `1.6 R`.
     ///
     /// # Errors

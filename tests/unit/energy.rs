@@ -606,6 +606,36 @@ fn a_catenoid_has_pinched_when_its_neck_is_within_a_cell_of_the_axis() {
     assert!(!pinched(&at(Some(0.5 * p.ring_radius)), &p));
 }
 
+/// The catenoid validation refuses a ring speed or radius that is not positive and a cell too
+/// coarse for the ring, naming the flag; the defaults pass.
+#[test]
+fn a_catenoids_bad_parameters_are_refused_naming_their_flag() {
+    use codim::validate::catenoid::{Params, MIN_RADIUS_CELLS};
+    let ok = Params::default();
+    assert_eq!(ok.invalid(), None);
+    for (p, flag) in [
+        (Params { speed: 0.0, ..ok }, "--speed"),
+        (
+            Params {
+                ring_radius: -0.01,
+                ..ok
+            },
+            "--ring-radius",
+        ),
+        (Params { cell: 0.0, ..ok }, "--cell"),
+        (
+            Params {
+                cell: 2.0 * ok.ring_radius / MIN_RADIUS_CELLS,
+                ..ok
+            },
+            "--cell",
+        ),
+    ] {
+        let why = p.invalid().unwrap_or_else(|| panic!("{p:?} passed"));
+        assert!(why.starts_with(flag), "{why}");
+    }
+}
+
 /// An immersed skin held on its volume's boundary (`numerics.skin_hold`) keeps a resting drop's
 /// surface: a 12-cell drop (immersed, APIC, cover 0.4 h, 100 steps of 3 ms) loses, after its
 /// seeded skin's first 50 steps of settling, at most half the energy it loses without the
