@@ -82,22 +82,20 @@ impl Params {
     /// when the run can measure a neck: a finite ring radius, ring speed and cell above 0, the
     /// ring at least [`MIN_RADIUS_CELLS`] cells in radius (the other fields the scene checks).
     pub fn invalid(&self) -> Option<String> {
-        for (flag, v) in [
+        super::not_positive(&[
             ("--ring-radius", self.ring_radius),
             ("--speed", self.speed),
             ("--cell", self.cell),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Some(format!("{flag} is {v}; it must be a finite number > 0"));
-            }
-        }
-        if self.ring_radius < MIN_RADIUS_CELLS * self.cell {
-            return Some(format!(
-                "--cell {} m leaves the ring of --ring-radius {} m under {MIN_RADIUS_CELLS} cells in radius: no film at its mid-plane to measure; use a finer --cell",
-                self.cell, self.ring_radius
-            ));
-        }
-        None
+        ])
+        .or_else(|| {
+            super::under_cells(
+                "--ring-radius",
+                self.ring_radius,
+                self.cell,
+                MIN_RADIUS_CELLS,
+                "no film at the mid-plane to measure",
+            )
+        })
     }
 
     /// The scene, run until the separation is `1.6 R`.

@@ -115,35 +115,38 @@ impl Params {
     /// positive (σ and `g` may be 0), the nozzle at least a cell wide and the fall at least
     /// [`MIN_FALL_CELLS`] cells (the counting plane sits [`COUNT_CELLS`] above the floor).
     pub fn invalid(&self) -> Option<String> {
-        let positive = [
+        super::not_positive(&[
             ("--jet-radius", self.jet_radius),
             ("--speed", self.speed),
             ("--fall", self.fall),
             ("--cell", self.cell),
             ("--dt", self.dt),
             ("--duration", self.duration),
-        ];
-        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return Some(format!("{flag} is {v}; it must be a finite number > 0"));
-        }
-        for (flag, v) in [("--sigma", self.sigma), ("--gravity", self.gravity)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Some(format!("{flag} is {v}; it must be a finite number ≥ 0"));
-            }
-        }
-        if self.jet_radius < self.cell {
-            return Some(format!(
-                "--jet-radius {} m is below one cell ({} m): the jet would not be seeded; use a wider nozzle or a finer --cell",
-                self.jet_radius, self.cell
-            ));
-        }
-        if self.fall < MIN_FALL_CELLS * self.cell {
-            return Some(format!(
-                "--fall {} m is under {MIN_FALL_CELLS} cells of {} m: no room for the jet to break above the counting plane; use a longer --fall",
-                self.fall, self.cell
-            ));
-        }
-        None
+        ])
+        .or_else(|| {
+            [("--sigma", self.sigma), ("--gravity", self.gravity)]
+                .iter()
+                .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+                .map(|(flag, v)| format!("{flag} is {v}; it must be a finite number ≥ 0"))
+        })
+        .or_else(|| {
+            super::under_cells(
+                "--jet-radius",
+                self.jet_radius,
+                self.cell,
+                1.0,
+                "the jet would not be seeded",
+            )
+        })
+        .or_else(|| {
+            super::under_cells(
+                "--fall",
+                self.fall,
+                self.cell,
+                MIN_FALL_CELLS,
+                "no room for the jet to break above the counting plane",
+            )
+        })
     }
 
     /// The box's half-width: the nozzle and its pipe's wall with four cells to spare.

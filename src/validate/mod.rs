@@ -13,6 +13,25 @@ pub mod taylor_culick;
 pub mod viscous_drop;
 pub mod water_bell;
 
+/// The first of `flags` (a flag's name and its value) that is not a finite number above 0, as
+/// a sentence naming it; `None` when all are.
+pub fn not_positive(flags: &[(&str, f64)]) -> Option<String> {
+    flags
+        .iter()
+        .find(|(_, v)| !(v.is_finite() && *v > 0.0))
+        .map(|(flag, v)| format!("{flag} is {v}; it must be a finite number > 0"))
+}
+
+/// `len` (m, the value of `flag`) under `cells` grid cells of `cell` (m, `--cell`), as a
+/// sentence naming both and what cannot be measured (`what`); `None` when it is not.
+pub fn under_cells(flag: &str, len: f64, cell: f64, cells: f64, what: &str) -> Option<String> {
+    (len < cells * cell).then(|| {
+        format!(
+            "{flag} {len} m is under {cells} × --cell ({cell} m): {what}; use a larger {flag} or a finer --cell"
+        )
+    })
+}
+
 /// Least-squares slope of `(t, y)`; `None` with fewer than three points.
 pub(crate) fn slope(pts: &[(f64, f64)]) -> Option<f64> {
     if pts.len() < 3 {

@@ -429,3 +429,24 @@ fn validate_droplet_collision_takes_a_tolerance_in_range() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("domain.resolution"), "{err}");
 }
+
+/// The jet and film validations refuse parameters they cannot measure with, before any step:
+/// a non-positive value or a length under the cells it needs, with a non-zero exit and a
+/// message naming the flag.
+#[test]
+fn validations_refuse_unmeasurable_parameters_naming_the_flag() {
+    for (args, flag) in [
+        (&["fluid-chain", "--speed", "0"][..], "--speed"),
+        (&["fluid-chain", "--cell", "0.01"][..], "--jet-radius"),
+        (&["bursting-bubble", "--radius", "0"][..], "--radius"),
+        (&["bursting-bubble", "--cell", "0.05"][..], "--radius"),
+        (&["taylor-culick", "--thickness", "0"][..], "--thickness"),
+        (&["dripping", "--fall", "0.0005"][..], "--fall"),
+        (&["catenoid", "--cell", "0.02"][..], "--ring-radius"),
+    ] {
+        let out = codim().arg("validate").args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} ran");
+        assert!(err.contains(&format!("error: {flag}")), "{args:?}: {err}");
+    }
+}

@@ -628,7 +628,7 @@ fn a_catenoids_bad_parameters_are_refused_naming_their_flag() {
                 cell: 2.0 * ok.ring_radius / MIN_RADIUS_CELLS,
                 ..ok
             },
-            "--cell",
+            "--ring-radius",
         ),
     ] {
         let why = p.invalid().unwrap_or_else(|| panic!("{p:?} passed"));
