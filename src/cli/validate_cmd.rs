@@ -873,6 +873,20 @@ struct ChainArgs {
     plot: Option<std::path::PathBuf>,
 }
 
+/// Refuse parameters a validation cannot measure with: the first of `flags` that is not a
+/// finite number above 0, or the length `(flag, len, cell, cells, what)` under `cells` cells.
+fn refuse(
+    flags: &[(&str, f64)],
+    (flag, len, cell, cells, what): (&str, f64, f64, f64, &str),
+) -> Result<()> {
+    match codim::validate::not_positive(flags)
+        .or_else(|| codim::validate::under_cells(flag, len, cell, cells, what))
+    {
+        Some(why) => anyhow::bail!(why),
+        None => Ok(()),
+    }
+}
+
 fn chain(a: ChainArgs) -> Result<()> {
     let p = fluid_chain::Params {
         jet_radius: a.jet_radius,
@@ -885,28 +899,25 @@ fn chain(a: ChainArgs) -> Result<()> {
         duration: a.duration,
         depth: a.depth,
     };
-    let why = codim::validate::not_positive(&[
-        ("--jet-radius", p.jet_radius),
-        ("--speed", p.speed),
-        ("--gap", p.gap),
-        ("--sigma", p.sigma),
-        ("--cell", p.cell),
-        ("--dt", p.dt),
-        ("--duration", p.duration),
-        ("--depth", p.depth.unwrap_or(1.0)),
-    ])
-    .or_else(|| {
-        codim::validate::under_cells(
+    refuse(
+        &[
+            ("--jet-radius", p.jet_radius),
+            ("--speed", p.speed),
+            ("--gap", p.gap),
+            ("--sigma", p.sigma),
+            ("--cell", p.cell),
+            ("--dt", p.dt),
+            ("--duration", p.duration),
+            ("--depth", p.depth.unwrap_or(1.0)),
+        ],
+        (
             "--jet-radius",
             p.jet_radius,
             p.cell,
             1.0,
             "the jets would not be seeded",
-        )
-    });
-    if let Some(why) = why {
-        anyhow::bail!(why);
-    }
+        ),
+    )?;
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = fluid_chain::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;
@@ -1429,25 +1440,22 @@ fn culick(a: CulickArgs) -> Result<()> {
         substep: !a.refuse,
         ..taylor_culick::Params::default()
     };
-    let why = codim::validate::not_positive(&[
-        ("--thickness", p.thickness),
-        ("--sigma", p.sigma),
-        ("--radius", p.radius),
-        ("--cell", p.cell),
-        ("--dt", p.dt),
-    ])
-    .or_else(|| {
-        codim::validate::under_cells(
+    refuse(
+        &[
+            ("--thickness", p.thickness),
+            ("--sigma", p.sigma),
+            ("--radius", p.radius),
+            ("--cell", p.cell),
+            ("--dt", p.dt),
+        ],
+        (
             "--radius",
             p.radius,
             p.cell,
             4.0,
             "no rim to follow across the film",
-        )
-    });
-    if let Some(why) = why {
-        anyhow::bail!(why);
-    }
+        ),
+    )?;
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = taylor_culick::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;
@@ -1525,26 +1533,23 @@ fn burst(a: BurstArgs) -> Result<()> {
         },
         ..bursting_bubble::Params::default()
     };
-    let why = codim::validate::not_positive(&[
-        ("--thickness", p.thickness),
-        ("--sigma", p.sigma),
-        ("--radius", p.radius),
-        ("--hole", p.hole),
-        ("--cell", p.cell),
-        ("--dt", p.dt),
-    ])
-    .or_else(|| {
-        codim::validate::under_cells(
+    refuse(
+        &[
+            ("--thickness", p.thickness),
+            ("--sigma", p.sigma),
+            ("--radius", p.radius),
+            ("--hole", p.hole),
+            ("--cell", p.cell),
+            ("--dt", p.dt),
+        ],
+        (
             "--radius",
             p.radius,
             p.cell,
             4.0,
             "no sphere for the rim to run over",
-        )
-    });
-    if let Some(why) = why {
-        anyhow::bail!(why);
-    }
+        ),
+    )?;
     let mut pr = Progress::new(a.stats.as_deref())?;
     let r = bursting_bubble::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;
