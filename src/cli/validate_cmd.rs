@@ -675,8 +675,15 @@ fn drip(a: DripArgs) -> Result<()> {
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
-        return Ok(());
+    } else {
+        print_drip(&p, &r);
     }
+    Ok(())
+}
+
+/// The dripping summary: the run, the local jet at the break, the drops at the plane, the
+/// pinch-offs (the check) and the wave.
+fn print_drip(p: &dripping::Params, r: &dripping::Report) {
     println!(
         "dripping: a jet of radius {} m at {} m/s from {} m up, σ = {} N/m, g = {} m/s², Δx = {} m, sampling {}, Δt = {} s, {} s",
         p.jet_radius, p.speed, p.fall, p.sigma, p.gravity, p.cell, p.sampling, p.dt, p.duration
@@ -693,6 +700,28 @@ fn drip(a: DripArgs) -> Result<()> {
         ),
         None => println!("  no drop reached the counting plane: the jet did not break in the box (a longer run, or a taller box with --fall)"),
     }
+    print_drops(r);
+    print_pinches(r);
+    print_wave(p, r);
+    println!(
+        "  smaller pieces (satellites, spray) that crossed the plane: {}, {:.2} mm³",
+        r.small_pieces,
+        1e9 * r.small_volume
+    );
+    if r.floor_steps > 0 {
+        println!(
+            "  the jet reached the floor unbroken in {} steps (no pinch counted there)",
+            r.floor_steps
+        );
+    }
+    println!(
+        "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
+        r.particles, r.seconds_per_step
+    );
+}
+
+/// Each drop that crossed the plane and their mean `λ/R`.
+fn print_drops(r: &dripping::Report) {
     for (k, (d, l)) in r.drops.iter().zip(&r.spacings).enumerate() {
         println!(
             "  drop {}: t = {:.4} s, {:.2} mm³ at {:.3} m/s: λ = V/(πR²) = {:.2} mm{}",
@@ -715,6 +744,10 @@ fn drip(a: DripArgs) -> Result<()> {
         ),
         _ => println!("  {} drop(s): no spacing measured", r.drops.len()),
     }
+}
+
+/// Each pinch-off and the check, their mean `λ/R`.
+fn print_pinches(r: &dripping::Report) {
     for (k, (q, x)) in r.pinches.iter().zip(&r.pinch_ratio).enumerate() {
         println!(
             "  pinch-off {}: t = {:.4} s, {:.1} mm below the nozzle, {:.2} mm³ (+ {:.2} mm³ of satellites){}",
@@ -735,6 +768,10 @@ fn drip(a: DripArgs) -> Result<()> {
         ),
         _ => println!("  {} pinch-off(s): no spacing measured", r.pinches.len()),
     }
+}
+
+/// The varicose wave above the tip.
+fn print_wave(p: &dripping::Params, r: &dripping::Report) {
     match (r.wave, r.wave_error) {
         (Some(w), Some(e)) => println!(
             "  the varicose wave on the {} mm of jet above its tip (mean middle {:.1} mm down, R = {:.2} mm, {} steps): λ = {:.2} mm = {:.2} R ({:+.1}% against {})",
@@ -749,22 +786,6 @@ fn drip(a: DripArgs) -> Result<()> {
         ),
         _ => println!("  no varicose wave measured on the jet (too short above its tip, or no peak in its autocorrelation)"),
     }
-    println!(
-        "  smaller pieces (satellites, spray) that crossed the plane: {}, {:.2} mm³",
-        r.small_pieces,
-        1e9 * r.small_volume
-    );
-    if r.floor_steps > 0 {
-        println!(
-            "  the jet reached the floor unbroken in {} steps (no pinch counted there)",
-            r.floor_steps
-        );
-    }
-    println!(
-        "  particles at the end (volume, sheet, rim, droplet) {:?}; {:.3} s per step",
-        r.particles, r.seconds_per_step
-    );
-    Ok(())
 }
 
 /// The jet's radius down its length (from the flux at its measured speed, and of a free fall)
@@ -773,17 +794,11 @@ fn drip(a: DripArgs) -> Result<()> {
 fn plot_drip(png: &std::path::Path, r: &dripping::Report) -> Result<()> {
     use codim::viz::plot::RGBColor;
     let p = &r.params;
-    let q = p.flow_rate();
     let measured: Vec<(f64, f64)> = r
         .profile
         .iter()
         .filter(|s| s.speed > 0.0)
-        .map(|s| {
-            (
-                1e3 * s.depth,
-                1e3 * (q / (std::f64::consts::PI * s.speed)).sqrt(),
-            )
-        })
+        .map(|s| (1e3 * s.depth, 1e3 * p.flux_radius(s.speed)))
         .collect();
     let free: Vec<(f64, f64)> = measured
         .iter()
@@ -1554,36 +1569,56 @@ fn burst(a: BurstArgs) -> Result<()> {
     let r = bursting_bubble::run(&p, &mut |st, n| pr.step(st, n))?;
     pr.finish()?;
     if let Some(png) = &a.plot {
-        let rim = r.local_speeds();
-        let last = rim.last().map_or(1.0, |q| q.0);
-        let model: Vec<(f64, f64)> = (0..=100)
-            .map(|k| k as f64 * last / 100.0)
-            .map(|x| (x, r.quasi_steady_factor(x)))
-            .collect();
-        measured_and_exact(
-            png,
-            &format!(
-                "Bursting bubble: R₀ = {} m, τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s{}",
-                p.radius,
-                p.thickness,
-                p.sigma,
-                p.cell,
-                p.sampling,
-                p.dt,
-                if a.no_gas { ", no gas" } else { "" }
-            ),
-            (
-                "arc travelled past the hole's edge, s / R₀",
-                "rim speed over Culick's √(2σ/(ρτ))",
-            ),
-            ("rim (mass-weighted mean angle)", rim),
-            ("quasi-steady: the film's bending and the rim's own tension", model),
-        )?;
+        plot_burst(png, &p, &r)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
-        return Ok(());
+    } else {
+        print_burst(&p, &r);
     }
+    Ok(())
+}
+
+/// The rim's speed against the arc it travelled, beside the quasi-steady model.
+fn plot_burst(
+    png: &std::path::Path,
+    p: &bursting_bubble::Params,
+    r: &bursting_bubble::Report,
+) -> Result<()> {
+    let no_gas = p.gas == bursting_bubble::Gas::None;
+    let rim = r.local_speeds();
+    let last = rim.last().map_or(1.0, |q| q.0);
+    let model: Vec<(f64, f64)> = (0..=100)
+        .map(|k| k as f64 * last / 100.0)
+        .map(|x| (x, r.quasi_steady_factor(x)))
+        .collect();
+    measured_and_exact(
+        png,
+        &format!(
+            "Bursting bubble: R₀ = {} m, τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s{}",
+            p.radius,
+            p.thickness,
+            p.sigma,
+            p.cell,
+            p.sampling,
+            p.dt,
+            if no_gas { ", no gas" } else { "" }
+        ),
+        (
+            "arc travelled past the hole's edge, s / R₀",
+            "rim speed over Culick's √(2σ/(ρτ))",
+        ),
+        ("rim (mass-weighted mean angle)", rim),
+        (
+            "quasi-steady: the film's bending and the rim's own tension",
+            model,
+        ),
+    )
+}
+
+/// The bursting-bubble summary: the rim's speed against Culick's, the film, the gas, mass.
+fn print_burst(p: &bursting_bubble::Params, r: &bursting_bubble::Report) {
+    let no_gas = p.gas == bursting_bubble::Gas::None;
     println!(
         "bursting-bubble: R₀ = {} m, hole {} m, τ = {} m, σ = {} N/m, Δx = {} m, sampling {}, Δt = {} s, {} particles, rim Courant number {:.2}, gas {}",
         p.radius,
@@ -1595,7 +1630,7 @@ fn burst(a: BurstArgs) -> Result<()> {
         p.dt,
         r.particles,
         r.courant,
-        if a.no_gas { "none" } else { "held" }
+        if no_gas { "none" } else { "held" }
     );
     match (r.rim_speed, r.relative_error, r.window) {
         (Some(v), Some(e), Some((t0, t1))) => println!(
@@ -1623,7 +1658,6 @@ fn burst(a: BurstArgs) -> Result<()> {
         "  mass {:.6e} → {:.6e} kg; {:.3} s/step",
         r.mass.0, r.mass.1, r.seconds_per_step
     );
-    Ok(())
 }
 
 fn deformation(a: DeformationArgs) -> Result<()> {

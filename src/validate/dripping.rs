@@ -103,6 +103,11 @@ impl Params {
         std::f64::consts::PI * self.jet_radius.powi(2) * self.speed
     }
 
+    /// The local jet's radius where it falls at `speed` (m/s): `√(Q/(πU))` (m).
+    pub fn flux_radius(&self, speed: f64) -> f64 {
+        (self.flow_rate() / (std::f64::consts::PI * speed)).sqrt()
+    }
+
     /// The free-fall jet's radius at `depth` below the nozzle (m):
     /// `a (1 + 2g·depth/U₀²)^{−1/4}` (the flux and Bernoulli, no tension).
     pub fn free_fall_radius(&self, depth: f64) -> f64 {
@@ -609,11 +614,11 @@ pub fn wave(p: &Params, profile: &[Slice], census: &Census) -> Option<Wave> {
     }
     let lag = peak_lag(&census.correlation)?;
     let depth = depths / steps as f64;
-    let s = profile.get((depth / p.cell).floor() as usize)?;
-    (s.speed > 0.0).then(|| Wave {
+    let s = reached(p, profile, depth)?;
+    Some(Wave {
         wavelength: lag * p.cell,
         depth,
-        radius: (p.flow_rate() / (std::f64::consts::PI * s.speed)).sqrt(),
+        radius: p.flux_radius(s.speed),
         steps,
         correlation: std::array::from_fn(|j| census.correlation[j] / steps as f64),
     })
@@ -644,8 +649,14 @@ pub fn finish_profile(p: &Params, profile: &mut [Slice]) {
 /// The local jet's radius `√(Q/(πU))` at `depth` (m below the nozzle) of the finished
 /// `profile` (m); `None` where the jet never reached.
 pub fn local_radius(p: &Params, profile: &[Slice], depth: f64) -> Option<f64> {
-    let s = profile.get((depth.max(0.0) / p.cell).floor() as usize)?;
-    (s.speed > 0.0).then(|| (p.flow_rate() / (std::f64::consts::PI * s.speed)).sqrt())
+    reached(p, profile, depth).map(|s| p.flux_radius(s.speed))
+}
+
+/// The finished `profile`'s slice at `depth` (m below the nozzle), if the jet reached it.
+fn reached<'a>(p: &Params, profile: &'a [Slice], depth: f64) -> Option<&'a Slice> {
+    profile
+        .get((depth.max(0.0) / p.cell).floor() as usize)
+        .filter(|s| s.speed > 0.0)
 }
 
 /// Each pinch-off's `λ/R`: its drop's volume as a length of the local jet at its depth,
@@ -668,12 +679,12 @@ pub fn breakup(p: &Params, profile: &[Slice], tips: &[f64]) -> Option<Breakup> {
     let n = tips.len() as f64;
     let depth = tips.iter().sum::<f64>() / n;
     let spread = (tips.iter().map(|d| (d - depth).powi(2)).sum::<f64>() / n).sqrt();
-    let s = profile.get((depth / p.cell).floor() as usize)?;
-    (s.speed > 0.0).then(|| Breakup {
+    let s = reached(p, profile, depth)?;
+    Some(Breakup {
         depth,
         spread,
         speed: s.speed,
-        radius: (p.flow_rate() / (std::f64::consts::PI * s.speed)).sqrt(),
+        radius: p.flux_radius(s.speed),
         area_radius: s.area_radius,
         free_fall_radius: p.free_fall_radius(depth),
     })
