@@ -536,6 +536,19 @@ pub fn solid_distance(solids: &[Solid], x: &Vector3<f64>) -> f64 {
                 let outside = q.sup(&Vector3::zeros()).norm();
                 outside + q.max().min(0.0)
             }
+            Solid::Disc {
+                center,
+                axis,
+                radius,
+                thickness,
+            } => {
+                let d = x - v3(center);
+                let n = v3(axis).normalize();
+                let along = d.dot(&n);
+                let across = (d - along * n).norm();
+                let q = nalgebra::Vector2::new(across - radius, along.abs() - 0.5 * thickness);
+                q.sup(&nalgebra::Vector2::zeros()).norm() + q.max().min(0.0)
+            }
         })
         .fold(f64::INFINITY, f64::min)
 }

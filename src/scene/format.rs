@@ -823,6 +823,18 @@ pub enum Solid {
         /// Upper corner (m).
         max: [f64; 3],
     },
+    /// A solid disc (a short cylinder): the impactor a jet strikes to spread a sheet or a water
+    /// bell (Clanet 2001).
+    Disc {
+        /// The centre of the disc (m), halfway through its thickness.
+        center: [f64; 3],
+        /// Its axis (normalised on use).
+        axis: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Thickness along the axis (m).
+        thickness: f64,
+    },
 }
 
 fn default_rim_reach() -> f64 {

@@ -968,6 +968,23 @@ fn validate_solid(i: usize, so: &Solid) -> Result<(), Invalid> {
                 ));
             }
         }
+        Solid::Disc {
+            center,
+            axis,
+            radius,
+            thickness,
+        } => {
+            if !finite3(center) {
+                return Err(bad(p("center"), "must be finite"));
+            }
+            check_vector(p("axis"), axis)?;
+            if !(radius.is_finite() && *radius > 0.0) {
+                return Err(bad(p("radius"), "must be a positive length (m)"));
+            }
+            if !(thickness.is_finite() && *thickness > 0.0) {
+                return Err(bad(p("thickness"), "must be a positive length (m)"));
+            }
+        }
     }
     Ok(())
 }

@@ -588,3 +588,50 @@ fn a_bad_rim_modulation_names_its_field() {
         assert_eq!(f, field, "{table}: {msg}");
     }
 }
+
+#[test]
+fn a_disc_solids_distance_is_exact_on_its_faces_rim_and_edge_and_bad_discs_are_refused() {
+    // A disc of radius 0.2 and thickness 0.1 about (0.5, 0.25, 0.5), its axis along y
+    // (given unnormalised): the signed distance is exact above a face, beside the rim,
+    // diagonally off the edge and inside.
+    let disc = scene::Solid::Disc {
+        center: [0.5, 0.25, 0.5],
+        axis: [0.0, 3.0, 0.0],
+        radius: 0.2,
+        thickness: 0.1,
+    };
+    let d = |x: [f64; 3]| emit::solid_distance(std::slice::from_ref(&disc), &Vector3::from(x));
+    assert!(
+        (d([0.55, 0.45, 0.5]) - 0.15).abs() < 1e-12,
+        "above the top face"
+    );
+    assert!(
+        (d([0.5, 0.0, 0.45]) - 0.2).abs() < 1e-12,
+        "below the bottom face"
+    );
+    assert!((d([0.5, 0.25, 0.9]) - 0.2).abs() < 1e-12, "beside the rim");
+    // Off the edge: 0.3 out in radius and 0.4 above the face, distance 0.5.
+    let r = 0.5 / std::f64::consts::SQRT_2;
+    assert!(
+        (d([0.5 + r, 0.7, 0.5 + r]) - 0.5).abs() < 1e-12,
+        "off the edge"
+    );
+    assert!((d([0.5, 0.25, 0.5]) + 0.05).abs() < 1e-12, "at the centre");
+    assert!(
+        (d([0.5, 0.25, 0.69]) + 0.01).abs() < 1e-12,
+        "inside, near the rim"
+    );
+    // The scene's checks name the field.
+    let base = |radius: &str, axis: &str| {
+        format!(
+            "{}\n[[solid]]\nkind = \"disc\"\ncenter = [0.5, 0.25, 0.5]\naxis = {axis}\nradius = {radius}\nthickness = 0.05\n",
+            SMALL.replace("effects = [\"gravity\"]", "effects = [\"gravity\", \"solids\"]")
+        )
+    };
+    assert!(scene::parse(&base("0.1", "[0.0, 1.0, 0.0]"), "t.toml").is_ok());
+    assert_eq!(
+        invalid(&base("0.0", "[0.0, 1.0, 0.0]")).2,
+        "solid[0].radius"
+    );
+    assert_eq!(invalid(&base("0.1", "[0.0, 0.0, 0.0]")).2, "solid[0].axis");
+}
