@@ -197,7 +197,7 @@ impl Simulation {
         let mut taken: Option<(StepStats, Option<SurfaceState>, Option<SystemDump>)> = None;
         for j in 0..k {
             self.config.dt = dt / k as f64;
-            let r = self.run_pipeline(t0 + j as f64 * dt / k as f64);
+            let r = self.run_pipeline(t0 + j as f64 * dt / k as f64, j);
             self.config.dt = dt;
             match (r, taken.as_mut()) {
                 (Err(source), _) => {
@@ -278,6 +278,7 @@ impl Simulation {
     fn run_pipeline(
         &mut self,
         time: f64,
+        substep: usize,
     ) -> Result<(StepStats, Option<SurfaceState>, Option<SystemDump>), StepError> {
         let solids = builder::solids_enabled(&self.scene).then_some(&self.scene.solids[..]);
         let pipes = &self.pipes;
@@ -308,6 +309,7 @@ impl Simulation {
         let mut ctx = StepContext {
             config: &self.config,
             time,
+            substep,
             state: &mut self.state,
             backend: self.backend.as_mut(),
             solvers: &mut self.solvers,

@@ -287,6 +287,9 @@ pub struct StepContext<'a> {
     pub config: &'a StepConfig,
     /// Simulated time at the start of the step (s).
     pub time: f64,
+    /// Which of the step's equal substeps this is (0: the first, or an undivided step): a
+    /// step divided for its free films' capillary limit runs the pipeline once per substep.
+    pub substep: usize,
     /// Particles, emitted layers.
     pub state: &'a mut State,
     /// The volume backend.

@@ -1,6 +1,13 @@
 //! Reseeding (paper Alg. 1 step 3, §9): codim-1 particles inserted into a sheet's gaps and
 //! removed from its crowds ([`crate::reseed`]), mass, momentum and the transfer's state kept
 //! ([`StepContext::edit_particles`]).
+//!
+//! Once a step: a step divided for its free films' capillary limit
+//! ([`crate::step::capillary`]) reseeds in its first substep only. Each pass may take a donor
+//! down to half its mass, and light films are what divide a step, so a pass in every substep
+//! fed itself: at a water bell's torn sheet edge (one jet on a disc, Δx = 1 mm, sampling 3) the
+//! lightest free film went from 2.6e-10 kg to 3e-20 kg in three steps of 9–16 substeps and the
+//! step was refused (it would have needed 1.4 million substeps).
 
 use super::{Stage, StageId, StepContext, StepError};
 use crate::reseed::{plan_insertions_spaced, plan_light_removals, plan_removals, ReseedReport};
@@ -22,6 +29,9 @@ impl Stage for Reseeding {
         StageId::Reseeding.name()
     }
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
+        if ctx.substep > 0 {
+            return Ok(());
+        }
         let clock = std::time::Instant::now();
         let fail = |e: crate::particles::EditError| StepError::Stage {
             stage: StageId::Reseeding.name(),

@@ -205,3 +205,74 @@ radius = {r}
         .expect("a step within the limit");
     assert_eq!(st.film_substeps, 1);
 }
+
+/// Pulls the free film apart along `x` (×2) in every substep after the first, so that each
+/// of them has gaps a reseeding pass would fill; records the particle count it leaves.
+struct Stretch(std::sync::Arc<std::sync::Mutex<Vec<(usize, usize)>>>);
+impl codim::step::Stage for Stretch {
+    fn name(&self) -> &'static str {
+        "stretch"
+    }
+    fn run(&mut self, ctx: &mut codim::step::StepContext<'_>) -> Result<(), StepError> {
+        let p = &mut ctx.state.particles;
+        if ctx.substep > 0 {
+            for x in p.x.iter_mut() {
+                x.x *= 2.0;
+            }
+        }
+        self.0.lock().unwrap().push((ctx.substep, p.len()));
+        Ok(())
+    }
+}
+
+/// A step divided for its films reseeds once, in its first substep: each pass may take a
+/// donor down to half its mass, and light films are what divide steps, so a pass in every
+/// substep fed itself (at a water bell's torn edge the lightest film went to 1e-11 of its
+/// mass in three steps and the step was refused). The disc film, stretched ×2 before the
+/// step and again inside each later substep: the first substep inserts, the later ones,
+/// each with the same gaps to fill, insert nothing, and the step's report counts the first.
+#[test]
+fn a_divided_step_reseeds_once_in_its_first_substep() {
+    use codim::step::StageId;
+    let text = film(1e-3, "substep")
+        .replace(r#""transitions""#, r#""transitions", "reseeding""#)
+        .replace(
+            "min = [-0.012, -0.012, -0.012]",
+            "min = [-0.1, -0.012, -0.012]",
+        )
+        .replace("max = [0.012, 0.012, 0.012]", "max = [0.1, 0.012, 0.012]");
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let after = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut s = Simulation::builder(scene::parse(&text, "capillary").expect("scene"))
+        .stage_after(StageId::Transitions, Stretch(seen.clone()))
+        .stage_after(StageId::Reseeding, Count(after.clone()))
+        .build()
+        .expect("simulation");
+    for x in s.state.particles.x.iter_mut() {
+        x.x *= 2.0;
+    }
+    let st = s.step().expect("a divided step");
+    let k = st.film_substeps;
+    assert!(k >= 2, "k = {k}");
+    let (before, after) = (seen.lock().unwrap().clone(), after.lock().unwrap().clone());
+    assert_eq!(before.len(), k);
+    assert_eq!(after.len(), k);
+    assert!(after[0].1 > before[0].1, "the first substep fills the gaps");
+    assert_eq!(st.reseeding.inserted, after[0].1 - before[0].1);
+    for j in 1..k {
+        assert_eq!(after[j].1, before[j].1, "substep {j} reseeded");
+    }
+}
+
+/// Records the substep and the particle count after the stage it follows.
+struct Count(std::sync::Arc<std::sync::Mutex<Vec<(usize, usize)>>>);
+impl codim::step::Stage for Count {
+    fn name(&self) -> &'static str {
+        "count"
+    }
+    fn run(&mut self, ctx: &mut codim::step::StepContext<'_>) -> Result<(), StepError> {
+        let n = ctx.state.particles.len();
+        self.0.lock().unwrap().push((ctx.substep, n));
+        Ok(())
+    }
+}
