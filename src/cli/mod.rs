@@ -9,6 +9,7 @@ mod render_cmd;
 mod run_cmd;
 mod scenes_cmd;
 mod solve_cmd;
+mod validate_bell;
 mod validate_cmd;
 
 use anyhow::Result;

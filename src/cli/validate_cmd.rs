@@ -45,6 +45,9 @@ enum Which {
     /// Two opposed jets without gravity spread a flat (Savart) sheet: its radius against
     /// ρQU/(4πσ) (Clanet & Villermaux 2002), the water bell's sheet.
     WaterBell(BellArgs),
+    /// One jet falls on a disc and, with gravity, its sheet closes into a bell: the bell's
+    /// widest radius and its closing depth against the steady sheet's meridian (Clanet 2001).
+    WaterBellGravity(super::validate_bell::BellGravityArgs),
     /// Two jets at 90°: the sheet between them lies in the plane normal to theirs (the fluid
     /// chain's first link, Bush & Hasha 2004).
     FluidChain(ChainArgs),
@@ -456,7 +459,7 @@ fn bar() -> Option<indicatif::ProgressBar> {
     })
 }
 
-struct Progress {
+pub(super) struct Progress {
     bar: Option<indicatif::ProgressBar>,
     out: Option<std::io::BufWriter<std::fs::File>>,
     path: Option<std::path::PathBuf>,
@@ -464,7 +467,7 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(stats: Option<&std::path::Path>) -> Result<Self> {
+    pub(super) fn new(stats: Option<&std::path::Path>) -> Result<Self> {
         let out = match stats {
             Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p).map_err(
                 |e| anyhow::anyhow!("cannot create the stats file {}: {e}", p.display()),
@@ -480,7 +483,7 @@ impl Progress {
         })
     }
 
-    fn step(&mut self, st: &codim::sim::StepStats, steps: u64) {
+    pub(super) fn step(&mut self, st: &codim::sim::StepStats, steps: u64) {
         if let Some(b) = &self.bar {
             b.set_length(steps);
             b.set_position(st.step);
@@ -496,7 +499,7 @@ impl Progress {
         }
     }
 
-    fn finish(mut self) -> Result<()> {
+    pub(super) fn finish(mut self) -> Result<()> {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
@@ -514,7 +517,7 @@ impl Progress {
 }
 
 /// One panel, a validation's measured series (red) beside its exact answer (blue), into `png`.
-fn measured_and_exact(
+pub(super) fn measured_and_exact(
     png: &std::path::Path,
     title: &str,
     (xlabel, ylabel): (&str, &str),
@@ -602,6 +605,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::FilamentBreakup(b) => filament(b),
         Which::Catenoid(c) => catenoid_run(c),
         Which::WaterBell(b) => bell(b),
+        Which::WaterBellGravity(b) => super::validate_bell::run(b),
         Which::FluidChain(c) => chain(c),
         Which::Dripping(d) => drip(d),
     }
@@ -890,7 +894,7 @@ struct ChainArgs {
 
 /// Refuse parameters a validation cannot measure with: the first of `flags` that is not a
 /// finite number above 0, or the length `(flag, len, cell, cells, what)` under `cells` cells.
-fn refuse(
+pub(super) fn refuse(
     flags: &[(&str, f64)],
     (flag, len, cell, cells, what): (&str, f64, f64, f64, &str),
 ) -> Result<()> {

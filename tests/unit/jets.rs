@@ -561,3 +561,78 @@ fn a_dripping_jets_bad_parameters_are_refused_naming_their_flag() {
         None
     );
 }
+
+/// The water bell's reference meridian in its two exact limits. Without gravity the sheet
+/// stays flat and ends in its rim exactly where the Taylor–Culick speed of its thickness
+/// `Q/(2πrU)` reaches `U`: at the Savart radius `ρQU/(4πσ)` of one jet. Without tension it is
+/// ballistic: the parabola `z = g (r − R_d)²/(2 s₀²)` from the disc's edge, and it never
+/// closes.
+#[test]
+fn the_water_bells_meridian_is_the_savart_sheet_without_gravity_and_a_parabola_without_tension() {
+    use codim::validate::water_bell_gravity::{Ending, Params};
+    let flat = Params {
+        gravity: 0.0,
+        ..Params::default()
+    };
+    let m = flat.meridian();
+    assert_eq!(m.ending, Ending::Rim);
+    let savart =
+        flat.density * flat.flow_rate() * flat.speed / (4.0 * std::f64::consts::PI * flat.sigma);
+    let (r, z) = *m.points.last().unwrap();
+    assert!(
+        (r / savart - 1.0).abs() < 1e-4,
+        "rim at {r} m, Savart {savart} m"
+    );
+    assert!(m.points.iter().all(|p| p.1.abs() < 1e-12), "flat: z = {z}");
+    let ballistic = Params {
+        sigma: 0.0,
+        ..Params::default()
+    };
+    let m = ballistic.meridian();
+    assert_eq!(m.ending, Ending::Open);
+    let (g, s0, rd) = (
+        ballistic.gravity,
+        ballistic.impact_speed(),
+        ballistic.disc_radius,
+    );
+    let worst = m
+        .points
+        .iter()
+        .filter(|p| p.1 < 0.1)
+        .map(|&(r, z)| (z - g * (r - rd).powi(2) / (2.0 * s0 * s0)).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "off the parabola by {worst:e} m");
+    // With both, the default bell is wider than its disc and closes below its widest point.
+    let bell = Params::default().meridian();
+    assert_eq!(bell.ending, Ending::Closed);
+    let (w, zw) = bell.widest();
+    let close = bell.closing(2e-3).expect("closes");
+    assert!(
+        w > 2.0 * rd && close > zw,
+        "widest {w} at {zw}, closing {close}"
+    );
+}
+
+/// The bell's measure on a synthetic profile `(z, r)`: the widest slice, and the first slice
+/// at `2Δx` or less below it (not the narrow neck above it, nor a slice below that).
+#[test]
+fn a_measured_bell_closes_at_its_first_narrow_slice_below_its_widest() {
+    use codim::validate::water_bell_gravity::shape;
+    let cell = 1e-3;
+    let profile: Vec<(f64, f64)> = [1.0, 6.0, 12.0, 16.0, 14.0, 9.0, 3.0, 1.5, 1.0, 2.5]
+        .iter()
+        .enumerate()
+        .map(|(k, &r)| (3e-3 + k as f64 * cell, r * 1e-3))
+        .collect();
+    let (widest, closing) = shape(&profile, cell);
+    let (w, zw) = widest.expect("a widest slice");
+    assert!(
+        (w - 16e-3).abs() < 1e-12 && (zw - 6e-3).abs() < 1e-12,
+        "{w} at {zw}"
+    );
+    let z = closing.expect("closes");
+    assert!((z - 10e-3).abs() < 1e-12, "closes at {z}");
+    let open: Vec<(f64, f64)> = profile.iter().map(|&(z, r)| (z, r.max(5e-3))).collect();
+    assert_eq!(shape(&open, cell).1, None);
+    assert_eq!(shape(&[], cell), (None, None));
+}
