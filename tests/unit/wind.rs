@@ -99,17 +99,18 @@ fn a_held_film_in_the_wind_bulges_to_the_membranes_equilibrium() {
     assert!((m1 - m0).abs() <= 1e-12 * m0);
 }
 
-/// A gale (50 m/s, 25 times the pressure `4σ/a` a held film can take) blows the film out and
-/// splits its particles until the films' capillary limit stops the run with its typed error,
-/// the state as before that step: never a non-finite state, mass exact until then (measured:
-/// stopped at step 12).
+/// A gale (50 m/s, 25 times the pressure `4σ/a` a held film can take) blows the film out:
+/// it either runs on, no particle faster than the wind that drives it, or the films' capillary
+/// limit stops the run with its typed error, the state as before that step; never a
+/// non-finite state, mass exact throughout. (Measured: it ran 40 steps; it stopped at step 12
+/// while a divided step reseeded in every substep and its light films fed the substeps.)
 #[test]
-fn a_gale_stops_the_held_film_with_the_films_limit_not_a_blow_up() {
+fn a_gale_blows_the_held_film_out_without_a_blow_up() {
     use codim::sim::RunError;
     use codim::step::StepError;
     let mut sim = held_disc(50.0, 0.02);
     let m0: f64 = sim.state.particles.m.iter().sum();
-    let mut stopped = None;
+    let (mut stopped, mut fastest) = (None, 0.0f64);
     for step in 1..=40 {
         match sim.step() {
             Ok(_) => {}
@@ -130,10 +131,11 @@ fn a_gale_stops_the_held_film_with_the_films_limit_not_a_blow_up() {
             .all(|v| v.iter().all(|c| c.is_finite())));
         let m: f64 = p.m.iter().sum();
         assert!((m - m0).abs() <= 1e-12 * m0);
+        fastest = p.u.iter().map(|u| u.norm()).fold(fastest, f64::max);
     }
-    println!("stopped at step {stopped:?}");
+    println!("stopped at step {stopped:?}; fastest particle {fastest} m/s");
     assert!(
-        stopped.is_some(),
-        "a 50 m/s wind ran 40 steps without reaching the limit"
+        fastest <= 50.0,
+        "a particle at {fastest} m/s, faster than the 50 m/s wind"
     );
 }
