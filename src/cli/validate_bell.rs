@@ -131,8 +131,8 @@ fn print_report(p: &water_bell_gravity::Params, r: &Report) {
         p.duration,
         if p.reseeding { "" } else { ", no reseeding" }
     );
-    let ((rr, rz), rc) = r.reference;
-    let ending = match r.meridian.ending {
+    let ((rr, rz), rc) = (r.reference.widest, r.reference.closing);
+    let ending = match r.reference.meridian.ending {
         Ending::Closed => "closes",
         Ending::Rim => "ends in a rim (a Savart sheet, no bell)",
         Ending::Open => "neither closes nor ends within 1 m",
@@ -201,7 +201,8 @@ fn plot(png: &std::path::Path, p: &water_bell_gravity::Params, r: &Report) -> Re
         ),
         (
             "steady sheet's meridian from the disc's edge",
-            r.meridian
+            r.reference
+                .meridian
                 .points
                 .iter()
                 .step_by(25)

@@ -382,6 +382,13 @@ pub trait Stage: Send {
     /// # Errors
     /// [`StepError`]: the step is abandoned and the state restored.
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError>;
+    /// Run once a step, in its first substep only, when the step is divided for its free
+    /// films' capillary limit ([`capillary`]); the default, `false`, runs in every substep
+    /// with its share of `Δt`. For what does not scale with `Δt` and would compound if
+    /// repeated (reseeding, [`reseed`]).
+    fn once_per_step(&self) -> bool {
+        false
+    }
 }
 
 /// The built-in stages, in pipeline order (user stages are inserted after one of them).
@@ -481,7 +488,9 @@ impl Pipeline {
     /// The first stage's [`StepError`].
     pub fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
         for (_, s) in &mut self.stages {
-            s.run(ctx)?;
+            if ctx.substep == 0 || !s.once_per_step() {
+                s.run(ctx)?;
+            }
         }
         Ok(())
     }

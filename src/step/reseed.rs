@@ -2,7 +2,7 @@
 //! removed from its crowds ([`crate::reseed`]), mass, momentum and the transfer's state kept
 //! ([`StepContext::edit_particles`]).
 //!
-//! Once a step: a step divided for its free films' capillary limit
+//! Once a step ([`Stage::once_per_step`]): a step divided for its free films' capillary limit
 //! ([`crate::step::capillary`]) reseeds in its first substep only. Each pass may take a donor
 //! down to half its mass, and light films are what divide a step, so a pass in every substep
 //! fed itself: at a water bell's torn sheet edge (one jet on a disc, Δx = 1 mm, sampling 3) the
@@ -28,10 +28,10 @@ impl Stage for Reseeding {
     fn name(&self) -> &'static str {
         StageId::Reseeding.name()
     }
+    fn once_per_step(&self) -> bool {
+        true
+    }
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
-        if ctx.substep > 0 {
-            return Ok(());
-        }
         let clock = std::time::Instant::now();
         let fail = |e: crate::particles::EditError| StepError::Stage {
             stage: StageId::Reseeding.name(),

@@ -98,16 +98,28 @@ pub struct Launch {
     pub angle: f64,
 }
 
-/// The meridian from a measured launch, its widest point `(r, z)` and its closing depth at
-/// `2Δx` (m).
+/// A meridian with its widest point `(r, z)` and its closing depth (m), read as the measured
+/// profile is ([`shape`]).
 #[derive(Debug, Clone, Serialize)]
-pub struct Launched {
+pub struct Bell {
     /// The meridian.
     pub meridian: Meridian,
     /// Its widest point `(r, z)`.
     pub widest: (f64, f64),
-    /// Its closing depth.
+    /// The depth at which its radius, past the widest point, first falls to `2Δx`.
     pub closing: Option<f64>,
+}
+
+impl Bell {
+    /// The bell of `meridian` on a grid of cell `cell` (m).
+    pub fn new(meridian: Meridian, cell: f64) -> Self {
+        let (widest, closing) = meridian.shape(cell);
+        Self {
+            meridian,
+            widest,
+            closing,
+        }
+    }
 }
 
 /// How the meridian ends.
@@ -132,34 +144,12 @@ pub struct Meridian {
 }
 
 impl Meridian {
-    /// The widest point `(r, z)` (m).
-    pub fn widest(&self) -> (f64, f64) {
-        self.points
-            .iter()
-            .copied()
-            .fold((0.0, 0.0), |w, p| if p.0 > w.0 { p } else { w })
-    }
-
-    /// The depth (m) at which the radius, past the widest point, first falls to `r` (m).
-    pub fn closing(&self, r: f64) -> Option<f64> {
-        let (rm, _) = self.widest();
-        let k = self.points.iter().position(|p| p.0 == rm)?;
-        self.points[k..].iter().find(|p| p.0 <= r).map(|p| p.1)
-    }
-
-    /// The radius (m) at depth `z` (m), `None` outside the meridian (the depth grows along it
-    /// while `α < π`, which a bell keeps).
-    pub fn radius_at(&self, z: f64) -> Option<f64> {
-        let k = self.points.iter().position(|p| p.1 >= z)?;
-        (k > 0).then(|| {
-            let (a, b) = (self.points[k - 1], self.points[k]);
-            let w = if b.1 > a.1 {
-                (z - a.1) / (b.1 - a.1)
-            } else {
-                0.0
-            };
-            a.0 + w * (b.0 - a.0)
-        })
+    /// Its widest point `(r, z)` and the depth at which its radius, past that point, first
+    /// falls to `2 cell` (m): [`shape`] of its points as a profile.
+    pub fn shape(&self, cell: f64) -> ((f64, f64), Option<f64>) {
+        let profile: Vec<(f64, f64)> = self.points.iter().map(|&(r, z)| (z, r)).collect();
+        let (widest, closing) = shape(&profile, cell);
+        (widest.unwrap_or((0.0, 0.0)), closing)
     }
 }
 
@@ -236,9 +226,10 @@ impl Params {
     /// [`scene::SceneError`] for parameters the scene refuses.
     pub fn scene(&self) -> Result<scene::Scene, scene::SceneError> {
         let m = self.meridian();
+        let ((widest, _), closing) = m.shape(self.cell);
         let cells = |x: f64| (x / self.cell).ceil() * self.cell;
-        let wide = cells((1.3 * m.widest().0).max(self.disc_radius + 4.0 * self.cell));
-        let deep = match m.closing(2.0 * self.cell) {
+        let wide = cells((1.3 * widest).max(self.disc_radius + 4.0 * self.cell));
+        let deep = match closing {
             Some(z) if m.ending == Ending::Closed => 1.25 * z,
             _ => 4.0 * self.disc_radius,
         };
@@ -322,8 +313,6 @@ pub struct Sample {
 pub struct Report {
     /// The parameters.
     pub params: Params,
-    /// The reference meridian.
-    pub meridian: Meridian,
     /// The slices' median radius `(z, r)` over the last fifth (slice centres; slices with
     /// fewer than 20 particle samples left out).
     pub profile: Vec<(f64, f64)>,
@@ -331,14 +320,14 @@ pub struct Report {
     pub widest: Option<(f64, f64)>,
     /// The depth at which the slices' radius first falls to `2Δx` below the widest one.
     pub closing: Option<f64>,
-    /// The meridian's widest point `(r, z)` and its closing depth at `2Δx`.
-    pub reference: ((f64, f64), Option<f64>),
+    /// The reference: the meridian from the disc's edge.
+    pub reference: Bell,
     /// The sheet as it leaves: in the first cell below the disc, outside the disc's radius, the
     /// median radius and the mean velocity over the last fifth.
     pub launch: Option<Launch>,
     /// The meridian from that launch: the bell the measured sheet would make if only its
     /// flight were the model's.
-    pub launched: Option<Launched>,
+    pub launched: Option<Bell>,
     /// Mass that left by the open faces (kg).
     pub outflow: f64,
     /// The largest kinetic energy of the run (J).
@@ -379,7 +368,7 @@ fn launched(
     params: &Params,
     profile: &[(f64, f64)],
     sums: [f64; 3],
-) -> (Option<Launch>, Option<Launched>) {
+) -> (Option<Launch>, Option<Bell>) {
     let first = profile
         .first()
         .filter(|p| p.0 < params.disc_thickness + params.cell);
@@ -393,16 +382,8 @@ fn launched(
         speed: ur.hypot(down),
         angle: down.atan2(ur),
     };
-    let meridian = params.meridian_from(launch);
-    let (widest, closing) = (meridian.widest(), meridian.closing(2.0 * params.cell));
-    (
-        Some(launch),
-        Some(Launched {
-            meridian,
-            widest,
-            closing,
-        }),
-    )
+    let bell = Bell::new(params.meridian_from(launch), params.cell);
+    (Some(launch), Some(bell))
 }
 
 /// Each slice's median radius `(z, r)` at its centre's depth below the top face.
@@ -460,14 +441,12 @@ pub fn run(params: &Params, obs: &mut dyn FnMut(&StepStats, u64)) -> Result<Repo
     }
     let profile = medians(params, &mut slices);
     let (widest, closing) = shape(&profile, params.cell);
-    let meridian = params.meridian();
-    let reference = (meridian.widest(), meridian.closing(2.0 * params.cell));
+    let reference = Bell::new(params.meridian(), params.cell);
     let (launch, launched) = launched(params, &profile, sums);
     Ok(Report {
         launch,
         launched,
         params: *params,
-        meridian,
         profile,
         widest,
         closing,

@@ -443,6 +443,15 @@ fn validations_refuse_unmeasurable_parameters_naming_the_flag() {
         (&["taylor-culick", "--thickness", "0"][..], "--thickness"),
         (&["dripping", "--fall", "0.0005"][..], "--fall"),
         (&["catenoid", "--cell", "0.02"][..], "--ring-radius"),
+        (&["water-bell-gravity", "--duration", "0"][..], "--duration"),
+        (
+            &["water-bell-gravity", "--cell", "0.004"][..],
+            "--disc-radius",
+        ),
+        (
+            &["water-bell-gravity", "--disc-radius", "0.003"][..],
+            "--disc-radius",
+        ),
     ] {
         let out = codim().arg("validate").args(args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);

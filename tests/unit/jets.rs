@@ -605,8 +605,8 @@ fn the_water_bells_meridian_is_the_savart_sheet_without_gravity_and_a_parabola_w
     // With both, the default bell is wider than its disc and closes below its widest point.
     let bell = Params::default().meridian();
     assert_eq!(bell.ending, Ending::Closed);
-    let (w, zw) = bell.widest();
-    let close = bell.closing(2e-3).expect("closes");
+    let ((w, zw), close) = bell.shape(1e-3);
+    let close = close.expect("closes");
     assert!(
         w > 2.0 * rd && close > zw,
         "widest {w} at {zw}, closing {close}"
