@@ -303,6 +303,7 @@ fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
         !p.fixed[i] && p.thickness[i] == 0.0 && matches!(p.codim[i], Codim::Volume | Codim::Sheet)
     };
     (0..p.len())
+        .into_par_iter()
         .filter(|&i| member(i) && (p.codim[i] == Codim::Sheet || near_empty(&p.x[i])))
         .collect()
 }

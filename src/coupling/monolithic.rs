@@ -43,6 +43,7 @@ use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, 
 use crate::grid::{FluidBackend, MacGrid, MacState, Weights8};
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, ReplicatedSystem, SolveError};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use std::path::Path;
 
 /// `(row, column, value)` entries of a matrix being assembled.
@@ -411,7 +412,7 @@ fn particle_rows(
     lay: &Layout,
     mf0: f64,
     forces: bool,
-    (ktrip, btrip): (&mut Triplets, &mut Triplets),
+    btrip: &mut Triplets,
     rhs: &mut [f64],
 ) {
     let (_, uo, mo) = lay.offsets();
@@ -422,51 +423,20 @@ fn particle_rows(
         }
     }
     let sys = input.surface;
-    // Some rows of `K` hold their diagonal alone (a fixed or immersed particle's identity
-    // row; a particle without off-diagonal `L̄` entries: one whose Laplacian row is not
-    // diffusive gets an empty `L̄` row that step) while the rows around them keep `L̄` entries in their column (measured on
-    // the 64³ collision at step 29: 72 such rows, 2,848 entries). Each such entry gets an
-    // explicit zero at its transpose, so `K`'s pattern stays symmetric and its ILU(0) sweeps
-    // run level-ordered on all threads (its two triangular sweeps share one schedule only
-    // then; without, they ran serially). The zeros change no value: a diagonal-only row has
-    // nothing to eliminate (its multipliers are 0 / u_kk = 0), so its factor row is its
-    // diagonal, and the zeros only ever subtract zero.
-    let diagonal_only: Vec<bool> = (0..lay.ns)
-        .map(|p| {
-            let (cols, _) = sys.lbar.row(p);
-            sys.fixed[p]
-                || lay.imm.is_immersed(p)
-                || !forces
-                || cols.iter().all(|&q| q as usize == p)
-        })
-        .collect();
     for p in 0..lay.ns {
         if sys.fixed[p] {
-            ktrip.push((p, p, 1.0));
             for a in 0..3 {
                 rhs[uo + 3 * p + a] = input.u[p][a];
             }
             continue;
         }
         if lay.imm.is_immersed(p) {
-            ktrip.push((p, p, 1.0));
             for a in 0..3 {
                 rhs[uo + 3 * p + a] = immersed_particle_row(grid, lay, 3 * p + a, btrip);
             }
             continue;
         }
         let m = sys.mass[p];
-        ktrip.push((p, p, -1.0));
-        if forces {
-            let (cols, vals) = sys.lbar.row(p);
-            for (&q, &v) in cols.iter().zip(vals) {
-                let q = q as usize;
-                ktrip.push((p, q, v / m));
-                if diagonal_only[q] && q != p {
-                    ktrip.push((q, p, 0.0));
-                }
-            }
-        }
         for a in 0..3 {
             let r = uo + 3 * p + a;
             for &(l, w) in &jt[p] {
@@ -479,6 +449,104 @@ fn particle_rows(
             rhs[r] = -input.dt * fbar / m - input.u[p][a];
         }
     }
+}
+
+/// The particle block `K = (L̄ − M) / m` of the particle rows (one component's; the system is
+/// `I₃ ⊗ K` there), built row by row from `L̄` in parallel: `−1 + L̄_pp / m_p` on the
+/// diagonal, `L̄_pq / m_p` beside it; a fixed or immersed particle's row is the identity, and
+/// without `forces` every row is `−1`.
+///
+/// Some rows of `K` hold their diagonal alone (a fixed or immersed particle's identity row;
+/// a particle without off-diagonal `L̄` entries: one whose Laplacian row is not diffusive
+/// gets an empty `L̄` row that step) while the rows around them keep `L̄` entries in their
+/// column (measured on the 64³ collision at step 29: 72 such rows, 2,848 entries). Each such
+/// entry gets an explicit zero at its transpose, so `K`'s pattern stays symmetric and its
+/// ILU(0) sweeps run level-ordered on all threads (its two triangular sweeps share one
+/// schedule only then; without, they ran serially). The zeros change no value: a
+/// diagonal-only row has nothing to eliminate (its multipliers are 0 / u_kk = 0), so its
+/// factor row is its diagonal, and the zeros only ever subtract zero.
+fn particle_block(
+    input: &CouplingInput<'_>,
+    lay: &Layout,
+    forces: bool,
+) -> Result<CsrMatrix, SolveError> {
+    let sys = input.surface;
+    let identity = |p: usize| sys.fixed[p] || lay.imm.is_immersed(p);
+    let diagonal_only: Vec<bool> = (0..lay.ns)
+        .into_par_iter()
+        .map(|p| {
+            let (cols, _) = sys.lbar.row(p);
+            identity(p) || !forces || cols.iter().all(|&q| q as usize == p)
+        })
+        .collect();
+    // The transposed zeros: row q gets column p for each `L̄_pq` of a row p that has `L̄`.
+    let mut zeros: Vec<Vec<u32>> = vec![Vec::new(); lay.ns];
+    if forces && diagonal_only.iter().any(|&d| d) {
+        for p in (0..lay.ns).filter(|&p| !identity(p)) {
+            for &q in sys.lbar.row(p).0 {
+                if diagonal_only[q as usize] && q as usize != p {
+                    zeros[q as usize].push(p as u32);
+                }
+            }
+        }
+    }
+    let rows: Vec<(Vec<u32>, Vec<f64>)> = (0..lay.ns)
+        .into_par_iter()
+        .map(|p| {
+            let d = if identity(p) { 1.0 } else { -1.0 };
+            if diagonal_only[p] {
+                // Its diagonal (with `L̄_pp / m_p` if stored) among its transposed zeros.
+                let (cols, vals) = sys.lbar.row(p);
+                let own = if forces && !identity(p) {
+                    cols.iter()
+                        .zip(vals)
+                        .fold(d, |acc, (_, &v)| acc + v / sys.mass[p])
+                } else {
+                    d
+                };
+                let z = &zeros[p];
+                let at = z.partition_point(|&q| (q as usize) < p);
+                let mut c = Vec::with_capacity(z.len() + 1);
+                c.extend_from_slice(&z[..at]);
+                c.push(p as u32);
+                c.extend_from_slice(&z[at..]);
+                let mut v = vec![0.0; c.len()];
+                v[at] = own;
+                return (c, v);
+            }
+            let (cols, vals) = sys.lbar.row(p);
+            let m = sys.mass[p];
+            let at = cols.partition_point(|&q| (q as usize) < p);
+            let mut c = Vec::with_capacity(cols.len() + 1);
+            let mut v = Vec::with_capacity(cols.len() + 1);
+            c.extend_from_slice(&cols[..at]);
+            v.extend(vals[..at].iter().map(|&x| x / m));
+            if cols.get(at).is_some_and(|&q| q as usize == p) {
+                c.push(p as u32);
+                v.push(d + vals[at] / m);
+                c.extend_from_slice(&cols[at + 1..]);
+                v.extend(vals[at + 1..].iter().map(|&x| x / m));
+            } else {
+                c.push(p as u32);
+                v.push(d);
+                c.extend_from_slice(&cols[at..]);
+                v.extend(vals[at..].iter().map(|&x| x / m));
+            }
+            (c, v)
+        })
+        .collect();
+    let mut indptr = Vec::with_capacity(lay.ns + 1);
+    indptr.push(0);
+    for (c, _) in &rows {
+        indptr.push(indptr[indptr.len() - 1] + c.len());
+    }
+    let mut indices = Vec::with_capacity(indptr[lay.ns]);
+    let mut values = Vec::with_capacity(indptr[lay.ns]);
+    for (c, v) in rows {
+        indices.extend_from_slice(&c);
+        values.extend_from_slice(&v);
+    }
+    CsrMatrix::from_parts(lay.ns, lay.ns, indptr, indices, values)
 }
 
 /// Constraint rows: `−(G q)_f + μ_f − (J u)_f = −v**_f`.
@@ -565,12 +633,11 @@ fn assemble(
     rhs: &mut [f64],
 ) -> Result<ReplicatedSystem, SolveError> {
     let (n, n3) = (lay.len(), 3 * lay.ns);
-    let mut ktrip = Vec::with_capacity(lay.ns + input.surface.lbar.nnz());
     let mut btrip = Vec::with_capacity(8 * n3);
     let mut rtrip = Vec::with_capacity(7 * lay.nc + 16 * lay.faces.len());
     let mf0 = input.density * grid.dx * grid.dx * grid.dx;
     cell_rows(grid, dom, target, lay, &mut rtrip, rhs);
-    particle_rows(grid, input, lay, mf0, forces, (&mut ktrip, &mut btrip), rhs);
+    particle_rows(grid, input, lay, mf0, forces, &mut btrip, rhs);
     constraint_rows(grid, lay, &mut rtrip, rhs);
     immersed_face_rows(input, lay, mf0, forces, &mut rtrip, rhs);
     for t in &mut btrip {
@@ -580,7 +647,7 @@ fn assemble(
         t.0 -= n3;
     }
     ReplicatedSystem::new(
-        CsrMatrix::from_triplets(lay.ns, lay.ns, &ktrip)?,
+        particle_block(input, lay, forces)?,
         CsrMatrix::from_triplets(n3, n - n3, &btrip)?,
         CsrMatrix::from_triplets(n - n3, n, &rtrip)?,
     )

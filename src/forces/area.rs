@@ -19,7 +19,7 @@
 //! it has, or `2 r_p` with none.
 
 use crate::mls::frame::pca_frame;
-use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::neighbors::{CellGrid, NeighborLists};
 use crate::particles::{Codim, Particles};
 use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;
@@ -93,13 +93,28 @@ pub struct Areas {
 /// # Panics
 /// If `rim` is not as long as the particles (a programming error).
 pub fn control_areas(p: &Particles, h: f64, rim: &[bool]) -> Vec<Areas> {
-    assert_eq!(rim.len(), p.len(), "one rim flag per particle");
     let grid = CellGrid::new(&p.x, h);
+    control_areas_with(p, h, rim, &NeighborLists::build(&grid, &p.x, h))
+}
+
+/// [`control_areas`] with each particle's neighbours within `h` already listed (ascending,
+/// as [`NeighborLists::build`] lists them over `p.x`): an MLS operator's lists over the same
+/// particles, which then need no second search.
+///
+/// # Panics
+/// If `rim` or `neighbors` does not have a row per particle (a programming error).
+pub fn control_areas_with(
+    p: &Particles,
+    h: f64,
+    rim: &[bool],
+    neighbors: &NeighborLists,
+) -> Vec<Areas> {
+    assert_eq!(rim.len(), p.len(), "one rim flag per particle");
+    assert_eq!(neighbors.len(), p.len(), "one neighbour list per particle");
     (0..p.len())
         .into_par_iter()
-        .map_init(Vec::new, |nb, i| {
-            nb.clear();
-            grid.within(&p.x[i], h, nb);
+        .map(|i| {
+            let nb = neighbors.of(i);
             let r = p.r[i];
             match p.codim[i] {
                 Codim::Sheet => {

@@ -15,15 +15,16 @@
 //! after 1,528 iterations; the LU fallback took 150 s); without their rows it converged in 90
 //! iterations (5 s).
 
-use super::area::{control_areas, Areas};
+use super::area::{control_areas_with, Areas};
 use crate::mls::{
     BasisKind, Cloud, Cubic, JointOperator, Linear, LocalOperatorExt, MlsError, OperatorConfig,
     Quadratic, Quartic, StencilSet,
 };
-use crate::neighbors::{CellGrid, NeighborSearch, SearchKind};
+use crate::neighbors::{CellGrid, NeighborLists, NeighborSearch, SearchKind};
 use crate::particles::{Codim, Particles};
 use crate::solver::{CsrMatrix, SolveError};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// The codim-1/2 particles of a step, copied out of [`Particles`] in ascending global order.
 #[derive(Debug, Clone, Default)]
@@ -75,12 +76,27 @@ pub struct StencilGeometry {
 
 impl StencilGeometry {
     fn build(s: &Subset, h: f64, basis: BasisKind, w12: f64, w21: f64) -> Result<Self, MlsError> {
-        let stencils = joint_stencils(s, h, basis, w12, w21)?;
+        Ok(Self::build_listing(s, h, basis, w12, w21)?.0)
+    }
+
+    /// [`StencilGeometry::build`], with the neighbour lists within `h` it searched (one row
+    /// per subset entry, ascending).
+    fn build_listing(
+        s: &Subset,
+        h: f64,
+        basis: BasisKind,
+        w12: f64,
+        w21: f64,
+    ) -> Result<(Self, NeighborLists), MlsError> {
+        let (stencils, lists) = joint_stencils(s, h, basis, w12, w21)?;
         let diffusive = diffusive_rows(&stencils);
-        Ok(Self {
-            stencils,
-            diffusive,
-        })
+        Ok((
+            Self {
+                stencils,
+                diffusive,
+            },
+            lists,
+        ))
     }
 
     /// Non-fixed rows that are no diffusion stencil.
@@ -101,16 +117,18 @@ impl StencilGeometry {
 
     /// The triplets of [`StencilGeometry::scaled_laplacian`], row by row.
     pub fn scaled_triplets(&self, scale: &[f64]) -> Vec<(usize, usize, f64)> {
-        let mut trip = Vec::new();
-        for (i, s) in self.stencils.stencils.iter().enumerate() {
-            for (&j, &w) in s.neighbors.iter().zip(&s.lap) {
-                let v = scale[i] * w;
-                if v != 0.0 {
-                    trip.push((i, j, v));
-                }
-            }
-        }
-        trip
+        self.stencils
+            .stencils
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(i, s)| {
+                s.neighbors
+                    .iter()
+                    .zip(&s.lap)
+                    .map(move |(&j, &w)| (i, j, scale[i] * w))
+                    .filter(|t| t.2 != 0.0)
+            })
+            .collect()
     }
 }
 
@@ -139,12 +157,13 @@ impl TensionGeometry {
     /// # Errors
     /// [`MlsError`] when the operator cannot be built.
     pub fn build(p: &Particles, s: &Subset, h: f64, basis: BasisKind) -> Result<Self, MlsError> {
-        let operator = StencilGeometry::build(s, h, basis, 1.0, 0.0)?;
+        let (operator, lists) = StencilGeometry::build_listing(s, h, basis, 1.0, 0.0)?;
         let curvature = operator.stencils.mean_curvature_vectors(&s.x);
         let (rim, rim_dir, bud_dir) = rims_and_buds(s, &operator.stencils, h);
         // Areas need only the codim-1/2 particles (a volume's codim-0 ones would crowd every
         // neighbourhood query: 27.5k skin among 221k particles in the droplet collision).
-        let areas = control_areas(&p.select(&s.rows), h, &rim);
+        // Over the operator's own neighbour lists: the same particles and radius.
+        let areas = control_areas_with(&p.select(&s.rows), h, &rim, &lists);
         Ok(Self {
             directions: operator.stencils.directions(),
             operator,
@@ -230,15 +249,16 @@ fn joint_stencils(
     basis: BasisKind,
     w12: f64,
     w21: f64,
-) -> Result<StencilSet, MlsError> {
+) -> Result<(StencilSet, NeighborLists), MlsError> {
     let cloud = Cloud::from_parts(&s.x, &s.codim, &s.fixed, h, SearchKind::CellGrid)?;
     let cfg = OperatorConfig::paper();
-    match basis {
+    let stencils = match basis {
         BasisKind::Linear => JointOperator::<Linear>::new(cfg, w12, w21).build(&cloud),
         BasisKind::Quadratic => JointOperator::<Quadratic>::new(cfg, w12, w21).build(&cloud),
         BasisKind::Cubic => JointOperator::<Cubic>::new(cfg, w12, w21).build(&cloud),
         BasisKind::Quartic => JointOperator::<Quartic>::new(cfg, w12, w21).build(&cloud),
-    }
+    }?;
+    Ok((stencils, cloud.neighbors))
 }
 
 /// Per stencil: is the Laplacian's centre weight negative (a diffusion stencil)?

@@ -4,6 +4,7 @@
 
 use super::{Force, ForceContext, ForceError};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// The largest mean-curvature vector `|L x|` (1/m) that a surface sampled within the support
 /// `h` (m) can show: that of a sphere of diameter `h`, `4/h`. A tighter bend is below what
@@ -52,15 +53,15 @@ impl Force for SurfaceTension {
         let g = ctx.tension()?;
         let st = &g.operator.stencils.stencils;
         let kmax = max_curvature(ctx.h);
-        for i in 0..f.len() {
+        f.par_iter_mut().enumerate().for_each(|(i, fi)| {
             if ctx.subset.fixed[i] || !g.operator.diffusive[i] {
-                continue;
+                return;
             }
             let kappa = st[i].mean_curvature_vector(x, i);
             let k = kappa.norm();
             let kappa = if k > kmax { kappa * (kmax / k) } else { kappa };
-            f[i] += self.sigma * g.areas[i].surface * kappa;
-        }
+            *fi += self.sigma * g.areas[i].surface * kappa;
+        });
         Ok(())
     }
     fn add_implicit(
@@ -79,7 +80,13 @@ impl Force for SurfaceTension {
                 }
             })
             .collect();
-        lbar.extend(g.operator.scaled_triplets(&scale));
+        let trip = g.operator.scaled_triplets(&scale);
+        if lbar.is_empty() {
+            // The first implicit force: its triplets are the list (no copy).
+            *lbar = trip;
+        } else {
+            lbar.extend(trip);
+        }
         Ok(())
     }
     fn energy(&self, ctx: &ForceContext<'_>) -> Result<Option<f64>, ForceError> {

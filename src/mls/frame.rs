@@ -269,6 +269,10 @@ pub fn orient_frames(
             done[i] = true;
         }
     }
+    if done.iter().all(|&d| d) {
+        // Every member hinted (a volume's skin): nothing is left to propagate to.
+        return;
+    }
     for i in 0..n {
         if done[i] {
             push_edges(i, &mut heap, frames, &done);

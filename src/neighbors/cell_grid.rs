@@ -1,8 +1,15 @@
-//! Uniform hashed cell grid: points are bucketed into cubic cells of edge `cell`, sorted by
-//! cell key; a query visits the `(2k+1)³` cells around the centre with `k = ⌈radius/cell⌉`.
+//! Uniform cell grid: points are bucketed into cubic cells of edge `cell`, sorted by cell key;
+//! a query visits the `(2k+1)³` cells around the centre with `k = ⌈radius/cell⌉`.
+//!
+//! Where the points' bounding box spans few cells (at most [`DENSE_CELLS_PER_POINT`] per point:
+//! a simulation's liquid) the cells are indexed by a dense array of offsets, and a query reads
+//! each row of cells along the third axis as one contiguous run of points; elsewhere (a few
+//! droplets far apart) by a hash map of the occupied cells. Both give the same points in the
+//! same order.
 
 use super::NeighborSearch;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -14,8 +21,116 @@ pub struct CellGrid {
     /// The points in the order of `order`, so a cell's points are contiguous in memory.
     sorted: Vec<Vector3<f64>>,
     /// Cell key → range into `order`.
-    cells: HashMap<[i64; 3], (usize, usize), BuildHasherDefault<CellHasher>>,
+    cells: CellIndex,
     len: usize,
+}
+
+/// A dense index may hold up to this many cells per point (and at least [`DENSE_MIN_CELLS`]).
+const DENSE_CELLS_PER_POINT: usize = 8;
+/// The dense index's allowance for small clouds (cells).
+const DENSE_MIN_CELLS: usize = 1 << 12;
+
+/// Where a cell's points lie in `order`.
+enum CellIndex {
+    /// Cells of the box `lo .. lo + dims` (cell coordinates), numbered with the third axis
+    /// fastest (the order of the sorted keys): cell `c` holds `start[c] .. start[c + 1]`.
+    Dense {
+        lo: [i64; 3],
+        dims: [i64; 3],
+        start: Vec<u32>,
+    },
+    /// Occupied cell → range.
+    Hashed(HashMap<[i64; 3], (usize, usize), BuildHasherDefault<CellHasher>>),
+}
+
+impl CellIndex {
+    /// The dense index of the sorted `keyed` points, when their box is small enough.
+    fn dense(keyed: &[([i64; 3], usize)]) -> Option<Self> {
+        if keyed.len() >= u32::MAX as usize {
+            return None;
+        }
+        let mut lo = [i64::MAX; 3];
+        let mut hi = [i64::MIN; 3];
+        for (k, _) in keyed {
+            for a in 0..3 {
+                lo[a] = lo[a].min(k[a]);
+                hi[a] = hi[a].max(k[a]);
+            }
+        }
+        let limit = (DENSE_CELLS_PER_POINT * keyed.len()).max(DENSE_MIN_CELLS) as i64;
+        let mut dims = [0i64; 3];
+        let mut total = 1i64;
+        for a in 0..3 {
+            dims[a] = hi[a].checked_sub(lo[a])?.checked_add(1)?;
+            total = total.checked_mul(dims[a])?;
+            if total > limit {
+                return None;
+            }
+        }
+        let mut start = vec![0u32; total as usize + 1];
+        for (k, _) in keyed {
+            let c = ((k[0] - lo[0]) * dims[1] + (k[1] - lo[1])) * dims[2] + (k[2] - lo[2]);
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..total as usize {
+            start[c + 1] += start[c];
+        }
+        Some(Self::Dense { lo, dims, start })
+    }
+
+    /// The hashed index of the sorted `keyed` points.
+    fn hashed(keyed: &[([i64; 3], usize)]) -> Self {
+        let mut cells = HashMap::with_capacity_and_hasher(keyed.len() / 4 + 1, Default::default());
+        let mut start = 0;
+        while start < keyed.len() {
+            let k = keyed[start].0;
+            let mut end = start + 1;
+            while end < keyed.len() && keyed[end].0 == k {
+                end += 1;
+            }
+            cells.insert(k, (start, end));
+            start = end;
+        }
+        Self::Hashed(cells)
+    }
+
+    /// The points of cell `k`.
+    #[inline]
+    fn cell(&self, k: [i64; 3]) -> Option<(usize, usize)> {
+        self.run(k, k[2], k[2])
+    }
+
+    /// The points of the cells `(k0, k1, l)` for `l` in `l0 ..= l1` (`k[2]` is ignored), one
+    /// contiguous run in the sorted order; `None` when they hold none.
+    #[inline]
+    fn run(&self, k: [i64; 3], l0: i64, l1: i64) -> Option<(usize, usize)> {
+        match self {
+            Self::Dense { lo, dims, start } => {
+                let (i, j) = (k[0] - lo[0], k[1] - lo[1]);
+                if i < 0 || i >= dims[0] || j < 0 || j >= dims[1] {
+                    return None;
+                }
+                let (a, b) = ((l0 - lo[2]).max(0), (l1 - lo[2]).min(dims[2] - 1));
+                if a > b {
+                    return None;
+                }
+                let row = (i * dims[1] + j) * dims[2];
+                let (s, e) = (start[(row + a) as usize], start[(row + b + 1) as usize]);
+                (s < e).then_some((s as usize, e as usize))
+            }
+            Self::Hashed(cells) => {
+                if l0 == l1 {
+                    return cells.get(&[k[0], k[1], l0]).copied();
+                }
+                // Only the dense index reads runs; a hashed one is asked cell by cell.
+                None
+            }
+        }
+    }
+
+    fn is_dense(&self) -> bool {
+        matches!(self, Self::Dense { .. })
+    }
 }
 
 /// A multiply–rotate hash of the three cell coordinates (the keys are small integers from
@@ -82,6 +197,11 @@ impl CellGrid {
     /// Bucket `points` into cells of edge `cell` (m). A non-finite or non-positive `cell` is
     /// replaced by the bounding-box diagonal (one cell), so the search stays correct.
     pub fn new(points: &[Vector3<f64>], cell: f64) -> Self {
+        Self::build(points, cell, true)
+    }
+
+    /// [`CellGrid::new`], with the dense index only where `dense` allows it.
+    fn build(points: &[Vector3<f64>], cell: f64, dense: bool) -> Self {
         let cell = if cell.is_finite() && cell > 0.0 {
             cell
         } else {
@@ -94,27 +214,22 @@ impl CellGrid {
                 (x.z / cell).floor() as i64,
             ]
         };
+        // The pairs are distinct (their indices are), so the parallel sort's order is the
+        // serial one's.
         let mut keyed: Vec<([i64; 3], usize)> = points
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, x)| (key(x), i))
             .collect();
-        keyed.sort_unstable();
-        let mut cells = HashMap::with_capacity_and_hasher(keyed.len() / 4 + 1, Default::default());
-        let mut start = 0;
-        while start < keyed.len() {
-            let k = keyed[start].0;
-            let mut end = start + 1;
-            while end < keyed.len() && keyed[end].0 == k {
-                end += 1;
-            }
-            cells.insert(k, (start, end));
-            start = end;
-        }
+        keyed.par_sort_unstable();
+        let cells = dense
+            .then(|| CellIndex::dense(&keyed))
+            .flatten()
+            .unwrap_or_else(|| CellIndex::hashed(&keyed));
         Self {
             cell,
-            sorted: keyed.iter().map(|&(_, i)| points[i]).collect(),
-            order: keyed.into_iter().map(|(_, i)| i).collect(),
+            sorted: keyed.par_iter().map(|&(_, i)| points[i]).collect(),
+            order: keyed.par_iter().map(|&(_, i)| i).collect(),
             cells,
             len: points.len(),
         }
@@ -184,35 +299,72 @@ impl CellGrid {
         // The slack keeps a cell whose gap equals the radius to rounding, so the answer is
         // exactly the unpruned one.
         let reach2 = (radius / self.cell).powi(2) * (1.0 + 1e-9);
-        let mut cell = |o: [i64; 3]| -> bool {
-            let g2 = slab_gap2(&s, &c, 0, o[0]) + slab_gap2(&s, &c, 1, o[1]);
-            if g2 > reach2 || g2 + slab_gap2(&s, &c, 2, o[2]) > reach2 {
-                return false;
-            }
-            let Some(&(b, e)) = self.cells.get(&[c[0] + o[0], c[1] + o[1], c[2] + o[2]]) else {
-                return false;
-            };
-            self.sorted[b..e]
-                .iter()
-                .zip(&self.order[b..e])
-                .any(|(x, &q)| (x - center).norm_squared() < r2 && visit(q, x))
-        };
+        let mut points = |r: (usize, usize)| self.visit_run(r, center, r2, &mut visit);
         if nearest_first && k <= 1 {
-            return BY_RING.iter().any(|&o| cell(o));
+            return BY_RING.iter().any(|&o| {
+                let g2 = slab_gap2(&s, &c, 0, o[0]) + slab_gap2(&s, &c, 1, o[1]);
+                if g2 > reach2 || g2 + slab_gap2(&s, &c, 2, o[2]) > reach2 {
+                    return false;
+                }
+                self.cells
+                    .cell([c[0] + o[0], c[1] + o[1], c[2] + o[2]])
+                    .is_some_and(&mut points)
+            });
         }
         for i in -k..=k {
-            if slab_gap2(&s, &c, 0, i) > reach2 {
+            let gi = slab_gap2(&s, &c, 0, i);
+            if gi > reach2 {
                 continue;
             }
             for j in -k..=k {
-                for l in -k..=k {
-                    if cell([i, j, l]) {
-                        return true;
+                let g2 = gi + slab_gap2(&s, &c, 1, j);
+                if g2 > reach2 {
+                    continue;
+                }
+                // The cells of this row within reach: an interval of offsets about 0.
+                let Some(l0) = (-k..=k).find(|&l| g2 + slab_gap2(&s, &c, 2, l) <= reach2) else {
+                    continue;
+                };
+                let l1 = (-k..=k)
+                    .rev()
+                    .find(|&l| g2 + slab_gap2(&s, &c, 2, l) <= reach2)
+                    .unwrap_or(l0);
+                let key = [c[0] + i, c[1] + j, 0];
+                if self.cells.is_dense() {
+                    if let Some(r) = self.cells.run(key, c[2] + l0, c[2] + l1) {
+                        if points(r) {
+                            return true;
+                        }
+                    }
+                    continue;
+                }
+                for l in l0..=l1 {
+                    if let Some(r) = self.cells.cell([key[0], key[1], c[2] + l]) {
+                        if points(r) {
+                            return true;
+                        }
                     }
                 }
             }
         }
         false
+    }
+}
+
+impl CellGrid {
+    /// Visit the points of the run `b .. e` of the sorted order within `√r2` of `center`.
+    #[inline]
+    fn visit_run(
+        &self,
+        (b, e): (usize, usize),
+        center: &Vector3<f64>,
+        r2: f64,
+        visit: &mut impl FnMut(usize, &Vector3<f64>) -> bool,
+    ) -> bool {
+        self.sorted[b..e]
+            .iter()
+            .zip(&self.order[b..e])
+            .any(|(x, &q)| (x - center).norm_squared() < r2 && visit(q, x))
     }
 }
 
@@ -256,5 +408,63 @@ impl NeighborSearch for CellGrid {
 
     fn len(&self) -> usize {
         self.len
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The dense and the hashed index give the same neighbours in the same order, for
+        /// every query radius against the cell and for the nearest-first visit, and both
+        /// are the brute-force answer.
+        #[test]
+        fn the_dense_and_the_hashed_index_agree_point_for_point(
+            pts in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 1..300),
+            queries in prop::collection::vec((-0.1f64..1.1, -0.1f64..1.1, -0.1f64..1.1), 1..20),
+            cell in 0.1f64..0.4,
+            reach in 0.3f64..2.5,
+        ) {
+            let x: Vec<Vector3<f64>> = pts.iter().map(|&(a, b, c)| Vector3::new(a, b, c)).collect();
+            let dense = CellGrid::build(&x, cell, true);
+            let hashed = CellGrid::build(&x, cell, false);
+            prop_assert!(dense.cells.is_dense());
+            prop_assert!(!hashed.cells.is_dense());
+            let radius = reach * cell;
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for &(qa, qb, qc) in &queries {
+                let q = Vector3::new(qa, qb, qc);
+                dense.within_any_order(&q, radius, &mut a);
+                hashed.within_any_order(&q, radius, &mut b);
+                prop_assert_eq!(&a, &b);
+                let mut truth: Vec<usize> =
+                    (0..x.len()).filter(|&i| (x[i] - q).norm() < radius).collect();
+                a.sort_unstable();
+                truth.sort_unstable();
+                prop_assert_eq!(&a, &truth);
+                let (mut va, mut vb) = (Vec::new(), Vec::new());
+                dense.any_within(&q, radius, |i, _| { va.push(i); false });
+                hashed.any_within(&q, radius, |i, _| { vb.push(i); false });
+                prop_assert_eq!(va, vb);
+            }
+        }
+    }
+
+    /// Points far apart (two droplets a kilometre from each other) take the hashed index,
+    /// and still find their neighbours.
+    #[test]
+    fn a_sparse_cloud_takes_the_hashed_index() {
+        let x = vec![
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(0.001, 0.0, 0.0),
+            Vector3::new(1000.0, 0.0, 0.0),
+        ];
+        let g = CellGrid::new(&x, 0.01);
+        assert!(!g.cells.is_dense());
+        let mut out = Vec::new();
+        g.within(&x[0], 0.01, &mut out);
+        assert_eq!(out, vec![0, 1]);
     }
 }

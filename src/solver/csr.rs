@@ -185,24 +185,42 @@ impl<T: Scalar> CsrMatrix<T> {
             bucket[next[i]] = (j as u32, v);
             next[i] += 1;
         }
-        let mut indptr = Vec::with_capacity(nrows + 1);
-        let mut indices = Vec::with_capacity(t.len());
-        let mut values = Vec::with_capacity(t.len());
-        indptr.push(0);
+        // Each row sorted (stably) and its duplicates summed in place, the rows in parallel:
+        // a row's answer is the serial one's whatever the threads.
+        let mut rows: Vec<&mut [(u32, T)]> = Vec::with_capacity(nrows);
+        let mut rest = bucket.as_mut_slice();
         for i in 0..nrows {
-            let row = &mut bucket[start[i]..start[i + 1]];
-            row.sort_by_key(|e| e.0);
-            let first = indices.len();
-            for &(j, v) in row.iter() {
-                if indices.len() > first && indices.last() == Some(&j) {
-                    let last = values.last_mut().expect("non-empty");
-                    *last = *last + v;
-                } else {
-                    indices.push(j);
-                    values.push(v);
+            let (row, tail) = std::mem::take(&mut rest).split_at_mut(start[i + 1] - start[i]);
+            rows.push(row);
+            rest = tail;
+        }
+        let kept: Vec<usize> = rows
+            .par_iter_mut()
+            .with_min_len(64)
+            .map(|row| {
+                row.sort_by_key(|e| e.0);
+                let mut n = 0;
+                for k in 0..row.len() {
+                    if n > 0 && row[n - 1].0 == row[k].0 {
+                        row[n - 1].1 = row[n - 1].1 + row[k].1;
+                    } else {
+                        row[n] = row[k];
+                        n += 1;
+                    }
                 }
-            }
-            indptr.push(indices.len());
+                n
+            })
+            .collect();
+        let mut indptr = Vec::with_capacity(nrows + 1);
+        indptr.push(0);
+        for n in &kept {
+            indptr.push(indptr[indptr.len() - 1] + n);
+        }
+        let mut indices = Vec::with_capacity(indptr[nrows]);
+        let mut values = Vec::with_capacity(indptr[nrows]);
+        for (row, &n) in rows.iter().zip(&kept) {
+            indices.extend(row[..n].iter().map(|e| e.0));
+            values.extend(row[..n].iter().map(|e| e.1));
         }
         Self::from_parts(nrows, ncols, indptr, indices, values)
     }

@@ -315,24 +315,45 @@ impl<T: Scalar> ReplicatedIlu0<T> {
 /// `U_B`: row `3p + a` of `B` minus `Σ l_pp' u_(3p'+a)j` over `L_K`'s row `p`, kept to `B`'s
 /// pattern (rows in order: each uses earlier rows' finished values).
 fn upper_coupling<T: Scalar>(kp: &IluParts<'_, T>, b: &CsrMatrix) -> Result<CsrMatrix, SolveError> {
-    let mut v = b.values.clone();
     let ns = kp.diag.len();
-    for p in 0..ns {
-        for a in 0..3 {
-            let row = 3 * p + a;
-            let (lo, hi) = (b.indptr[row], b.indptr[row + 1]);
-            if lo == hi {
-                continue;
+    // The three components' rows depend on their own component's rows alone: one task each,
+    // on a compact copy of its rows' values (`off[p]` starts particle `p`'s row).
+    let parts: Vec<(Vec<usize>, Vec<f64>)> = (0..3)
+        .into_par_iter()
+        .map(|a| {
+            let mut off = Vec::with_capacity(ns + 1);
+            let mut w = Vec::new();
+            off.push(0);
+            for p in 0..ns {
+                let r = 3 * p + a;
+                w.extend_from_slice(&b.values[b.indptr[r]..b.indptr[r + 1]]);
+                off.push(w.len());
             }
-            for t in kp.indptr[p]..kp.diag[p] {
-                let l = kp.lu[t].widen();
-                let prev = 3 * kp.indices[t] as usize + a;
-                for s in b.indptr[prev]..b.indptr[prev + 1] {
-                    if let Ok(o) = b.indices[lo..hi].binary_search(&b.indices[s]) {
-                        v[lo + o] -= l * v[s];
+            for p in 0..ns {
+                let row = 3 * p + a;
+                let (lo, hi) = (b.indptr[row], b.indptr[row + 1]);
+                if lo == hi {
+                    continue;
+                }
+                for t in kp.indptr[p]..kp.diag[p] {
+                    let l = kp.lu[t].widen();
+                    let q = kp.indices[t] as usize;
+                    let prev = 3 * q + a;
+                    for s in b.indptr[prev]..b.indptr[prev + 1] {
+                        if let Ok(o) = b.indices[lo..hi].binary_search(&b.indices[s]) {
+                            w[off[p] + o] -= l * w[off[q] + s - b.indptr[prev]];
+                        }
                     }
                 }
             }
+            (off, w)
+        })
+        .collect();
+    let mut v = b.values.clone();
+    for (a, (off, w)) in parts.iter().enumerate() {
+        for p in 0..ns {
+            let r = 3 * p + a;
+            v[b.indptr[r]..b.indptr[r + 1]].copy_from_slice(&w[off[p]..off[p + 1]]);
         }
     }
     CsrMatrix::from_parts(b.nrows(), b.ncols(), b.indptr.clone(), b.indices.clone(), v)

@@ -571,3 +571,32 @@ fn a_zero_pivot_in_the_particle_block_is_a_typed_error() {
     ));
     assert!(x.iter().all(|&v| v == 0.25));
 }
+
+proptest! {
+    /// `CsrMatrix::from_triplets` (rows bucketed, then sorted and summed in parallel) holds
+    /// each entry as the sum of its triplets in the order given, whatever order the rows come
+    /// in, and stores only the entries given.
+    #[test]
+    fn triplets_assemble_to_their_dense_sum(
+        trip in prop::collection::vec((0usize..40, 0usize..30, -1.0f64..1.0), 0..600),
+    ) {
+        let a = CsrMatrix::from_triplets(40, 30, &trip).expect("in range");
+        let mut dense = vec![vec![None::<f64>; 30]; 40];
+        for &(i, j, v) in &trip {
+            dense[i][j] = Some(dense[i][j].map_or(v, |s| s + v));
+        }
+        let mut stored = 0;
+        for (i, row) in dense.iter().enumerate() {
+            let (cols, vals) = a.row(i);
+            let want: Vec<(u32, f64)> = row
+                .iter()
+                .enumerate()
+                .filter_map(|(j, v)| v.map(|v| (j as u32, v)))
+                .collect();
+            let got: Vec<(u32, f64)> = cols.iter().copied().zip(vals.iter().copied()).collect();
+            prop_assert_eq!(&got, &want, "row {}", i);
+            stored += got.len();
+        }
+        prop_assert_eq!(a.nnz(), stored);
+    }
+}
