@@ -6,6 +6,7 @@ use crate::grid::projection::{CellLabel, Domain};
 use crate::grid::MacGrid;
 use crate::neighbors::{CellGrid, NeighborSearch};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// Ghost-fluid fractions `θ` of the faces between a fluid and an air cell, from the skin's
 /// signed distance `φ(x) = (x − x_p)·n_p` to the nearest skin particle `p` within `1.5 Δx`
@@ -26,10 +27,9 @@ pub(crate) fn ghost_fractions(
     let pts: Vec<Vector3<f64>> = skin.iter().map(|&i| xs[i]).collect();
     let search = CellGrid::new(&pts, grid.dx);
     let radius = 1.5 * grid.dx;
-    let mut nb = Vec::new();
-    let mut phi = |x: &Vector3<f64>| -> Option<f64> {
+    let phi = |x: &Vector3<f64>, nb: &mut Vec<usize>| -> Option<f64> {
         nb.clear();
-        search.within(x, radius, &mut nb);
+        search.within(x, radius, nb);
         let k = nb.iter().copied().min_by(|&a, &b| {
             (pts[a] - x)
                 .norm_squared()
@@ -42,31 +42,33 @@ pub(crate) fn ghost_fractions(
         let (i, j, k) = (cell % n[0], (cell / n[0]) % n[1], cell / (n[0] * n[1]));
         grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
     };
-    for a in 0..3 {
-        for (idx, f) in grid.faces(a) {
-            if dom.theta[a][f] == 0.0 {
-                continue;
-            }
-            let (lo, hi) = grid.face_cells(a, idx);
-            let (Some(lo), Some(hi)) = (lo, hi) else {
-                continue;
-            };
-            let (liquid, air) = match (dom.label[lo], dom.label[hi]) {
-                (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
-                (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
-                _ => continue,
-            };
-            let (Some(pl), Some(pa)) = (phi(&centre(liquid)), phi(&centre(air))) else {
-                continue;
-            };
-            let t = if pl < 0.0 && pa > 0.0 {
-                pl / (pl - pa)
-            } else if pl >= 0.0 {
-                0.0
-            } else {
-                1.0
-            };
-            ghost[a][f] = t.clamp(0.1, 1.0);
-        }
+    for (a, ga) in ghost.iter_mut().enumerate() {
+        ga.par_iter_mut()
+            .enumerate()
+            .for_each_init(Vec::new, |nb, (f, g)| {
+                if dom.theta[a][f] == 0.0 {
+                    return;
+                }
+                let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
+                let (Some(lo), Some(hi)) = (lo, hi) else {
+                    return;
+                };
+                let (liquid, air) = match (dom.label[lo], dom.label[hi]) {
+                    (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
+                    (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
+                    _ => return,
+                };
+                let (Some(pl), Some(pa)) = (phi(&centre(liquid), nb), phi(&centre(air), nb)) else {
+                    return;
+                };
+                let t = if pl < 0.0 && pa > 0.0 {
+                    pl / (pl - pa)
+                } else if pl >= 0.0 {
+                    0.0
+                } else {
+                    1.0
+                };
+                *g = t.clamp(0.1, 1.0);
+            });
     }
 }

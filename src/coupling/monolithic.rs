@@ -232,7 +232,7 @@ fn constraint_faces(
     grid: &MacGrid,
     dom: &Domain,
     x: &[Vector3<f64>],
-    skip: impl Fn(usize) -> bool,
+    skip: impl Fn(usize) -> bool + Sync,
 ) -> (
     [Vec<usize>; 3],
     Vec<(usize, usize)>,
@@ -244,13 +244,19 @@ fn constraint_faces(
         vec![usize::MAX; grid.u[2].len()],
     ];
     let mut faces: Vec<(usize, usize)> = Vec::new();
-    let mut stencils = Vec::with_capacity(x.len());
-    for (p, xp) in x.iter().enumerate() {
-        if skip(p) {
-            stencils.push([None, None, None]);
-            continue;
-        }
-        let st: [Option<Weights8>; 3] = std::array::from_fn(|a| grid.weights(a, xp));
+    // The stencils in parallel, the faces numbered after them in particle order.
+    let stencils: Vec<[Option<Weights8>; 3]> = x
+        .par_iter()
+        .enumerate()
+        .map(|(p, xp)| {
+            if skip(p) {
+                [None, None, None]
+            } else {
+                std::array::from_fn(|a| grid.weights(a, xp))
+            }
+        })
+        .collect();
+    for st in &stencils {
         for (a, s) in st.iter().enumerate() {
             let Some(s) = s else { continue };
             let best = (0..8).fold(0, |b, k| if s.w[k] > s.w[b] { k } else { b });
@@ -263,7 +269,6 @@ fn constraint_faces(
                 faces.push((a, f));
             }
         }
-        stencils.push(st);
     }
     (face_unknown, faces, stencils)
 }

@@ -157,6 +157,20 @@ pub struct StencilSet {
     pub n_particles: usize,
 }
 
+impl Drop for StencilSet {
+    /// A large set's stencils are freed on all threads: each holds four vectors, and freeing
+    /// the 26k stencils of the 64³ droplet collision one by one took about 10 ms a step on one
+    /// core while the other waited.
+    fn drop(&mut self) {
+        if self.stencils.len() >= 4096 {
+            std::mem::take(&mut self.stencils)
+                .into_par_iter()
+                .with_min_len(1024)
+                .for_each(drop);
+        }
+    }
+}
+
 /// Counts of each fit status, for reports.
 #[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
 pub struct FitReport {
