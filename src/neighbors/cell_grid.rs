@@ -119,15 +119,16 @@ impl CellIndex {
                 (s < e).then_some((s as usize, e as usize))
             }
             Self::Hashed(cells) => {
-                if l0 == l1 {
-                    return cells.get(&[k[0], k[1], l0]).copied();
-                }
-                // Only the dense index reads runs; a hashed one is asked cell by cell.
-                None
+                // The occupied cells of the row are adjacent in the sorted order too: from
+                // the first one's start to the last one's end.
+                let first = (l0..=l1).find_map(|l| cells.get(&[k[0], k[1], l]))?;
+                let last = (l0..=l1).rev().find_map(|l| cells.get(&[k[0], k[1], l]))?;
+                Some((first.0, last.1))
             }
         }
     }
 
+    #[cfg(test)]
     fn is_dense(&self) -> bool {
         matches!(self, Self::Dense { .. })
     }
@@ -330,19 +331,9 @@ impl CellGrid {
                     .find(|&l| g2 + slab_gap2(&s, &c, 2, l) <= reach2)
                     .unwrap_or(l0);
                 let key = [c[0] + i, c[1] + j, 0];
-                if self.cells.is_dense() {
-                    if let Some(r) = self.cells.run(key, c[2] + l0, c[2] + l1) {
-                        if points(r) {
-                            return true;
-                        }
-                    }
-                    continue;
-                }
-                for l in l0..=l1 {
-                    if let Some(r) = self.cells.cell([key[0], key[1], c[2] + l]) {
-                        if points(r) {
-                            return true;
-                        }
+                if let Some(r) = self.cells.run(key, c[2] + l0, c[2] + l1) {
+                    if points(r) {
+                        return true;
                     }
                 }
             }
