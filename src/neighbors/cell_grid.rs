@@ -1,11 +1,11 @@
 //! Uniform cell grid: points are bucketed into cubic cells of edge `cell`, sorted by cell key;
 //! a query visits the `(2k+1)³` cells around the centre with `k = ⌈radius/cell⌉`.
 //!
-//! Where the points' bounding box spans few cells (at most [`DENSE_CELLS_PER_POINT`] per point:
-//! a simulation's liquid) the cells are indexed by a dense array of offsets, and a query reads
-//! each row of cells along the third axis as one contiguous run of points; elsewhere (a few
-//! droplets far apart) by a hash map of the occupied cells. Both give the same points in the
-//! same order.
+//! A query reads each row of cells along the third axis as one contiguous run of points (the
+//! sorted order keeps a row's cells adjacent). Where the points' bounding box spans few cells
+//! (at most [`DENSE_CELLS_PER_POINT`] per point: a simulation's liquid) a row's run is found in
+//! a dense array of offsets; elsewhere (a few droplets far apart) through a hash map of the
+//! occupied cells. Both give the same points in the same order.
 
 use super::NeighborSearch;
 use nalgebra::Vector3;
