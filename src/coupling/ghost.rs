@@ -4,7 +4,7 @@
 
 use crate::grid::projection::{CellLabel, Domain};
 use crate::grid::MacGrid;
-use crate::neighbors::{CellGrid, NeighborSearch};
+use crate::neighbors::CellGrid;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -28,12 +28,13 @@ pub(crate) fn ghost_fractions(
     let search = CellGrid::new(&pts, grid.dx);
     let radius = 1.5 * grid.dx;
     let phi = |x: &Vector3<f64>, nb: &mut Vec<usize>| -> Option<f64> {
-        nb.clear();
-        search.within(x, radius, nb);
+        // The nearest, the lowest index among equals: no need for the neighbours in order.
+        search.within_any_order(x, radius, nb);
         let k = nb.iter().copied().min_by(|&a, &b| {
             (pts[a] - x)
                 .norm_squared()
                 .total_cmp(&(pts[b] - x).norm_squared())
+                .then(a.cmp(&b))
         })?;
         Some((x - pts[k]).dot(&normals[skin[k]]))
     };

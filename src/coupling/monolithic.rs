@@ -41,6 +41,7 @@ use super::immersed::Immersion;
 use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
 use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
 use crate::grid::{FluidBackend, MacGrid, MacState, Weights8};
+use crate::solver::split_rows;
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, ReplicatedSystem, SolveError};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -495,62 +496,68 @@ fn particle_block(
             }
         }
     }
-    let rows: Vec<(Vec<u32>, Vec<f64>)> = (0..lay.ns)
+    // A row's off-diagonal columns: `L̄`'s (over `m_p`), or a diagonal-only row's
+    // transposed zeros; its diagonal `±1` plus `L̄_pp / m_p` where `L̄` acts and stores one.
+    let off = |p: usize| -> (&[u32], Option<&[f64]>) {
+        if diagonal_only[p] {
+            (&zeros[p], None)
+        } else {
+            let (c, v) = sys.lbar.row(p);
+            (c, Some(v))
+        }
+    };
+    let diagonal = |p: usize| -> f64 {
+        let d = if identity(p) { 1.0 } else { -1.0 };
+        if !forces || identity(p) {
+            return d;
+        }
+        let (c, v) = sys.lbar.row(p);
+        c.binary_search(&(p as u32))
+            .map_or(d, |k| d + v[k] / sys.mass[p])
+    };
+    // Lengths first, then every row written in place: no allocation per particle.
+    let lens: Vec<usize> = (0..lay.ns)
         .into_par_iter()
         .map(|p| {
-            let d = if identity(p) { 1.0 } else { -1.0 };
-            if diagonal_only[p] {
-                // Its diagonal (with `L̄_pp / m_p` if stored) among its transposed zeros.
-                let (cols, vals) = sys.lbar.row(p);
-                let own = if forces && !identity(p) {
-                    cols.iter()
-                        .zip(vals)
-                        .fold(d, |acc, (_, &v)| acc + v / sys.mass[p])
-                } else {
-                    d
-                };
-                let z = &zeros[p];
-                let at = z.partition_point(|&q| (q as usize) < p);
-                let mut c = Vec::with_capacity(z.len() + 1);
-                c.extend_from_slice(&z[..at]);
-                c.push(p as u32);
-                c.extend_from_slice(&z[at..]);
-                let mut v = vec![0.0; c.len()];
-                v[at] = own;
-                return (c, v);
-            }
-            let (cols, vals) = sys.lbar.row(p);
-            let m = sys.mass[p];
-            let at = cols.partition_point(|&q| (q as usize) < p);
-            let mut c = Vec::with_capacity(cols.len() + 1);
-            let mut v = Vec::with_capacity(cols.len() + 1);
-            c.extend_from_slice(&cols[..at]);
-            v.extend(vals[..at].iter().map(|&x| x / m));
-            if cols.get(at).is_some_and(|&q| q as usize == p) {
-                c.push(p as u32);
-                v.push(d + vals[at] / m);
-                c.extend_from_slice(&cols[at + 1..]);
-                v.extend(vals[at + 1..].iter().map(|&x| x / m));
-            } else {
-                c.push(p as u32);
-                v.push(d);
-                c.extend_from_slice(&cols[at..]);
-                v.extend(vals[at..].iter().map(|&x| x / m));
-            }
-            (c, v)
+            let c = off(p).0;
+            c.len() + usize::from(c.binary_search(&(p as u32)).is_err())
         })
         .collect();
     let mut indptr = Vec::with_capacity(lay.ns + 1);
     indptr.push(0);
-    for (c, _) in &rows {
-        indptr.push(indptr[indptr.len() - 1] + c.len());
+    for n in &lens {
+        indptr.push(indptr[indptr.len() - 1] + n);
     }
-    let mut indices = Vec::with_capacity(indptr[lay.ns]);
-    let mut values = Vec::with_capacity(indptr[lay.ns]);
-    for (c, v) in rows {
-        indices.extend_from_slice(&c);
-        values.extend_from_slice(&v);
-    }
+    let mut indices = vec![0u32; indptr[lay.ns]];
+    let mut values = vec![0.0; indptr[lay.ns]];
+    split_rows(&mut indices, &indptr)
+        .into_par_iter()
+        .zip(split_rows(&mut values, &indptr))
+        .enumerate()
+        .for_each(|(p, (c, v))| {
+            let (cols, vals) = off(p);
+            let m = sys.mass[p];
+            let mut k = 0;
+            let mut put = |q: u32, x: f64| {
+                c[k] = q;
+                v[k] = x;
+                k += 1;
+            };
+            let mut placed = false;
+            for (t, &q) in cols.iter().enumerate() {
+                if q as usize == p {
+                    continue;
+                }
+                if !placed && q as usize > p {
+                    put(p as u32, diagonal(p));
+                    placed = true;
+                }
+                put(q, vals.map_or(0.0, |x| x[t] / m));
+            }
+            if !placed {
+                put(p as u32, diagonal(p));
+            }
+        });
     CsrMatrix::from_parts(lay.ns, lay.ns, indptr, indices, values)
 }
 

@@ -443,6 +443,33 @@ mod tests {
         }
     }
 
+    /// A cloud with a NaN and two infinite points (a blown-up particle) still indexes and
+    /// answers: its finite points are found, a non-finite query finds nothing, and the
+    /// box they would give the dense index overflows into the hashed one; coincident points
+    /// (one cell) are all found.
+    #[test]
+    fn non_finite_and_coincident_points_do_not_break_the_index() {
+        let mut x = vec![
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(0.001, 0.0, 0.0),
+            Vector3::new(f64::NAN, 0.0, 0.0),
+            Vector3::new(f64::INFINITY, 0.0, 0.0),
+            Vector3::new(0.0, f64::NEG_INFINITY, 0.0),
+        ];
+        let g = CellGrid::new(&x, 0.01);
+        assert!(!g.cells.is_dense());
+        let mut out = Vec::new();
+        g.within(&x[0], 0.01, &mut out);
+        assert_eq!(out, vec![0, 1]);
+        g.within(&x[2], 0.01, &mut out);
+        assert!(out.is_empty());
+        x = vec![Vector3::new(0.3, 0.2, 0.1); 40];
+        let g = CellGrid::new(&x, 0.01);
+        assert!(g.cells.is_dense());
+        g.within(&x[0], 0.01, &mut out);
+        assert_eq!(out, (0..40).collect::<Vec<_>>());
+    }
+
     /// Points far apart (two droplets a kilometre from each other) take the hashed index,
     /// and still find their neighbours.
     #[test]

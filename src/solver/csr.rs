@@ -24,6 +24,19 @@ pub struct CsrMatrix<T: Scalar = f64> {
     blocks: Vec<usize>,
 }
 
+/// `buf` cut into the rows of `indptr` (row `i` is `indptr[i] .. indptr[i + 1]`), for filling
+/// the rows of a matrix in parallel.
+pub(crate) fn split_rows<'a, X>(buf: &'a mut [X], indptr: &[usize]) -> Vec<&'a mut [X]> {
+    let mut rows = Vec::with_capacity(indptr.len().saturating_sub(1));
+    let mut rest = buf;
+    for w in indptr.windows(2) {
+        let (row, tail) = std::mem::take(&mut rest).split_at_mut(w[1] - w[0]);
+        rows.push(row);
+        rest = tail;
+    }
+    rows
+}
+
 impl<T: Scalar> CsrMatrix<T> {
     /// From raw parts. Rows must have strictly increasing column indices.
     ///
@@ -187,13 +200,7 @@ impl<T: Scalar> CsrMatrix<T> {
         }
         // Each row sorted (stably) and its duplicates summed in place, the rows in parallel:
         // a row's answer is the serial one's whatever the threads.
-        let mut rows: Vec<&mut [(u32, T)]> = Vec::with_capacity(nrows);
-        let mut rest = bucket.as_mut_slice();
-        for i in 0..nrows {
-            let (row, tail) = std::mem::take(&mut rest).split_at_mut(start[i + 1] - start[i]);
-            rows.push(row);
-            rest = tail;
-        }
+        let mut rows = split_rows(&mut bucket, &start);
         let kept: Vec<usize> = rows
             .par_iter_mut()
             .with_min_len(64)

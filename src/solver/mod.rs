@@ -41,6 +41,7 @@ mod spec;
 mod trisolve;
 pub mod vector;
 
+pub(crate) use csr::split_rows;
 pub use csr::CsrMatrix;
 pub use direct::{DirectCholesky, DirectLu};
 pub use error::SolveError;
