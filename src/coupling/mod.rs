@@ -8,6 +8,12 @@
 //!   counted once and no tension impulse is lost; films and filaments keep the paper's rows.
 //! - [`FilmOnly`]: the codim-1/2 rows alone, `(M − L̄) uⁿ⁺¹ = Δt f̄ + M u**` (eq. 17), for
 //!   scenes without a volume; it refuses a state that has one.
+//! - [`Explicit`]: for tension far inside its explicit limit (a dam break of water): the
+//!   tension as a pressure jump `σ κ` at the free surface of the volume's own projection, the
+//!   skin carried by the grid as part of the volume, films and filaments by their own rows
+//!   (eq. 17); as σ → 0 it is the volume-only step. A scene's `coupling = "auto"` (the
+//!   default) takes it where `Δt` is below [`DEFAULT_EXPLICIT_RATIO`] of the explicit limit
+//!   and the cell's Bond number above [`DEFAULT_EXPLICIT_BOND`], [`Monolithic`] elsewhere.
 //! - [`Split`]: tension first, then projection: the film solve gives `u*`, then the coupled
 //!   projection of eq. 24 without `f̄` and `L̄` makes grid and skin agree. A first-order
 //!   splitting of the monolithic system, so the two agree as Δt → 0 (tested).
@@ -18,12 +24,14 @@
 //! in the subset velocities and `vⁿ⁺¹` on the grid. Extrapolation and grid → particles are the
 //! pipeline's next stages.
 
+mod explicit;
 pub mod film_only;
 mod ghost;
 pub mod immersed;
 pub mod monolithic;
 pub mod split;
 
+pub use explicit::{capillary_jumps, Explicit, DEFAULT_EXPLICIT_BOND, DEFAULT_EXPLICIT_RATIO};
 pub use film_only::FilmOnly;
 pub use immersed::Immersed;
 pub use monolithic::{CoupledSystem, Monolithic, SkinRows};
@@ -64,12 +72,15 @@ pub struct CouplingInput<'a> {
     pub x: &'a [Vector3<f64>],
     /// Subset velocities: `u**` on entry, `uⁿ⁺¹` after the solve (m/s).
     pub u: &'a mut [Vector3<f64>],
-    /// Outward unit normals of a volume's skin (subset order; zero for others). When given,
-    /// faces between a fluid and an air cell place the free surface where the skin is
-    /// (ghost fluid, Gibou et al. 2002): their pressure gradient is `1/θ` times steeper and
-    /// their mass `θ ρ Δx³`, `θ = φ_c / (φ_c − φ_a)` from the skin's signed distance `φ`
-    /// (clamped to [0.1, 1]).
+    /// Outward unit normals of a volume's skin (subset order; zero for others), given with a
+    /// volume.
     pub skin_normals: Option<&'a [Vector3<f64>]>,
+    /// With [`skin_normals`](Self::skin_normals): faces between a fluid and an air cell place
+    /// the free surface where the skin is (ghost fluid, Gibou et al. 2002): their pressure
+    /// gradient is `1/θ` times steeper and their mass `θ ρ Δx³`, `θ = φ_c / (φ_c − φ_a)`
+    /// from the skin's signed distance `φ` (clamped to [0.1, 1]). Otherwise the surface is at
+    /// the first air cell's centre.
+    pub ghost_fluid: bool,
     /// Which subset particles are a volume's skin (codim 1, no film thickness, not fixed), for
     /// couplings that treat it apart from films ([`Immersed`]); `None`: none are.
     pub volume_skin: Option<&'a [bool]>,
@@ -88,6 +99,9 @@ pub struct CouplingSolvers<'a> {
     /// The non-symmetric codim-1/2 systems (coupled, film-only). Default `bicgstab-ilu0` with
     /// the direct LU behind it.
     pub coupled: &'a mut dyn LinearSolver,
+    /// The volume's own symmetric projection (`numerics.solver`), for couplings that solve
+    /// it alone ([`Explicit`]); `None`: they use [`coupled`](Self::coupled).
+    pub pressure: Option<&'a mut dyn LinearSolver>,
 }
 
 /// A system kept for `--dump-system`.
@@ -153,6 +167,16 @@ pub fn mac_of<'a>(
 pub trait Coupling: Send {
     /// Short name (reports).
     fn name(&self) -> &'static str;
+    /// Does the grid carry a volume's skin as part of the volume with this coupling
+    /// ([`crate::step::StepConfig::skin_on_grid`])? Decided once for a run.
+    fn carries_skin(&self) -> bool {
+        false
+    }
+    /// Does the next solve, at step `dt` (s) over a subset that is a volume's skin only
+    /// (`skin_only`) or not, use the implicit `L̄`? If not, the forces stage builds none.
+    fn uses_implicit(&self, _dt: f64, _skin_only: bool) -> bool {
+        true
+    }
     /// Solve for `uⁿ⁺¹` (in `input.u`) and, with a `volume`, `vⁿ⁺¹` on its grid.
     ///
     /// # Errors

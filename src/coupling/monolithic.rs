@@ -317,7 +317,7 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
         vec![1.0; grid.u[1].len()],
         vec![1.0; grid.u[2].len()],
     ];
-    if let Some(normals) = input.skin_normals {
+    if let Some(normals) = input.skin_normals.filter(|_| input.ghost_fluid) {
         ghost_fractions(grid, dom, input.x, normals, &mut ghost);
     }
     Layout {

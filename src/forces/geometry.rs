@@ -39,6 +39,9 @@ pub struct Subset {
     pub fixed: Vec<bool>,
     /// Masses (kg).
     pub mass: Vec<f64>,
+    /// The outward normal a volume's skin keeps from step to step (zero for the others): the
+    /// seeds of the MLS frames' orientation.
+    pub outward: Vec<Vector3<f64>>,
 }
 
 impl Subset {
@@ -50,6 +53,16 @@ impl Subset {
             codim: rows.iter().map(|&i| p.codim[i]).collect(),
             fixed: rows.iter().map(|&i| p.fixed[i]).collect(),
             mass: rows.iter().map(|&i| p.m[i]).collect(),
+            outward: rows
+                .iter()
+                .map(|&i| {
+                    if p.is_volume_skin(i) {
+                        p.normal[i]
+                    } else {
+                        Vector3::zeros()
+                    }
+                })
+                .collect(),
             rows,
         }
     }
@@ -250,7 +263,8 @@ fn joint_stencils(
     w12: f64,
     w21: f64,
 ) -> Result<(StencilSet, NeighborLists), MlsError> {
-    let cloud = Cloud::from_parts(&s.x, &s.codim, &s.fixed, h, SearchKind::CellGrid)?;
+    let cloud = Cloud::from_parts(&s.x, &s.codim, &s.fixed, h, SearchKind::CellGrid)?
+        .with_outward(&s.outward);
     let cfg = OperatorConfig::paper();
     let stencils = match basis {
         BasisKind::Linear => JointOperator::<Linear>::new(cfg, w12, w21).build(&cloud),

@@ -67,6 +67,20 @@ impl SurfaceSystem {
         forces: &[Box<dyn Force>],
         stage: ForceStage,
     ) -> Result<Self, ForceError> {
+        Self::assemble_with(ctx, forces, stage, true)
+    }
+
+    /// [`assemble`](Self::assemble), with `L̄` summed only when `implicit` (else it is empty:
+    /// for a coupling that takes the forces explicitly).
+    ///
+    /// # Errors
+    /// The first force's [`ForceError`].
+    pub fn assemble_with(
+        ctx: &ForceContext<'_>,
+        forces: &[Box<dyn Force>],
+        stage: ForceStage,
+        implicit: bool,
+    ) -> Result<Self, ForceError> {
         let s = ctx.subset;
         if s.is_empty() {
             // Nothing carries surface tension (e.g. every skin particle became volume).
@@ -80,7 +94,9 @@ impl SurfaceSystem {
         let mut energy = 0.0;
         for f in forces.iter().filter(|f| f.stage() == stage) {
             f.add_force(ctx, &s.x, &zero, &mut fbar)?;
-            f.add_implicit(ctx, &mut trip)?;
+            if implicit {
+                f.add_implicit(ctx, &mut trip)?;
+            }
             energy += f.energy(ctx)?.unwrap_or(0.0);
             if let Some(c) = f.count(ctx) {
                 counts.push((f.name(), c));

@@ -409,6 +409,34 @@ pub fn pressure_system(
     unknown: &[usize],
     count: usize,
 ) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
+    pressure_system_with(grid, dom, target, unknown, count, None)
+}
+
+/// A free surface that is not at rest at `p = 0`: the pressure the liquid meets at each air
+/// cell next to it (a capillary pressure jump `σ κ`, Kang, Fedkiw & Liu 2000).
+#[derive(Debug, Clone, Default)]
+pub struct SurfacePressure {
+    /// `p̄ = Δt p / ρ` (m²/s) per cell, read in air cells next to a fluid cell (empty: 0).
+    pub air: Vec<f64>,
+}
+
+impl SurfacePressure {
+    /// `p̄` of air cell `c` (0 when none is given).
+    fn air(&self, c: usize) -> f64 {
+        self.air.get(c).copied().unwrap_or(0.0)
+    }
+}
+
+/// [`pressure_system`] with a free surface's pressure: an open face between the fluid cell `c`
+/// and an air cell `n` moves `θ_f p̄_n / Δx²` to the right-hand side.
+fn pressure_system_with(
+    grid: &MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    unknown: &[usize],
+    count: usize,
+    surface: Option<&SurfacePressure>,
+) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
     let n = grid.n;
     let div = divergence(grid, dom);
     let inv_dx2 = 1.0 / (grid.dx * grid.dx);
@@ -429,11 +457,16 @@ pub fn pressure_system(
                     if t == 0.0 {
                         continue;
                     }
-                    diag += t * inv_dx2;
-                    if let Some(nb) = nb {
-                        if unknown[nb] != usize::MAX {
+                    match nb {
+                        Some(nb) if unknown[nb] != usize::MAX => {
+                            diag += t * inv_dx2;
                             trip.push((row, unknown[nb], -t * inv_dx2));
                         }
+                        Some(nb) if dom.label[nb] == CellLabel::Air => {
+                            diag += t * inv_dx2;
+                            rhs[row] += t * inv_dx2 * surface.map_or(0.0, |s| s.air(nb));
+                        }
+                        _ => diag += t * inv_dx2,
                     }
                 }
                 trip.push((row, row, diag));
@@ -441,6 +474,37 @@ pub fn pressure_system(
         }
     }
     Ok((CsrMatrix::from_triplets(count, count, &trip)?, rhs))
+}
+
+/// [`project_with_target`] against a free surface's pressure ([`SurfacePressure`]): air cells
+/// next to the liquid hold `surface.air`. Returns the solve and
+/// `p̄` (m²/s) per cell (0 outside fluid cells).
+///
+/// # Errors
+/// As [`project`].
+pub fn project_with_surface(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    surface: &SurfacePressure,
+    solver: &mut dyn LinearSolver,
+) -> Result<(SolveInfo, Vec<f64>), SolveError> {
+    let (unknown, count) = number_fluid_cells(dom);
+    zero_solid_faces(grid, dom);
+    if count == 0 {
+        return Ok((SolveInfo::default(), vec![0.0; dom.label.len()]));
+    }
+    let (a, rhs) = pressure_system_with(grid, dom, target, &unknown, count, Some(surface))?;
+    if solver.uses_grid() {
+        solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
+    }
+    let (p, info) = solver.solve(&a, &rhs)?;
+    apply_pressure_with(grid, dom, &unknown, &p, Some(surface));
+    let per_cell = unknown
+        .iter()
+        .map(|&u| if u == usize::MAX { 0.0 } else { p[u] })
+        .collect();
+    Ok((info, per_cell))
 }
 
 /// The six faces of cell `idx` with the cell across each (`None` beyond the grid), in the
@@ -484,9 +548,27 @@ pub fn cell_neighbours(grid: &MacGrid, idx: [usize; 3]) -> [(usize, usize, Optio
 
 /// `u_f −= (p̄_hi − p̄_lo)/Δx` on open faces next to a fluid cell (air cells hold `p̄ = 0`).
 fn apply_pressure(grid: &mut MacGrid, dom: &Domain, unknown: &[usize], p: &[f64]) {
+    apply_pressure_with(grid, dom, unknown, p, None);
+}
+
+/// [`apply_pressure`] with a free surface's pressure: air cells hold `surface.air`.
+fn apply_pressure_with(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    unknown: &[usize],
+    p: &[f64],
+    surface: Option<&SurfacePressure>,
+) {
     let pval = |c: Option<usize>| {
-        c.and_then(|c| (unknown[c] != usize::MAX).then(|| p[unknown[c]]))
-            .unwrap_or(0.0)
+        c.map_or(0.0, |c| {
+            if unknown[c] != usize::MAX {
+                p[unknown[c]]
+            } else if dom.label[c] == CellLabel::Air {
+                surface.map_or(0.0, |s| s.air(c))
+            } else {
+                0.0
+            }
+        })
     };
     for a in 0..3 {
         for (idx, f) in grid.faces(a) {

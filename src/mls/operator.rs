@@ -35,6 +35,10 @@ pub struct Cloud<'a> {
     pub h: f64,
     /// `N_p = {q : |x_p − x_q| < h}` for every particle.
     pub neighbors: NeighborLists,
+    /// A known outward normal per particle (zero where none is known), e.g. the one a
+    /// volume's skin keeps from step to step; where given it orients the particle's frame
+    /// instead of its codim-0 neighbours (empty: none).
+    pub outward: &'a [Vector3<f64>],
 }
 
 impl<'a> Cloud<'a> {
@@ -76,7 +80,15 @@ impl<'a> Cloud<'a> {
             fixed,
             h,
             neighbors,
+            outward: &[],
         })
+    }
+
+    /// The same cloud with known outward normals ([`Cloud::outward`]; one per particle, zero
+    /// where none is known).
+    pub fn with_outward(mut self, outward: &'a [Vector3<f64>]) -> Self {
+        self.outward = outward;
+        self
     }
 
     /// Number of particles.
@@ -421,7 +433,8 @@ fn row_stencil<O: LocalOperator + ?Sized>(
 }
 
 /// Orient the frames of `rows` (rule in [`super::frame`]): codim-1 rows by normal, with skins
-/// pointing away from codim-0 neighbours; codim-2 rows by tangent. Uses each row's 8 nearest
+/// pointing away from codim-0 neighbours (or, with none, along their known outward normal,
+/// [`Cloud::outward`]); codim-2 rows by tangent. Uses each row's 8 nearest
 /// same-codim neighbours as the graph.
 fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
     const NONE: usize = usize::MAX;
@@ -481,7 +494,13 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
                         n += 1;
                     }
                 }
-                (n > 0).then(|| cloud.x[p] - c / n as f64)
+                // Away from the codim-0 neighbours; else the normal the particle is known to have.
+                let known = cloud.outward.get(p).copied().unwrap_or_else(Vector3::zeros);
+                if n > 0 {
+                    Some(cloud.x[p] - c / n as f64)
+                } else {
+                    (known != Vector3::zeros()).then_some(known)
+                }
             })
             .collect();
         let positions: Vec<Vector3<f64>> = members.iter().map(|&i| cloud.x[rows[i]]).collect();

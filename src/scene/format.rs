@@ -461,12 +461,27 @@ pub struct Numerics {
     /// Gibou et al. 2002) or `cell` (at the first air cell's centre). Default `ghost-fluid`.
     #[serde(default)]
     pub free_surface: FreeSurface,
-    /// How the codim-1/2 forces meet incompressibility (paper §7): `monolithic` (eq. 24, the
-    /// paper's), `split` (tension first, then the coupled projection: cheaper, first order in
-    /// the splitting), `immersed` (eq. 24 with a volume's skin as massless markers of the grid)
-    /// or `film-only` (no volume: films and filaments alone).
+    /// How the codim-1/2 forces meet incompressibility (paper §7): `auto` (the default:
+    /// `explicit` where the tension is weak, `Δt ≤ explicit_ratio · Δt_c` and the cell's Bond
+    /// number at least `explicit_bond`, `monolithic` otherwise), `monolithic` (eq. 24, the paper's), `explicit`
+    /// (the tension as a pressure jump `σ κ` at the volume's free surface, the skin following
+    /// the grid: for weak tension), `split` (tension first, then the coupled projection:
+    /// cheaper, first order in the splitting), `immersed` (eq. 24 with a volume's skin as
+    /// massless markers of the grid) or `film-only` (no volume: films and filaments alone).
     #[serde(default)]
     pub coupling: CouplingKind,
+    /// With `coupling = "auto"`: the share of the explicit capillary limit
+    /// `Δt_c = √(ρ Δx³ / (2π σ))` up to which the tension may be applied explicitly (with
+    /// `explicit_bond`). Default 0.1 (a dam break of water at Δx = 1/32 m, Δt = 0.01 s is at
+    /// 0.04), docs/accuracy/surface-tension.md. 0 keeps eq. 24 always.
+    #[serde(default = "default_explicit_ratio")]
+    pub explicit_ratio: f64,
+    /// With `coupling = "auto"`: the cell's Bond number `ρ |g| Δx² / σ` from which the
+    /// tension counts as weak (with `explicit_ratio`, the explicit coupling is taken). Default
+    /// 10: a dam break of water at Δx = 1/32 m has 133, the paper's scenes with gravity
+    /// 0.05–0.33; without gravity the tension is never weak.
+    #[serde(default = "default_explicit_bond")]
+    pub explicit_bond: f64,
     /// The grid's viscous term (effect `viscosity`): `decoupled`, `(I − ν Δt ∇²)` per
     /// component (the paper's eq. 13), or `stress`, `∇·(2μ D)` with the components together
     /// and a traction-free surface (Batty & Bridson 2008), which leaves rigid rotation alone
@@ -482,9 +497,13 @@ pub struct Numerics {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum CouplingKind {
-    /// One system for pressure, velocities and constraint impulses (paper eq. 24).
+    /// `explicit` where it applies (weak tension, a volume's skin only), else `monolithic`.
     #[default]
+    Auto,
+    /// One system for pressure, velocities and constraint impulses (paper eq. 24).
     Monolithic,
+    /// The tension as a pressure jump at the volume's free surface; a volume's skin only.
+    Explicit,
     /// The film solve, then the coupled projection without forces.
     Split,
     /// Eq. 24 with a volume's skin as massless markers of the grid (its mass counted once).
@@ -553,6 +572,8 @@ impl Default for Numerics {
             coupled_precision: default_coupled_precision(),
             free_surface: FreeSurface::default(),
             coupling: CouplingKind::default(),
+            explicit_ratio: default_explicit_ratio(),
+            explicit_bond: default_explicit_bond(),
             grid_viscosity: ViscosityForm::default(),
         }
     }
@@ -584,7 +605,9 @@ impl CouplingKind {
     /// The scene-file spelling.
     pub fn name(self) -> &'static str {
         match self {
+            CouplingKind::Auto => "auto",
             CouplingKind::Monolithic => "monolithic",
+            CouplingKind::Explicit => "explicit",
             CouplingKind::Split => "split",
             CouplingKind::Immersed => "immersed",
             CouplingKind::FilmOnly => "film-only",
@@ -891,6 +914,25 @@ fn default_max_film_courant() -> f64 {
     1.0
 }
 
+/// The share of the explicit capillary limit `Δt_c` up to which a scene's `coupling = "auto"`
+/// may take the [`crate::coupling::Explicit`] coupling (`numerics.explicit_ratio`): 7 times inside the free
+/// surface's stable `Δt_c / √2`. A dam break of water at Δx = 1/32 m, Δt = 0.01 s is at
+/// 0.04; the paper's droplets run at 0.4–0.8, its jets and films at 0.09–8.
+pub const DEFAULT_EXPLICIT_RATIO: f64 = 0.1;
+
+/// The cell Bond number `ρ |g| Δx² / σ` from which a scene's `coupling = "auto"` counts its
+/// tension as weak (`numerics.explicit_bond`; [`crate::scene::cell_bond_number`]). The step
+/// ratio alone does not tell: the paper's jet and film scenes take steps of 0.09 `Δt_c` for
+/// their films' sake, where tension shapes everything; their cells' Bond numbers are
+/// 0.05–0.33 (0 without gravity), a dam break of water's 133.
+pub const DEFAULT_EXPLICIT_BOND: f64 = 10.0;
+
+fn default_explicit_ratio() -> f64 {
+    DEFAULT_EXPLICIT_RATIO
+}
+fn default_explicit_bond() -> f64 {
+    DEFAULT_EXPLICIT_BOND
+}
 fn default_max_capillary_ratio() -> f64 {
     1.5
 }

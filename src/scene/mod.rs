@@ -375,6 +375,20 @@ pub fn capillary_limit(s: &Scene) -> Option<f64> {
         .then(|| (s.fluid.density * h.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
 }
 
+/// The Bond number of a grid cell, `Bo = ρ |g| Δx² / σ`: gravity against the tension at the
+/// smallest scale the grid resolves (`None` without gravity or surface tension). A dam break of
+/// water at Δx = 1/32 m has 133; the paper's scenes with gravity (dripping water, the fluid
+/// chain, the water bell, the polygon) 0.05–0.33.
+pub fn cell_bond_number(s: &Scene) -> Option<f64> {
+    let sigma = s.fluid.surface_tension.filter(|v| *v > 0.0)?;
+    if !(s.has(Effect::SurfaceTension) && s.has(Effect::Gravity)) {
+        return None;
+    }
+    let g = Vector3::from_column_slice(&s.fluid.gravity).norm();
+    let dx = grid_of(&s.domain).dx;
+    Some(s.fluid.density * g * dx * dx / sigma)
+}
+
 /// `ω Δt ≤ 2` for the spacing wave of every filament emitter when the filament pressure is
 /// on (`ω` of [`crate::forces::filament::spacing_wave_frequency`] at the emitter's radius and
 /// the particle spacing; `Δt` the file's step over `substeps`). The wave's `x = π r / s` grows
@@ -696,6 +710,17 @@ fn validate_numerics(n: &Numerics) -> Result<(), Invalid> {
         ));
     }
     check_range(key("reseed_removal"), n.reseed_removal, 0.1, 0.2, false)?;
+    // The explicit coupling's bounds (auto): Brackbill's limit is `Δt_c/√2` with a free surface.
+    check_range(key("explicit_ratio"), n.explicit_ratio, 0.0, 0.7, false)?;
+    if !(n.explicit_bond >= 0.0) {
+        return Err(bad(
+            key("explicit_bond"),
+            format!(
+                "is {}; must be ≥ 0 (inf: the tension is never weak)",
+                n.explicit_bond
+            ),
+        ));
+    }
     if !(n.max_capillary_ratio > 0.0) {
         return Err(bad(
             key("max_capillary_ratio"),

@@ -14,7 +14,7 @@
 //! ```
 
 use super::Simulation;
-use crate::coupling::{Coupling, FilmOnly, Immersed, Monolithic, Split};
+use crate::coupling::{Coupling, Explicit, FilmOnly, Immersed, Monolithic, Split};
 use crate::forces::{Force, MlsViscosity, SurfaceParams, Wind};
 use crate::grid::{FluidBackend, GridTransfer, MacBackend, MacGrid, TransferKind};
 use crate::scene::{emit, grid_of, CouplingKind, Effect, Emitter, Scene, SceneError, Transfer};
@@ -114,7 +114,8 @@ impl SimulationBuilder {
         self
     }
 
-    /// The coupling. Default: the scene's `numerics.coupling` ([`Monolithic`], paper eq. 24).
+    /// The coupling. Default: the scene's `numerics.coupling` (`auto`: [`Explicit`] for weak
+    /// tension, [`Monolithic`], paper eq. 24, otherwise).
     pub fn coupling(mut self, c: impl Coupling + 'static) -> Self {
         self.coupling = Some(Box::new(c));
         self
@@ -160,7 +161,9 @@ impl SimulationBuilder {
         scene.time.dt /= capillary_substeps as f64;
         let g = grid_of(&scene.domain);
         let spacing = crate::scene::spacing_of(&scene);
-        let config = step_config(&scene, g.dx, !self.forces.is_empty());
+        let mut config = step_config(&scene, g.dx, !self.forces.is_empty());
+        let coupling = self.coupling.unwrap_or_else(|| scene_coupling(&scene));
+        config.skin_on_grid = config.surface.is_some() && coupling.carries_skin();
         let solvers = default_solvers(
             &scene,
             self.pressure,
@@ -196,9 +199,7 @@ impl SimulationBuilder {
             pipeline,
             solvers,
             forces,
-            coupling: self
-                .coupling
-                .unwrap_or_else(|| scene_coupling(scene.numerics.coupling)),
+            coupling,
             config,
             emit,
             pipes: nozzles(&scene).into_iter().filter(|n| n.pipe).collect(),
@@ -227,13 +228,34 @@ impl SimulationBuilder {
     }
 }
 
-/// The coupling a scene names.
-fn scene_coupling(kind: CouplingKind) -> Box<dyn Coupling> {
-    match kind {
-        CouplingKind::Monolithic => Box::new(Monolithic),
+/// The coupling a scene names; `auto` is [`Explicit`] where the tension is weak (the cell's
+/// Bond number at least `numerics.explicit_bond`) and the step well inside its explicit limit
+/// (`Δt` at most `numerics.explicit_ratio` of it), [`Monolithic`] otherwise.
+fn scene_coupling(scene: &Scene) -> Box<dyn Coupling> {
+    match resolved_coupling(scene) {
+        CouplingKind::Explicit => Box::new(Explicit),
         CouplingKind::Split => Box::new(Split::default()),
         CouplingKind::Immersed => Box::new(Immersed),
         CouplingKind::FilmOnly => Box::new(FilmOnly),
+        CouplingKind::Monolithic | CouplingKind::Auto => Box::new(Monolithic),
+    }
+}
+
+/// The scene's coupling with `auto` decided (see [`scene_coupling`]).
+pub fn resolved_coupling(scene: &Scene) -> CouplingKind {
+    let n = &scene.numerics;
+    match n.coupling {
+        CouplingKind::Auto => {
+            let stable = crate::scene::capillary_limit(scene)
+                .is_some_and(|c| scene.time.dt <= n.explicit_ratio * c);
+            let weak = crate::scene::cell_bond_number(scene).is_some_and(|b| b >= n.explicit_bond);
+            if stable && weak {
+                CouplingKind::Explicit
+            } else {
+                CouplingKind::Monolithic
+            }
+        }
+        k => k,
     }
 }
 
@@ -294,6 +316,7 @@ fn step_config(scene: &Scene, dx: f64, extra_forces: bool) -> StepConfig {
         spacing: dx / n.sampling as f64,
         skin_fill: crate::step::skin_hold::boundary_fill(0.5 / n.sampling as f64),
         filament_pressure: scene.has(Effect::FilamentPressure),
+        skin_on_grid: false,
         film_limit: film_limit(scene, surface.map_or(dx, |c| c.h)),
     }
 }

@@ -56,7 +56,8 @@ impl Advect {
 
     /// A volume's skin (codim 1, no film thickness, not fixed) takes the grid velocity (or,
     /// with `skin_pic_ratio < 1`, a blend with `u** + Δv`) and moves through the grid; returns
-    /// which subset entries moved. A skin the coupling immersed in the grid already has the
+    /// which subset entries moved. A skin the grid carried ([`super::StepConfig::skin_on_grid`])
+    /// has moved with its particles and takes their new velocity. A skin the coupling immersed in the grid already has the
     /// grid's velocity as its `uⁿ⁺¹` and moves by it, `xⁿ + Δt uⁿ⁺¹`, where the backward step
     /// of its tension put it (left to [`Advect::own_velocity`]).
     fn skin(ctx: &mut StepContext<'_>, n: usize) -> Vec<bool> {
@@ -66,6 +67,20 @@ impl Advect {
         let p = &mut ctx.state.particles;
         let rows = &s.system.rows;
         let mut moved = vec![false; rows.len()];
+        if ctx.config.skin_on_grid {
+            // The grid carried the skin: it has its velocity and position already.
+            let mut at = vec![usize::MAX; p.len()];
+            for (j, &i) in ctx.grid.index.iter().enumerate() {
+                at[i] = j;
+            }
+            for (k, &i) in rows.iter().enumerate() {
+                if let Some(&j) = at.get(i).filter(|&&j| j != usize::MAX) {
+                    s.u[k] = ctx.grid.u[j];
+                    moved[k] = true;
+                }
+            }
+            return moved;
+        }
         let immersed = ctx.coupled.as_ref().map_or(&[][..], |r| &r.immersed[..]);
         let skin: Vec<usize> = (0..rows.len())
             .filter(|&k| p.is_volume_skin(rows[k]) && !immersed.get(k).copied().unwrap_or(false))

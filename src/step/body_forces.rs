@@ -1,11 +1,10 @@
 //! Body forces on the particles the grid does not carry (paper Alg. 1 step 4): gravity on
-//! free codim 1–3 (`u* = uⁿ + g Δt`). Fixed (boundary) codim-1/2 particles, a ring's, feel
+//! free codim 1–3 off the grid (`u* = uⁿ + g Δt`). Fixed (boundary) codim-1/2 particles, a ring's, feel
 //! nothing: they keep the velocity they were emitted with (the ring's `velocity`, zero for a
 //! ring at rest), which the solves take as Dirichlet values and advection moves them by. The
 //! grid's particles get gravity on the grid ([`super::to_grid`]).
 
 use super::{Stage, StageId, StepContext, StepError};
-use crate::particles::Codim;
 use nalgebra::Vector3;
 
 /// Gravity `g` (m/s², when enabled) on free codim 1–3; fixed particles keep their velocity.
@@ -22,10 +21,11 @@ impl Stage for BodyForces {
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
         let c = std::time::Instant::now();
         let dt = ctx.config.dt;
-        let p = &mut ctx.state.particles;
         if let Some(g) = self.gravity {
-            for ((u, c), fixed) in p.u.iter_mut().zip(&p.codim).zip(&p.fixed) {
-                if *c != Codim::Volume && !fixed {
+            let on_grid = super::carried_by_grid(&ctx.state.particles, ctx.config);
+            let p = &mut ctx.state.particles;
+            for ((u, on_grid), fixed) in p.u.iter_mut().zip(on_grid).zip(&p.fixed) {
+                if !on_grid && !fixed {
                     *u += g * dt;
                 }
             }

@@ -243,8 +243,7 @@ impl Couple {
             return Ok(());
         };
         let grid = ctx.has_grid();
-        let normals = (grid && ctx.config.free_surface == FreeSurface::GhostFluid)
-            .then(|| Self::skin_normals(ctx, &surface.system.rows));
+        let normals = grid.then(|| Self::skin_normals(ctx, &surface.system.rows));
         let p = &ctx.state.particles;
         let volume_skin: Vec<bool> = surface
             .system
@@ -271,6 +270,7 @@ impl Couple {
             x: &surface.x,
             u: &mut surface.u,
             skin_normals: normals.as_deref(),
+            ghost_fluid: ctx.config.free_surface == FreeSurface::GhostFluid,
             volume_skin: Some(&volume_skin),
             density: ctx.config.density,
             dt: ctx.config.dt,
@@ -284,6 +284,7 @@ impl Couple {
             volume,
             CouplingSolvers {
                 coupled: ctx.solvers.coupled.as_mut(),
+                pressure: Some(ctx.solvers.pressure.as_mut()),
             },
         )?;
         let rings = Rings::new(p, ctx.config.surface.map(|sc| sc.h));

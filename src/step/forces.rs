@@ -47,7 +47,15 @@ impl Stage for Forces {
             ctx.config.dt,
         )?
         .with_solid(ctx.solid);
-        let mut sys = SurfaceSystem::assemble(&fc, ctx.forces, ForceStage::Coupled)?;
+        // A coupling that takes the tension explicitly (weak tension on a volume's skin) uses
+        // no `L̄`: none is built.
+        let skin_only = ctx.has_grid()
+            && subset
+                .rows
+                .iter()
+                .all(|&i| p.fixed[i] || p.is_volume_skin(i));
+        let implicit = ctx.coupling.uses_implicit(ctx.config.dt, skin_only);
+        let mut sys = SurfaceSystem::assemble_with(&fc, ctx.forces, ForceStage::Coupled, implicit)?;
         drop(fc);
         let u: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| ctx.state.particles.u[i]).collect();
         relax_damping(&mut sys, &u, ctx.config);

@@ -174,6 +174,10 @@ pub struct StepConfig {
     /// A free filament's own pressure along it (effect `filament-pressure`,
     /// [`crate::forces::filament`]): the solve keeps only its change across the filament.
     pub filament_pressure: bool,
+    /// The grid carries a volume's skin as part of the volume (particles → grid, labels,
+    /// grid → particles, advection), as the [`crate::coupling::Explicit`] coupling takes it;
+    /// otherwise only codim 0 is on the grid when codim-1/2 forces are on.
+    pub skin_on_grid: bool,
     /// The free films' capillary limit, checked before each step ([`capillary`]), when the
     /// scene has surface tension.
     pub film_limit: Option<FilmLimit>,
@@ -257,6 +261,18 @@ pub struct State {
     pub codim_changes: Vec<Option<CodimChange>>,
 }
 
+/// Which particles of `p` the grid carries (the rule of [`to_grid::ToGrid`]): every particle
+/// without codim-1/2 forces; with them codim 0, and a volume's skin where
+/// [`StepConfig::skin_on_grid`].
+pub fn carried_by_grid(p: &Particles, cfg: &StepConfig) -> Vec<bool> {
+    if cfg.surface.is_none() {
+        return vec![true; p.len()];
+    }
+    (0..p.len())
+        .map(|i| p.codim[i] == Codim::Volume || (cfg.skin_on_grid && p.is_volume_skin(i)))
+        .collect()
+}
+
 /// The particles the grid carries this step, copied out in index order (ToGrid → Advect).
 #[derive(Debug, Clone, Default)]
 pub struct GridParticles {
@@ -334,14 +350,9 @@ impl StepContext<'_> {
         !self.grid.index.is_empty()
     }
 
-    /// Does the grid carry particle `i` of `p`: codim 0 with codim-1/2 forces on, every
-    /// particle without (the rule of [`to_grid::ToGrid`]).
+    /// Does the grid carry particle `i` of `p` ([`carried_by_grid`])?
     pub fn carried(&self, p: &Particles) -> Vec<bool> {
-        let surface = self.config.surface.is_some();
-        p.codim
-            .iter()
-            .map(|c| !surface || *c == Codim::Volume)
-            .collect()
+        carried_by_grid(p, self.config)
     }
 
     /// Insert and remove particles ([`Particles::edit`]: mass and momentum conserved), the

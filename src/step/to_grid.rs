@@ -10,8 +10,7 @@ use crate::grid::{VolumeSources, VolumeTarget};
 pub struct ToGrid;
 
 impl ToGrid {
-    /// The particles the grid carries: codim 0 with codim-1/2 forces on, every particle
-    /// without (then a volume's skin is carried as part of it).
+    /// The particles the grid carries ([`super::carried_by_grid`]).
     fn carried(ctx: &StepContext<'_>) -> GridParticles {
         let p = &ctx.state.particles;
         let index: Vec<usize> = ctx
@@ -52,7 +51,8 @@ impl Stage for ToGrid {
         if let Some(v) = ctx.solid_velocity {
             ctx.backend.set_solid_velocity(v);
         }
-        let skin = cfg.surface.map(|_| {
+        // A skin the grid carries is in `g` already.
+        let skin = cfg.surface.filter(|_| !cfg.skin_on_grid).map(|_| {
             let p = &ctx.state.particles;
             let rows = p.surface_indices();
             (

@@ -135,7 +135,8 @@ impl Stage for Transitions {
         let c = std::time::Instant::now();
         let p = &mut ctx.state.particles;
         let mut start = p.codim.clone();
-        let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+        let carried = |p: &crate::particles::Particles| super::carried_by_grid(p, ctx.config);
+        let was = carried(p);
         let lattice = ctx.backend.lattice();
         let t = ctx.time;
         let open: Vec<Nozzle> = self
@@ -163,20 +164,21 @@ impl Stage for Transitions {
         let r = crate::transitions::volume_transitions(
             p, self.h, self.merge, self.cover, &lattice, walls,
         );
-        if r.to_sheet + r.to_volume > 0 {
-            let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+        let now = carried(p);
+        if now != was {
             remap_transfer_state(ctx.backend, &was, &now);
         }
         let mut r = r;
         if self.thin > 0.0 {
-            let was: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+            let was = carried(p);
             r.to_film = crate::transitions::thin_volume_transitions(p, self.h, self.thin);
-            if r.to_film > 0 {
-                let now: Vec<bool> = p.codim.iter().map(|c| *c == Codim::Volume).collect();
+            let now = carried(p);
+            if now != was {
                 remap_transfer_state(ctx.backend, &was, &now);
             }
         }
-        // Skins and films are not on the grid: no transfer state to remap.
+        // Films and filaments are never on the grid; a skin is where the grid carries it.
+        let was = carried(p);
         let source_phi: SolidPhi<'_> = &nozzle_phi;
         r.released = crate::transitions::skin_release(
             p,
@@ -184,7 +186,7 @@ impl Stage for Transitions {
             self.density,
             (!self.nozzles.is_empty()).then_some(source_phi),
         );
-        // A film that met the volume is its skin, which is not on the grid either.
+        // A film that met the volume is its skin.
         let capture = if self.release > 0.0 {
             self.release
         } else {
@@ -192,7 +194,6 @@ impl Stage for Transitions {
         };
         r.captured =
             crate::transitions::film_capture(p, crate::transitions::CAPTURE_SHARE * capture);
-        // Film and filament particles are not on the grid: no transfer state to remap.
         r.to_filament = crate::transitions::sheet_edge_transitions_open(
             p,
             self.h,
@@ -200,6 +201,10 @@ impl Stage for Transitions {
             walls,
             self.edge_open,
         );
+        let now = carried(p);
+        if now != was {
+            remap_transfer_state(ctx.backend, &was, &now);
+        }
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density, self.reach);
         hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();

@@ -2,12 +2,13 @@
 //! monolithic system of eq. 24, the film-only solve and the split scheme agree to the solver
 //! tolerance; on random droplets with a volume the split scheme converges to the monolithic
 //! one as Δt → 0 and the film-only one refuses; the monolithic solve agrees with a direct
-//! LU of the very system it assembled; and the immersed skin is the plain projection without
-//! tension and spreads the tension's whole impulse to the grid with it.
+//! LU of the very system it assembled; the immersed skin is the plain projection without
+//! tension and spreads the tension's whole impulse to the grid with it; and the explicit
+//! coupling is the plain projection without tension and holds a resting drop at 2σ/R.
 
 use codim::coupling::{
-    Coupling, CouplingError, CouplingInput, CouplingSolvers, FilmOnly, Immersed, Monolithic, Split,
-    SystemDump,
+    Coupling, CouplingError, CouplingInput, CouplingSolvers, Explicit, FilmOnly, Immersed,
+    Monolithic, Split, SystemDump,
 };
 use codim::forces::{self, SurfaceParams, SurfaceSystem};
 use codim::grid::{FluidBackend, MacBackend, Pic};
@@ -84,6 +85,7 @@ fn run(
         x: &x,
         u: &mut u,
         skin_normals: None,
+        ghost_fluid: false,
         volume_skin: Some(&skin),
         density: 1000.0,
         dt,
@@ -97,6 +99,7 @@ fn run(
         vol,
         CouplingSolvers {
             coupled: s.as_mut(),
+            pressure: None,
         },
     )?;
     let dv = (0..3)
@@ -113,6 +116,29 @@ fn run(
         dv,
         report,
     })
+}
+
+/// The state's grid after the plain free-surface projection, and its change `vⁿ⁺¹ − v**`
+/// on the faces.
+fn plain_projection(st: &DropletState) -> (MacBackend<Pic>, Vec<f64>) {
+    let mut b = backend(st);
+    b.project(solver().as_mut()).expect("projection");
+    let dv = (0..3)
+        .flat_map(|a| {
+            b.grid.u[a]
+                .iter()
+                .zip(&st.grid.u[a])
+                .map(|(n, o)| n - o)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    (b, dv)
+}
+
+/// `(|a − b|, |a|)` of two face changes.
+fn gap(a: &[f64], b: &[f64]) -> (f64, f64) {
+    let d = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
+    (d.sqrt(), a.iter().map(|x| x * x).sum::<f64>().sqrt())
 }
 
 fn norm(v: &[Vector3<f64>]) -> f64 {
@@ -189,13 +215,8 @@ proptest! {
         sys.lbar = CsrMatrix::from_triplets(n, n, &[]).expect("empty L̄");
         let imm = run(&mut Immersed, &st, &sys, dt, true, false).expect("immersed");
         prop_assert_eq!(imm.report.constraint_faces, 0);
-        let mut b = backend(&st);
-        b.project(solver().as_mut()).expect("projection");
-        let dv: Vec<f64> = (0..3)
-            .flat_map(|a| b.grid.u[a].iter().zip(&st.grid.u[a]).map(|(n, o)| n - o).collect::<Vec<_>>())
-            .collect();
-        let size = dv.iter().map(|d| d * d).sum::<f64>().sqrt();
-        let diff = dv.iter().zip(&imm.dv).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let (b, dv) = plain_projection(&st);
+        let (diff, size) = gap(&dv, &imm.dv);
         prop_assert!(size > 0.0);
         prop_assert!(diff <= 1e-9 * size, "immersed vs projection: {:e} of {:e}", diff, size);
         // The skin moves with the projected grid: each component of its new velocity is a
@@ -354,4 +375,183 @@ fn the_tangential_shift_moves_a_skin_into_its_holes_and_leaves_a_uniform_patch()
         .iter()
         .all(|v| v.iter().all(|c| c.is_finite()) && v.norm() <= beta * h * (1.0 + 1e-12)));
     assert_eq!(e[0], e[y.len() - 1], "coincident particles moved apart");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    #[test]
+    fn an_explicit_coupling_without_tension_is_the_plain_projection(st in droplet_with(true)) {
+        let dt = 0.003;
+        let mut sys = surface(&st, dt);
+        sys.fbar.iter_mut().for_each(|f| *f = Vector3::zeros());
+        let out = run(&mut Explicit, &st, &sys, dt, true, false).expect("explicit");
+        let (_, dv) = plain_projection(&st);
+        let (diff, size) = gap(&dv, &out.dv);
+        prop_assert!(size > 0.0);
+        prop_assert!(diff <= 1e-12 * size, "explicit vs projection: {:e} of {:e}", diff, size);
+        // The skin's rows are left to the grid: their velocities are not touched.
+        prop_assert!(out.du.iter().all(|d| *d == Vector3::zeros()));
+    }
+}
+
+/// A droplet at rest (R = 8 cells, σ = 0.03 N/m) through the explicit coupling from zero
+/// velocity: the liquid's pressure is Young–Laplace's `2σ/R` throughout (the jump the skin
+/// carries, held at the air cells), and the skin's jumps themselves average to it.
+#[test]
+fn an_explicit_coupling_holds_a_resting_drop_at_its_laplace_pressure() {
+    let params = codim::validate::droplet::DropletParams {
+        epsilon: 0.0,
+        ..codim::validate::droplet::DropletParams::default()
+    };
+    let (r, sigma) = (params.radius, params.sigma);
+    let sim = params.simulation().expect("droplet");
+    let lat = sim.lattice();
+    let mut p = sim.state.particles.clone();
+    p.u.iter_mut().for_each(|u| *u = Vector3::zeros());
+    let st = DropletState {
+        grid: codim::grid::MacGrid::new(lat.n, lat.dx, lat.origin),
+        particles: p,
+        sigma,
+        with_volume: true,
+    };
+    let dt = 0.003;
+    let sys = surface(&st, dt);
+    let skin: Vec<bool> = sys
+        .rows
+        .iter()
+        .map(|&i| st.particles.is_volume_skin(i))
+        .collect();
+    let normals: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| st.particles.normal[i]).collect();
+    let jumps = codim::coupling::capillary_jumps(&sys, &normals, &skin);
+    let carried: Vec<f64> = jumps.iter().copied().filter(|j| *j != 0.0).collect();
+    let mean = carried.iter().sum::<f64>() / carried.len() as f64;
+    let laplace = 2.0 * sigma / r;
+    println!(
+        "skin jumps: {} particles, mean {mean:.3} Pa against 2σ/R = {laplace:.3} Pa",
+        carried.len()
+    );
+    assert!(
+        carried.len() * 10 >= sys.rows.len() * 9,
+        "most of the skin carries a jump"
+    );
+    assert!(
+        (mean / laplace - 1.0).abs() < 0.05,
+        "mean jump {mean} Pa, 2σ/R {laplace} Pa"
+    );
+
+    let x: Vec<Vector3<f64>> = sys.rows.iter().map(|&i| st.particles.x[i]).collect();
+    let mut u = vec![Vector3::zeros(); sys.rows.len()];
+    let mut b = backend(&st);
+    let mut s = solver();
+    let report = Explicit
+        .solve(
+            CouplingInput {
+                surface: &sys,
+                x: &x,
+                u: &mut u,
+                skin_normals: Some(&normals),
+                ghost_fluid: true,
+                volume_skin: Some(&skin),
+                density: 1000.0,
+                dt,
+                volume_particles: st.particles.len() - sys.rows.len(),
+                keep_system: false,
+            },
+            Some(&mut b),
+            CouplingSolvers {
+                coupled: s.as_mut(),
+                pressure: None,
+            },
+        )
+        .expect("explicit");
+    // The cells within R/2 of the centre.
+    let c = Vector3::repeat(2.0 * r);
+    let n = lat.n;
+    let inner: Vec<f64> = (0..n[0] * n[1] * n[2])
+        .filter(|&k| {
+            let ijk = Vector3::new(k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1]));
+            let x = lat.origin + (ijk.cast::<f64>() + Vector3::repeat(0.5)) * lat.dx;
+            (x - c).norm() < 0.5 * r
+        })
+        .map(|k| report.pressure[k])
+        .collect();
+    let pm = inner.iter().sum::<f64>() / inner.len() as f64;
+    let spread = inner.iter().map(|q| (q - pm).abs()).fold(0.0, f64::max);
+    println!(
+        "explicit: pressure within R/2 {pm:.3} Pa (±{spread:.2e}) against 2σ/R = {laplace:.3} Pa"
+    );
+    assert!(
+        (pm / laplace - 1.0).abs() < 0.05,
+        "pressure {pm} Pa, 2σ/R {laplace} Pa"
+    );
+    assert!(
+        spread < 0.01 * laplace,
+        "the inner pressure varies by {spread} Pa"
+    );
+}
+
+/// `coupling = "auto"` keeps the paper's system for every scene in `scenes/` (their tension
+/// shapes the flow: cell Bond numbers 0.05–0.33 or no gravity) and takes the explicit one for
+/// water in a box of metre scale, and only where the step is inside its bound.
+#[test]
+fn auto_takes_the_explicit_coupling_only_for_weak_tension() {
+    use codim::scene::CouplingKind;
+    use codim::sim::builder::resolved_coupling;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenes/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = codim::scene::load(&path).expect("scene");
+            let k = resolved_coupling(&s);
+            assert!(
+                matches!(k, CouplingKind::Monolithic),
+                "{}: {k:?}",
+                path.display()
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen >= 9, "only {seen} scenes");
+    let water = |dt: f64, sigma: f64| {
+        format!(
+            r#"
+name = "water"
+description = "a dam break"
+source = "test"
+effects = ["gravity", "surface-tension"]
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [1.0, 0.5, 1.0]
+resolution = 32
+[time]
+dt = {dt}
+duration = 0.1
+frame_rate = 25
+[fluid]
+surface_tension = {sigma}
+[[emitter]]
+kind = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.5, 0.6]
+"#
+        )
+    };
+    let kind = |dt: f64, sigma: f64| {
+        resolved_coupling(&codim::scene::parse(&water(dt, sigma), "water").expect("scene"))
+    };
+    // Δt_c = 0.26 s at σ = 0.072 N/m, Δx = 1/32 m; the cell's Bond number 133.
+    assert_eq!(kind(0.01, 0.072), CouplingKind::Explicit);
+    assert_eq!(
+        kind(0.05, 0.072),
+        CouplingKind::Monolithic,
+        "Δt above 0.1 Δt_c"
+    );
+    // σ = 2 N/m, Δt = 1 ms: Δt = 0.02 Δt_c, but the cell's Bond number is 4.8.
+    assert_eq!(
+        kind(0.001, 2.0),
+        CouplingKind::Monolithic,
+        "tension not weak"
+    );
 }

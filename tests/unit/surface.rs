@@ -38,6 +38,7 @@ fn input<'a>(
         x: xs,
         u: us,
         skin_normals: None,
+        ghost_fluid: false,
         volume_skin: None,
         density: 1000.0,
         dt,

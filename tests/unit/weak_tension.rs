@@ -43,6 +43,8 @@ max = [0.4, 0.5, 0.6]
 
 /// What a run of `steps` steps shows.
 struct Run {
+    /// The coupling of the last step.
+    coupling: &'static str,
     /// Total energy at the start and its largest value (J).
     start: f64,
     largest: f64,
@@ -60,8 +62,10 @@ struct Run {
 fn run(text: &str, steps: usize) -> Run {
     let mut sim = Simulation::new(scene::parse(text, "weak").expect("scene")).expect("simulation");
     let (mut start, mut largest, mut peak, mut volume) = (f64::NAN, 0.0f64, 0.0f64, 0.0);
+    let mut coupling = "";
     for k in 0..steps {
         let s = sim.step().expect("step");
+        coupling = s.coupling;
         if k == 0 {
             start = s.energy.total;
         }
@@ -94,6 +98,7 @@ fn run(text: &str, steps: usize) -> Run {
         })
         .count();
     Run {
+        coupling,
         start,
         largest,
         peak,
@@ -105,24 +110,25 @@ fn run(text: &str, steps: usize) -> Run {
 }
 
 /// Measured here (60 steps, 0.6 s): volume only, kinetic peak 147.6 J, mean volume
-/// 0.1209 m³; with tension and transitions, the cell free surface 148.2 J (+0.4%), 0.1202 m³,
-/// skin 1,373 of 3,952 (93% near air); the ghost fluid 152.2 J (+3.1%), 0.1214 m³, skin 1,098
-/// (86% near air). The ghost fluid places the surface at the skin, half a spacing out, and
-/// loses less energy to the coarse surface than the cell free surface of the volume-only run
-/// does: its peak is bounded at 10% here, the like-for-like cell surface at the 5% asked.
+/// 0.1209 m³. With tension and transitions, the scene's default coupling (`auto`) takes the
+/// explicit one (cell Bond number 532, Δt = 0.014 Δt_c) and its skin rides on the grid: as
+/// σ → 0 that is the volume-only step, bounded here at 2% of its peak. The paper's system
+/// (`monolithic`) with the ghost fluid placed the surface at the skin, half a spacing out, and
+/// lost less energy to the coarse surface than the volume-only run's cell surface: 152.2 J
+/// (+3.1%), bounded at 10%.
 #[test]
 fn a_dam_break_with_weak_tension_behaves_like_its_volume_alone() {
     let steps = 60;
     let volume = run(&dam_break("", ""), steps);
     assert_eq!(volume.skin, 0, "a scene without tension seeds no skin");
     let tension = r#", "surface-tension", "transitions""#;
-    for (surface, peak_tolerance) in [("cell", 0.05), ("ghost-fluid", 0.10)] {
-        let r = run(
-            &dam_break(tension, &format!("free_surface = \"{surface}\"")),
-            steps,
-        );
+    for (numerics, coupling, peak_tolerance) in [
+        ("", "explicit", 0.02),
+        ("coupling = \"monolithic\"", "monolithic", 0.10),
+    ] {
+        let r = run(&dam_break(tension, numerics), steps);
         let what = format!(
-            "{surface}: total energy {:.1} J at the start, at most {:.1}; kinetic peak {:.1} J \
+            "{coupling}: total energy {:.1} J at the start, at most {:.1}; kinetic peak {:.1} J \
              (volume only {:.1}); mean volume {:.4} m³ (volume only {:.4}); skin {} of {} \
              ({} within two cells of air)",
             r.start,
@@ -136,6 +142,7 @@ fn a_dam_break_with_weak_tension_behaves_like_its_volume_alone() {
             r.near_air
         );
         println!("{what}");
+        assert_eq!(r.coupling, coupling, "the coupling taken");
         assert!(r.largest <= r.start * 1.005, "energy grew: {what}");
         assert!(
             (r.peak / volume.peak - 1.0).abs() <= peak_tolerance,
