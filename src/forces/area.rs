@@ -28,13 +28,24 @@ use rayon::prelude::*;
 /// bounded by the square `[−h, h]²`: the square clipped by each bisector half-plane
 /// `{y : y·q ≤ |q|²/2}` (Sutherland–Hodgman), then the shoelace formula.
 pub fn voronoi_cell_area(points: &[Vector2<f64>], h: f64) -> f64 {
-    let mut poly = vec![
+    voronoi_cell_area_in(points, h, &mut Vec::new(), &mut Vec::new())
+}
+
+/// [`voronoi_cell_area`] with the clipped polygon's two buffers given (one allocation per
+/// thread instead of two per particle).
+fn voronoi_cell_area_in(
+    points: &[Vector2<f64>],
+    h: f64,
+    poly: &mut Vec<Vector2<f64>>,
+    next: &mut Vec<Vector2<f64>>,
+) -> f64 {
+    poly.clear();
+    poly.extend([
         Vector2::new(-h, -h),
         Vector2::new(h, -h),
         Vector2::new(h, h),
         Vector2::new(-h, h),
-    ];
-    let mut next = Vec::with_capacity(8);
+    ]);
     // The largest squared distance of a vertex from the origin: a bisector beyond it
     // (`|q|/2 > √r2`, with a margin for rounding) has the whole polygon on its inner side,
     // and clipping by it would return the polygon unchanged, so it is skipped (most
@@ -61,7 +72,7 @@ pub fn voronoi_cell_area(points: &[Vector2<f64>], h: f64) -> f64 {
                 next.push(a + t * (b - a));
             }
         }
-        std::mem::swap(&mut poly, &mut next);
+        std::mem::swap(poly, next);
         if poly.len() < 3 {
             return 0.0;
         }
@@ -113,30 +124,30 @@ pub fn control_areas_with(
     assert_eq!(neighbors.len(), p.len(), "one neighbour list per particle");
     (0..p.len())
         .into_par_iter()
-        .map(|i| {
+        .map_init(AreaScratch::default, |sc, i| {
             let nb = neighbors.of(i);
             let r = p.r[i];
             match p.codim[i] {
                 Codim::Sheet => {
-                    let same: Vec<usize> = nb
-                        .iter()
-                        .copied()
-                        .filter(|&j| matches!(p.codim[j], Codim::Sheet | Codim::Filament))
-                        .collect();
-                    let frame = pca_frame(&p.x[i], &p.x, &same, h);
+                    sc.same.clear();
+                    sc.same.extend(
+                        nb.iter()
+                            .copied()
+                            .filter(|&j| matches!(p.codim[j], Codim::Sheet | Codim::Filament)),
+                    );
+                    let frame = pca_frame(&p.x[i], &p.x, &sc.same, h);
                     let (b1, b2) = (frame.axes.column(0), frame.axes.column(1));
-                    let planar: Vec<Vector2<f64>> = same
-                        .iter()
-                        .filter(|&&j| j != i)
-                        .map(|&j| {
+                    sc.planar.clear();
+                    sc.planar
+                        .extend(sc.same.iter().filter(|&&j| j != i).map(|&j| {
                             let d: Vector3<f64> = p.x[j] - p.x[i];
                             Vector2::new(d.dot(&b1), d.dot(&b2))
-                        })
-                        .collect();
-                    let mut s = if planar.is_empty() {
+                        }));
+                    let mut s = if sc.planar.is_empty() {
                         std::f64::consts::PI * r * r
                     } else {
-                        voronoi_cell_area(&planar, voronoi_bound(&planar, h))
+                        let bound = voronoi_bound_in(&sc.planar, h, &mut sc.dist);
+                        voronoi_cell_area_in(&sc.planar, bound, &mut sc.poly, &mut sc.next)
                     };
                     if p.thickness[i] > 0.0 {
                         s *= 2.0;
@@ -221,17 +232,34 @@ fn filament_length(p: &Particles, i: usize, nb: &[usize], r: f64) -> f64 {
 /// inner particle at 4 particles per `h` (measured: such areas made `M − L̄` indefinite
 /// at a droplet's contact line and the coupled solve needed thousands of iterations).
 pub fn voronoi_bound(planar: &[Vector2<f64>], h: f64) -> f64 {
-    let mut d: Vec<f64> = planar
-        .iter()
-        .map(|q| q.norm())
-        .filter(|d| *d > 0.0)
-        .collect();
+    voronoi_bound_in(planar, h, &mut Vec::new())
+}
+
+/// [`voronoi_bound`] with the distances' buffer given: the four nearest picked out without
+/// sorting the rest (summed nearest first, as a full sort would).
+fn voronoi_bound_in(planar: &[Vector2<f64>], h: f64, d: &mut Vec<f64>) -> f64 {
+    d.clear();
+    d.extend(planar.iter().map(|q| q.norm()).filter(|d| *d > 0.0));
     if d.is_empty() {
         return h;
     }
-    d.sort_by(f64::total_cmp);
     let k = d.len().min(4);
-    (d[..k].iter().sum::<f64>() / k as f64).min(h)
+    if d.len() > k {
+        d.select_nth_unstable_by(k - 1, f64::total_cmp);
+    }
+    let nearest = &mut d[..k];
+    nearest.sort_by(f64::total_cmp);
+    (nearest.iter().sum::<f64>() / k as f64).min(h)
+}
+
+/// One thread's buffers for [`control_areas_with`].
+#[derive(Default)]
+struct AreaScratch {
+    same: Vec<usize>,
+    planar: Vec<Vector2<f64>>,
+    dist: Vec<f64>,
+    poly: Vec<Vector2<f64>>,
+    next: Vec<Vector2<f64>>,
 }
 
 /// Bud-tension area `S_b = π r_p²` (m²) of a filament end of radius `r_p` (m).
