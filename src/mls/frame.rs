@@ -189,7 +189,7 @@ pub enum OrientAxis {
 }
 
 impl OrientAxis {
-    fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         match self {
             OrientAxis::Normal => 2,
             OrientAxis::Tangent => 0,

@@ -448,6 +448,42 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
         if members.is_empty() {
             continue;
         }
+        let hints: Vec<Option<Vector3<f64>>> = members
+            .par_iter()
+            .map(|&i| {
+                let p = rows[i];
+                if axis != OrientAxis::Normal {
+                    return None;
+                }
+                let mut c = Vector3::zeros();
+                let mut n = 0usize;
+                for &q in cloud.neighbors.of(p) {
+                    if cloud.codim[q] == Codim::Volume {
+                        c += cloud.x[q];
+                        n += 1;
+                    }
+                }
+                // Away from the codim-0 neighbours; else the normal the particle is known to have.
+                let known = cloud.outward.get(p).copied().unwrap_or_else(Vector3::zeros);
+                if n > 0 {
+                    Some(cloud.x[p] - c / n as f64)
+                } else {
+                    (known != Vector3::zeros()).then_some(known)
+                }
+            })
+            .collect();
+        if hints.iter().all(Option::is_some) {
+            // Every member hinted (a volume's skin): each frame follows its hint and no graph
+            // is needed (what `orient_frames` does with such members).
+            for (&i, d) in members.iter().zip(&hints) {
+                if let Some(d) = d {
+                    if frames[i].axis(axis.index()).dot(d) < 0.0 {
+                        frames[i].flip(axis.index());
+                    }
+                }
+            }
+            continue;
+        }
         // Particle → its place among `members` (NONE if not one): a dense table, as every
         // member looks up each of its ~100–300 neighbours.
         let mut member_of = vec![NONE; cloud.x.len()];
@@ -477,30 +513,6 @@ fn orient_rows(cloud: &Cloud<'_>, rows: &[usize], frames: &mut [Frame]) {
                 }
                 nb.sort_by(by);
                 nb.into_iter().map(|(_, k)| k).collect()
-            })
-            .collect();
-        let hints: Vec<Option<Vector3<f64>>> = members
-            .par_iter()
-            .map(|&i| {
-                let p = rows[i];
-                if axis != OrientAxis::Normal {
-                    return None;
-                }
-                let mut c = Vector3::zeros();
-                let mut n = 0usize;
-                for &q in cloud.neighbors.of(p) {
-                    if cloud.codim[q] == Codim::Volume {
-                        c += cloud.x[q];
-                        n += 1;
-                    }
-                }
-                // Away from the codim-0 neighbours; else the normal the particle is known to have.
-                let known = cloud.outward.get(p).copied().unwrap_or_else(Vector3::zeros);
-                if n > 0 {
-                    Some(cloud.x[p] - c / n as f64)
-                } else {
-                    (known != Vector3::zeros()).then_some(known)
-                }
             })
             .collect();
         let positions: Vec<Vector3<f64>> = members.iter().map(|&i| cloud.x[rows[i]]).collect();
