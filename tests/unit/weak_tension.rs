@@ -162,3 +162,71 @@ fn a_dam_break_with_weak_tension_behaves_like_its_volume_alone() {
         );
     }
 }
+
+/// With the explicit coupling a free film has no grid to follow and takes its own rows
+/// (eq. 17): a closed spherical film (R = 0.1 m, thickness 1 mm) beside the dam break's
+/// column falls freely (its mean vertical velocity `−g t`) while its tension pulls it in
+/// (`2 · 2σ/R / (ρ τ)` = 2.9 m/s², none without the film's solve), and the column's skin
+/// rides on the grid.
+#[test]
+fn a_free_film_beside_weak_tension_moves_on_its_own_rows() {
+    let (centre, radius) = (nalgebra::Vector3::new(0.75, 0.25, 0.75), 0.1);
+    let film = format!(
+        r#"
+[[emitter]]
+kind = "sphere-membrane"
+center = [{}, {}, {}]
+radius = {radius}
+thickness = 0.001
+"#,
+        centre.x, centre.y, centre.z
+    );
+    let text = dam_break(r#", "surface-tension""#, "") + &film;
+    let mut sim = Simulation::new(scene::parse(&text, "weak").expect("scene")).expect("simulation");
+    let films = |sim: &Simulation| -> Vec<usize> {
+        let p = &sim.state.particles;
+        (0..p.len()).filter(|&i| p.is_free_film(i)).collect()
+    };
+    let n0 = films(&sim).len();
+    assert!(n0 > 50, "the sphere has {n0} film particles");
+    let steps = 10;
+    let mut coupling = "";
+    for _ in 0..steps {
+        coupling = sim.step().expect("step").coupling;
+    }
+    assert_eq!(coupling, "explicit");
+    let f = films(&sim);
+    assert_eq!(f.len(), n0, "the film kept its particles");
+    let p = &sim.state.particles;
+    assert!(p
+        .x
+        .iter()
+        .chain(&p.u)
+        .all(|v| v.iter().all(|c| c.is_finite())));
+    let t = 0.01 * steps as f64;
+    let w = f.iter().map(|&i| p.u[i].z).sum::<f64>() / f.len() as f64;
+    let free = -9.81 * t;
+    // The radial velocity about the falling centre.
+    let fall = nalgebra::Vector3::new(0.0, 0.0, 0.5 * free * t);
+    let inward = f
+        .iter()
+        .map(|&i| {
+            let d = p.x[i] - (centre + fall);
+            -(p.u[i] - nalgebra::Vector3::new(0.0, 0.0, free)).dot(&d) / d.norm()
+        })
+        .sum::<f64>()
+        / f.len() as f64;
+    let laplace = 2.0 * 2.0 * 0.072 / radius / (1000.0 * 0.001) * t;
+    println!(
+        "film: mean vertical velocity {w:.4} m/s (free fall {free:.4}); inward {inward:.4} m/s \
+         (2·2σ/R/(ρτ)·t = {laplace:.4})"
+    );
+    assert!(
+        (w / free - 1.0).abs() < 0.02,
+        "film {w} m/s, free fall {free} m/s"
+    );
+    assert!(
+        (inward / laplace - 1.0).abs() < 0.05,
+        "the film moved inwards at {inward} m/s, Laplace {laplace} m/s"
+    );
+}
