@@ -93,6 +93,25 @@ fn a_stopped_and_resumed_run_writes_frames_bit_identical_to_an_uninterrupted_one
             "sampling = 2",
             "sampling = 2\n\n[output]\ncheckpoint_every = 3",
         );
+    resumes_bit_identical(&text, None);
+    // Weak tension: the explicit coupling carries the skin on the grid, so the checkpoint's
+    // APIC state covers the skin too, and the transitions move particles on and off it.
+    let weak = text
+        .replace(
+            "effects = [\"gravity\"]",
+            "effects = [\"gravity\", \"surface-tension\", \"transitions\"]",
+        )
+        .replace(
+            "density = 1000.0",
+            "density = 1000.0\nsurface_tension = 0.072",
+        );
+    resumes_bit_identical(&weak, Some("explicit"));
+}
+
+/// Run `text` whole and stopped after 7 frames then resumed; the frames must match byte for
+/// byte (and, when given, every step took the coupling `coupling`).
+fn resumes_bit_identical(text: &str, coupling: Option<&str>) {
+    let text = text.to_string();
     let whole = tempfile::tempdir().unwrap();
     let parts = tempfile::tempdir().unwrap();
     let mut sim = Simulation::new(scene::parse(&text, "t").unwrap()).unwrap();
@@ -127,6 +146,17 @@ fn a_stopped_and_resumed_run_writes_frames_bit_identical_to_an_uninterrupted_one
         .map(|l| l["step"].as_u64().unwrap())
         .collect();
     assert_eq!(steps, (1..=20).collect::<Vec<u64>>());
+    if let Some(c) = coupling {
+        let lines = stats(parts.path());
+        for l in &lines {
+            assert_eq!(l["coupling"].as_str(), Some(c), "{l}");
+        }
+        let skin = lines
+            .iter()
+            .map(|l| l["particles"][1].as_u64().unwrap())
+            .max();
+        assert!(skin > Some(0), "no skin on the grid to checkpoint");
+    }
 }
 
 #[test]
