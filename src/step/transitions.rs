@@ -98,6 +98,72 @@ pub struct Transitions {
     pub closed: [[bool; 2]; 3],
 }
 
+impl Transitions {
+    /// The rules that change particles' codims where they are (paper §8): 0 ↔ 1 at the
+    /// volume's surface, thin volume to film, skin released as film and film captured as
+    /// skin, and 1 → 2 at a sheet's edge; solids, the domain's closed faces and the emitting
+    /// nozzles' liquid count as filled.
+    fn in_place(
+        &self,
+        p: &mut crate::particles::Particles,
+        lattice: &crate::grid::Lattice,
+        solid: Option<SolidPhi<'_>>,
+        t: f64,
+    ) -> crate::transitions::TransitionReport {
+        let open: Vec<Nozzle> = self
+            .nozzles
+            .iter()
+            .filter(|n| n.emits(t))
+            .copied()
+            .collect();
+        let h = self.h;
+        // The emitting nozzles' liquid (φ < 0 inside), behind each disc to `h`.
+        let nozzle_phi = |x: &Vector3<f64>| {
+            open.iter()
+                .map(|n| n.phi(x, h))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let closed = self.closed;
+        let filled = |x: &Vector3<f64>| {
+            solid
+                .map_or(f64::INFINITY, |f| f(x))
+                .min(nozzle_phi(x))
+                .min(lattice.wall_distance(&closed, x))
+        };
+        let filled_phi: SolidPhi<'_> = &filled;
+        let walls = Some(filled_phi);
+        let mut r = crate::transitions::volume_transitions(
+            p, self.h, self.merge, self.cover, lattice, walls,
+        );
+        if self.thin > 0.0 {
+            r.to_film = crate::transitions::thin_volume_transitions(p, self.h, self.thin);
+        }
+        let source_phi: SolidPhi<'_> = &nozzle_phi;
+        r.released = crate::transitions::skin_release(
+            p,
+            self.release,
+            self.density,
+            (!self.nozzles.is_empty()).then_some(source_phi),
+        );
+        // A film that met the volume is its skin.
+        let capture = if self.release > 0.0 {
+            self.release
+        } else {
+            self.h
+        };
+        r.captured =
+            crate::transitions::film_capture(p, crate::transitions::CAPTURE_SHARE * capture);
+        r.to_filament = crate::transitions::sheet_edge_transitions_open(
+            p,
+            self.h,
+            self.density,
+            walls,
+            self.edge_open,
+        );
+        r
+    }
+}
+
 /// Apply `removals` (particles merged into others) through [`StepContext::edit_particles`],
 /// keeping `start` (each particle's codimension at the stage's start) with its particle.
 fn hand_over(
@@ -133,78 +199,18 @@ impl Stage for Transitions {
     }
     fn run(&mut self, ctx: &mut StepContext<'_>) -> Result<(), StepError> {
         let c = std::time::Instant::now();
-        let p = &mut ctx.state.particles;
-        let mut start = p.codim.clone();
-        let carried = |p: &crate::particles::Particles| super::carried_by_grid(p, ctx.config);
-        let was = carried(p);
+        let mut start = ctx.state.particles.codim.clone();
+        // The rules that change codims in place, then one remap of the transfer state from the
+        // particles the grid carried to those it carries now (a skin is on it where the
+        // coupling carries it; films and filaments never are).
+        let was = super::carried_by_grid(&ctx.state.particles, ctx.config);
         let lattice = ctx.backend.lattice();
-        let t = ctx.time;
-        let open: Vec<Nozzle> = self
-            .nozzles
-            .iter()
-            .filter(|n| n.emits(t))
-            .copied()
-            .collect();
-        let (h, solid) = (self.h, ctx.solid);
-        // The emitting nozzles' liquid (φ < 0 inside), behind each disc to `h`.
-        let nozzle_phi = |x: &Vector3<f64>| {
-            open.iter()
-                .map(|n| n.phi(x, h))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let closed = self.closed;
-        let filled = |x: &Vector3<f64>| {
-            solid
-                .map_or(f64::INFINITY, |f| f(x))
-                .min(nozzle_phi(x))
-                .min(lattice.wall_distance(&closed, x))
-        };
-        let filled_phi: SolidPhi<'_> = &filled;
-        let walls = Some(filled_phi);
-        let r = crate::transitions::volume_transitions(
-            p, self.h, self.merge, self.cover, &lattice, walls,
-        );
-        let now = carried(p);
+        let mut r = self.in_place(&mut ctx.state.particles, &lattice, ctx.solid, ctx.time);
+        let now = super::carried_by_grid(&ctx.state.particles, ctx.config);
         if now != was {
             remap_transfer_state(ctx.backend, &was, &now);
         }
-        let mut r = r;
-        if self.thin > 0.0 {
-            let was = carried(p);
-            r.to_film = crate::transitions::thin_volume_transitions(p, self.h, self.thin);
-            let now = carried(p);
-            if now != was {
-                remap_transfer_state(ctx.backend, &was, &now);
-            }
-        }
-        // Films and filaments are never on the grid; a skin is where the grid carries it.
-        let was = carried(p);
-        let source_phi: SolidPhi<'_> = &nozzle_phi;
-        r.released = crate::transitions::skin_release(
-            p,
-            self.release,
-            self.density,
-            (!self.nozzles.is_empty()).then_some(source_phi),
-        );
-        // A film that met the volume is its skin.
-        let capture = if self.release > 0.0 {
-            self.release
-        } else {
-            self.h
-        };
-        r.captured =
-            crate::transitions::film_capture(p, crate::transitions::CAPTURE_SHARE * capture);
-        r.to_filament = crate::transitions::sheet_edge_transitions_open(
-            p,
-            self.h,
-            self.density,
-            walls,
-            self.edge_open,
-        );
-        let now = carried(p);
-        if now != was {
-            remap_transfer_state(ctx.backend, &was, &now);
-        }
+        let p = &mut ctx.state.particles;
         let gathered = crate::transitions::rim_accretion(p, self.h, self.density, self.reach);
         hand_over(ctx, &gathered, &mut start)?;
         r.accreted = gathered.len();
