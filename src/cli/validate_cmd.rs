@@ -54,6 +54,9 @@ enum Which {
     /// A jet falls from a pipe, thins and drips: the spacing of its pinch-offs against
     /// Rayleigh–Plateau's fastest wave 9.01 R at the local jet radius.
     Dripping(DripArgs),
+    /// A dam break of water with surface tension and transitions against its volume alone:
+    /// kinetic peak, volume, skin and cost (weak tension must change nothing).
+    WeakTension(super::validate_weak::WeakArgs),
 }
 
 #[derive(Args)]
@@ -608,6 +611,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::WaterBellGravity(b) => super::validate_bell::run(b),
         Which::FluidChain(c) => chain(c),
         Which::Dripping(d) => drip(d),
+        Which::WeakTension(w) => super::validate_weak::run(w),
     }
 }
 

@@ -13,6 +13,7 @@ pub mod taylor_culick;
 pub mod viscous_drop;
 pub mod water_bell;
 pub mod water_bell_gravity;
+pub mod weak_tension;
 
 /// The first of `flags` (a flag's name and its value) that is not a finite number above 0, as
 /// a sentence naming it; `None` when all are.

@@ -459,3 +459,37 @@ fn validations_refuse_unmeasurable_parameters_naming_the_flag() {
         assert!(err.contains(&format!("error: {flag}")), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn validate_weak_tension_prints_json_and_refuses_a_grid_too_coarse() {
+    let o = codim()
+        .args([
+            "validate",
+            "weak-tension",
+            "--resolution",
+            "8",
+            "--duration",
+            "0.2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["tension"]["coupling"], "explicit");
+    assert_eq!(v["volume"]["kinetic"].as_array().map(Vec::len), Some(20));
+    // The tension rides on the volume's own step: the peaks agree.
+    let e = v["peak_error"].as_f64().unwrap();
+    assert!(e.abs() < 0.05, "peak error {e}");
+    assert_eq!(
+        v["passed"].as_bool(),
+        Some(v["failed"].as_array().unwrap().is_empty())
+    );
+    let o = codim()
+        .args(["validate", "weak-tension", "--resolution", "4"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--resolution 4"), "{err}");
+}

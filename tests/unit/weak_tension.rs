@@ -74,36 +74,15 @@ fn run(text: &str, steps: usize) -> Run {
         volume += s.volume / steps as f64;
     }
     let p = &sim.state.particles;
-    let (n, dx) = ([16i64, 8, 16], 1.0 / 16.0);
-    let cell = |x: &nalgebra::Vector3<f64>| [0, 1, 2].map(|a| (x[a] / dx).floor() as i64);
-    let mut filled = std::collections::HashSet::new();
-    for i in 0..p.len() {
-        filled.insert(cell(&p.x[i]));
-    }
-    let skin: Vec<usize> = (0..p.len())
-        .filter(|&i| p.codim[i] == Codim::Sheet)
-        .collect();
-    // The cells within two of a skin particle's, inside the box.
-    let block: Vec<[i64; 3]> = (0..125)
-        .map(|k| [k % 5 - 2, (k / 5) % 5 - 2, k / 25 - 2])
-        .collect();
-    let near_air = skin
-        .iter()
-        .filter(|&&i| {
-            let c = cell(&p.x[i]);
-            block.iter().any(|o| {
-                let q = [c[0] + o[0], c[1] + o[1], c[2] + o[2]];
-                (0..3).all(|k| q[k] >= 0 && q[k] < n[k]) && !filled.contains(&q)
-            })
-        })
-        .count();
+    let skin = p.codim.iter().filter(|c| **c == Codim::Sheet).count();
+    let near_air = codim::validate::weak_tension::skin_near_air(p, [16, 8, 16], 1.0 / 16.0);
     Run {
         coupling,
         start,
         largest,
         peak,
         volume,
-        skin: skin.len(),
+        skin,
         all: p.len(),
         near_air,
     }
