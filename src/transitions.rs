@@ -148,6 +148,9 @@ pub struct TransitionReport {
     pub released: usize,
     /// Free film particles that met the volume and became its skin ([`film_capture`]).
     pub captured: usize,
+    /// Skin particles with liquid in every cell around theirs that became volume, where the
+    /// grid carries the skin ([`bury_deep_skin`]; included in `to_volume`).
+    pub buried: usize,
     /// Particles that changed back to the codimension they had left at most
     /// [`REVERSAL_STEPS`] steps before (flicker).
     pub reversals: usize,
@@ -168,6 +171,7 @@ impl std::ops::AddAssign for TransitionReport {
         self.to_film += o.to_film;
         self.released += o.released;
         self.captured += o.captured;
+        self.buried += o.buried;
     }
 }
 
@@ -271,6 +275,24 @@ fn cone_side(p: &Particles, i: usize, j: usize, axis: &Vector3<f64>, c: f64) -> 
 /// grid's edge). A cell that only skin fills is liquid too: the volume next to it is not at
 /// the surface, and a gap between its particles is no opening to air.
 fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
+    let near_empty = surface_band(p, grid, 1);
+    let member = |i: usize| {
+        !p.fixed[i] && p.thickness[i] == 0.0 && matches!(p.codim[i], Codim::Volume | Codim::Sheet)
+    };
+    (0..p.len())
+        .into_par_iter()
+        .filter(|&i| member(i) && (p.codim[i] == Codim::Sheet || near_empty(&p.x[i])))
+        .collect()
+}
+
+/// Is a point within `reach` cells of the surface: its cell, or one of the cells up to
+/// `reach` away along each axis, holds no liquid (no codim-0 or skin particle), or lies beyond
+/// the grid? (`reach` 1: the band the rules test.)
+fn surface_band<'a>(
+    p: &Particles,
+    grid: &'a Lattice,
+    reach: i64,
+) -> impl Fn(&Vector3<f64>) -> bool + Sync + 'a {
     let n = grid.n;
     let mut occupied = vec![false; grid.cells()];
     for ((x, c), t) in p.x.iter().zip(&p.codim).zip(&p.thickness) {
@@ -280,13 +302,13 @@ fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
             }
         }
     }
-    let near_empty = |x: &Vector3<f64>| -> bool {
+    move |x: &Vector3<f64>| -> bool {
         let Some(q) = grid.cell_of(x) else {
             return true;
         };
-        for dk in -1i64..=1 {
-            for dj in -1i64..=1 {
-                for di in -1i64..=1 {
+        for dk in -reach..=reach {
+            for dj in -reach..=reach {
+                for di in -reach..=reach {
                     let r = [q[0] as i64 + di, q[1] as i64 + dj, q[2] as i64 + dk];
                     if (0..3).any(|a| r[a] < 0 || r[a] >= n[a] as i64) {
                         return true;
@@ -298,14 +320,39 @@ fn candidates(p: &Particles, grid: &Lattice) -> Vec<usize> {
             }
         }
         false
-    };
-    let member = |i: usize| {
-        !p.fixed[i] && p.thickness[i] == 0.0 && matches!(p.codim[i], Codim::Volume | Codim::Sheet)
-    };
-    (0..p.len())
+    }
+}
+
+/// How deep in its liquid (cells along each axis with liquid all around) a skin the grid
+/// carries is buried ([`bury_deep_skin`]): just outside the band the rules test. Measured on
+/// the weak-tension dam break (FLIP, 32 cells, 2 s): at 1, 88% of the skin within two cells of
+/// air at the end (73% without the rule) and 315 reversals a step (141 without); at 2, 77% and
+/// 187 — the band moves with the splash, and what it uncovers the rules expose again.
+pub const BURIED_DEPTH: i64 = 1;
+
+/// A volume's skin buried in its liquid becomes volume: every skin particle (codim 1, no
+/// film thickness, not fixed) with liquid in its cell and every cell up to [`BURIED_DEPTH`]
+/// away along each axis, none beyond the grid, becomes codim 0 (normal and area cleared). Returns how
+/// many. For a skin the grid carries as part of the volume
+/// ([`crate::step::StepConfig::skin_on_grid`]), where the change moves no mass or momentum:
+/// the rules of [`volume_transitions`] leave a skin under a skin as skin (their cones count
+/// skin as liquid), and a splash that folds the skin into the liquid left it there — on the
+/// weak-tension dam break with FLIP 27% of the skin more than two cells from air at the end.
+/// Such a particle is no candidate of rule (a) (not in its band), so it does not flip back
+/// until the liquid around it opens.
+pub fn bury_deep_skin(p: &mut Particles, grid: &Lattice) -> usize {
+    let in_band = surface_band(p, grid, BURIED_DEPTH);
+    let deep: Vec<usize> = (0..p.len())
         .into_par_iter()
-        .filter(|&i| member(i) && (p.codim[i] == Codim::Sheet || near_empty(&p.x[i])))
-        .collect()
+        .filter(|&i| p.is_volume_skin(i) && !in_band(&p.x[i]))
+        .collect();
+    drop(in_band);
+    for &i in &deep {
+        p.codim[i] = Codim::Volume;
+        p.normal[i] = Vector3::zeros();
+        p.area[i] = 0.0;
+    }
+    deep.len()
 }
 
 /// The rule for particle `i` with volume/skin neighbours `nb` within `h`: its new codim and

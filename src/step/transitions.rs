@@ -206,6 +206,10 @@ impl Stage for Transitions {
         let was = super::carried_by_grid(&ctx.state.particles, ctx.config);
         let lattice = ctx.backend.lattice();
         let mut r = self.in_place(&mut ctx.state.particles, &lattice, ctx.solid, ctx.time);
+        if ctx.config.skin_on_grid {
+            r.buried = crate::transitions::bury_deep_skin(&mut ctx.state.particles, &lattice);
+            r.to_volume += r.buried;
+        }
         let now = super::carried_by_grid(&ctx.state.particles, ctx.config);
         if now != was {
             remap_transfer_state(ctx.backend, &was, &now);

@@ -1330,3 +1330,31 @@ max = [0.008, 0.012, 0.008]
         .count();
     assert_eq!(exposed, 0, "rule (a) exposed liquid along a wall");
 }
+
+/// A skin the grid carries, buried in its liquid, becomes volume: in a 6³-cell box filled
+/// with volume particles (one per cell centre, two cells of liquid around the middle), a
+/// skin particle at the middle cell goes back to volume, one at the box's corner cell (in
+/// the band: the grid's edge is within a cell) stays skin.
+#[test]
+fn a_skin_buried_in_its_liquid_becomes_volume_and_one_in_the_band_stays() {
+    let lat = codim::grid::Lattice {
+        n: [6, 6, 6],
+        dx: 1.0,
+        origin: Vector3::zeros(),
+    };
+    let mut p = Particles::new();
+    for k in 0..216 {
+        let c = Vector3::new((k % 6) as f64, ((k / 6) % 6) as f64, (k / 36) as f64);
+        p.push(ParticleInit::at(c + Vector3::repeat(0.5), Codim::Volume));
+    }
+    let deep = p.push(ParticleInit::at(Vector3::new(3.2, 3.2, 3.2), Codim::Sheet));
+    let edge = p.push(ParticleInit::at(Vector3::new(0.3, 0.3, 0.3), Codim::Sheet));
+    p.normal[deep] = Vector3::x();
+    p.normal[edge] = -Vector3::x();
+    let n = codim::transitions::bury_deep_skin(&mut p, &lat);
+    assert_eq!(n, 1);
+    assert_eq!(p.codim[deep], Codim::Volume);
+    assert_eq!(p.normal[deep], Vector3::zeros());
+    assert_eq!(p.codim[edge], Codim::Sheet);
+    assert_eq!(p.normal[edge], -Vector3::x());
+}
