@@ -116,6 +116,11 @@ fn ask_for_dump(sim: &mut Simulation, name: &str, k: u64, out: &std::path::Path)
             "--dump-system: scene `{name}` does not enable surface-tension, so it has no coupled system (its pressure solve is the plain projection)"
         );
     }
+    if sim.skin_on_grid() {
+        anyhow::bail!(
+            "--dump-system: scene `{name}` takes the explicit coupling (weak tension: numerics.coupling = \"auto\" or \"explicit\"), which solves the volume's plain projection and assembles no coupled system; set numerics.coupling = \"monolithic\" to dump eq. 24's"
+        );
+    }
     if k == 0 || k > sim.scene.total_steps() as u64 {
         anyhow::bail!(
             "--dump-system {k}: the scene has steps 1…{}",

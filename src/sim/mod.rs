@@ -130,6 +130,12 @@ impl Simulation {
         self.state.step as f64 * self.scene.time.dt
     }
 
+    /// Does the grid carry the skin as part of the volume ([`StepConfig::skin_on_grid`]: the
+    /// explicit coupling, which assembles no coupled system)?
+    pub fn skin_on_grid(&self) -> bool {
+        self.config.skin_on_grid
+    }
+
     /// The grid's cells.
     pub fn lattice(&self) -> Lattice {
         self.backend.lattice()

@@ -493,3 +493,33 @@ fn validate_weak_tension_prints_json_and_refuses_a_grid_too_coarse() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--resolution 4"), "{err}");
 }
+
+/// `--dump-system` on a scene that takes the explicit coupling (weak tension) is refused with
+/// the reason and what to set, instead of running and writing nothing.
+#[test]
+fn dump_system_is_refused_where_the_explicit_coupling_has_no_coupled_system() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("weak.toml");
+    let text = super::scene::SMALL
+        .replace(
+            "effects = [\"gravity\"]",
+            "effects = [\"gravity\", \"surface-tension\"]",
+        )
+        .replace(
+            "density = 1000.0",
+            "density = 1000.0\nsurface_tension = 0.072",
+        );
+    std::fs::write(&scene, text).unwrap();
+    let o = codim()
+        .args(["run", scene.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("out"))
+        .args(["--dump-system", "2"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("explicit coupling") && err.contains("monolithic"),
+        "{err}"
+    );
+}
