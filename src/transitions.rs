@@ -325,14 +325,16 @@ fn surface_band<'a>(
 
 /// How deep in its liquid (cells along each axis with liquid all around) a skin the grid
 /// carries is buried ([`bury_deep_skin`]): just outside the band the rules test. Measured on
-/// the weak-tension dam break (FLIP, 32 cells, 2 s): at 1, 88% of the skin within two cells of
-/// air at the end (73% without the rule) and 315 reversals a step (141 without); at 2, 77% and
-/// 187 — the band moves with the splash, and what it uncovers the rules expose again.
+/// the weak-tension dam break (FLIP, 32 cells, 2 s; docs/validation.md): at 1, 88% of the skin
+/// within two cells of air at the end (73% without the rule) and 315 reversals a step (141
+/// without), 89% and 217 when a skin that left the volume within [`REVERSAL_STEPS`] waits; at
+/// 2, 77% and 187 — the band moves with the splash, and what it uncovers the rules expose again.
 pub const BURIED_DEPTH: i64 = 1;
 
 /// A volume's skin buried in its liquid becomes volume: every skin particle (codim 1, no
 /// film thickness, not fixed) with liquid in its cell and every cell up to [`BURIED_DEPTH`]
-/// away along each axis, none beyond the grid, becomes codim 0 (normal and area cleared). Returns how
+/// away along each axis, none beyond the grid, becomes codim 0 (normal and area cleared), if
+/// `settled(i)` (the stage passes: it did not leave the volume within [`REVERSAL_STEPS`]). Returns how
 /// many. For a skin the grid carries as part of the volume
 /// ([`crate::step::StepConfig::skin_on_grid`]), where the change moves no mass or momentum:
 /// the rules of [`volume_transitions`] leave a skin under a skin as skin (their cones count
@@ -340,11 +342,15 @@ pub const BURIED_DEPTH: i64 = 1;
 /// weak-tension dam break with FLIP 27% of the skin more than two cells from air at the end.
 /// Such a particle is no candidate of rule (a) (not in its band), so it does not flip back
 /// until the liquid around it opens.
-pub fn bury_deep_skin(p: &mut Particles, grid: &Lattice) -> usize {
+pub fn bury_deep_skin(
+    p: &mut Particles,
+    grid: &Lattice,
+    settled: impl Fn(usize) -> bool + Sync,
+) -> usize {
     let in_band = surface_band(p, grid, BURIED_DEPTH);
     let deep: Vec<usize> = (0..p.len())
         .into_par_iter()
-        .filter(|&i| p.is_volume_skin(i) && !in_band(&p.x[i]))
+        .filter(|&i| p.is_volume_skin(i) && settled(i) && !in_band(&p.x[i]))
         .collect();
     drop(in_band);
     for &i in &deep {

@@ -207,7 +207,16 @@ impl Stage for Transitions {
         let lattice = ctx.backend.lattice();
         let mut r = self.in_place(&mut ctx.state.particles, &lattice, ctx.solid, ctx.time);
         if ctx.config.skin_on_grid {
-            r.buried = crate::transitions::bury_deep_skin(&mut ctx.state.particles, &lattice);
+            // Not a skin that left the volume within the reversal window: it would flicker.
+            let st = &mut *ctx.state;
+            let (p, changes, step) = (&mut st.particles, &st.codim_changes, st.step + 1);
+            let settled = |i: usize| {
+                changes.get(i).copied().flatten().is_none_or(|c| {
+                    c.from != Codim::Volume
+                        || step.saturating_sub(c.step) > crate::transitions::REVERSAL_STEPS
+                })
+            };
+            r.buried = crate::transitions::bury_deep_skin(p, &lattice, settled);
             r.to_volume += r.buried;
         }
         let now = super::carried_by_grid(&ctx.state.particles, ctx.config);

@@ -1351,7 +1351,7 @@ fn a_skin_buried_in_its_liquid_becomes_volume_and_one_in_the_band_stays() {
     let edge = p.push(ParticleInit::at(Vector3::new(0.3, 0.3, 0.3), Codim::Sheet));
     p.normal[deep] = Vector3::x();
     p.normal[edge] = -Vector3::x();
-    let n = codim::transitions::bury_deep_skin(&mut p, &lat);
+    let n = codim::transitions::bury_deep_skin(&mut p, &lat, |_| true);
     assert_eq!(n, 1);
     assert_eq!(p.codim[deep], Codim::Volume);
     assert_eq!(p.normal[deep], Vector3::zeros());
