@@ -86,10 +86,8 @@ fn air_pressure(
     let pts: Vec<Vector3<f64>> = carriers.iter().map(|&k| x[k]).collect();
     let search = CellGrid::new(&pts, grid.dx);
     let radius = 1.5 * grid.dx;
-    let n = grid.n;
     let next_to_fluid = |c: usize| {
-        let idx = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
-        crate::grid::projection::cell_neighbours(grid, idx)
+        crate::grid::projection::cell_neighbours(grid, grid.cell_ijk(c))
             .iter()
             .any(|&(a, f, nb)| {
                 dom.theta[a][f] > 0.0 && nb.is_some_and(|nb| dom.label[nb] == CellLabel::Fluid)
@@ -101,13 +99,7 @@ fn air_pressure(
             if dom.label[c] != CellLabel::Air || !next_to_fluid(c) {
                 return;
             }
-            let idx = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
-            let centre = grid.origin
-                + Vector3::new(
-                    idx[0] as f64 + 0.5,
-                    idx[1] as f64 + 0.5,
-                    idx[2] as f64 + 0.5,
-                ) * grid.dx;
+            let centre = grid.cell_centre(c);
             search.within_any_order(&centre, radius, nb);
             let (mut sw, mut sj) = (0.0, 0.0);
             for &q in nb.iter() {

@@ -38,11 +38,7 @@ pub(crate) fn ghost_fractions(
         })?;
         Some((x - pts[k]).dot(&normals[skin[k]]))
     };
-    let centre = |cell: usize| {
-        let n = grid.n;
-        let (i, j, k) = (cell % n[0], (cell / n[0]) % n[1], cell / (n[0] * n[1]));
-        grid.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx
-    };
+    let centre = |cell: usize| grid.cell_centre(cell);
     for (a, ga) in ghost.iter_mut().enumerate() {
         ga.par_iter_mut()
             .enumerate()

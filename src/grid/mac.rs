@@ -163,6 +163,18 @@ impl MacGrid {
         i + self.n[0] * (j + self.n[1] * k)
     }
 
+    /// `(i, j, k)` of flat cell index `c` (the inverse of [`MacGrid::cell_index`]).
+    pub fn cell_ijk(&self, c: usize) -> [usize; 3] {
+        let n = self.n;
+        [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])]
+    }
+
+    /// The centre (m) of flat cell `c`.
+    pub fn cell_centre(&self, c: usize) -> Vector3<f64> {
+        let [i, j, k] = self.cell_ijk(c);
+        self.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * self.dx
+    }
+
     /// The cells without the fields.
     pub fn lattice(&self) -> Lattice {
         Lattice {

@@ -368,18 +368,30 @@ pub fn project_with_target(
     target: Option<&[f64]>,
     solver: &mut dyn LinearSolver,
 ) -> Result<SolveInfo, SolveError> {
+    Ok(solve_and_apply(grid, dom, target, &SurfacePressure::default(), solver)?.0)
+}
+
+/// The projection's steps: number the fluid cells, close the solid faces, assemble against
+/// `surface`, solve, apply. Returns the solve, the cells' unknowns and the pressure `p̄`.
+fn solve_and_apply(
+    grid: &mut MacGrid,
+    dom: &Domain,
+    target: Option<&[f64]>,
+    surface: &SurfacePressure,
+    solver: &mut dyn LinearSolver,
+) -> Result<(SolveInfo, Vec<usize>, Vec<f64>), SolveError> {
     let (unknown, count) = number_fluid_cells(dom);
     zero_solid_faces(grid, dom);
     if count == 0 {
-        return Ok(SolveInfo::default());
+        return Ok((SolveInfo::default(), unknown, Vec::new()));
     }
-    let (a, rhs) = pressure_system(grid, dom, target, &unknown, count)?;
+    let (a, rhs) = pressure_system_with(grid, dom, target, &unknown, count, surface)?;
     if solver.uses_grid() {
         solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
     }
     let (p, info) = solver.solve(&a, &rhs)?;
-    apply_pressure(grid, dom, &unknown, &p);
-    Ok(info)
+    apply_pressure(grid, dom, &unknown, &p, surface);
+    Ok((info, unknown, p))
 }
 
 /// The projection's unknowns as grid cells (fluid: unknown, air: Dirichlet `p̄ = 0`, solid and
@@ -409,7 +421,14 @@ pub fn pressure_system(
     unknown: &[usize],
     count: usize,
 ) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
-    pressure_system_with(grid, dom, target, unknown, count, None)
+    pressure_system_with(
+        grid,
+        dom,
+        target,
+        unknown,
+        count,
+        &SurfacePressure::default(),
+    )
 }
 
 /// A free surface that is not at rest at `p = 0`: the pressure the liquid meets at each air
@@ -435,7 +454,7 @@ fn pressure_system_with(
     target: Option<&[f64]>,
     unknown: &[usize],
     count: usize,
-    surface: Option<&SurfacePressure>,
+    surface: &SurfacePressure,
 ) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
     let n = grid.n;
     let div = divergence(grid, dom);
@@ -464,7 +483,7 @@ fn pressure_system_with(
                         }
                         Some(nb) if dom.label[nb] == CellLabel::Air => {
                             diag += t * inv_dx2;
-                            rhs[row] += t * inv_dx2 * surface.map_or(0.0, |s| s.air(nb));
+                            rhs[row] += t * inv_dx2 * surface.air(nb);
                         }
                         _ => diag += t * inv_dx2,
                     }
@@ -489,17 +508,7 @@ pub fn project_with_surface(
     surface: &SurfacePressure,
     solver: &mut dyn LinearSolver,
 ) -> Result<(SolveInfo, Vec<f64>), SolveError> {
-    let (unknown, count) = number_fluid_cells(dom);
-    zero_solid_faces(grid, dom);
-    if count == 0 {
-        return Ok((SolveInfo::default(), vec![0.0; dom.label.len()]));
-    }
-    let (a, rhs) = pressure_system_with(grid, dom, target, &unknown, count, Some(surface))?;
-    if solver.uses_grid() {
-        solver.set_grid(Some(Arc::new(grid_cells(grid, dom)?)));
-    }
-    let (p, info) = solver.solve(&a, &rhs)?;
-    apply_pressure_with(grid, dom, &unknown, &p, Some(surface));
+    let (info, unknown, p) = solve_and_apply(grid, dom, target, surface, solver)?;
     let per_cell = unknown
         .iter()
         .map(|&u| if u == usize::MAX { 0.0 } else { p[u] })
@@ -546,25 +555,21 @@ pub fn cell_neighbours(grid: &MacGrid, idx: [usize; 3]) -> [(usize, usize, Optio
     ]
 }
 
-/// `u_f −= (p̄_hi − p̄_lo)/Δx` on open faces next to a fluid cell (air cells hold `p̄ = 0`).
-fn apply_pressure(grid: &mut MacGrid, dom: &Domain, unknown: &[usize], p: &[f64]) {
-    apply_pressure_with(grid, dom, unknown, p, None);
-}
-
-/// [`apply_pressure`] with a free surface's pressure: air cells hold `surface.air`.
-fn apply_pressure_with(
+/// `u_f −= (p̄_hi − p̄_lo)/Δx` on open faces next to a fluid cell (air cells hold
+/// `surface.air`, 0 by default).
+fn apply_pressure(
     grid: &mut MacGrid,
     dom: &Domain,
     unknown: &[usize],
     p: &[f64],
-    surface: Option<&SurfacePressure>,
+    surface: &SurfacePressure,
 ) {
     let pval = |c: Option<usize>| {
         c.map_or(0.0, |c| {
             if unknown[c] != usize::MAX {
                 p[unknown[c]]
             } else if dom.label[c] == CellLabel::Air {
-                surface.map_or(0.0, |s| s.air(c))
+                surface.air(c)
             } else {
                 0.0
             }

@@ -22,11 +22,10 @@ impl Stage for BodyForces {
         let c = std::time::Instant::now();
         let dt = ctx.config.dt;
         if let Some(g) = self.gravity {
-            let on_grid = super::carried_by_grid(&ctx.state.particles, ctx.config);
             let p = &mut ctx.state.particles;
-            for ((u, on_grid), fixed) in p.u.iter_mut().zip(on_grid).zip(&p.fixed) {
-                if !on_grid && !fixed {
-                    *u += g * dt;
+            for i in 0..p.len() {
+                if !p.fixed[i] && !super::is_carried(p, i, ctx.config) {
+                    p.u[i] += g * dt;
                 }
             }
         }

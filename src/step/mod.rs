@@ -265,12 +265,14 @@ pub struct State {
 /// without codim-1/2 forces; with them codim 0, and a volume's skin where
 /// [`StepConfig::skin_on_grid`].
 pub fn carried_by_grid(p: &Particles, cfg: &StepConfig) -> Vec<bool> {
-    if cfg.surface.is_none() {
-        return vec![true; p.len()];
-    }
-    (0..p.len())
-        .map(|i| p.codim[i] == Codim::Volume || (cfg.skin_on_grid && p.is_volume_skin(i)))
-        .collect()
+    (0..p.len()).map(|i| is_carried(p, i, cfg)).collect()
+}
+
+/// Does the grid carry particle `i` of `p` ([`carried_by_grid`])?
+pub fn is_carried(p: &Particles, i: usize, cfg: &StepConfig) -> bool {
+    cfg.surface.is_none()
+        || p.codim[i] == Codim::Volume
+        || (cfg.skin_on_grid && p.is_volume_skin(i))
 }
 
 /// The particles the grid carries this step, copied out in index order (ToGrid → Advect).

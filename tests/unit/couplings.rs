@@ -102,15 +102,7 @@ fn run(
             pressure: None,
         },
     )?;
-    let dv = (0..3)
-        .flat_map(|a| {
-            b.grid.u[a]
-                .iter()
-                .zip(&st.grid.u[a])
-                .map(|(n, o)| n - o)
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let dv = face_change(&b, st);
     Ok(Outcome {
         du: u.iter().zip(&u0).map(|(a, b)| a - b).collect(),
         dv,
@@ -118,12 +110,9 @@ fn run(
     })
 }
 
-/// The state's grid after the plain free-surface projection, and its change `vⁿ⁺¹ − v**`
-/// on the faces.
-fn plain_projection(st: &DropletState) -> (MacBackend<Pic>, Vec<f64>) {
-    let mut b = backend(st);
-    b.project(solver().as_mut()).expect("projection");
-    let dv = (0..3)
+/// `vⁿ⁺¹ − v**` on every face of `b` against the state's grid.
+fn face_change(b: &MacBackend<Pic>, st: &DropletState) -> Vec<f64> {
+    (0..3)
         .flat_map(|a| {
             b.grid.u[a]
                 .iter()
@@ -131,7 +120,15 @@ fn plain_projection(st: &DropletState) -> (MacBackend<Pic>, Vec<f64>) {
                 .map(|(n, o)| n - o)
                 .collect::<Vec<_>>()
         })
-        .collect();
+        .collect()
+}
+
+/// The state's grid after the plain free-surface projection, and its change `vⁿ⁺¹ − v**`
+/// on the faces.
+fn plain_projection(st: &DropletState) -> (MacBackend<Pic>, Vec<f64>) {
+    let mut b = backend(st);
+    b.project(solver().as_mut()).expect("projection");
+    let dv = face_change(&b, st);
     (b, dv)
 }
 
@@ -553,5 +550,49 @@ max = [0.4, 0.5, 0.6]
         kind(0.001, 2.0),
         CouplingKind::Monolithic,
         "tension not weak"
+    );
+}
+
+/// The capillary jump `[p] = −f̄·n/S` of each skin row, and 0 (never NaN) where a row cannot
+/// carry one: a fixed row, a film row, an area of 0, a non-finite force, no normal.
+#[test]
+fn capillary_jumps_are_zero_where_a_row_cannot_carry_one() {
+    use codim::forces::area::Areas;
+    let mut sys = SurfaceSystem::empty();
+    let n = 6;
+    sys.rows = (0..n).collect();
+    sys.mass = vec![1.0; n];
+    sys.fixed = vec![false, true, false, false, false, false];
+    let area = |s: f64| Areas {
+        surface: s,
+        rim: 0.0,
+        length: 0.0,
+    };
+    sys.areas = vec![
+        area(2e-6),
+        area(2e-6),
+        area(2e-6),
+        area(0.0),
+        area(2e-6),
+        area(2e-6),
+    ];
+    let f = Vector3::new(0.0, 0.0, -3e-6);
+    sys.fbar = vec![f, f, f, f, Vector3::new(f64::NAN, 0.0, 0.0), f];
+    let normals = vec![
+        Vector3::z(),
+        Vector3::z(),
+        Vector3::z(),
+        Vector3::z(),
+        Vector3::z(),
+        Vector3::zeros(),
+    ];
+    let skin = [true, true, false, true, true, true];
+    let j = codim::coupling::capillary_jumps(&sys, &normals, &skin);
+    // Row 0: −(−3e-6)/2e-6 = 1.5 Pa (a convex surface pushes inward).
+    assert!((j[0] - 1.5).abs() < 1e-12, "{}", j[0]);
+    assert_eq!(
+        &j[1..],
+        &[0.0; 5],
+        "fixed, film, no area, NaN force, no normal"
     );
 }
