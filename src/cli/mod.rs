@@ -11,6 +11,7 @@ mod scenes_cmd;
 mod solve_cmd;
 mod validate_bell;
 mod validate_cmd;
+mod validate_polygon;
 mod validate_weak;
 
 use anyhow::Result;

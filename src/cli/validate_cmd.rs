@@ -51,6 +51,9 @@ enum Which {
     /// Two jets at 90°: the sheet between them lies in the plane normal to theirs (the fluid
     /// chain's first link, Bush & Hasha 2004).
     FluidChain(ChainArgs),
+    /// A Savart sheet whose tension is a saw-tooth of the yaw angle takes an outline of as many
+    /// corners as the saw-tooth's periods (the fluid polygon, paper §10.2).
+    FluidPolygon(super::validate_polygon::PolygonArgs),
     /// A jet falls from a pipe, thins and drips: the spacing of its pinch-offs against
     /// Rayleigh–Plateau's fastest wave 9.01 R at the local jet radius.
     Dripping(DripArgs),
@@ -610,6 +613,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         Which::WaterBell(b) => bell(b),
         Which::WaterBellGravity(b) => super::validate_bell::run(b),
         Which::FluidChain(c) => chain(c),
+        Which::FluidPolygon(p) => super::validate_polygon::run(p),
         Which::Dripping(d) => drip(d),
         Which::WeakTension(w) => super::validate_weak::run(w),
     }

@@ -7,8 +7,9 @@
 //! rim tension already accounts for the sheet); in the diffusion (viscosity) operator
 //! `w21 = 0.25`, the paper's value for diffusion.
 //!
-//! A Laplacian row whose centre weight is not negative is no diffusion stencil (a degenerate
-//! fit: two skins meeting where droplets merge, a sharp corner). Its implicit row would make
+//! A Laplacian row whose centre weight is not negative, or whose neighbour weights cancel each
+//! other at many times its size ([`MAX_WEIGHT_SPREAD`]), is no diffusion stencil (a degenerate
+//! fit: two skins meeting where droplets merge, a sharp corner, a near-planar neighbourhood). Its implicit row would make
 //! `M − L̄` indefinite, so such a particle gets no `σ S L x` tension and no viscosity that step
 //! ([`StencilGeometry::diffusive`]). Measured on the droplet collision's step 25 at 64³ (86,726
 //! unknowns): 62 such particles of 25,792 made BiCGSTAB-ILU(0) stagnate (relative residual 1.3
@@ -83,7 +84,8 @@ impl Subset {
 pub struct StencilGeometry {
     /// One stencil per subset entry (columns are subset indices).
     pub stencils: StencilSet,
-    /// Is the row's Laplacian centre weight negative (a diffusion stencil)?
+    /// Is the row a diffusion stencil (centre weight negative, neighbour weights within
+    /// [`MAX_WEIGHT_SPREAD`] of it)?
     pub diffusive: Vec<bool>,
 }
 
@@ -275,17 +277,40 @@ fn joint_stencils(
     Ok((stencils, cloud.neighbors))
 }
 
-/// Per stencil: is the Laplacian's centre weight negative (a diffusion stencil)?
+/// The most that a diffusion stencil's neighbour weights may sum to in magnitude, as a
+/// multiple of its centre weight's: `Σ_{j≠i} |L_ij| ≤ MAX_WEIGHT_SPREAD |L_ii|` (1 where every
+/// neighbour weight is positive, as the Laplacian reproduces constants). Measured on the
+/// coupled systems of a Savart sheet whose tension is modulated by yaw (the validation
+/// `fluid-polygon`), in units of the particle's mass: at 8 corners, step 136 (16,588 codim-1
+/// rows), median 1.19, 99th percentile 1.67, 99.9th 7.0, and rows at 28–47, 62, 125, 624 and
+/// 1,433, the last (neighbour weights summing to 353 against a centre weight of 0.25) giving a
+/// skin particle 1,780 m/s from a right-hand side of 0.2 m/s and the step 650 times its kinetic
+/// energy; at 6 corners, step 108, the largest velocities (187 and 52 m/s, the step 10 times
+/// its kinetic energy) at rows of spread 41.6 and 19.4 (neighbour sums 22.7 and 10.6). On the
+/// random discs and spheres of the force tests closed surfaces stay below 1.8 and an open
+/// disc's edge rows reach 7–14 (one at 2,864): the bound keeps those edges' tension.
+pub const MAX_WEIGHT_SPREAD: f64 = 16.0;
+
+/// Is the Laplacian row of particle `i`, weights `lap` (1/m²) on `neighbors` (`i` among
+/// them), a diffusion stencil: its centre weight negative and its neighbour weights within
+/// [`MAX_WEIGHT_SPREAD`] of it?
+pub fn is_diffusion_stencil(i: usize, neighbors: &[usize], lap: &[f64]) -> bool {
+    let (mut centre, mut spread) = (0.0, 0.0);
+    for (&j, &w) in neighbors.iter().zip(lap) {
+        if j == i {
+            centre = w;
+        } else {
+            spread += w.abs();
+        }
+    }
+    centre < 0.0 && spread <= MAX_WEIGHT_SPREAD * -centre
+}
+
+/// Per stencil: [`is_diffusion_stencil`].
 fn diffusive_rows(st: &StencilSet) -> Vec<bool> {
     st.stencils
         .iter()
         .enumerate()
-        .map(|(i, sc)| {
-            sc.neighbors
-                .iter()
-                .zip(&sc.lap)
-                .find(|(&j, _)| j == i)
-                .is_some_and(|(_, &w)| w < 0.0)
-        })
+        .map(|(i, sc)| is_diffusion_stencil(i, &sc.neighbors, &sc.lap))
         .collect()
 }

@@ -30,7 +30,9 @@ mod viscosity;
 mod wind;
 
 pub use contact_line::ContactLine;
-pub use geometry::{StencilGeometry, Subset, TensionGeometry};
+pub use geometry::{
+    is_diffusion_stencil, StencilGeometry, Subset, TensionGeometry, MAX_WEIGHT_SPREAD,
+};
 pub use rim::{BudTension, Modulation, RimTension};
 pub use system::SurfaceSystem;
 pub use tension::{max_curvature, SurfaceTension};
@@ -136,6 +138,9 @@ pub struct SurfaceParams {
     pub rim_tension: bool,
     /// The rim tension's saw-tooth of the yaw angle (the fluid polygon), or none.
     pub rim_modulation: Option<Modulation>,
+    /// The same saw-tooth on the surface tension `σ S L x` of every codim-1/2 particle (a
+    /// polygon whose sheet ends in volume, with no rim particle to modulate), or none.
+    pub tension_modulation: Option<Modulation>,
     /// Add bud tension on filament ends.
     pub bud_tension: bool,
     /// Add the line tension `σ l_p` on a volume skin's open edge at a solid (a contact line;
@@ -147,7 +152,10 @@ impl SurfaceParams {
     /// The built-in forces these options enable, in the order their `f̄` is summed: surface
     /// tension, rim tension, the contact line (only where there is a solid), bud tension.
     pub fn forces(&self, has_solid: bool) -> Vec<Box<dyn Force>> {
-        let mut v: Vec<Box<dyn Force>> = vec![Box::new(SurfaceTension { sigma: self.sigma })];
+        let mut v: Vec<Box<dyn Force>> = vec![Box::new(SurfaceTension {
+            sigma: self.sigma,
+            modulation: self.tension_modulation,
+        })];
         if self.rim_tension {
             v.push(Box::new(RimTension {
                 sigma: self.sigma,

@@ -2,7 +2,7 @@
 //! `f = σ S ∇²x` with the joint MLS Laplacian `L`, so `f̄ = σ S L xⁿ` (N) and
 //! `L̄ = Δt² ∂f/∂x = σ Δt² S L` (kg).
 
-use super::{Force, ForceContext, ForceError};
+use super::{Force, ForceContext, ForceError, Modulation};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -18,14 +18,33 @@ pub fn max_curvature(h: f64) -> f64 {
 
 /// Surface tension `σ S L x` on every codim-1/2 particle whose Laplacian row is a diffusion
 /// stencil (see [`super::geometry`]), with `L x` held to [`max_curvature`] in length (the
-/// implicit part, `σ Δt² S L`, is left whole: it only damps).
+/// implicit part, `σ Δt² S L`, is left whole: it only damps). With a [`Modulation`], particle
+/// `p`'s σ is `σ k(x_pⁿ)` in its force, its row of `L̄` and its energy (`k` at the step's
+/// geometry, like `S` and `L`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceTension {
     /// Surface tension coefficient σ (N/m).
     pub sigma: f64,
+    /// A saw-tooth of the yaw angle on σ (the fluid polygon whose sheet's edge is volume, not
+    /// rim), or none.
+    pub modulation: Option<Modulation>,
 }
 
 impl SurfaceTension {
+    /// Uniform tension σ (N/m).
+    pub fn new(sigma: f64) -> Self {
+        Self {
+            sigma,
+            modulation: None,
+        }
+    }
+
+    /// σ at particle position `x` (N/m).
+    fn sigma_at(&self, x: &Vector3<f64>) -> f64 {
+        self.modulation
+            .map_or(self.sigma, |m| self.sigma * m.factor(x))
+    }
+
     fn check(&self) -> Result<(), ForceError> {
         if self.sigma.is_finite() && self.sigma >= 0.0 {
             Ok(())
@@ -60,7 +79,7 @@ impl Force for SurfaceTension {
             let kappa = st[i].mean_curvature_vector(x, i);
             let k = kappa.norm();
             let kappa = if k > kmax { kappa * (kmax / k) } else { kappa };
-            *fi += self.sigma * g.areas[i].surface * kappa;
+            *fi += self.sigma_at(&ctx.subset.x[i]) * g.areas[i].surface * kappa;
         });
         Ok(())
     }
@@ -76,7 +95,7 @@ impl Force for SurfaceTension {
                 if ctx.subset.fixed[i] || !g.operator.diffusive[i] {
                     0.0
                 } else {
-                    self.sigma * ctx.dt * ctx.dt * g.areas[i].surface
+                    self.sigma_at(&ctx.subset.x[i]) * ctx.dt * ctx.dt * g.areas[i].surface
                 }
             })
             .collect();
@@ -93,7 +112,11 @@ impl Force for SurfaceTension {
         self.check()?;
         let g = ctx.tension()?;
         Ok(Some(
-            self.sigma * g.areas.iter().map(|a| a.surface).sum::<f64>(),
+            g.areas
+                .iter()
+                .zip(&ctx.subset.x)
+                .map(|(a, x)| self.sigma_at(x) * a.surface)
+                .sum::<f64>(),
         ))
     }
     fn count(&self, ctx: &ForceContext<'_>) -> Option<usize> {

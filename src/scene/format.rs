@@ -170,6 +170,11 @@ pub struct RimModulation {
     /// The axis the yaw is measured about (≠ 0). Default +y.
     #[serde(default = "default_modulation_axis")]
     pub axis: [f64; 3],
+    /// Modulate the surface tension `σ S L x` of the skins, sheets and filaments by the same
+    /// saw-tooth as well: a sheet whose edge is volume (a Savart sheet a few cells thick at
+    /// its edge) has no rim particle for the rim tension to act on. Default false.
+    #[serde(default)]
+    pub surface: bool,
 }
 
 fn default_modulation_axis() -> [f64; 3] {

@@ -352,6 +352,16 @@ fn default_solvers(
 }
 
 /// The codim-1/2 forces the scene enables, in the order their `f̄` is summed.
+/// A scene's `fluid.rim_modulation` as the forces' saw-tooth.
+fn modulation(m: crate::scene::RimModulation) -> crate::forces::Modulation {
+    crate::forces::Modulation::new(
+        m.corners,
+        m.amplitude,
+        Vector3::from(m.center),
+        Vector3::from(m.axis),
+    )
+}
+
 fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Force>> {
     if !scene.has(Effect::SurfaceTension) {
         return Vec::new();
@@ -363,14 +373,12 @@ fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Forc
         dt: scene.time.dt,
         basis: scene.numerics.mls_basis,
         rim_tension: scene.has(Effect::RimTension),
-        rim_modulation: scene.fluid.rim_modulation.map(|m| {
-            crate::forces::Modulation::new(
-                m.corners,
-                m.amplitude,
-                Vector3::from(m.center),
-                Vector3::from(m.axis),
-            )
-        }),
+        rim_modulation: scene.fluid.rim_modulation.map(modulation),
+        tension_modulation: scene
+            .fluid
+            .rim_modulation
+            .filter(|m| m.surface)
+            .map(modulation),
         bud_tension: scene.has(Effect::BudTension),
         skin_edge_tension: scene.numerics.skin_edge_tension,
     };

@@ -6,6 +6,7 @@ pub mod dripping;
 pub mod droplet;
 pub mod filament_breakup;
 pub mod fluid_chain;
+pub mod fluid_polygon;
 pub mod shear_mode;
 pub mod sphere_deformation;
 pub mod sphere_diffusion;

@@ -86,9 +86,31 @@ impl Params {
     /// # Errors
     /// [`scene::SceneError`] for parameters the scene refuses.
     pub fn scene(&self) -> Result<scene::Scene, scene::SceneError> {
-        let wide = (1.4 * self.savart_radius()).max(self.jet_radius + 4.0 * self.cell);
+        self.scene_with(1.4, self.gap + self.cell, "", false)
+    }
+
+    /// The scene of [`Self::scene`] with the box `reach · R` wide on each side of the axis and
+    /// `height` (m, at least the nozzles and a cell) above and below the mid-plane, `fluid`
+    /// (TOML lines) added to its `[fluid]` table, and with `open_ends` the top and bottom faces
+    /// open as well as the sides.
+    ///
+    /// # Errors
+    /// [`scene::SceneError`] for parameters the scene refuses.
+    pub fn scene_with(
+        &self,
+        reach: f64,
+        height: f64,
+        fluid: &str,
+        open_ends: bool,
+    ) -> Result<scene::Scene, scene::SceneError> {
+        let wide = (reach * self.savart_radius()).max(self.jet_radius + 4.0 * self.cell);
         let wide = (wide / self.cell).ceil() * self.cell;
-        let tall = ((self.gap + self.cell) / self.cell).ceil() * self.cell;
+        let tall = (height.max(self.gap + self.cell) / self.cell).ceil() * self.cell;
+        let outflow = if open_ends {
+            r#""x-", "x+", "y-", "y+", "z-", "z+""#
+        } else {
+            r#""x-", "x+", "z-", "z+""#
+        };
         let text = format!(
             r#"name = "savart-sheet"
 effects = ["surface-tension", "rim-tension", "transitions", "reseeding"]
@@ -96,13 +118,14 @@ effects = ["surface-tension", "rim-tension", "transitions", "reseeding"]
 min = [{nw}, {nt}, {nw}]
 max = [{wide}, {tall}, {wide}]
 cell_size = {cell}
-outflow = ["x-", "x+", "z-", "z+"]
+outflow = [{outflow}]
 [time]
 dt = {dt}
 duration = {duration}
 [fluid]
 density = {rho}
 surface_tension = {sigma}
+{fluid}
 [numerics]
 sampling = {sampling}
 skin_release = 1.0

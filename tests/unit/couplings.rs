@@ -38,6 +38,7 @@ fn surface(st: &DropletState, dt: f64) -> SurfaceSystem {
             basis: BasisKind::Quadratic,
             rim_tension: false,
             rim_modulation: None,
+            tension_modulation: None,
             bud_tension: false,
             skin_edge_tension: false,
         },

@@ -21,7 +21,16 @@ fn wall(x: &Vector3<f64>) -> f64 {
 
 fn built_in() -> Vec<Box<dyn Force>> {
     vec![
-        Box::new(SurfaceTension { sigma: 0.03 }),
+        Box::new(SurfaceTension::new(0.03)),
+        Box::new(SurfaceTension {
+            sigma: 0.03,
+            modulation: Some(codim::forces::Modulation::new(
+                5,
+                0.4,
+                Vector3::new(0.0, 0.0, 0.0),
+                Vector3::new(0.2, 1.0, 0.1),
+            )),
+        }),
         Box::new(RimTension {
             sigma: 0.03,
             modulation: None,
@@ -121,7 +130,7 @@ proptest! {
         }
         // The tension's linearisation is not trivially zero, and the contact line acts on a skin.
         let mut trip = Vec::new();
-        SurfaceTension { sigma: 0.03 }.add_implicit(&ctx, &mut trip).expect("implicit");
+        SurfaceTension::new(0.03).add_implicit(&ctx, &mut trip).expect("implicit");
         prop_assert!(trip.len() > n);
         // (A rim closes the disc's edge: no contact line then.)
         if !cloud.closed && !p.codim.contains(&codim::Codim::Filament) {
@@ -147,7 +156,7 @@ proptest! {
         prop_assert!(norm(&f) <= 1e-8 * per * (n as f64).sqrt(), "‖f‖ = {:e} against {:e}", norm(&f), per);
         // Surface tension on a closed surface: σ∮κn dA = 0, to the discretisation's error.
         if cloud.closed {
-            let t = evaluate(&SurfaceTension { sigma: 0.03 }, &ctx, &subset.x, &uniform);
+            let t = evaluate(&SurfaceTension::new(0.03), &ctx, &subset.x, &uniform);
             let net: Vector3<f64> = t.iter().sum();
             let total: f64 = t.iter().map(|w| w.norm()).sum();
             // Measured at most 4.2e-4 of the total over 12 random ellipsoids.
@@ -166,6 +175,57 @@ proptest! {
             // Measured at most 1.9e-3 of the total (a jittered ring).
             prop_assert!(net.norm() <= 1e-2 * total, "net {:e} of {:e}", net.norm(), total);
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(8))]
+
+    /// The tension's saw-tooth scales each particle's force, its row of `L̄` and its energy by
+    /// the factor at its position, and nothing else.
+    #[test]
+    fn a_modulated_tension_is_the_uniform_one_times_its_factor_per_particle(cloud in surface_cloud()) {
+        use codim::forces::Modulation;
+        let p = prepare(&cloud);
+        let subset = Subset::of(&p);
+        let n = subset.len();
+        let ctx = ForceContext::new(&p, &subset, cloud.h, BasisKind::Quadratic, DT).expect("context");
+        let m = Modulation::new(6, 0.5, Vector3::new(0.001, 0.0, -0.002), Vector3::y());
+        let uniform = SurfaceTension::new(0.03);
+        let modulated = SurfaceTension { sigma: 0.03, modulation: Some(m) };
+        let zero = vec![Vector3::zeros(); n];
+        let (f1, fk) = (
+            evaluate(&uniform, &ctx, &subset.x, &zero),
+            evaluate(&modulated, &ctx, &subset.x, &zero),
+        );
+        let k: Vec<f64> = subset.x.iter().map(|x| m.factor(x)).collect();
+        prop_assert!(k.iter().any(|&v| (v - 1.0).abs() > 0.1), "the cloud spans the saw-tooth");
+        for i in 0..n {
+            prop_assert!((fk[i] - k[i] * f1[i]).norm() <= 1e-12 * (f1[i].norm() + 1e-30), "particle {}", i);
+        }
+        let rows = |f: &SurfaceTension| {
+            let mut t = Vec::new();
+            f.add_implicit(&ctx, &mut t).expect("implicit");
+            CsrMatrix::from_triplets(n, n, &t).expect("assembles")
+        };
+        let (l1, lk) = (rows(&uniform), rows(&modulated));
+        // Row scaling: (L̄_k v)_i = k_i (L̄ v)_i for any v.
+        let v: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let (mut y1, mut yk) = (vec![0.0; n], vec![0.0; n]);
+        l1.apply(&v, &mut y1);
+        lk.apply(&v, &mut yk);
+        let scale = y1.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        prop_assert!(scale > 0.0);
+        for i in 0..n {
+            prop_assert!((yk[i] - k[i] * y1[i]).abs() <= 1e-12 * scale, "row {}", i);
+        }
+        let (e1, ek) = (
+            uniform.energy(&ctx).expect("energy").expect("some"),
+            modulated.energy(&ctx).expect("energy").expect("some"),
+        );
+        let g = ctx.tension().expect("geometry");
+        let want: f64 = (0..n).map(|i| 0.03 * k[i] * g.areas[i].surface).sum();
+        prop_assert!((ek - want).abs() <= 1e-12 * e1, "energy {} against {}", ek, want);
     }
 }
 
@@ -307,8 +367,9 @@ fn the_rim_tensions_saw_tooth_has_as_many_teeth_as_corners() {
 /// The neighbourhood (offsets in units of `h` = 1 mm) of the skin particle with the largest
 /// `|L x|` in a Savart sheet's thick edge (step 148 of `codim validate water-bell`, whose next
 /// step threw 233 particles to 5–24 m/s): a stray particle 0.9 h off a patch of skin, with one
-/// companion 0.16 h from it. Its stencil is a diffusion row and reports `|L x|` above `4/h`;
-/// the explicit tension on every particle stays within `σ S (4/h)`. On a sphere of radius `2h`
+/// companion 0.16 h from it. Its stencil reports `|L x|` above `4/h` and its weights cancel
+/// beyond `MAX_WEIGHT_SPREAD` (no diffusion row: no tension); the explicit tension on every
+/// particle stays within `σ S (4/h)`. On a sphere of radius `2h`
 /// (|L x| = 2/R = 1/h) nothing is held back.
 #[test]
 fn a_noisy_fit_gives_no_tension_beyond_the_tightest_bend_the_support_resolves() {
@@ -341,14 +402,16 @@ fn a_noisy_fit_gives_no_tension_beyond_the_tightest_bend_the_support_resolves() 
     let subset = Subset::of(&p);
     let ctx = ForceContext::new(&p, &subset, h, BasisKind::Quadratic, DT).expect("context");
     let g = ctx.tension().expect("geometry");
+    // Its row's weights cancel beyond the spread a diffusion stencil may have, so it gets no
+    // tension at all; the curvature bound holds the others.
     assert!(
-        g.operator.diffusive[0],
-        "the stray particle's row is a diffusion stencil"
+        !g.operator.diffusive[0],
+        "the stray particle's row is no diffusion stencil"
     );
     let worst = g.curvature[0].norm();
     assert!(worst > 2.0 * max_curvature(h), "|L x| = {worst:e} 1/m");
     let zero = vec![Vector3::zeros(); subset.len()];
-    let f = evaluate(&SurfaceTension { sigma }, &ctx, &subset.x, &zero);
+    let f = evaluate(&SurfaceTension::new(sigma), &ctx, &subset.x, &zero);
     for (i, fi) in f.iter().enumerate() {
         let bound = sigma * g.areas[i].surface * max_curvature(h);
         assert!(
@@ -378,7 +441,7 @@ fn a_noisy_fit_gives_no_tension_beyond_the_tightest_bend_the_support_resolves() 
     let ctx = ForceContext::new(&p, &subset, h, BasisKind::Quadratic, DT).expect("context");
     let g = ctx.tension().expect("geometry");
     let zero = vec![Vector3::zeros(); subset.len()];
-    let f = evaluate(&SurfaceTension { sigma }, &ctx, &subset.x, &zero);
+    let f = evaluate(&SurfaceTension::new(sigma), &ctx, &subset.x, &zero);
     for (i, fi) in f.iter().enumerate() {
         if !g.operator.diffusive[i] {
             continue;
@@ -392,6 +455,69 @@ fn a_noisy_fit_gives_no_tension_beyond_the_tightest_bend_the_support_resolves() 
             g.curvature[i].norm() < max_curvature(h),
             "{:e}",
             g.curvature[i].norm()
+        );
+    }
+}
+
+/// A diffusion stencil's neighbour weights do not cancel at many times its centre weight:
+/// the 5- and 7-point Laplacians (spread 1) and a mildly mixed row pass; the near-degenerate
+/// row of a modulated Savart sheet (in units of its particle's mass: centre −0.25, neighbours
+/// 134.4, −68.0, −64.2, −44.3, 36.6, 5.6, summing to the centre's 0.25 as constants demand)
+/// and a row with a positive centre do not. On random surface clouds the spread drops at most
+/// 1% of the rows beyond those whose centre weight is not negative.
+#[test]
+fn a_stencil_whose_weights_cancel_at_many_times_its_centre_is_no_diffusion_stencil() {
+    use codim::forces::{is_diffusion_stencil, MAX_WEIGHT_SPREAD};
+    let five = [-4.0, 1.0, 1.0, 1.0, 1.0];
+    assert!(is_diffusion_stencil(0, &[0, 1, 2, 3, 4], &five));
+    let seven = [-6.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+    assert!(is_diffusion_stencil(3, &[3, 0, 1, 2, 4, 5, 6], &seven));
+    let mixed = [-2.0, 1.5, 1.5, -0.5, -0.5];
+    assert!(is_diffusion_stencil(7, &[7, 1, 2, 3, 4], &mixed));
+    let degenerate = [134.4, -68.0, -64.2, -44.3, 36.6, 5.6, -0.25];
+    let sum: f64 = degenerate[..6].iter().sum();
+    let centre = -sum;
+    let mut w = degenerate.to_vec();
+    w[6] = centre;
+    assert!(centre < 0.0);
+    assert!(!is_diffusion_stencil(6, &[0, 1, 2, 3, 4, 5, 6], &w));
+    assert!(!is_diffusion_stencil(0, &[0, 1, 2], &[0.5, -0.25, -0.25]));
+    // At the bound it passes, beyond it not.
+    let a = (MAX_WEIGHT_SPREAD + 1.0) / 2.0;
+    let edge = [-1.0, a, 1.0 - a];
+    assert!(is_diffusion_stencil(0, &[0, 1, 2], &edge));
+    let over = [-1.0, a + 0.01, 0.99 - a];
+    assert!(!is_diffusion_stencil(0, &[0, 1, 2], &over));
+    // Random clouds keep their rows.
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    for _ in 0..8 {
+        let cloud = surface_cloud()
+            .new_tree(&mut runner)
+            .expect("cloud")
+            .current();
+        let p = prepare(&cloud);
+        let subset = Subset::of(&p);
+        let ctx =
+            ForceContext::new(&p, &subset, cloud.h, BasisKind::Quadratic, DT).expect("context");
+        let g = ctx.tension().expect("geometry");
+        let lost = g.operator.non_diffusive(&subset.fixed);
+        let st = &g.operator.stencils.stencils;
+        let by_centre = (0..st.len())
+            .filter(|&i| {
+                !subset.fixed[i]
+                    && !st[i]
+                        .neighbors
+                        .iter()
+                        .zip(&st[i].lap)
+                        .any(|(&j, &w)| j == i && w < 0.0)
+            })
+            .count();
+        assert!(
+            lost - by_centre <= subset.len() / 100,
+            "the spread drops {} of {} rows beyond the {by_centre} whose centre weight is not negative",
+            lost - by_centre,
+            subset.len()
         );
     }
 }

@@ -636,3 +636,78 @@ fn a_measured_bell_closes_at_its_first_narrow_slice_below_its_widest() {
     assert_eq!(shape(&open, cell).1, None);
     assert_eq!(shape(&[], cell), (None, None));
 }
+
+/// The polygon's analysis on synthetic outlines of 72 sectors: the local Savart radius of a
+/// saw-tooth of `N` periods has `N` corners and harmonic `N` (for N = 3, 6, 8, also smoothed
+/// over three sectors and with noise of a tenth of a cell); a circle with that noise has no
+/// corner; an ellipse has two and harmonic 2.
+#[test]
+fn a_polygons_outline_has_its_saw_tooths_corners_and_a_circle_none() {
+    use codim::validate::fluid_polygon::{analyse, Params};
+    let cell = 1e-3;
+    let noise = |b: usize| 1e-4 * (((b * 7919 + 13) % 17) as f64 / 8.0 - 1.0);
+    for corners in [3, 6, 8] {
+        let p = Params {
+            corners,
+            ..Params::default()
+        };
+        let exact: Vec<f64> = (0..p.bins)
+            .map(|b| p.local_radius(&p.sector_direction(b)) + noise(b))
+            .collect();
+        let smooth: Vec<f64> = (0..p.bins)
+            .map(|b| (exact[(b + p.bins - 1) % p.bins] + exact[b] + exact[(b + 1) % p.bins]) / 3.0)
+            .collect();
+        for r in [&exact, &smooth] {
+            let s = analyse(r, 0.5 * cell);
+            assert_eq!(
+                s.corners.len(),
+                corners,
+                "corners of {corners}: {:?}",
+                s.corners
+            );
+            assert_eq!(s.dominant, corners);
+        }
+    }
+    let circle: Vec<f64> = (0..72).map(|b| 0.0167 + noise(b)).collect();
+    assert!(analyse(&circle, 0.5 * cell).corners.is_empty());
+    let ellipse: Vec<f64> = (0..72)
+        .map(|b| {
+            let t = std::f64::consts::TAU * b as f64 / 72.0;
+            0.0167 * (1.0 + 0.2 * (2.0 * t).cos())
+        })
+        .collect();
+    let s = analyse(&ellipse, 0.5 * cell);
+    assert_eq!((s.corners.len(), s.dominant), (2, 2));
+}
+
+/// The polygon's scene modulates the tension of the skin as well as the rim: its sheet's
+/// edge is volume. Its jets' skin, one step in, carries per particle the saw-tooth's factor
+/// times what the same scene without `surface = true` gives it: checked through the surface
+/// energy, which the modulation weighs per particle (the jets' skin spans every yaw angle,
+/// so the factors average to about 1 and the energies agree within a few percent, not exactly).
+#[test]
+fn the_polygons_scene_modulates_the_skins_tension_by_yaw() {
+    use codim::validate::fluid_polygon::Params;
+    let p = Params {
+        sheet: codim::validate::water_bell::Params {
+            duration: 0.003,
+            ..Default::default()
+        },
+        ..Params::default()
+    };
+    let scene = p.scene().expect("scene");
+    let m = scene.fluid.rim_modulation.expect("modulated");
+    assert!(m.surface && m.corners == 6 && m.amplitude == 0.5);
+    let mut sim = Simulation::new(scene.clone()).expect("builds");
+    let mut plain = scene;
+    if let Some(m) = plain.fluid.rim_modulation.as_mut() {
+        m.surface = false;
+    }
+    let mut flat = Simulation::new(plain).expect("builds");
+    let (a, b) = (sim.step().expect("step"), flat.step().expect("step"));
+    assert_eq!(a.particles, b.particles);
+    let (ea, eb) = (a.energy.surface, b.energy.surface);
+    assert!(ea > 0.0 && eb > 0.0);
+    assert!(ea != eb, "the modulation changes the surface energy");
+    assert!((ea / eb - 1.0).abs() < 0.05, "{ea} against {eb}");
+}

@@ -56,6 +56,7 @@ fn params(sigma: f64, h: f64, dt: f64) -> SurfaceParams {
         basis: BasisKind::Quadratic,
         rim_tension: false,
         rim_modulation: None,
+        tension_modulation: None,
         bud_tension: false,
         skin_edge_tension: false,
     }
@@ -159,6 +160,7 @@ fn bud_tension_pulls_filament_ends_inwards() {
         basis: BasisKind::Quadratic,
         rim_tension: false,
         rim_modulation: None,
+        tension_modulation: None,
         bud_tension: true,
         skin_edge_tension: false,
     };
@@ -215,6 +217,7 @@ fn rim_tension_pulls_the_edge_into_the_sheet() {
         basis: BasisKind::Quadratic,
         rim_tension: true,
         rim_modulation: None,
+        tension_modulation: None,
         bud_tension: false,
         skin_edge_tension: false,
     };
@@ -1055,6 +1058,7 @@ fn no_surface_particles_give_an_empty_system() {
         basis: BasisKind::Quadratic,
         rim_tension: true,
         rim_modulation: None,
+        tension_modulation: None,
         bud_tension: true,
         skin_edge_tension: false,
     };
