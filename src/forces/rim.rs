@@ -29,31 +29,36 @@ pub struct Modulation {
     pub center: Vector3<f64>,
     /// The axis (unit).
     pub axis: Vector3<f64>,
+    /// The directions `θ = 0` and `θ = π/2` normal to the axis (unit).
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
 }
 
 impl Modulation {
     /// From a scene's `fluid.rim_modulation` (checked there: axis ≠ 0).
     pub fn new(corners: usize, amplitude: f64, center: Vector3<f64>, axis: Vector3<f64>) -> Self {
+        let axis = axis.normalize();
+        let e1 = axis.cross(&Vector3::x());
+        let e1 = if e1.norm_squared() > 1e-6 {
+            e1.normalize()
+        } else {
+            axis.cross(&Vector3::z()).normalize()
+        };
         Self {
             corners,
             amplitude,
             center,
-            axis: axis.normalize(),
+            axis,
+            e1,
+            e2: axis.cross(&e1),
         }
     }
 
-    /// The yaw angle `θ ∈ (−π, π]` of `x` about the axis, from a fixed direction normal to it;
-    /// 0 on the axis.
+    /// The yaw angle `θ ∈ (−π, π]` of `x` about the axis, from a fixed direction normal to it
+    /// (`axis × x̂`, or `axis × ẑ` for an axis along `x`); 0 on the axis.
     pub fn yaw(&self, x: &Vector3<f64>) -> f64 {
-        let e1 = self.axis.cross(&Vector3::x());
-        let e1 = if e1.norm_squared() > 1e-6 {
-            e1.normalize()
-        } else {
-            self.axis.cross(&Vector3::z()).normalize()
-        };
-        let e2 = self.axis.cross(&e1);
         let d = x - self.center;
-        d.dot(&e2).atan2(d.dot(&e1))
+        d.dot(&self.e2).atan2(d.dot(&self.e1))
     }
 
     /// The factor at `x`, in `[1 − a, 1 + a)`.

@@ -111,13 +111,16 @@ impl Force for SurfaceTension {
     fn energy(&self, ctx: &ForceContext<'_>) -> Result<Option<f64>, ForceError> {
         self.check()?;
         let g = ctx.tension()?;
-        Ok(Some(
-            g.areas
+        let energy = match self.modulation {
+            None => self.sigma * g.areas.iter().map(|a| a.surface).sum::<f64>(),
+            Some(_) => g
+                .areas
                 .iter()
                 .zip(&ctx.subset.x)
                 .map(|(a, x)| self.sigma_at(x) * a.surface)
-                .sum::<f64>(),
-        ))
+                .sum(),
+        };
+        Ok(Some(energy))
     }
     fn count(&self, ctx: &ForceContext<'_>) -> Option<usize> {
         ctx.built_tension()

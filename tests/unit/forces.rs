@@ -474,12 +474,10 @@ fn a_stencil_whose_weights_cancel_at_many_times_its_centre_is_no_diffusion_stenc
     assert!(is_diffusion_stencil(3, &[3, 0, 1, 2, 4, 5, 6], &seven));
     let mixed = [-2.0, 1.5, 1.5, -0.5, -0.5];
     assert!(is_diffusion_stencil(7, &[7, 1, 2, 3, 4], &mixed));
-    let degenerate = [134.4, -68.0, -64.2, -44.3, 36.6, 5.6, -0.25];
-    let sum: f64 = degenerate[..6].iter().sum();
-    let centre = -sum;
-    let mut w = degenerate.to_vec();
-    w[6] = centre;
+    let mut w = vec![134.4, -68.0, -64.2, -44.3, 36.6, 5.6];
+    let centre = -w.iter().sum::<f64>();
     assert!(centre < 0.0);
+    w.push(centre);
     assert!(!is_diffusion_stencil(6, &[0, 1, 2, 3, 4, 5, 6], &w));
     assert!(!is_diffusion_stencil(0, &[0, 1, 2], &[0.5, -0.25, -0.25]));
     // At the bound it passes, beyond it not.
