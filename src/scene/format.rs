@@ -137,8 +137,13 @@ pub struct Fluid {
     pub surface_tension: Option<f64>,
     /// Dynamic viscosity μ (Pa·s); required when `viscosity` is enabled.
     pub viscosity: Option<f64>,
-    /// Gravity (m/s²), used when `gravity` is enabled.
-    #[serde(default = "default_gravity")]
+    /// Gravity (m/s²), used when `gravity` is enabled. Written out only where it is not the
+    /// default, so a scene without `gravity` reads back as it was written (a scene that sets
+    /// this field without listing the effect is refused).
+    #[serde(
+        default = "default_gravity",
+        skip_serializing_if = "is_default_gravity"
+    )]
     pub gravity: [f64; 3],
     /// Wind velocity (m/s), used when `wind` is enabled.
     pub wind: Option<[f64; 3]>,
@@ -882,6 +887,9 @@ fn default_density() -> f64 {
 }
 fn default_gravity() -> [f64; 3] {
     [0.0, 0.0, -9.81]
+}
+fn is_default_gravity(g: &[f64; 3]) -> bool {
+    *g == default_gravity()
 }
 fn default_transfer() -> Transfer {
     Transfer::Apic

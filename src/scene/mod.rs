@@ -178,6 +178,13 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 /// # Errors
 /// As [`load`].
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+    parse_as(text, file, true)
+}
+
+/// [`parse`]; `written` says the text is a person's (its fields as written, so a field set for
+/// an effect the scene leaves off is refused), not [`revalidated`]'s serialised form, which
+/// writes every field.
+fn parse_as(text: &str, file: &str, written: bool) -> Result<Scene, SceneError> {
     let scene: Scene = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
         SceneError::Syntax {
@@ -187,7 +194,14 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
             msg: e.message().trim().to_string(),
         }
     })?;
-    if let Err((path, msg)) = validate(&scene) {
+    let checked = validate(&scene).and_then(|()| {
+        if written {
+            gravity_without_effect(text, &scene)
+        } else {
+            Ok(())
+        }
+    });
+    if let Err((path, msg)) = checked {
         let (line, column) = locate(text, &path);
         return Err(SceneError::Invalid {
             file: file.to_string(),
@@ -212,7 +226,27 @@ pub fn revalidated(scene: &Scene, file: &str) -> Result<Scene, SceneError> {
         column: 1,
         msg: e.to_string(),
     })?;
-    parse(&text, file)
+    parse_as(&text, file, false)
+}
+
+/// `fluid.gravity` written in a scene that does not list `gravity`: it would be ignored
+/// without a word (the field has a default, so only the text tells that it was set).
+fn gravity_without_effect(text: &str, s: &Scene) -> Result<(), Invalid> {
+    if s.has(Effect::Gravity) {
+        return Ok(());
+    }
+    let set = text
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|t| t.get("fluid").and_then(|f| f.get("gravity")).cloned())
+        .is_some();
+    if set {
+        return Err(bad(
+            vec![Seg::Key("fluid"), Seg::Key("gravity")],
+            "is set, but `effects` does not list `gravity`, so it would be ignored: add `gravity` to `effects` (or remove the field)",
+        ));
+    }
+    Ok(())
 }
 
 /// One step of a field path.
@@ -645,6 +679,18 @@ fn validate_effects(s: &Scene) -> Result<(), Invalid> {
         return Err(bad(
             vec![Key("fluid"), Key("viscosity")],
             "is required (Pa·s, > 0) when `viscosity` is enabled",
+        ));
+    }
+    if f.viscosity.is_some() && !has(Effect::Viscosity) {
+        return Err(bad(
+            vec![Key("fluid"), Key("viscosity")],
+            "is set, but `effects` does not list `viscosity`, so it would be ignored: add `viscosity` to `effects` (or remove the field)",
+        ));
+    }
+    if f.wind.is_some() && !has(Effect::Wind) {
+        return Err(bad(
+            vec![Key("fluid"), Key("wind")],
+            "is set, but `effects` does not list `wind`, so it would be ignored: add `wind` to `effects` (or remove the field)",
         ));
     }
     if has(Effect::EnclosedGas) && !has(Effect::Transitions) {

@@ -455,6 +455,50 @@ fn transitions_without_surface_tension_are_refused_rather_than_ignored() {
     assert!(msg.contains("surface-tension"), "{msg}");
 }
 
+/// Gravity, viscosity or wind written into `[fluid]` of a scene whose `effects` leave it off
+/// would be ignored without a word; the scene is refused at the field, and parses once the
+/// effect is listed.
+#[test]
+fn a_fluid_field_for_an_effect_left_off_is_refused_rather_than_ignored() {
+    let no_effects = SMALL.replace(r#"effects = ["gravity"]"#, "effects = []");
+    for (field, line, effect) in [
+        ("gravity", "gravity = [0.0, 0.0, -9.81]", "\"gravity\""),
+        ("viscosity", "viscosity = 0.001", "\"viscosity\""),
+        ("wind", "wind = [1.0, 0.0, 0.0]", "\"wind\""),
+    ] {
+        let text = no_effects.replace("density = 1000.0", &format!("density = 1000.0\n{line}"));
+        let (at, _, got, msg) = invalid(&text);
+        assert_eq!(got, format!("fluid.{field}"), "{msg}");
+        assert_eq!(at, line_of(&text, line), "{msg}");
+        assert!(msg.contains(&format!("`{field}`")), "{msg}");
+        let listed = text.replace("effects = []", &format!("effects = [{effect}]"));
+        let listed = if field == "wind" {
+            // A wind acts on films: give the scene one, so that only the field is tested.
+            listed
+                .replace(
+                    "effects = [\"wind\"]",
+                    "effects = [\"wind\", \"surface-tension\"]",
+                )
+                .replace(
+                    "density = 1000.0",
+                    "density = 1000.0\nsurface_tension = 0.03",
+                )
+        } else {
+            listed
+        };
+        if let Err(e) = scene::parse(&listed, "t.toml") {
+            panic!("{field} with its effect listed: {e}");
+        }
+    }
+    // Left to its default, gravity is no field of the text: the scene without it parses, and
+    // so does the scene as a run writes it out (`scene.toml` of its output folder).
+    let parsed = scene::parse(&no_effects, "t.toml").expect("no field, no effect");
+    let written = toml::to_string(&parsed).expect("serialises");
+    if let Err(e) = scene::parse(&written, "scene.toml") {
+        panic!("the written scene reads back: {e}");
+    }
+}
+
 #[test]
 fn the_immersed_skin_takes_its_capillary_limit_at_the_particle_spacing() {
     // σ = 10 N/m, Δx = 1/12 m, sampling 2: Δt_c = 9.60e-2 s at Δx, 3.39e-2 s at Δx/2.
