@@ -12,7 +12,7 @@
 use super::advect;
 use super::extrapolate::{extrapolate, velocity_change};
 use super::mac::{Lattice, MacGrid};
-use super::projection::{project_with_target, Domain, SolidPhi, SolidVelocity};
+use super::projection::{project_with_target, Domain, SolidGeometry, SolidPhi, SolidVelocity};
 use super::transfer::GridTransfer;
 use super::viscosity::ViscosityForm;
 use super::volume::{cell_fill, volume_target};
@@ -58,8 +58,14 @@ pub trait FluidBackend: Send {
     fn to_grid(&mut self, x: &[Vector3<f64>], u: &[Vector3<f64>], m: &[f64]);
     /// Add `g Δt` (m/s) to every grid velocity.
     fn add_acceleration(&mut self, g: Vector3<f64>, dt: f64);
-    /// Label cells from the particles at `x` and the solids `solid` (m, > 0 outside).
+    /// Label cells from the particles at `x` and the solids `solid` (m, > 0 outside). The
+    /// solids are taken to stand still and keep their shape from call to call (a scene's
+    /// solids and its jets' pipes do): a backend may keep what it derives from them (the MAC
+    /// backend keeps its face fractions) until [`solids_changed`](Self::solids_changed).
     fn classify(&mut self, x: &[Vector3<f64>], solid: Option<SolidPhi<'_>>);
+    /// The solids passed to [`classify`](Self::classify) have moved or changed shape: derive
+    /// everything from them again at the next call.
+    fn solids_changed(&mut self) {}
     /// After [`classify`](Self::classify): the solids move with velocity `v(x)` (m/s), which
     /// their closed faces carry into the projection (a jet's pipe). A backend without moving
     /// solids ignores it.
@@ -142,6 +148,7 @@ pub struct MacBackend<T: GridTransfer = Box<dyn GridTransfer>> {
     /// The viscous term's discretisation (default the decoupled one).
     pub viscosity_form: ViscosityForm,
     domain: Option<Domain>,
+    solids: Option<SolidGeometry>,
     target: Option<Vec<f64>>,
     saved: Option<[Vec<f64>; 3]>,
     change: Option<[Vec<f64>; 3]>,
@@ -155,6 +162,7 @@ impl<T: GridTransfer> MacBackend<T> {
             transfer,
             viscosity_form: ViscosityForm::default(),
             domain: None,
+            solids: None,
             target: None,
             saved: None,
             change: None,
@@ -193,10 +201,18 @@ impl<T: GridTransfer> FluidBackend for MacBackend<T> {
         }
     }
     fn classify(&mut self, x: &[Vector3<f64>], solid: Option<SolidPhi<'_>>) {
-        self.domain = Some(Domain::new(&self.grid, x, solid));
+        let solids = match self.solids.take() {
+            Some(g) if g.fits(&self.grid, solid.is_some()) => g,
+            _ => SolidGeometry::new(&self.grid, solid),
+        };
+        self.domain = Some(Domain::with_solids(&self.grid, x, &solids));
+        self.solids = Some(solids);
         self.target = None;
         self.saved = None;
         self.change = None;
+    }
+    fn solids_changed(&mut self) {
+        self.solids = None;
     }
     fn set_solid_velocity(&mut self, v: SolidVelocity<'_>) {
         if let Some(d) = self.domain.as_mut() {

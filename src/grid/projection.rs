@@ -46,11 +46,66 @@ pub enum CellLabel {
 pub struct Domain {
     /// Label per cell, `i + nx (j + ny k)`.
     pub label: Vec<CellLabel>,
-    /// Open fraction per face, per component (same layout as [`MacGrid::u`]).
-    pub theta: [Vec<f64>; 3],
+    /// Open fraction per face, per component (same layout as [`MacGrid::u`]); shared with
+    /// the [`SolidGeometry`] it came from.
+    pub theta: Arc<[Vec<f64>; 3]>,
     /// The solids' velocity component on each face (m/s, same layout), where a solid moves
     /// (a jet's pipe pushing its liquid out); `None`: every solid is at rest.
     pub solid_u: Option<[Vec<f64>; 3]>,
+    /// The faces not fully open (`θ_f < 1`), per component.
+    partial: Arc<[Vec<usize>; 3]>,
+}
+
+/// What solids that do not move make of a grid: every face's open fraction `θ_f`, the cells
+/// with no open face (solid whatever they hold), and the other cells whose centre lies inside
+/// a solid (fluid only when an open face joins them to fluid). It depends on the grid and the
+/// solids alone, so a backend computes it once ([`super::MacBackend`]) instead of evaluating
+/// `φ` at every node and cell centre each step: on the 192³ water bell that was a quarter of
+/// a step.
+#[derive(Debug, Clone)]
+pub struct SolidGeometry {
+    dims: [usize; 3],
+    dx: f64,
+    origin: Vector3<f64>,
+    with_solids: bool,
+    theta: Arc<[Vec<f64>; 3]>,
+    partial: Arc<[Vec<usize>; 3]>,
+    closed: Vec<usize>,
+    inside: Vec<usize>,
+}
+
+impl SolidGeometry {
+    /// The fractions and solid cells of `grid` for `solid_phi` (m, > 0 outside solids;
+    /// `None` = no solids: every inner face open). The outer boundary is a solid wall.
+    pub fn new(grid: &MacGrid, solid_phi: Option<SolidPhi<'_>>) -> Self {
+        let node_phi = solid_phi.map(|phi| phi_at_nodes(grid, phi));
+        let theta = face_fractions(grid, node_phi.as_deref());
+        let partial: [Vec<usize>; 3] =
+            std::array::from_fn(|a| (0..theta[a].len()).filter(|&f| theta[a][f] < 1.0).collect());
+        let (closed, inside) = match solid_phi {
+            Some(phi) => solid_cells(grid, phi, &theta),
+            None => (Vec::new(), Vec::new()),
+        };
+        Self {
+            dims: grid.n,
+            dx: grid.dx,
+            origin: grid.origin,
+            with_solids: solid_phi.is_some(),
+            theta: Arc::new(theta),
+            partial: Arc::new(partial),
+            closed,
+            inside,
+        }
+    }
+
+    /// Was this computed for `grid` (its size, cell and origin), with solids (`with_solids`)
+    /// or without?
+    pub fn fits(&self, grid: &MacGrid, with_solids: bool) -> bool {
+        self.dims == grid.n
+            && self.dx == grid.dx
+            && self.origin == grid.origin
+            && self.with_solids == with_solids
+    }
 }
 
 impl Domain {
@@ -62,16 +117,18 @@ impl Domain {
         particles: &[Vector3<f64>],
         solid_phi: Option<SolidPhi<'_>>,
     ) -> Self {
+        Self::with_solids(grid, particles, &SolidGeometry::new(grid, solid_phi))
+    }
+
+    /// [`Domain::new`] with the solids' part already computed (`solids` must be of `grid`).
+    pub fn with_solids(grid: &MacGrid, particles: &[Vector3<f64>], solids: &SolidGeometry) -> Self {
         let mut label = occupied_cells(grid, particles);
-        let node_phi = solid_phi.map(|phi| phi_at_nodes(grid, phi));
-        let theta = face_fractions(grid, node_phi.as_deref());
-        if let Some(phi) = solid_phi {
-            relabel_solid_cells(grid, phi, &theta, &mut label);
-        }
+        relabel_solid_cells(grid, solids, &mut label);
         Self {
             label,
-            theta,
+            theta: Arc::clone(&solids.theta),
             solid_u: None,
+            partial: Arc::clone(&solids.partial),
         }
     }
 
@@ -85,10 +142,9 @@ impl Domain {
             vec![0.0; self.theta[2].len()],
         ];
         for (a, u) in us.iter_mut().enumerate() {
-            for (q, f) in grid.faces(a) {
-                if self.theta[a][f] < 1.0 {
-                    u[f] = v(&grid.face_position(a, q[0], q[1], q[2]))[a];
-                }
+            for &f in &self.partial[a] {
+                let q = grid.face_ijk(a, f);
+                u[f] = v(&grid.face_position(a, q[0], q[1], q[2]))[a];
             }
         }
         self.solid_u = us.iter().any(|u| u.iter().any(|&c| c != 0.0)).then_some(us);
@@ -181,54 +237,80 @@ fn face_fractions(grid: &MacGrid, node_phi: Option<&[f64]>) -> [Vec<f64>; 3] {
     theta
 }
 
-/// A cell with no open face is solid. A cell whose centre is inside the solid is fluid if an
-/// open face joins it to a fluid cell (Batty's extrapolation of the liquid into the solid: its
-/// pressure is an unknown, so a particle-free cut cell under the fluid is not a hole), solid
-/// otherwise.
-fn relabel_solid_cells(
+/// The cells with no open face, and the other cells whose centre is inside the solid
+/// (`φ < 0`), for [`relabel_solid_cells`].
+fn solid_cells(
     grid: &MacGrid,
     phi: SolidPhi<'_>,
     theta: &[Vec<f64>; 3],
-    label: &mut [CellLabel],
-) {
+) -> (Vec<usize>, Vec<usize>) {
     let n = grid.n;
-    let fluid = label.to_vec();
+    let (mut closed, mut inside) = (Vec::new(), Vec::new());
     for k in 0..n[2] {
         for j in 0..n[1] {
             for i in 0..n[0] {
                 let c = grid.cell_index(i, j, k);
-                let x = grid.origin
-                    + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx;
-                let closed = faces(grid, i, j, k)
+                let shut = faces(grid, i, j, k)
                     .iter()
                     .all(|&(a, lo, hi)| theta[a][lo] == 0.0 && theta[a][hi] == 0.0);
-                if closed {
-                    label[c] = CellLabel::Solid;
-                } else if fluid[c] != CellLabel::Fluid && phi(&x) < 0.0 {
-                    let idx = [i, j, k];
-                    let joined = faces(grid, i, j, k).iter().any(|&(a, lo, hi)| {
-                        let side = |f: usize, up: bool| {
-                            if theta[a][f] == 0.0 {
-                                return false;
-                            }
-                            let mut q = idx;
-                            if up {
-                                q[a] += 1;
-                            } else {
-                                q[a] -= 1;
-                            }
-                            fluid[grid.cell_index(q[0], q[1], q[2])] == CellLabel::Fluid
-                        };
-                        (idx[a] > 0 && side(lo, false)) || (idx[a] + 1 < n[a] && side(hi, true))
-                    });
-                    label[c] = if joined {
-                        CellLabel::Fluid
-                    } else {
-                        CellLabel::Solid
-                    };
+                let x = grid.origin
+                    + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * grid.dx;
+                if shut {
+                    closed.push(c);
+                } else if phi(&x) < 0.0 {
+                    inside.push(c);
                 }
             }
         }
+    }
+    (closed, inside)
+}
+
+/// A cell with no open face is solid. A cell whose centre is inside the solid is fluid if an
+/// open face joins it to a fluid cell (Batty's extrapolation of the liquid into the solid: its
+/// pressure is an unknown, so a particle-free cut cell under the fluid is not a hole), solid
+/// otherwise. The joins are read from the labels before any cell changes.
+fn relabel_solid_cells(grid: &MacGrid, solids: &SolidGeometry, label: &mut [CellLabel]) {
+    let n = grid.n;
+    let theta = &solids.theta;
+    let changes: Vec<(usize, CellLabel)> = solids
+        .inside
+        .iter()
+        .filter(|&&c| label[c] != CellLabel::Fluid)
+        .map(|&c| {
+            let idx = grid.cell_ijk(c);
+            let joined = faces(grid, idx[0], idx[1], idx[2])
+                .iter()
+                .any(|&(a, lo, hi)| {
+                    let side = |f: usize, up: bool| {
+                        if theta[a][f] == 0.0 {
+                            return false;
+                        }
+                        let mut q = idx;
+                        if up {
+                            q[a] += 1;
+                        } else {
+                            q[a] -= 1;
+                        }
+                        label[grid.cell_index(q[0], q[1], q[2])] == CellLabel::Fluid
+                    };
+                    (idx[a] > 0 && side(lo, false)) || (idx[a] + 1 < n[a] && side(hi, true))
+                });
+            (
+                c,
+                if joined {
+                    CellLabel::Fluid
+                } else {
+                    CellLabel::Solid
+                },
+            )
+        })
+        .collect();
+    for &c in &solids.closed {
+        label[c] = CellLabel::Solid;
+    }
+    for (c, l) in changes {
+        label[c] = l;
     }
 }
 

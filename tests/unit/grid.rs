@@ -802,3 +802,69 @@ fn the_velocity_at_a_wall_half_cell_is_the_nearest_samples() {
         Vector3::zeros()
     );
 }
+
+/// The MAC backend works out what its solids make of the grid once: its labels and face
+/// fractions equal [`Domain::new`]'s for the same particles and solid step after step (a
+/// tilted plane cuts faces at every fraction), a solid that moved is ignored until the
+/// backend is told (the documented contract), and after `solids_changed`, or without solids,
+/// they follow again.
+#[test]
+fn the_backend_keeps_its_solids_fractions_until_told_that_they_changed() {
+    use codim::grid::backend::{FluidBackend, MacBackend};
+    use codim::grid::projection::Domain;
+    let g = grid();
+    let plane = |z0: f64| {
+        move |x: &Vector3<f64>| (x.z + 0.3 * x.x - 0.2 * x.y - z0) / (1.0f64 + 0.09 + 0.04).sqrt()
+    };
+    let cloud = |shift: f64| -> Vec<Vector3<f64>> {
+        (0..400)
+            .map(|i| {
+                let t = i as f64;
+                Vector3::new(
+                    0.5 * (0.37 * t + shift).sin(),
+                    0.4 * (0.23 * t).cos(),
+                    0.3 * (0.11 * t + 2.0 * shift).sin(),
+                )
+            })
+            .collect()
+    };
+    let same = |b: &MacBackend<Pic>, d: &Domain, what: &str| {
+        let got = b.domain();
+        assert_eq!(got.label, d.label, "{what}: labels");
+        assert_eq!(*got.theta, *d.theta, "{what}: fractions");
+    };
+    let low = plane(-0.1);
+    let high = plane(0.05);
+    let mut b = MacBackend::new(g.clone(), Pic);
+    for (step, shift) in [0.0, 0.4, 0.9].into_iter().enumerate() {
+        let x = cloud(shift);
+        b.classify(&x, Some(&low));
+        same(
+            &b,
+            &Domain::new(&g, &x, Some(&low)),
+            &format!("step {step}"),
+        );
+    }
+    let x = cloud(1.3);
+    let cut = Domain::new(&g, &x, Some(&low));
+    assert!(
+        cut.theta.iter().flatten().any(|&t| t > 0.05 && t < 0.95),
+        "the plane cuts faces"
+    );
+    b.classify(&x, Some(&high));
+    assert_eq!(
+        *b.domain().theta,
+        *cut.theta,
+        "a moved solid is not seen untold"
+    );
+    b.solids_changed();
+    b.classify(&x, Some(&high));
+    same(
+        &b,
+        &Domain::new(&g, &x, Some(&high)),
+        "after solids_changed",
+    );
+    assert_ne!(*b.domain().theta, *cut.theta);
+    b.classify(&x, None);
+    same(&b, &Domain::new(&g, &x, None), "without solids");
+}
