@@ -14,6 +14,7 @@ use rayon::prelude::*;
 pub(crate) fn ghost_fractions(
     grid: &MacGrid,
     dom: &Domain,
+    touching: &[Vec<usize>; 3],
     xs: &[Vector3<f64>],
     normals: &[Vector3<f64>],
     ghost: &mut [Vec<f64>; 3],
@@ -40,24 +41,21 @@ pub(crate) fn ghost_fractions(
     };
     let centre = |cell: usize| grid.cell_centre(cell);
     for (a, ga) in ghost.iter_mut().enumerate() {
-        ga.par_iter_mut()
-            .enumerate()
-            .for_each_init(Vec::new, |nb, (f, g)| {
+        // A face between a fluid and an air cell touches the fluid: only those can change.
+        let fractions: Vec<(usize, f64)> = touching[a]
+            .par_iter()
+            .map_init(Vec::new, |nb, &f| -> Option<(usize, f64)> {
                 if dom.theta[a][f] == 0.0 {
-                    return;
+                    return None;
                 }
                 let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
-                let (Some(lo), Some(hi)) = (lo, hi) else {
-                    return;
-                };
+                let (lo, hi) = (lo?, hi?);
                 let (liquid, air) = match (dom.label[lo], dom.label[hi]) {
                     (CellLabel::Fluid, CellLabel::Air) => (lo, hi),
                     (CellLabel::Air, CellLabel::Fluid) => (hi, lo),
-                    _ => return,
+                    _ => return None,
                 };
-                let (Some(pl), Some(pa)) = (phi(&centre(liquid), nb), phi(&centre(air), nb)) else {
-                    return;
-                };
+                let (pl, pa) = (phi(&centre(liquid), nb)?, phi(&centre(air), nb)?);
                 let t = if pl < 0.0 && pa > 0.0 {
                     pl / (pl - pa)
                 } else if pl >= 0.0 {
@@ -65,7 +63,12 @@ pub(crate) fn ghost_fractions(
                 } else {
                     1.0
                 };
-                *g = t.clamp(0.1, 1.0);
-            });
+                Some((f, t.clamp(0.1, 1.0)))
+            })
+            .flatten()
+            .collect();
+        for (f, t) in fractions {
+            ga[f] = t;
+        }
     }
 }

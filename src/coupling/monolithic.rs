@@ -39,7 +39,7 @@
 use super::ghost::ghost_fractions;
 use super::immersed::Immersion;
 use super::{Coupling, CouplingError, CouplingInput, CouplingReport, CouplingSolvers, SystemDump};
-use crate::grid::projection::{divergence, number_fluid_cells, zero_solid_faces, Domain};
+use crate::grid::projection::{cell_divergence, number_fluid_cells, zero_solid_faces, Domain};
 use crate::grid::{FluidBackend, MacGrid, MacState, Weights8};
 use crate::solver::split_rows;
 use crate::solver::{CsrMatrix, LinearSolver, LinearSolverExt, ReplicatedSystem, SolveError};
@@ -181,6 +181,9 @@ struct Layout {
     jrows: Vec<Vec<(usize, f64)>>,
     /// Ghost-fluid fraction per face (1 where there is no skin to place the surface at).
     ghost: [Vec<f64>; 3],
+    /// The faces next to a fluid cell, per component, ascending
+    /// ([`Domain::faces_touching_fluid`]).
+    touching: [Vec<usize>; 3],
     /// The skin particles immersed in the grid and the faces they reach (unknowns `ν`).
     imm: Immersion,
 }
@@ -317,8 +320,9 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
         vec![1.0; grid.u[1].len()],
         vec![1.0; grid.u[2].len()],
     ];
+    let touching = dom.faces_touching_fluid(grid);
     if let Some(normals) = input.skin_normals.filter(|_| input.ghost_fluid) {
-        ghost_fractions(grid, dom, input.x, normals, &mut ghost);
+        ghost_fractions(grid, dom, &touching, input.x, normals, &mut ghost);
     }
     Layout {
         cell_unknown,
@@ -328,6 +332,7 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
         faces,
         jrows,
         ghost,
+        touching,
         imm,
     }
 }
@@ -361,7 +366,6 @@ fn cell_rows(
 ) {
     let dx = grid.dx;
     let (qo, _, mo) = lay.offsets();
-    let div = divergence(grid, dom);
     let nn = grid.n;
     for kz in 0..nn[2] {
         for j in 0..nn[1] {
@@ -371,7 +375,8 @@ fn cell_rows(
                 if row == usize::MAX {
                     continue;
                 }
-                rhs[qo + row] = dx * (target.map_or(0.0, |t| t[cell]) - div[cell]);
+                rhs[qo + row] =
+                    dx * (target.map_or(0.0, |t| t[cell]) - cell_divergence(grid, dom, i, j, kz));
                 let idx = [i, j, kz];
                 let mut diag = 0.0;
                 for a in 0..3 {
@@ -682,12 +687,12 @@ fn apply_solution(
         })
         .unwrap_or(0.0)
     };
-    for a in 0..3 {
-        for (idx, f) in grid.faces(a) {
-            if dom.theta[a][f] == 0.0 || !dom.touches_fluid(grid, a, idx) {
+    for (a, touching) in lay.touching.iter().enumerate() {
+        for &f in touching {
+            if dom.theta[a][f] == 0.0 {
                 continue;
             }
-            let (lo, hi) = grid.face_cells(a, idx);
+            let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
             grid.u[a][f] -= (qv(hi) - qv(lo)) / (lay.ghost[a][f] * dx);
             let l = lay.face_unknown[a][f];
             if l != usize::MAX {

@@ -347,6 +347,36 @@ fn triangle_fraction_inside(a: f64, b: f64, c: f64) -> f64 {
 }
 
 impl Domain {
+    /// The faces next to a fluid cell (on either side), per component, ascending: what
+    /// `grid.faces(a)` filtered by [`Domain::touches_fluid`] gives, found from the fluid cells
+    /// alone (a 192³ grid holds 7M faces a component; a jet's liquid a few per cent of them).
+    pub fn faces_touching_fluid(&self, grid: &MacGrid) -> [Vec<usize>; 3] {
+        let fluid: Vec<usize> = (0..self.label.len())
+            .filter(|&c| self.label[c] == CellLabel::Fluid)
+            .collect();
+        std::array::from_fn(|a| {
+            let d = grid.face_dims(a);
+            let stride = [1, d[0], d[0] * d[1]][a];
+            let mut bits = vec![0u64; grid.u[a].len().div_ceil(64)];
+            for &c in &fluid {
+                let q = grid.cell_ijk(c);
+                let lo = grid.face_index(a, q[0], q[1], q[2]);
+                for f in [lo, lo + stride] {
+                    bits[f / 64] |= 1 << (f % 64);
+                }
+            }
+            let mut out = Vec::new();
+            for (w, &b) in bits.iter().enumerate() {
+                let mut b = b;
+                while b != 0 {
+                    out.push(64 * w + b.trailing_zeros() as usize);
+                    b &= b - 1;
+                }
+            }
+            out
+        })
+    }
+
     /// Is either cell of face `idx` of component `a` a fluid cell?
     pub fn touches_fluid(&self, grid: &MacGrid, a: usize, idx: [usize; 3]) -> bool {
         let (lo, hi) = grid.face_cells(a, idx);
@@ -384,19 +414,24 @@ pub fn divergence(grid: &MacGrid, dom: &Domain) -> Vec<f64> {
     for k in 0..n[2] {
         for j in 0..n[1] {
             for i in 0..n[0] {
-                let mut s = 0.0;
-                for (a, lo, hi) in faces(grid, i, j, k) {
-                    s += dom.theta[a][hi] * grid.u[a][hi] - dom.theta[a][lo] * grid.u[a][lo];
-                    if let Some(us) = dom.solid_u.as_ref() {
-                        s += (1.0 - dom.theta[a][hi]) * us[a][hi]
-                            - (1.0 - dom.theta[a][lo]) * us[a][lo];
-                    }
-                }
-                div[i + n[0] * (j + n[1] * k)] = s / grid.dx;
+                div[i + n[0] * (j + n[1] * k)] = cell_divergence(grid, dom, i, j, k);
             }
         }
     }
     div
+}
+
+/// `div_c` (1/s) of cell `(i, j, k)` alone ([`divergence`] of one cell: the systems need it
+/// in their fluid cells only).
+pub fn cell_divergence(grid: &MacGrid, dom: &Domain, i: usize, j: usize, k: usize) -> f64 {
+    let mut s = 0.0;
+    for (a, lo, hi) in faces(grid, i, j, k) {
+        s += dom.theta[a][hi] * grid.u[a][hi] - dom.theta[a][lo] * grid.u[a][lo];
+        if let Some(us) = dom.solid_u.as_ref() {
+            s += (1.0 - dom.theta[a][hi]) * us[a][hi] - (1.0 - dom.theta[a][lo]) * us[a][lo];
+        }
+    }
+    s / grid.dx
 }
 
 /// Unknown index per cell: the fluid cells numbered in storage order, `usize::MAX` elsewhere;
@@ -539,7 +574,6 @@ fn pressure_system_with(
     surface: &SurfacePressure,
 ) -> Result<(CsrMatrix, Vec<f64>), SolveError> {
     let n = grid.n;
-    let div = divergence(grid, dom);
     let inv_dx2 = 1.0 / (grid.dx * grid.dx);
     let mut trip = Vec::with_capacity(count * 7);
     let mut rhs = vec![0.0; count];
@@ -551,7 +585,7 @@ fn pressure_system_with(
                 if row == usize::MAX {
                     continue;
                 }
-                rhs[row] = target.map_or(0.0, |t| t[c]) - div[c];
+                rhs[row] = target.map_or(0.0, |t| t[c]) - cell_divergence(grid, dom, i, j, k);
                 let mut diag = 0.0;
                 for (a, f, nb) in cell_neighbours(grid, [i, j, k]) {
                     let t = dom.theta[a][f];
@@ -657,15 +691,13 @@ fn apply_pressure(
             }
         })
     };
-    for a in 0..3 {
-        for (idx, f) in grid.faces(a) {
+    for (a, touching) in dom.faces_touching_fluid(grid).iter().enumerate() {
+        for &f in touching {
             if dom.theta[a][f] == 0.0 {
                 continue;
             }
-            let (lo, hi) = grid.face_cells(a, idx);
-            if dom.touches_fluid(grid, a, idx) {
-                grid.u[a][f] -= (pval(hi) - pval(lo)) / grid.dx;
-            }
+            let (lo, hi) = grid.face_cells(a, grid.face_ijk(a, f));
+            grid.u[a][f] -= (pval(hi) - pval(lo)) / grid.dx;
         }
     }
 }

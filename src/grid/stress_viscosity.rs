@@ -51,9 +51,10 @@ impl<'a> System<'a> {
         let mut unknown: [Vec<usize>; 3] =
             std::array::from_fn(|a| vec![usize::MAX; grid.u[a].len()]);
         let mut faces = Vec::new();
+        let touching = dom.faces_touching_fluid(grid);
         for (a, un) in unknown.iter_mut().enumerate() {
-            for (idx, f) in grid.faces(a) {
-                if dom.theta[a][f] != 0.0 && dom.touches_fluid(grid, a, idx) {
+            for &f in &touching[a] {
+                if dom.theta[a][f] != 0.0 {
                     un[f] = faces.len();
                     faces.push((a, f));
                 }

@@ -50,15 +50,16 @@ pub fn apply_viscosity(
 ) -> Result<usize, SolveError> {
     let c = nu * dt / (grid.dx * grid.dx);
     let mut iterations = 0;
+    let touching = dom.faces_touching_fluid(grid);
     for a in 0..3 {
         let d = grid.face_dims(a);
         let nf = grid.u[a].len();
         let mut unknown = vec![usize::MAX; nf];
         let mut faces = Vec::new();
-        for (idx, f) in grid.faces(a) {
-            if dom.theta[a][f] != 0.0 && dom.touches_fluid(grid, a, idx) {
+        for &f in &touching[a] {
+            if dom.theta[a][f] != 0.0 {
                 unknown[f] = faces.len();
-                faces.push(idx);
+                faces.push(grid.face_ijk(a, f));
             }
         }
         if faces.is_empty() {
