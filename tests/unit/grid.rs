@@ -868,3 +868,30 @@ fn the_backend_keeps_its_solids_fractions_until_told_that_they_changed() {
     b.classify(&x, None);
     same(&b, &Domain::new(&g, &x, None), "without solids");
 }
+
+proptest! {
+    /// The faces next to a fluid cell, found from the fluid cells, are exactly the faces that
+    /// `touches_fluid` picks out of every face, in the same (ascending) order, on grids of any
+    /// shape and any labelling.
+    #[test]
+    fn the_faces_touching_fluid_are_those_the_brute_force_scan_finds(
+        n in (1usize..7, 1usize..7, 1usize..7),
+        labels in prop::collection::vec(0u8..3, 216),
+    ) {
+        use codim::grid::projection::{CellLabel, Domain};
+        let g = MacGrid::new([n.0, n.1, n.2], 0.1, Vector3::zeros());
+        let mut dom = Domain::new(&g, &[], None);
+        for (c, l) in dom.label.iter_mut().enumerate() {
+            *l = [CellLabel::Fluid, CellLabel::Air, CellLabel::Solid][labels[c] as usize];
+        }
+        let touching = dom.faces_touching_fluid(&g);
+        for (a, got) in touching.iter().enumerate() {
+            let want: Vec<usize> = g
+                .faces(a)
+                .filter(|&(idx, _)| dom.touches_fluid(&g, a, idx))
+                .map(|(_, f)| f)
+                .collect();
+            prop_assert_eq!(got, &want, "component {}", a);
+        }
+    }
+}
