@@ -652,6 +652,10 @@ struct DripArgs {
     /// the jet; unchecked, the run blew up in its 17th step.
     #[arg(long, default_value_t = 1.0)]
     max_film_courant: f64,
+    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
+    /// film.
+    #[arg(long, default_value_t = 1.0)]
+    skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -675,6 +679,7 @@ fn drip(a: DripArgs) -> Result<()> {
         duration: a.duration,
         gravity: a.gravity,
         max_film_courant: a.max_film_courant,
+        skin_release: a.skin_release,
     };
     if let Some(why) = p.invalid() {
         anyhow::bail!(why);
@@ -1053,6 +1058,10 @@ struct BellArgs {
     /// film (0: off).
     #[arg(long, default_value_t = 0.0)]
     thin_volume: f64,
+    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
+    /// film.
+    #[arg(long, default_value_t = 1.0)]
+    skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -1076,6 +1085,7 @@ fn bell(a: BellArgs) -> Result<()> {
         duration: a.duration,
         max_film_courant: a.max_film_courant,
         thin_volume: a.thin_volume,
+        skin_release: a.skin_release,
         ..water_bell::Params::default()
     };
     let mut pr = Progress::new(a.stats.as_deref())?;

@@ -75,6 +75,9 @@ pub struct Params {
     pub gravity: f64,
     /// `numerics.max_film_courant`: the free film's capillary limit (`inf`: unchecked).
     pub max_film_courant: f64,
+    /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
+    /// volume particle becomes free film (1, the jet scenes').
+    pub skin_release: f64,
 }
 
 impl Default for Params {
@@ -90,6 +93,7 @@ impl Default for Params {
             duration: 0.8,
             gravity: 9.81,
             max_film_courant: 1.0,
+            skin_release: 1.0,
         }
     }
 }
@@ -187,7 +191,7 @@ surface_tension = {sigma}
 gravity = [0.0, {g}, 0.0]
 [numerics]
 sampling = {sampling}
-skin_release = 1.0
+skin_release = {release}
 capillary_step = "substep"
 max_film_courant = {courant}
 [[emitter]]
@@ -207,6 +211,7 @@ speed = {u}
             sampling = self.sampling,
             a = self.jet_radius,
             u = self.speed,
+            release = self.skin_release,
             courant = if self.max_film_courant.is_finite() {
                 self.max_film_courant.to_string()
             } else {

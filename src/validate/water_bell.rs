@@ -49,6 +49,9 @@ pub struct Params {
     pub max_film_courant: f64,
     /// `numerics.thin_volume`: rule (b) of 0 → 1 (0: off, the default).
     pub thin_volume: f64,
+    /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
+    /// volume particle becomes free film (1, the jet scenes').
+    pub skin_release: f64,
 }
 
 impl Default for Params {
@@ -65,6 +68,7 @@ impl Default for Params {
             duration: 0.3,
             max_film_courant: 1.0,
             thin_volume: 0.0,
+            skin_release: 1.0,
         }
     }
 }
@@ -128,7 +132,7 @@ surface_tension = {sigma}
 {fluid}
 [numerics]
 sampling = {sampling}
-skin_release = 1.0
+skin_release = {release}
 max_film_courant = {courant}
 thin_volume = {thin}
 [[emitter]]
@@ -154,6 +158,7 @@ speed = {u}
             sampling = self.sampling,
             courant = self.max_film_courant,
             thin = self.thin_volume,
+            release = self.skin_release,
             gap = self.gap,
             ngap = -self.gap,
             a = self.jet_radius,
