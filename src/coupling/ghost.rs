@@ -14,7 +14,6 @@ use rayon::prelude::*;
 pub(crate) fn ghost_fractions(
     grid: &MacGrid,
     dom: &Domain,
-    touching: &[Vec<usize>; 3],
     xs: &[Vector3<f64>],
     normals: &[Vector3<f64>],
     ghost: &mut [Vec<f64>; 3],
@@ -40,6 +39,7 @@ pub(crate) fn ghost_fractions(
         Some((x - pts[k]).dot(&normals[skin[k]]))
     };
     let centre = |cell: usize| grid.cell_centre(cell);
+    let touching = dom.faces_touching_fluid(grid);
     for (a, ga) in ghost.iter_mut().enumerate() {
         // A face between a fluid and an air cell touches the fluid: only those can change.
         let fractions: Vec<(usize, f64)> = touching[a]

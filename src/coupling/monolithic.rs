@@ -181,9 +181,6 @@ struct Layout {
     jrows: Vec<Vec<(usize, f64)>>,
     /// Ghost-fluid fraction per face (1 where there is no skin to place the surface at).
     ghost: [Vec<f64>; 3],
-    /// The faces next to a fluid cell, per component, ascending
-    /// ([`Domain::faces_touching_fluid`]).
-    touching: [Vec<usize>; 3],
     /// The skin particles immersed in the grid and the faces they reach (unknowns `ν`).
     imm: Immersion,
 }
@@ -320,9 +317,8 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
         vec![1.0; grid.u[1].len()],
         vec![1.0; grid.u[2].len()],
     ];
-    let touching = dom.faces_touching_fluid(grid);
     if let Some(normals) = input.skin_normals.filter(|_| input.ghost_fluid) {
-        ghost_fractions(grid, dom, &touching, input.x, normals, &mut ghost);
+        ghost_fractions(grid, dom, input.x, normals, &mut ghost);
     }
     Layout {
         cell_unknown,
@@ -332,7 +328,6 @@ fn layout(grid: &MacGrid, dom: &Domain, input: &CouplingInput<'_>, skin: SkinRow
         faces,
         jrows,
         ghost,
-        touching,
         imm,
     }
 }
@@ -687,7 +682,7 @@ fn apply_solution(
         })
         .unwrap_or(0.0)
     };
-    for (a, touching) in lay.touching.iter().enumerate() {
+    for (a, touching) in dom.faces_touching_fluid(grid).iter().enumerate() {
         for &f in touching {
             if dom.theta[a][f] == 0.0 {
                 continue;

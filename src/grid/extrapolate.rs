@@ -31,20 +31,20 @@ pub fn extrapolate(grid: &mut MacGrid, dom: &Domain) {
 
 /// [`extrapolate`]; closed faces take the solid's velocity with `solid`, else 0 (a change).
 fn extend(grid: &mut MacGrid, dom: &Domain, solid: bool) {
-    for (a, touching) in dom.faces_touching_fluid(grid).into_iter().enumerate() {
+    for (a, touching) in dom.faces_touching_fluid(grid).iter().enumerate() {
         let mut known = vec![false; grid.u[a].len()];
-        for &f in &touching {
+        for &f in touching {
             known[f] = true;
         }
         // The first layer's candidates are the unknown neighbours of every known face; each
         // later layer's those of the faces the layer before made known (the band grows from
         // the liquid, so the work is that of the band, not of the grid).
-        let mut front = touching;
-        for _layer in 0..4 {
-            front = extend_layer(grid, a, &mut known, &front);
+        let mut front = extend_layer(grid, a, &mut known, touching);
+        for _layer in 1..4 {
             if front.is_empty() {
                 break;
             }
+            front = extend_layer(grid, a, &mut known, &front);
         }
         for (v, k) in grid.u[a].iter_mut().zip(&known) {
             if !k {

@@ -44,7 +44,8 @@ pub enum CellLabel {
 /// Cell labels and face fractions for one projection.
 #[derive(Debug, Clone)]
 pub struct Domain {
-    /// Label per cell, `i + nx (j + ny k)`.
+    /// Label per cell, `i + nx (j + ny k)`. Not to be changed once the domain is used:
+    /// [`Domain::faces_touching_fluid`] keeps what it derived from the labels.
     pub label: Vec<CellLabel>,
     /// Open fraction per face, per component (same layout as [`MacGrid::u`]); shared with
     /// the [`SolidGeometry`] it came from.
@@ -54,6 +55,8 @@ pub struct Domain {
     pub solid_u: Option<[Vec<f64>; 3]>,
     /// The faces not fully open (`θ_f < 1`), per component.
     partial: Arc<[Vec<usize>; 3]>,
+    /// [`Domain::faces_touching_fluid`], found at its first call.
+    touching: std::sync::OnceLock<[Vec<usize>; 3]>,
 }
 
 /// What solids that do not move make of a grid: every face's open fraction `θ_f`, the cells
@@ -129,6 +132,7 @@ impl Domain {
             theta: Arc::clone(&solids.theta),
             solid_u: None,
             partial: Arc::clone(&solids.partial),
+            touching: std::sync::OnceLock::new(),
         }
     }
 
@@ -350,7 +354,14 @@ impl Domain {
     /// The faces next to a fluid cell (on either side), per component, ascending: what
     /// `grid.faces(a)` filtered by [`Domain::touches_fluid`] gives, found from the fluid cells
     /// alone (a 192³ grid holds 7M faces a component; a jet's liquid a few per cent of them).
-    pub fn faces_touching_fluid(&self, grid: &MacGrid) -> [Vec<usize>; 3] {
+    /// Found once per domain (15 ms for 259k fluid cells on a 192³ grid; a coupled step asks
+    /// for it three or four times).
+    pub fn faces_touching_fluid(&self, grid: &MacGrid) -> &[Vec<usize>; 3] {
+        self.touching
+            .get_or_init(|| self.find_faces_touching_fluid(grid))
+    }
+
+    fn find_faces_touching_fluid(&self, grid: &MacGrid) -> [Vec<usize>; 3] {
         let fluid: Vec<usize> = (0..self.label.len())
             .filter(|&c| self.label[c] == CellLabel::Fluid)
             .collect();

@@ -178,13 +178,6 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 /// # Errors
 /// As [`load`].
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
-    parse_as(text, file, true)
-}
-
-/// [`parse`]; `written` says the text is a person's (its fields as written, so a field set for
-/// an effect the scene leaves off is refused), not [`revalidated`]'s serialised form, which
-/// writes every field.
-fn parse_as(text: &str, file: &str, written: bool) -> Result<Scene, SceneError> {
     let scene: Scene = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
         SceneError::Syntax {
@@ -194,14 +187,7 @@ fn parse_as(text: &str, file: &str, written: bool) -> Result<Scene, SceneError> 
             msg: e.message().trim().to_string(),
         }
     })?;
-    let checked = validate(&scene).and_then(|()| {
-        if written {
-            gravity_without_effect(text, &scene)
-        } else {
-            Ok(())
-        }
-    });
-    if let Err((path, msg)) = checked {
+    if let Err((path, msg)) = validate(&scene).and_then(|()| gravity_without_effect(text, &scene)) {
         let (line, column) = locate(text, &path);
         return Err(SceneError::Invalid {
             file: file.to_string(),
@@ -226,11 +212,13 @@ pub fn revalidated(scene: &Scene, file: &str) -> Result<Scene, SceneError> {
         column: 1,
         msg: e.to_string(),
     })?;
-    parse_as(&text, file, false)
+    parse(&text, file)
 }
 
 /// `fluid.gravity` written in a scene that does not list `gravity`: it would be ignored
-/// without a word (the field has a default, so only the text tells that it was set).
+/// without a word (the field has a default, so only the text tells that it was set; a scene
+/// serialised writes it only where it is not the default, so [`revalidated`] sees it as
+/// [`parse`] does).
 fn gravity_without_effect(text: &str, s: &Scene) -> Result<(), Invalid> {
     if s.has(Effect::Gravity) {
         return Ok(());

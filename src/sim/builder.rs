@@ -351,7 +351,6 @@ fn default_solvers(
     }
 }
 
-/// The codim-1/2 forces the scene enables, in the order their `f̄` is summed.
 /// A scene's `fluid.rim_modulation` as the forces' saw-tooth.
 fn modulation(m: crate::scene::RimModulation) -> crate::forces::Modulation {
     crate::forces::Modulation::new(
@@ -362,6 +361,7 @@ fn modulation(m: crate::scene::RimModulation) -> crate::forces::Modulation {
     )
 }
 
+/// The codim-1/2 forces the scene enables, in the order their `f̄` is summed.
 fn scene_forces(scene: &Scene, config: &StepConfig, dx: f64) -> Vec<Box<dyn Force>> {
     if !scene.has(Effect::SurfaceTension) {
         return Vec::new();
