@@ -238,15 +238,9 @@ fn surrounded(search: &CellGrid, x: &Vector3<f64>, h: f64) -> bool {
         if !(t > 0.0) {
             return false;
         }
-        let digit = |v: f64| -> u32 {
-            if v > t {
-                2
-            } else if v < -t {
-                0
-            } else {
-                1
-            }
-        };
+        // 2 above `t`, 0 below `−t`, 1 between, without a branch (the signs are coin tosses
+        // to the predictor).
+        let digit = |v: f64| -> u32 { u32::from(v > t) + u32::from(v >= -t) };
         bins |= 1 << (digit(d.x) * 9 + digit(d.y) * 3 + digit(d.z));
         bins == ALL
     })

@@ -352,10 +352,25 @@ impl CellGrid {
         r2: f64,
         visit: &mut impl FnMut(usize, &Vector3<f64>) -> bool,
     ) -> bool {
-        self.sorted[b..e]
-            .iter()
-            .zip(&self.order[b..e])
-            .any(|(x, &q)| (x - center).norm_squared() < r2 && visit(q, x))
+        // The distance tests first, without a branch, a bit per point (about half the
+        // points of a run are within reach, so a branch on each is a coin toss the
+        // predictor loses); then the visits in the same order as one pass would make them.
+        let (xs, qs) = (&self.sorted[b..e], &self.order[b..e]);
+        for (cx, cq) in xs.chunks(64).zip(qs.chunks(64)) {
+            let mut mask = 0u64;
+            for (k, x) in cx.iter().enumerate() {
+                let d = x - center;
+                mask |= u64::from(d.norm_squared() < r2) << k;
+            }
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if visit(cq[k], &cx[k]) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 }
 

@@ -320,6 +320,12 @@ impl Preconditioner for Jacobi {
 /// against 0.15 s.
 const LEVEL_WIDTH: f64 = 64.0;
 
+/// The mean width of `L`'s levels from which the factor itself runs level by level on all
+/// threads (each row's work is a few hundred to a few thousand products, against a barrier of
+/// about a microsecond): the particle block of the 64³ droplet collision has 780 levels of 34
+/// rows.
+const FACTOR_WIDTH: f64 = 8.0;
+
 /// Level schedule of a triangular sweep: rows grouped by dependency depth.
 #[derive(Debug, Clone)]
 struct Levels {
@@ -474,54 +480,102 @@ impl<T: Scalar> Ilu0<T> {
             .collect::<Vec<f64>>();
         work.clear();
         work.extend_from_slice(&a.values);
-        let ip = &self.indptr;
-        let idx = &self.indices;
-        let mut pos = vec![usize::MAX; n];
-        let lu = &mut work;
-        for i in 0..n {
-            let (s, e) = (ip[i], ip[i + 1]);
-            for p in s..e {
-                pos[idx[p] as usize] = p;
-            }
-            let a_ii = lu[self.diag[i]];
-            let mut dropped = 0.0;
-            for p in s..self.diag[i] {
-                let k = idx[p] as usize;
-                let lik = lu[p] / lu[self.diag[k]];
-                lu[p] = lik;
-                for q in self.diag[k] + 1..ip[k + 1] {
-                    let j = idx[q] as usize;
-                    let upd = lik * lu[q];
-                    match pos[j] {
-                        usize::MAX => dropped += upd,
-                        t => lu[t] -= upd,
+        let threads = rayon::current_num_threads();
+        let lu = SyncPtr(work.as_mut_ptr());
+        let inv = SyncPtr(self.inv_diag.as_mut_ptr());
+        if threads > 1 && self.lower.mean_width() >= FACTOR_WIDTH {
+            // Rows of one level of L's schedule depend only on rows of earlier levels: each
+            // thread factors its share of a level, with a barrier between levels. Every row
+            // takes the same operations in the same order as in the serial loop, so the
+            // factor is the same bit for bit; of the rows that fail, the first is reported,
+            // as the serial loop would.
+            let scratch: Vec<std::sync::Mutex<Vec<usize>>> = (0..threads)
+                .map(|_| std::sync::Mutex::new(vec![usize::MAX; n]))
+                .collect();
+            let failed = std::sync::Mutex::new(None::<(usize, SolveError)>);
+            super::trisolve::run_sweeps_on(&self.lower.bounds, &[false], |t, _, k| {
+                let i = self.lower.rows[k] as usize;
+                let mut pos = scratch[t].lock().unwrap_or_else(|e| e.into_inner());
+                // SAFETY: row `i` writes its own entries and `inv_diag[i]` alone, and reads
+                // rows of earlier levels, finished before the last barrier.
+                if let Err(e) = unsafe { self.factor_row(i, lu, inv, &mut pos) } {
+                    let mut f = failed.lock().unwrap_or_else(|e| e.into_inner());
+                    if f.as_ref().is_none_or(|(j, _)| i < *j) {
+                        *f = Some((i, e));
                     }
                 }
+            });
+            if let Some((_, e)) = failed.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                return Err(e);
             }
-            if self.omega != 0.0 {
-                lu[self.diag[i]] -= self.omega * dropped;
-                if lu[self.diag[i]] < 0.25 * a_ii {
-                    lu[self.diag[i]] = a_ii;
-                }
-            }
-            let d = lu[self.diag[i]];
-            if self.spd && !(d > 0.0) {
-                return Err(SolveError::NotSpd {
-                    solver: "ic0".into(),
-                    detail: format!("pivot {d:e} ≤ 0 in row {i}"),
-                });
-            }
-            if d == 0.0 || !d.is_finite() {
-                return Err(SolveError::Singular {
-                    detail: format!("zero or non-finite ILU(0) pivot in row {i}"),
-                });
-            }
-            self.inv_diag[i] = 1.0 / d;
-            for p in s..e {
-                pos[idx[p] as usize] = usize::MAX;
+        } else {
+            let mut pos = vec![usize::MAX; n];
+            for i in 0..n {
+                // SAFETY: one thread, rows in order.
+                unsafe { self.factor_row(i, lu, inv, &mut pos)? };
             }
         }
         self.lu = work.into_iter().map(T::narrow).collect();
+        Ok(())
+    }
+
+    /// Row `i` of the ILU(0) (IKJ order, Saad Alg. 10.4), in place in `lu` (the pattern's
+    /// values, rows before `i` in `L`'s dependencies already factored), with `1/u_ii` written
+    /// to `inv_diag[i]`; `pos` is scratch of `n` entries, `usize::MAX` on entry and on return.
+    ///
+    /// # Safety
+    /// `lu` and `inv_diag` point to this factor's values and `n` inverse pivots; no other
+    /// thread writes row `i` or reads it while it is factored, nor writes the rows it reads.
+    unsafe fn factor_row(
+        &self,
+        i: usize,
+        lu: SyncPtr,
+        inv_diag: SyncPtr,
+        pos: &mut [usize],
+    ) -> Result<(), SolveError> {
+        let (ip, idx, diag) = (&self.indptr, &self.indices, &self.diag);
+        let lu = lu.ptr();
+        let (s, e) = (ip[i], ip[i + 1]);
+        for p in s..e {
+            pos[idx[p] as usize] = p;
+        }
+        let a_ii = *lu.add(diag[i]);
+        let mut dropped = 0.0;
+        for p in s..diag[i] {
+            let k = idx[p] as usize;
+            let lik = *lu.add(p) / *lu.add(diag[k]);
+            *lu.add(p) = lik;
+            for q in diag[k] + 1..ip[k + 1] {
+                let j = idx[q] as usize;
+                let upd = lik * *lu.add(q);
+                match pos[j] {
+                    usize::MAX => dropped += upd,
+                    t => *lu.add(t) -= upd,
+                }
+            }
+        }
+        for p in s..e {
+            pos[idx[p] as usize] = usize::MAX;
+        }
+        if self.omega != 0.0 {
+            *lu.add(diag[i]) -= self.omega * dropped;
+            if *lu.add(diag[i]) < 0.25 * a_ii {
+                *lu.add(diag[i]) = a_ii;
+            }
+        }
+        let d = *lu.add(diag[i]);
+        if self.spd && !(d > 0.0) {
+            return Err(SolveError::NotSpd {
+                solver: "ic0".into(),
+                detail: format!("pivot {d:e} ≤ 0 in row {i}"),
+            });
+        }
+        if d == 0.0 || !d.is_finite() {
+            return Err(SolveError::Singular {
+                detail: format!("zero or non-finite ILU(0) pivot in row {i}"),
+            });
+        }
+        *inv_diag.ptr().add(i) = 1.0 / d;
         Ok(())
     }
 

@@ -125,6 +125,16 @@ impl<T: Scalar> LevelTri<T> {
 /// `rayon::broadcast`, each taking an equal slice of every level, with a barrier between
 /// levels; one thread runs everything in order.
 fn run_sweeps<F: Fn(usize, usize) + Sync>(bounds: &[usize], reverse: &[bool], row: F) {
+    run_sweeps_on(bounds, reverse, |_, sweep, k| row(sweep, k));
+}
+
+/// [`run_sweeps`] telling `row(thread, sweep, position)` which of the pool's threads runs it
+/// (`0..rayon::current_num_threads()`), for rows that need scratch space of their own.
+pub(super) fn run_sweeps_on<F: Fn(usize, usize, usize) + Sync>(
+    bounds: &[usize],
+    reverse: &[bool],
+    row: F,
+) {
     let nl = bounds.len() - 1;
     let threads = rayon::current_num_threads();
     let barrier = SpinBarrier::new(threads);
@@ -135,7 +145,7 @@ fn run_sweeps<F: Fn(usize, usize) + Sync>(bounds: &[usize], reverse: &[bool], ro
                 let (lo, hi) = (bounds[lv], bounds[lv + 1]);
                 let len = hi - lo;
                 for k in lo + len * t / nt..lo + len * (t + 1) / nt {
-                    row(sweep, k);
+                    row(t, sweep, k);
                 }
                 if nt > 1 {
                     barrier.wait();

@@ -42,3 +42,53 @@ fn laplacian_is_bit_identical_for_one_and_two_threads() {
         .zip(two.data())
         .all(|(a, b)| a.to_bits() == b.to_bits()));
 }
+
+/// `z = M⁻¹ r` of the ILU(0) of `a` built and applied in a pool of `threads` threads.
+fn ilu_applied(a: &codim::solver::CsrMatrix, threads: usize) -> Result<Vec<f64>, String> {
+    use codim::solver::{Ilu0, Preconditioner};
+    on_threads(threads, || {
+        let m = Ilu0::<f64>::new(a).map_err(|e| e.to_string())?;
+        let r: Vec<f64> = (0..a.nrows())
+            .map(|i| ((i * 7919) % 101) as f64 - 50.0)
+            .collect();
+        let mut z = vec![0.0; r.len()];
+        m.apply(&r, &mut z);
+        Ok(z)
+    })
+}
+
+/// The ILU(0) factor runs level by level on several threads where its levels are wide (a
+/// 20³ grid's 58 levels hold 138 rows on average): the factor, and so its application, is
+/// the serial one to the bit, on a symmetric and a non-symmetric matrix.
+#[test]
+fn ilu0_is_bit_identical_for_one_and_two_threads() {
+    use codim::solver::gallery;
+    for a in [
+        gallery::poisson3d(20),
+        gallery::convection_diffusion3d(20, 0.7),
+    ] {
+        let one = ilu_applied(&a, 1).expect("a regular factor");
+        let two = ilu_applied(&a, 2).expect("a regular factor");
+        assert!(one.iter().all(|v| v.is_finite()));
+        assert!(one
+            .iter()
+            .zip(&two)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
+
+/// A pivot that fails in the middle of a wide level stops the factor with the row the serial
+/// loop names (the first that fails), on any thread count, though the rows after it depend on it.
+#[test]
+fn ilu0_names_the_first_failing_row_on_any_thread_count() {
+    let mut a = codim::solver::gallery::poisson3d(20);
+    let bad = 4321;
+    let (c, _) = a.row(bad);
+    let k = c.binary_search(&(bad as u32)).expect("a diagonal");
+    let p = a.indptr[bad] + k;
+    a.values[p] = f64::NAN;
+    let one = ilu_applied(&a, 1).expect_err("a failed factor");
+    let two = ilu_applied(&a, 2).expect_err("a failed factor");
+    assert!(one.contains(&format!("row {bad}")), "{one}");
+    assert_eq!(one, two);
+}
