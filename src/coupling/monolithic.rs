@@ -429,31 +429,48 @@ fn particle_rows(
         }
     }
     let sys = input.surface;
-    for p in 0..lay.ns {
+    // One particle's three rows: their entries into `trip`, their right-hand sides into `out`.
+    let rows_of = |p: usize, out: &mut [f64], trip: &mut Triplets| {
         if sys.fixed[p] {
-            for a in 0..3 {
-                rhs[uo + 3 * p + a] = input.u[p][a];
-            }
-            continue;
+            out.copy_from_slice(input.u[p].as_slice());
+            return;
         }
         if lay.imm.is_immersed(p) {
-            for a in 0..3 {
-                rhs[uo + 3 * p + a] = immersed_particle_row(grid, lay, 3 * p + a, btrip);
+            for (a, out) in out.iter_mut().enumerate() {
+                *out = immersed_particle_row(grid, lay, 3 * p + a, trip);
             }
-            continue;
+            return;
         }
         let m = sys.mass[p];
-        for a in 0..3 {
+        for (a, out) in out.iter_mut().enumerate() {
             let r = uo + 3 * p + a;
             for &(l, w) in &jt[p] {
                 let (fa, ff) = lay.faces[l];
                 if fa == a {
-                    btrip.push((r, mo + l, -mf0 * lay.ghost[fa][ff] / m * w));
+                    trip.push((r, mo + l, -mf0 * lay.ghost[fa][ff] / m * w));
                 }
             }
             let fbar = if forces { sys.fbar[p][a] } else { 0.0 };
-            rhs[r] = -input.dt * fbar / m - input.u[p][a];
+            *out = -input.dt * fbar / m - input.u[p][a];
         }
+    };
+    // Chunks of particles in parallel, their entries joined in particle order (the serial
+    // loop's order).
+    const CHUNK: usize = 256;
+    let parts: Vec<Triplets> = rhs[uo..uo + 3 * lay.ns]
+        .par_chunks_mut(3 * CHUNK)
+        .enumerate()
+        .map(|(c, out)| {
+            let mut trip = Triplets::new();
+            for (k, out) in out.chunks_mut(3).enumerate() {
+                rows_of(c * CHUNK + k, out, &mut trip);
+            }
+            trip
+        })
+        .collect();
+    btrip.reserve(parts.iter().map(Vec::len).sum());
+    for part in parts {
+        btrip.extend(part);
     }
 }
 

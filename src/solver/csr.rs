@@ -62,16 +62,17 @@ impl<T: Scalar> CsrMatrix<T> {
         {
             return Err(bad());
         }
-        for i in 0..nrows {
-            let r = &indices[indptr[i]..indptr[i + 1]];
-            if indptr[i] > indptr[i + 1]
-                || r.windows(2).any(|w| w[0] >= w[1])
-                || r.last().is_some_and(|&c| c as usize >= ncols)
-            {
-                return Err(bad());
-            }
+        if indptr.windows(2).any(|w| w[0] > w[1]) {
+            return Err(bad());
         }
-        if values.iter().any(|v| !v.is_finite()) {
+        let bad_row = (0..nrows).into_par_iter().with_min_len(1024).any(|i| {
+            let r = &indices[indptr[i]..indptr[i + 1]];
+            r.windows(2).any(|w| w[0] >= w[1]) || r.last().is_some_and(|&c| c as usize >= ncols)
+        });
+        if bad_row {
+            return Err(bad());
+        }
+        if values.par_iter().with_min_len(4096).any(|v| !v.is_finite()) {
             return Err(SolveError::NonFinite("the matrix".into()));
         }
         let blocks = partition(&indptr, 256);
@@ -163,6 +164,68 @@ impl CsrMatrix<f64> {
     }
 }
 
+/// Triplets below this many are bucketed on one thread (the counts' set-up would cost more).
+const PAR_TRIPLETS: usize = 1 << 16;
+
+/// The counting sort of [`CsrMatrix::from_triplets`]: each row's `(column, value)` entries in
+/// the order the triplets give them, rows one after the other, and where each row starts
+/// (`nrows + 1` offsets). The triplets are split into one contiguous chunk per thread: each
+/// chunk counts its rows, a row's entries from chunk `c` go after those of the chunks before
+/// it, and the chunks then scatter in parallel, so the order within a row is the given one
+/// whatever the threads.
+fn bucket_by_row<T: Scalar>(nrows: usize, t: &[(usize, usize, T)]) -> (Vec<usize>, Vec<(u32, T)>) {
+    let chunks = if t.len() >= PAR_TRIPLETS {
+        rayon::current_num_threads().max(1)
+    } else {
+        1
+    };
+    let bounds: Vec<usize> = (0..=chunks).map(|c| t.len() * c / chunks).collect();
+    let mut counts: Vec<Vec<usize>> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut n = vec![0usize; nrows];
+            for &(i, _, _) in &t[bounds[c]..bounds[c + 1]] {
+                n[i] += 1;
+            }
+            n
+        })
+        .collect();
+    // `counts[c][i]` becomes where chunk `c`'s first entry of row `i` goes.
+    let mut start = vec![0usize; nrows + 1];
+    for i in 0..nrows {
+        let mut at = start[i];
+        for n in counts.iter_mut() {
+            let here = n[i];
+            n[i] = at;
+            at += here;
+        }
+        start[i + 1] = at;
+    }
+    let mut bucket = vec![(0u32, T::zero()); t.len()];
+    let out = BucketPtr(bucket.as_mut_ptr());
+    counts.par_iter_mut().enumerate().for_each(|(c, next)| {
+        for &(i, j, v) in &t[bounds[c]..bounds[c + 1]] {
+            // SAFETY: the offsets of different chunks and rows are disjoint ranges of
+            // `bucket` (the prefix sums above), each written by its chunk alone.
+            unsafe { *out.get().add(next[i]) = (j as u32, v) };
+            next[i] += 1;
+        }
+    });
+    (start, bucket)
+}
+
+/// `bucket`'s storage shared by the chunks of [`bucket_by_row`], which write disjoint entries.
+struct BucketPtr<T>(*mut (u32, T));
+// SAFETY: used only for writes to disjoint entries from parallel chunks.
+unsafe impl<T> Send for BucketPtr<T> {}
+unsafe impl<T> Sync for BucketPtr<T> {}
+impl<T> BucketPtr<T> {
+    /// The raw pointer (a method, so closures capture the whole `Sync` wrapper).
+    fn get(&self) -> *mut (u32, T) {
+        self.0
+    }
+}
+
 impl<T: Scalar> CsrMatrix<T> {
     /// From triplets `(row, col, value)`, duplicates summed in the order given (so the result
     /// is the same on every run and thread count).
@@ -175,7 +238,11 @@ impl<T: Scalar> CsrMatrix<T> {
         ncols: usize,
         t: &[(usize, usize, T)],
     ) -> Result<Self, SolveError> {
-        if ncols > u32::MAX as usize || t.iter().any(|&(i, j, _)| i >= nrows || j >= ncols) {
+        if ncols > u32::MAX as usize
+            || t.par_iter()
+                .with_min_len(4096)
+                .any(|&(i, j, _)| i >= nrows || j >= ncols)
+        {
             return Err(SolveError::Dimension {
                 rows: nrows,
                 cols: ncols,
@@ -185,19 +252,7 @@ impl<T: Scalar> CsrMatrix<T> {
         }
         // Bucket by row (a counting sort), then order each row by column, summing duplicates
         // in the order they were given.
-        let mut start = vec![0usize; nrows + 1];
-        for &(i, _, _) in t {
-            start[i + 1] += 1;
-        }
-        for i in 0..nrows {
-            start[i + 1] += start[i];
-        }
-        let mut next = start.clone();
-        let mut bucket = vec![(0u32, T::zero()); t.len()];
-        for &(i, j, v) in t {
-            bucket[next[i]] = (j as u32, v);
-            next[i] += 1;
-        }
+        let (start, mut bucket) = bucket_by_row(nrows, t);
         // Each row sorted (stably) and its duplicates summed in place, the rows in parallel:
         // a row's answer is the serial one's whatever the threads.
         let mut rows = split_rows(&mut bucket, &start);
@@ -223,12 +278,20 @@ impl<T: Scalar> CsrMatrix<T> {
         for n in &kept {
             indptr.push(indptr[indptr.len() - 1] + n);
         }
-        let mut indices = Vec::with_capacity(indptr[nrows]);
-        let mut values = Vec::with_capacity(indptr[nrows]);
-        for (row, &n) in rows.iter().zip(&kept) {
-            indices.extend(row[..n].iter().map(|e| e.0));
-            values.extend(row[..n].iter().map(|e| e.1));
-        }
+        let nnz = indptr[nrows];
+        let mut indices = vec![0u32; nnz];
+        let mut values = vec![T::zero(); nnz];
+        split_rows(&mut indices, &indptr)
+            .into_par_iter()
+            .zip(split_rows(&mut values, &indptr))
+            .zip(&rows)
+            .with_min_len(64)
+            .for_each(|((ci, vi), row)| {
+                for (k, e) in row[..ci.len()].iter().enumerate() {
+                    ci[k] = e.0;
+                    vi[k] = e.1;
+                }
+            });
         Self::from_parts(nrows, ncols, indptr, indices, values)
     }
 
