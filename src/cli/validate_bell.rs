@@ -47,6 +47,10 @@ pub(super) struct BellGravityArgs {
     /// numerics.max_film_courant (inf: unchecked).
     #[arg(long, default_value_t = 1.0)]
     max_film_courant: f64,
+    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
+    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
+    #[arg(long, default_value_t = 2.0)]
+    skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -73,6 +77,7 @@ pub(super) fn run(a: BellGravityArgs) -> Result<()> {
         duration: a.duration,
         reseeding: !a.no_reseeding,
         max_film_courant: a.max_film_courant,
+        skin_release: a.skin_release,
         ..water_bell_gravity::Params::default()
     };
     refuse(

@@ -653,8 +653,8 @@ struct DripArgs {
     #[arg(long, default_value_t = 1.0)]
     max_film_courant: f64,
     /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film.
-    #[arg(long, default_value_t = 1.0)]
+    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
+    #[arg(long, default_value_t = 2.0)]
     skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
@@ -894,6 +894,10 @@ struct ChainArgs {
     /// the first link. The next link needs about 0.05 (and --duration 0.2).
     #[arg(long)]
     depth: Option<f64>,
+    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
+    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
+    #[arg(long, default_value_t = 2.0)]
+    skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -930,6 +934,7 @@ fn chain(a: ChainArgs) -> Result<()> {
         dt: a.dt,
         duration: a.duration,
         depth: a.depth,
+        skin_release: a.skin_release,
     };
     refuse(
         &[
@@ -1059,8 +1064,8 @@ struct BellArgs {
     #[arg(long, default_value_t = 0.0)]
     thin_volume: f64,
     /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film.
-    #[arg(long, default_value_t = 1.0)]
+    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
+    #[arg(long, default_value_t = 2.0)]
     skin_release: f64,
     /// Print JSON instead of a summary.
     #[arg(long)]

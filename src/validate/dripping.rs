@@ -5,7 +5,7 @@
 //!
 //! The scene: the `jet` emitter with its pipe a cell below the top of a narrow box, water,
 //! gravity, effects `surface-tension`, `transitions`, `reseeding` (the paper's scene's), the
-//! skin's release at `h`, the floor and the four sides open. Measured after every step: the
+//! skin's release at `2h`, the floor and the four sides open. Measured after every step: the
 //! liquid is cut into **pieces** (particles joined by links shorter than `h`); the **jet** is
 //! the pieces that reach within `3Δx` of the nozzle, every other piece has left it.
 //!
@@ -93,7 +93,7 @@ impl Default for Params {
             duration: 0.8,
             gravity: 9.81,
             max_film_courant: 1.0,
-            skin_release: 1.0,
+            skin_release: 2.0,
         }
     }
 }

@@ -6,7 +6,7 @@
 //!
 //! The scene: the two jets (`jet` emitters with their pipes) `gap` from the meeting point, water,
 //! gravity, effects `surface-tension`, `rim-tension`, `transitions`, `reseeding`, the skin's
-//! release at `h`, the floor and sides open. Measured every step: the **sheet**, the volume,
+//! release at `2h`, the floor and sides open. Measured every step: the **sheet**, the volume,
 //! sheet and rim particles below the meeting point and farther than `1.5 a` from both jets'
 //! axes; its plane is the principal-component fit of their positions, and the reported angle
 //! is that between the fitted normal and `x` (0 when the sheet is normal to the jets' plane,
@@ -53,6 +53,9 @@ pub struct Params {
     /// How far the box reaches below the meeting point (m); `None`: `2.5 gap + 4a`, enough
     /// for the first link.
     pub depth: Option<f64>,
+    /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
+    /// volume particle becomes free film.
+    pub skin_release: f64,
 }
 
 impl Default for Params {
@@ -67,6 +70,7 @@ impl Default for Params {
             dt: 1e-3,
             duration: 0.08,
             depth: None,
+            skin_release: 2.0,
         }
     }
 }
@@ -113,7 +117,7 @@ surface_tension = {sigma}
 gravity = [0.0, -9.81, 0.0]
 [numerics]
 sampling = {sampling}
-skin_release = 1.0
+skin_release = {release}
 capillary_step = "substep"
 [[emitter]]
 kind = "jet"
@@ -145,6 +149,7 @@ speed = {u}
             dy1 = d1.y,
             a = self.jet_radius,
             u = self.speed,
+            release = self.skin_release,
         );
         scene::parse(&text, "fluid-chain-link")
     }

@@ -9,7 +9,7 @@
 //!
 //! The scene: the two jets (`jet` emitters with their pipes) `gap` from the mid-plane `y = 0`
 //! on either side, water, no gravity, effects `surface-tension`, `rim-tension`, `transitions`,
-//! `reseeding`, the skin's release at `h` (a sheet that leaves its volume moves with its own
+//! `reseeding`, the skin's release at `2h` (a sheet that leaves its volume moves with its own
 //! velocity) and the four side faces open (what reaches them leaves). Measured every step:
 //! the **sheet's edge**, the 99th percentile of the distance from the jets' axis of the
 //! volume, sheet and rim particles within `2Δx` of the mid-plane (the sheet carries about the
@@ -68,7 +68,7 @@ impl Default for Params {
             duration: 0.3,
             max_film_courant: 1.0,
             thin_volume: 0.0,
-            skin_release: 1.0,
+            skin_release: 2.0,
         }
     }
 }

@@ -62,6 +62,9 @@ pub struct Params {
     pub reseeding: bool,
     /// `numerics.max_film_courant` (`inf`: unchecked).
     pub max_film_courant: f64,
+    /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
+    /// volume particle becomes free film.
+    pub skin_release: f64,
 }
 
 impl Default for Params {
@@ -81,6 +84,7 @@ impl Default for Params {
             duration: 0.2,
             reseeding: true,
             max_film_courant: 1.0,
+            skin_release: 2.0,
         }
     }
 }
@@ -257,7 +261,7 @@ surface_tension = {sigma}
 gravity = [0.0, {ng}, 0.0]
 [numerics]
 sampling = {sampling}
-skin_release = 1.0
+skin_release = {release}
 max_film_courant = {courant}
 [[emitter]]
 kind = "jet"
@@ -282,6 +286,7 @@ thickness = {dt_disc}
             ng = -self.gravity,
             sampling = self.sampling,
             courant = self.max_film_courant,
+            release = self.skin_release,
             height = self.height,
             a = self.jet_radius,
             u = self.speed,
