@@ -711,3 +711,39 @@ fn the_polygons_scene_modulates_the_skins_tension_by_yaw() {
     assert!(ea != eb, "the modulation changes the surface energy");
     assert!((ea / eb - 1.0).abs() < 0.05, "{ea} against {eb}");
 }
+
+/// A falling jet's leading face (the dripping validation's jet: a = 4 mm at 0.07 m/s,
+/// Δx = 1 mm, Δt = 2.5 ms) runs ahead of its liquid. With the skin released at `h` the face is
+/// shed as free film in the first 14 steps (32, 94 and 67 particles at steps 12–14 when
+/// measured) and those light films divide the steps for their capillary limit; at the `2h`
+/// the jet scenes use it stays skin and no step is divided.
+#[test]
+fn a_falling_jets_leading_face_stays_skin_at_the_scenes_release_reach() {
+    use codim::validate::dripping::{run, Params};
+    let shed = |release: f64| {
+        let p = Params {
+            duration: 0.035,
+            skin_release: release,
+            ..Params::default()
+        };
+        let (mut released, mut divided) = (0, 0);
+        run(&p, &mut |st, _| {
+            released += st.transitions.released;
+            divided += usize::from(st.film_substeps > 1);
+        })
+        .expect("the jet runs");
+        (released, divided)
+    };
+    let (at_h, divided_h) = shed(1.0);
+    let (at_2h, divided_2h) = shed(2.0);
+    println!("released at h {at_h} ({divided_h} steps divided), at 2h {at_2h} ({divided_2h})");
+    assert!(
+        at_h >= 30 && divided_h >= 1,
+        "at h: {at_h} released, {divided_h} divided"
+    );
+    assert!(
+        at_2h <= 8 && divided_2h == 0,
+        "at 2h: {at_2h} released, {divided_2h} divided"
+    );
+    assert_eq!(Params::default().skin_release, 2.0);
+}
