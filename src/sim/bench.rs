@@ -21,7 +21,8 @@ pub struct BenchReport {
     pub steps: (u64, u64),
     /// Mean seconds per step of each stage over the window.
     pub wall: Wall,
-    /// Mean iterations of the pressure (or coupled) solve over the window.
+    /// Mean iterations a step of the pressure (or coupled) solve over the window (summed over
+    /// a step's solves where it is divided for its films).
     pub iterations: f64,
     /// Its solver.
     pub solver: String,

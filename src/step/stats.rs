@@ -91,12 +91,14 @@ impl StepStats {
             a.seconds += b.seconds;
         }
         // A fallback in an earlier substep is kept: it is what a reader looks for. The
-        // solver's seconds add up over the substeps.
+        // solver's iterations and seconds add up over the substeps.
+        let iterations = self.pressure.iterations + o.pressure.iterations;
         let setup = self.pressure.setup_seconds + o.pressure.setup_seconds;
         let solve = self.pressure.solve_seconds + o.pressure.solve_seconds;
         if !self.pressure.fallback || o.pressure.fallback {
             self.pressure = o.pressure;
         }
+        self.pressure.iterations = iterations;
         self.pressure.setup_seconds = setup;
         self.pressure.solve_seconds = solve;
         self.coupling = o.coupling;
@@ -139,9 +141,10 @@ pub struct Wall {
 /// A linear solve's outcome.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct SolverStats {
-    /// Iterations.
+    /// Iterations, summed over the step's solves (a step divided for its films solves once a
+    /// substep).
     pub iterations: usize,
-    /// Final relative residual.
+    /// Final relative residual (of the step's last solve).
     pub residual: f64,
     /// The solver that answered: the configured one, or `"NAME → direct (fallback)"` when
     /// the iterative solve failed and the direct LU took over (empty when nothing was solved).

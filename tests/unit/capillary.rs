@@ -102,10 +102,15 @@ fn a_divided_step_is_exactly_its_smaller_steps() {
     assert_eq!(k as f64, st.film_courant.ceil());
     assert!(k >= 2, "k = {k}");
     let mut small = sim(&film(1e-3 / k as f64, "substep"));
+    let mut iterations = 0;
     for _ in 0..k {
         let s1 = small.step().expect("a small step");
         assert_eq!(s1.film_substeps, 1);
+        iterations += s1.pressure.iterations;
     }
+    // The divided step reports its solves' iterations summed, as the small steps do.
+    assert!(iterations > 0);
+    assert_eq!(st.pressure.iterations, iterations);
     let (a, b) = (&big.state.particles, &small.state.particles);
     assert_eq!(a.len(), b.len());
     let dx = (0..a.len())
