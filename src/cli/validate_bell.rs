@@ -1,7 +1,7 @@
 //! `codim validate water-bell-gravity`: one jet on a disc, its sheet closed into a bell by
 //! gravity and tension, against the steady sheet's meridian ([`water_bell_gravity`]).
 
-use super::validate_cmd::{refuse, Progress};
+use super::validate_cmd::{refuse, Progress, SkinRelease};
 use anyhow::Result;
 use clap::Args;
 use codim::validate::water_bell_gravity::{self, Ending, Report};
@@ -47,10 +47,8 @@ pub(super) struct BellGravityArgs {
     /// numerics.max_film_courant (inf: unchecked).
     #[arg(long, default_value_t = 1.0)]
     max_film_courant: f64,
-    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
-    #[arg(long, default_value_t = 2.0)]
-    skin_release: f64,
+    #[command(flatten)]
+    release: SkinRelease,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -77,7 +75,7 @@ pub(super) fn run(a: BellGravityArgs) -> Result<()> {
         duration: a.duration,
         reseeding: !a.no_reseeding,
         max_film_courant: a.max_film_courant,
-        skin_release: a.skin_release,
+        skin_release: a.release.skin_release,
         ..water_bell_gravity::Params::default()
     };
     refuse(

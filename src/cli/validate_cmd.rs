@@ -652,10 +652,8 @@ struct DripArgs {
     /// the jet; unchecked, the run blew up in its 17th step.
     #[arg(long, default_value_t = 1.0)]
     max_film_courant: f64,
-    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
-    #[arg(long, default_value_t = 2.0)]
-    skin_release: f64,
+    #[command(flatten)]
+    release: SkinRelease,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -679,7 +677,7 @@ fn drip(a: DripArgs) -> Result<()> {
         duration: a.duration,
         gravity: a.gravity,
         max_film_courant: a.max_film_courant,
-        skin_release: a.skin_release,
+        skin_release: a.release.skin_release,
     };
     if let Some(why) = p.invalid() {
         anyhow::bail!(why);
@@ -894,10 +892,8 @@ struct ChainArgs {
     /// the first link. The next link needs about 0.05 (and --duration 0.2).
     #[arg(long)]
     depth: Option<f64>,
-    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
-    #[arg(long, default_value_t = 2.0)]
-    skin_release: f64,
+    #[command(flatten)]
+    release: SkinRelease,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -907,6 +903,15 @@ struct ChainArgs {
     /// Also draw the chain's spread along x and along z down its length into this PNG.
     #[arg(long)]
     plot: Option<std::path::PathBuf>,
+}
+
+/// `--skin-release`, shared by the jet validations.
+#[derive(Args)]
+pub(super) struct SkinRelease {
+    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
+    /// film (at 1 a falling jet sheds its leading face; see codim::validate::JET_SKIN_RELEASE).
+    #[arg(long, default_value_t = codim::validate::JET_SKIN_RELEASE)]
+    pub(super) skin_release: f64,
 }
 
 /// Refuse parameters a validation cannot measure with: the first of `flags` that is not a
@@ -934,7 +939,7 @@ fn chain(a: ChainArgs) -> Result<()> {
         dt: a.dt,
         duration: a.duration,
         depth: a.depth,
-        skin_release: a.skin_release,
+        skin_release: a.release.skin_release,
     };
     refuse(
         &[
@@ -1063,10 +1068,8 @@ struct BellArgs {
     /// film (0: off).
     #[arg(long, default_value_t = 0.0)]
     thin_volume: f64,
-    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
-    #[arg(long, default_value_t = 2.0)]
-    skin_release: f64,
+    #[command(flatten)]
+    release: SkinRelease,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -1090,7 +1093,7 @@ fn bell(a: BellArgs) -> Result<()> {
         duration: a.duration,
         max_film_courant: a.max_film_courant,
         thin_volume: a.thin_volume,
-        skin_release: a.skin_release,
+        skin_release: a.release.skin_release,
         ..water_bell::Params::default()
     };
     let mut pr = Progress::new(a.stats.as_deref())?;

@@ -2,7 +2,7 @@
 //! the yaw angle takes an outline of as many corners as the saw-tooth has periods
 //! ([`fluid_polygon`]).
 
-use super::validate_cmd::{refuse, Progress};
+use super::validate_cmd::{refuse, Progress, SkinRelease};
 use anyhow::Result;
 use clap::Args;
 use codim::validate::{fluid_polygon, water_bell};
@@ -36,10 +36,8 @@ pub(super) struct PolygonArgs {
     /// Simulated time (s).
     #[arg(long, default_value_t = 0.3)]
     duration: f64,
-    /// numerics.skin_release: a skin with no volume particle within this many h becomes free
-    /// film (2, as the jet scenes: at 1 a falling jet sheds its leading face).
-    #[arg(long, default_value_t = 2.0)]
-    skin_release: f64,
+    #[command(flatten)]
+    release: SkinRelease,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -60,7 +58,7 @@ pub(super) fn run(a: PolygonArgs) -> Result<()> {
             cell: a.cell,
             dt: a.dt,
             duration: a.duration,
-            skin_release: a.skin_release,
+            skin_release: a.release.skin_release,
             ..water_bell::Params::default()
         },
         corners: a.corners,

@@ -76,7 +76,7 @@ pub struct Params {
     /// `numerics.max_film_courant`: the free film's capillary limit (`inf`: unchecked).
     pub max_film_courant: f64,
     /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
-    /// volume particle becomes free film (1, the jet scenes').
+    /// volume particle becomes free film ([`super::JET_SKIN_RELEASE`] by default).
     pub skin_release: f64,
 }
 
@@ -93,7 +93,7 @@ impl Default for Params {
             duration: 0.8,
             gravity: 9.81,
             max_film_courant: 1.0,
-            skin_release: 2.0,
+            skin_release: super::JET_SKIN_RELEASE,
         }
     }
 }

@@ -54,7 +54,7 @@ pub struct Params {
     /// for the first link.
     pub depth: Option<f64>,
     /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
-    /// volume particle becomes free film.
+    /// volume particle becomes free film ([`super::JET_SKIN_RELEASE`] by default).
     pub skin_release: f64,
 }
 
@@ -70,7 +70,7 @@ impl Default for Params {
             dt: 1e-3,
             duration: 0.08,
             depth: None,
-            skin_release: 2.0,
+            skin_release: super::JET_SKIN_RELEASE,
         }
     }
 }

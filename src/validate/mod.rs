@@ -16,6 +16,12 @@ pub mod water_bell;
 pub mod water_bell_gravity;
 pub mod weak_tension;
 
+/// `numerics.skin_release` of the jet validations and scene files (units of `h`): at 1 a
+/// falling jet's leading face outruns its liquid and is shed as free film, whose capillary
+/// limit then divides every later step; at 2 it stays skin (docs/accuracy/transitions.md, the
+/// skin's release, has both reaches measured on every jet validation).
+pub const JET_SKIN_RELEASE: f64 = 2.0;
+
 /// The first of `flags` (a flag's name and its value) that is not a finite number above 0, as
 /// a sentence naming it; `None` when all are.
 pub fn not_positive(flags: &[(&str, f64)]) -> Option<String> {

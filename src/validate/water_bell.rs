@@ -50,7 +50,7 @@ pub struct Params {
     /// `numerics.thin_volume`: rule (b) of 0 → 1 (0: off, the default).
     pub thin_volume: f64,
     /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
-    /// volume particle becomes free film (1, the jet scenes').
+    /// volume particle becomes free film ([`super::JET_SKIN_RELEASE`] by default).
     pub skin_release: f64,
 }
 
@@ -68,7 +68,7 @@ impl Default for Params {
             duration: 0.3,
             max_film_courant: 1.0,
             thin_volume: 0.0,
-            skin_release: 2.0,
+            skin_release: super::JET_SKIN_RELEASE,
         }
     }
 }

@@ -63,7 +63,7 @@ pub struct Params {
     /// `numerics.max_film_courant` (`inf`: unchecked).
     pub max_film_courant: f64,
     /// `numerics.skin_release`: the reach, in units of `h`, beyond which a skin with no
-    /// volume particle becomes free film.
+    /// volume particle becomes free film ([`super::JET_SKIN_RELEASE`] by default).
     pub skin_release: f64,
 }
 
@@ -84,7 +84,7 @@ impl Default for Params {
             duration: 0.2,
             reseeding: true,
             max_film_courant: 1.0,
-            skin_release: 2.0,
+            skin_release: super::JET_SKIN_RELEASE,
         }
     }
 }

@@ -92,3 +92,48 @@ fn ilu0_names_the_first_failing_row_on_any_thread_count() {
     assert!(one.contains(&format!("row {bad}")), "{one}");
     assert_eq!(one, two);
 }
+
+/// Triplets enough to be bucketed on several threads (200,000, a third of them repeating a
+/// position) give the same matrix on one and two threads, and each entry is its triplets'
+/// values summed in the order given (a reference summed serially).
+#[test]
+fn triplets_bucketed_on_two_threads_sum_in_the_order_given() {
+    use codim::solver::CsrMatrix;
+    let (n, count) = (3000usize, 200_000usize);
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    let mut t: Vec<(usize, usize, f64)> = Vec::with_capacity(count);
+    for k in 0..count {
+        let (i, j) = if k % 3 == 2 {
+            let (i, j, _) = t[(next() as usize) % t.len()];
+            (i, j)
+        } else {
+            ((next() as usize) % n, (next() as usize) % n)
+        };
+        t.push((i, j, (next() % 2001) as f64 / 997.0 - 1.0));
+    }
+    let one = on_threads(1, || CsrMatrix::from_triplets(n, n, &t).expect("a matrix"));
+    let two = on_threads(2, || CsrMatrix::from_triplets(n, n, &t).expect("a matrix"));
+    assert_eq!(one.indptr, two.indptr);
+    assert_eq!(one.indices, two.indices);
+    assert!(one
+        .values
+        .iter()
+        .zip(&two.values)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    let mut reference = std::collections::BTreeMap::<(usize, usize), f64>::new();
+    for &(i, j, v) in &t {
+        *reference.entry((i, j)).or_insert(0.0) += v;
+    }
+    assert_eq!(reference.len(), two.nnz());
+    for (&(i, j), &v) in &reference {
+        let (c, vals) = two.row(i);
+        let k = c.binary_search(&(j as u32)).expect("the entry");
+        assert_eq!(vals[k].to_bits(), v.to_bits(), "({i}, {j})");
+    }
+}
